@@ -19,6 +19,7 @@ import warnings
 import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
+from . import kernel as _kernel
 from .errors import ConfigError, SimulationDiverged
 from .laws import TorqueMap, switching_into, xi_update
 from .monitor import ANGLE_LIMIT, TORQUE_LIMIT, VELOCITY_LIMIT, first_violation
@@ -31,7 +32,7 @@ from .surfaces import SurfaceMap, fast_surface, linear_surface
 # and saves a pybind construction per sample.
 _SUCCEEDED = EventStatus.Succeeded()
 _DID_NOTHING = EventStatus.DidNothing()
-# The divergence check at each sample (see ``SlidingModeControllerBase._update``): a sum
+# The divergence check at each sample (see ``SlidingModeControllerBase._update_numpy``): a sum
 # of squares within the square of the smallest limit bounds every element by that limit,
 # so the exact per-element check runs only when the sum is larger (or not finite).
 _STATE_SAFE_SQ = min(ANGLE_LIMIT, VELOCITY_LIMIT) ** 2
@@ -69,17 +70,26 @@ class SlidingModeControllerBase(LeafSystem):
         params: a :class:`~afsnc_drake.params.ControllerParams`; None takes the kind's
             "paper" defaults.
         control_period: sampling period T in seconds (> 0).
+        step: which implementation of the control step runs: ``"auto"`` (the compiled
+            one when it is installed and current, else numpy), ``"compiled"`` or
+            ``"numpy"`` (see :mod:`afsnc_drake.kernel`). Both compute the same values
+            (equal to ~1e-15 relative); the compiled one is faster.
     """
     KIND = None
     SURFACE = "linear"
     USES_NETWORK = False
     USES_ADAPTIVE_GAIN = False
 
-    def __init__(self, num_joints, params=None, control_period=0.005):
+    def __init__(self, num_joints, params=None, control_period=0.005, step="auto"):
         LeafSystem.__init__(self)
         n = _check_positive_int(num_joints, "num_joints")
         self._n = n
         self._T = _check_period(control_period)
+        self._step = _kernel.resolve_step(step)
+        # Class constants looked up once (the update is the hot path).
+        self._fast = self.SURFACE == "fast"
+        self._network = self.USES_NETWORK
+        self._adaptive = self.USES_ADAPTIVE_GAIN
         if params is None:
             params = default_params(self.KIND)
         p = resolve_params(params, n, f"controllers.{self.KIND}")
@@ -120,13 +130,11 @@ class SlidingModeControllerBase(LeafSystem):
         #: check of the last sample that stopped a run, else None (``run_loop`` clears
         #: it before a run and raises it after).
         self.divergence = None
-        # Class constants looked up once (the update is the hot path).
-        self._fast = self.SURFACE == "fast"
-        self._network = self.USES_NETWORK
-        self._adaptive = self.USES_ADAPTIVE_GAIN
         self._set_view_cache(False)
-        self.DeclareInitializationDiscreteUpdateEvent(self._update)
-        self.DeclarePeriodicDiscreteUpdateEvent(self._T, 0.0, self._update)
+        # The step is chosen once (set_params keeps it): the event calls it directly.
+        update = self._update_compiled if self._step == "compiled" else self._update_numpy
+        self.DeclareInitializationDiscreteUpdateEvent(update)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._T, 0.0, update)
 
     def _set_resolved(self, p, params):
         """Stores resolved parameters and precomputes what the update needs."""
@@ -148,6 +156,16 @@ class SlidingModeControllerBase(LeafSystem):
         self._work_bn = np.zeros((b, n))
         self._q_period = p.q_gain * self._T
         self._xi_constant = p.gamma_xi == 0.0 and p.sigma_xi == 0.0
+        # The compiled step holds a copy of these parameters and maps: a new one for new
+        # parameters (it binds the state views again at the next update).
+        self._views = None
+        self._kernel = None
+        if self._step == "compiled":
+            self._kernel = _kernel.make_kernel(
+                n, b, p, self._surface_map, self._features, self._torque_map,
+                self._q_period, self._T, fast=self._fast, network=self._network,
+                adaptive=self._adaptive, xi_constant=self._xi_constant,
+                state_safe_sq=_STATE_SAFE_SQ, torque_safe_sq=_TORQUE_SAFE_SQ)
 
     def set_params(self, params):
         """Replaces the controller's parameters without rebuilding the diagram.
@@ -192,6 +210,11 @@ class SlidingModeControllerBase(LeafSystem):
     def params(self):
         """The resolved parameters (gains broadcast to n joints)."""
         return self._p
+
+    @property
+    def step(self):
+        """The control step that runs: ``"compiled"`` or ``"numpy"``."""
+        return self._step
 
     @property
     def centers(self):
@@ -266,6 +289,8 @@ class SlidingModeControllerBase(LeafSystem):
         """
         self._cache_views = bool(enabled)
         self._views = None
+        if self._kernel is not None:
+            self._kernel.unbind()
 
     def _state_views(self, discrete_state):
         """The mutable numpy views (discrete_state, internal [xi, t_last], s, W as
@@ -276,10 +301,49 @@ class SlidingModeControllerBase(LeafSystem):
                  get(self._xi_used_group), get(self._tau_group))
         if self._cache_views:
             self._views = views
+        if self._kernel is not None:
+            self._kernel.bind(*views[1:])
         return views
 
-    def _update(self, context, discrete_state):
-        # The hot path: every array below is preallocated, the state is written through
+    def _update_compiled(self, context, discrete_state):
+        # The compiled step (afsnc_drake.kernel): the same sample as the numpy path of
+        # _update below, in one C call; its return code says when the slow paths of the
+        # divergence check must run here.
+        views = self._views
+        if views is None or views[0] is not discrete_state:
+            views = self._state_views(discrete_state)
+        code = self._kernel.step(context.get_time(), self._state_port.Eval(context),
+                                 self._desired_port.Eval(context),
+                                 self._accel_port.Eval(context))
+        if code == _kernel.DONE:
+            return _SUCCEEDED
+        if code == _kernel.DUPLICATE:
+            return _DID_NOTHING
+        if code == _kernel.CHECK_STATE:
+            # ||x||^2 is large or not finite: nothing is done yet. The exact checks
+            # decide; then the sample is taken without the state check.
+            x_state = self._state_port.Eval(context)
+            x = np.concatenate([x_state, self._desired_port.Eval(context),
+                                self._accel_port.Eval(context)])
+            stop = self._check_sample(context, x_state, float(np.dot(x, x)))
+            if stop is not None:
+                return stop
+            code = self._kernel.step(context.get_time(), x_state,
+                                     self._desired_port.Eval(context),
+                                     self._accel_port.Eval(context), False)
+            if code == _kernel.DONE:
+                return _SUCCEEDED
+        return self._check_torque(context, views[6])
+
+    def _check_torque(self, context, tau):
+        """The slow path of the torque check (``||tau||^2`` is large or not finite)."""
+        found = first_violation(self._zeros_n, self._zeros_n, tau)
+        if found is not None:
+            return self._stop(context, found)
+        return _SUCCEEDED
+
+    def _update_numpy(self, context, discrete_state):
+        # The numpy step, the hot path without the compiled one: every array below is preallocated, the state is written through
         # mutable views of ``discrete_state`` (which Drake fills with the current state
         # before calling this; the views are kept across updates while ``run_loop``
         # allows it, see _set_view_cache), and the math is the precomputed matrix forms
@@ -334,9 +398,7 @@ class SlidingModeControllerBase(LeafSystem):
         torque.evaluate(xi, tau)
         # Divergence check of the torque (the sum of squares bounds every |tau_i|).
         if not np.dot(tau, tau) <= _TORQUE_SAFE_SQ:
-            found = first_violation(self._zeros_n, self._zeros_n, tau)
-            if found is not None:
-                return self._stop(context, found)
+            return self._check_torque(context, tau)
         return _SUCCEEDED
 
 
@@ -372,7 +434,7 @@ CONTROLLER_CLASSES = {cls.KIND: cls for cls in
                       (SmcController, NnsmcController, NnsmacController, AfsncController)}
 
 
-def make_controller(kind, num_joints, params=None, control_period=0.005):
+def make_controller(kind, num_joints, params=None, control_period=0.005, step="auto"):
     """Builds the controller of one kind.
 
     Args:
@@ -380,6 +442,8 @@ def make_controller(kind, num_joints, params=None, control_period=0.005):
         num_joints: n.
         params: ControllerParams, or None for the kind's defaults.
         control_period: T in seconds.
+        step: ``"auto"``, ``"compiled"`` or ``"numpy"`` (see
+            :class:`SlidingModeControllerBase`).
     """
     check_kind(kind)
-    return CONTROLLER_CLASSES[kind](num_joints, params, control_period)
+    return CONTROLLER_CLASSES[kind](num_joints, params, control_period, step)

@@ -19,6 +19,7 @@ from pydrake.systems.primitives import LogVectorOutput, MatrixGain
 from .controllers import make_controller, _check_period
 from .errors import ConfigError
 from .faults import add_actuator_faults, add_sensor_noise
+from .kernel import resolve_step
 from .metrics import compute_metrics
 from .monitor import MINIMUM_STEP, DivergenceMonitor
 from .params import check_kind, per_joint
@@ -68,7 +69,7 @@ class ClosedLoop:
         return self.plant.num_velocities()
 
 
-def add_closed_loop(builder, scenario, controller="afsnc"):
+def add_closed_loop(builder, scenario, controller="afsnc", step="auto"):
     """Adds the arm, sources, controller and loggers of ``scenario`` to ``builder``.
 
     Use this to embed the loop in a larger diagram (e.g. add a MeshcatVisualizer on the
@@ -78,6 +79,8 @@ def add_closed_loop(builder, scenario, controller="afsnc"):
         builder: a DiagramBuilder.
         scenario: a :class:`~afsnc_drake.scenario.Scenario`.
         controller: controller kind (``smc``, ``nnsmc``, ``nnsmac``, ``afsnc``).
+        step: the controller's control step, ``"auto"``, ``"compiled"`` or ``"numpy"``
+            (:mod:`afsnc_drake.kernel`).
 
     Returns:
         A :class:`ClosedLoop` whose ``diagram`` is None until built.
@@ -87,6 +90,7 @@ def add_closed_loop(builder, scenario, controller="afsnc"):
             :func:`~afsnc_drake.validation.validate_scenario`, before anything is added).
     """
     check_kind(controller)
+    resolve_step(step)
     validate_scenario(scenario)
     T = _check_period(scenario.control_period, "control_period")
     plant, scene_graph = add_arm(builder, scenario.plant)
@@ -98,7 +102,7 @@ def add_closed_loop(builder, scenario, controller="afsnc"):
     add_external_force(builder, plant, disturbance.get_output_port(), scenario.plant)
 
     params = getattr(scenario.controllers, controller)
-    ctrl = builder.AddNamedSystem(controller, make_controller(controller, n, params, T))
+    ctrl = builder.AddNamedSystem(controller, make_controller(controller, n, params, T, step))
     measured, noise_sources = add_sensor_noise(builder, plant.get_state_output_port(),
                                                scenario.faults, n, T)
     random_sources = random_sources + noise_sources
@@ -159,18 +163,19 @@ def _connect_actuation(builder, plant, force_port):
         builder.Connect(perm.get_output_port(), plant.get_actuation_input_port())
 
 
-def build_closed_loop(scenario, controller="afsnc"):
+def build_closed_loop(scenario, controller="afsnc", step="auto"):
     """Builds the closed-loop Diagram of ``scenario`` with one controller.
 
     Args:
         scenario: a :class:`~afsnc_drake.scenario.Scenario`.
         controller: controller kind.
+        step: the controller's control step (see :func:`add_closed_loop`).
 
     Returns:
         A :class:`ClosedLoop` with ``diagram`` built.
     """
     builder = DiagramBuilder()
-    loop = add_closed_loop(builder, scenario, controller)
+    loop = add_closed_loop(builder, scenario, controller, step)
     loop.diagram = builder.Build()
     loop.diagram.set_name(f"closed_loop_{controller}")
     return loop
@@ -371,7 +376,7 @@ def _collect(loop, context, N):
         controller=loop.kind, scenario=loop.scenario.name)
 
 
-def simulate(scenario=None, controller="afsnc"):
+def simulate(scenario=None, controller="afsnc", step="auto"):
     """Builds the closed loop of ``scenario`` with one controller, runs it and returns
     the :class:`SimulationResult`.
 
@@ -379,9 +384,10 @@ def simulate(scenario=None, controller="afsnc"):
         scenario: a :class:`~afsnc_drake.scenario.Scenario`, a preset name or a YAML path
             (None: the paper scenario).
         controller: ``smc``, ``nnsmc``, ``nnsmac`` or ``afsnc``.
+        step: the controller's control step (see :func:`add_closed_loop`).
     """
     from .scenario import load_scenario
     if scenario is None or isinstance(scenario, str):
         scenario = load_scenario(scenario or "paper")
-    loop = build_closed_loop(scenario, controller)
+    loop = build_closed_loop(scenario, controller, step)
     return run_loop(loop)

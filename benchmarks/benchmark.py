@@ -165,8 +165,8 @@ def n_link_scenario(n, folder, duration):
 class PyCase:
     """A closed loop with one of the library's controllers."""
 
-    def __init__(self, scenario, kind):
-        self.loop = build_closed_loop(scenario, kind)
+    def __init__(self, scenario, kind, step="auto"):
+        self.loop = build_closed_loop(scenario, kind, step)
         self.simulator = Simulator(self.loop.diagram)
 
     def run(self):
@@ -217,7 +217,7 @@ def replay_case(scenario):
     T = float(scenario.control_period)
 
     class ReplayController(C.AfsncController):
-        def _update(self, context, discrete_state):
+        def _update_numpy(self, context, discrete_state):
             internal = discrete_state.get_mutable_value(self._xi_group)
             t = context.get_time()
             if internal[1] == t:
@@ -227,7 +227,8 @@ def replay_case(scenario):
             return C._SUCCEEDED
 
     make = D.make_controller
-    D.make_controller = lambda kind, n, params, period: ReplayController(n, params, period)
+    D.make_controller = lambda kind, n, params, period, step: ReplayController(
+        n, params, period, "numpy")
     try:
         return NoMonitorCase(scenario, "afsnc")
     finally:
@@ -252,6 +253,7 @@ def make_cases(duration, folder, joints=JOINTS, centres=CENTRES):
     cases["paper/cpp"] = (CppCase(paper), "paper")
     cases["paper/afsnc-step-monitor"] = (StepMonitorCase(paper, "afsnc"), "paper")
     cases["paper/afsnc-no-monitor"] = (NoMonitorCase(paper, "afsnc"), "paper")
+    cases["paper/afsnc-numpy-step"] = (PyCase(paper, "afsnc", "numpy"), "paper")
     cases["paper/replay-no-monitor"] = (replay_case(paper), "paper")
     for n in joints:
         sc = n_link_scenario(n, folder, duration)

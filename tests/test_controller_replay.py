@@ -1,4 +1,5 @@
-"""The optimized controllers' logs against the plain numpy formulas.
+"""The optimized controllers' logs, with either control step (compiled or numpy),
+against the plain numpy formulas.
 
 The update is a deterministic function of its input sequence, so the expected values are
 computed by replaying the logged inputs through the plain functions of surfaces.py,
@@ -69,11 +70,12 @@ def _scenario(variant):
     return sc
 
 
+@pytest.mark.parametrize("step", ["compiled", "numpy"])
 @pytest.mark.parametrize("kind", ["smc", "nnsmc", "nnsmac", "afsnc"])
 @pytest.mark.parametrize("variant", ["paper", "adaptive-saturation"])
-def test_logs_equal_plain_formulas(kind, variant):
+def test_logs_equal_plain_formulas(kind, variant, step):
     sc = _scenario(variant)
-    r = run_loop(build_closed_loop(sc, kind))
+    r = run_loop(build_closed_loop(sc, kind, step))
     ad = desired_acceleration(sc.reference, r.t)
     expected = replay(kind, getattr(sc.controllers, kind), 2, sc.control_period,
                       r.t, r.q, r.v, r.qd, r.vd, ad)
@@ -104,12 +106,13 @@ def test_one_update_at_the_start():
     np.testing.assert_allclose(W, W1, rtol=1e-14)
 
 
-def test_set_params_reuses_the_diagram():
+@pytest.mark.parametrize("step", ["compiled", "numpy"])
+def test_set_params_reuses_the_diagram(step):
     """A loop whose controller got new gains by set_params runs like a loop built with
     them."""
     sc = load_scenario("paper")
     sc.duration = 0.5
-    loop = build_closed_loop(sc, "afsnc")
+    loop = build_closed_loop(sc, "afsnc", step)
     run_loop(loop)
     new = dataclasses.replace(sc.controllers.afsnc, k1=np.array(25.0), q_gain=np.array(5.0))
     loop.controller.set_params(new)
@@ -117,7 +120,7 @@ def test_set_params_reuses_the_diagram():
     fresh_sc = load_scenario("paper")
     fresh_sc.duration = 0.5
     fresh_sc.controllers.afsnc = new
-    fresh = run_loop(build_closed_loop(fresh_sc, "afsnc"))
+    fresh = run_loop(build_closed_loop(fresh_sc, "afsnc", step))
     np.testing.assert_array_equal(reused.tau, fresh.tau)
     np.testing.assert_array_equal(reused.q, fresh.q)
 
