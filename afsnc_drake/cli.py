@@ -202,7 +202,8 @@ def cmd_run(args):
     m = result.metrics
     print(f"{args.controller}: rms {_format_row(m['rms'])} rad, rms_late "
           f"{_format_row(m['rms_late'])} rad, peak_tau {_format_row(m['peak_tau'])} N m, "
-          f"{m['wall_time_s']:.2f} s wall ({m['realtime_factor']:.0f}x real time)")
+          f"{m['wall_time_s']:.2f} s wall ({m['realtime_factor']:.0f}x real time, "
+          f"{m['control_step']} step)")
     print(f"wrote {args.out}/log.npz and {args.out}/metrics.json")
     return 0
 

@@ -69,7 +69,7 @@ def run_comparison(scenario, kinds=CONTROLLER_KINDS, progress=None):
         if progress:
             m = results[kind].metrics
             progress(f"  {kind:7s} rms {_pair(m['rms'])} rad   "
-                     f"({time.perf_counter() - wall0:.1f} s)")
+                     f"({time.perf_counter() - wall0:.1f} s, {m['control_step']} step)")
     return Comparison(scenario, results, diverged)
 
 

@@ -356,7 +356,8 @@ def run_loop(loop, simulator=None, monitor="sample"):
         result.t, result.q, result.qd, result.tau, f=result.f,
         f_hat=result.f_hat if loop.controller.USES_NETWORK else None)
     result.metrics.update(controller=loop.kind, scenario=scenario.name,
-                          wall_time_s=wall, realtime_factor=N * T / wall)
+                          wall_time_s=wall, realtime_factor=N * T / wall,
+                          control_step=controller.step)
     return result
 
 

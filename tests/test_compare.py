@@ -42,6 +42,7 @@ def test_writes_metrics_with_every_key_of_spec(compare_dir, kind):
         assert len(m[key]) == 2, key
     assert m["controller"] == kind and m["scenario"] == "short"
     assert m["wall_time_s"] > 0 and m["realtime_factor"] > 0
+    assert m["control_step"] in ("compiled", "numpy")
     assert (m["f_error_rms"] == [None, None]) == (kind == "smc")
 
 

@@ -1,5 +1,6 @@
-"""The installed distribution ships the models and the built-in scenarios (a plain,
-non-editable ``pip install .``, as .ci/run does, must be able to load them)."""
+"""The installed distribution ships the models, the built-in scenarios and the compiled
+control step (a plain, non-editable ``pip install .``, as .ci/run does, must be able to
+load them)."""
 import importlib.metadata
 import json
 import sysconfig
@@ -8,7 +9,7 @@ import pytest
 
 SHIPPED = ["afsnc_drake/models/two_link_arm.urdf", "afsnc_drake/models/three_link_arm.urdf",
            "afsnc_drake/models/iiwa14.urdf", "afsnc_drake/scenarios/paper.yaml",
-           "afsnc_drake/scenarios/paper-printed.yaml"]
+           "afsnc_drake/scenarios/paper-printed.yaml", "afsnc_drake/csrc/step.c"]
 
 
 def _installed_files():
@@ -28,3 +29,10 @@ def _installed_files():
 @pytest.mark.parametrize("path", SHIPPED)
 def test_distribution_ships(path):
     assert path in _installed_files()
+
+
+def test_distribution_ships_the_compiled_step():
+    files = _installed_files()
+    built = [f for f in files if f.startswith("_afsnc_drake_step") and
+             f.endswith((".so", ".pyd"))]
+    assert len(built) == 1, sorted(f for f in files if "afsnc_drake_step" in f)
