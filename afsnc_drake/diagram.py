@@ -265,7 +265,7 @@ def _monitor_mode(monitor):
     return monitor
 
 
-def run_loop(loop, simulator=None, monitor="sample"):
+def run_loop(loop, simulator=None, monitor="sample", true_f=True):
     """Simulates a built :class:`ClosedLoop` over its scenario and returns the
     :class:`SimulationResult` (metrics: all of SPEC section 5, see
     :func:`~afsnc_drake.metrics.compute_metrics`, and the wall time).
@@ -289,6 +289,10 @@ def run_loop(loop, simulator=None, monitor="sample"):
             divergence up to one period earlier, at the step it happens). ``"off"``
             (False): only the controller's per-sample check (benchmarks use this to
             measure the guards' cost).
+        true_f: compute the true f(x) of eq. (15) after the run (``result.f`` and the
+            ``f_error_rms`` metric). False skips it (``result.f`` is None,
+            ``f_error_rms`` a list of None): it costs about a third of a paper run's
+            wall time, so sweeps that record only tracking metrics skip it.
 
     Raises:
         SimulationDiverged: the state or torque became non-finite or absurd (see
@@ -350,8 +354,9 @@ def run_loop(loop, simulator=None, monitor="sample"):
         raise controller.divergence
     wall = time.perf_counter() - wall0
     result = _collect(loop, context, N)
-    ad = loop.loggers["desired_acceleration"].FindLog(context).data().T[:N + 1]
-    result.f = compute_true_f(loop, result, ad)
+    if true_f:
+        ad = loop.loggers["desired_acceleration"].FindLog(context).data().T[:N + 1]
+        result.f = compute_true_f(loop, result, ad)
     result.metrics = compute_metrics(
         result.t, result.q, result.qd, result.tau, f=result.f,
         f_hat=result.f_hat if loop.controller.USES_NETWORK else None)

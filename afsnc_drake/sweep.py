@@ -337,12 +337,12 @@ def run_one(cfg_json, run):
         with warnings.catch_warnings():
             # Metrics over t >= 2 s of a shorter run are NaN (written as null).
             warnings.simplefilter("ignore", RuntimeWarning)
-            result = run_loop(loop, simulator)
+            result = run_loop(loop, simulator, true_f=False)   # only tracking metrics kept
         m = result.metrics
         finite = bool(np.all(np.isfinite(result.q)) and np.all(np.isfinite(result.tau)))
         record.update(status="ok" if finite else "diverged",
                       metrics={k: m[k] for k in ("rms", "rms_late", "peak_tau",
-                                                 "wall_time_s")},
+                                                 "wall_time_s", "control_step")},
                       message=None if finite else "non-finite state or torque")
     except SimulationDiverged as exc:
         record.update(status="diverged", metrics=None, message=str(exc))

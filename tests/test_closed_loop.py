@@ -116,3 +116,16 @@ INDEPENDENT_RMS = {"smc": (0.0165, 0.0100), "nnsmc": (0.0340, 0.0136),
 def test_paper_rms_matches_independent_implementation(kind):
     rms = simulate("paper", kind).metrics["rms"]
     np.testing.assert_allclose(rms, INDEPENDENT_RMS[kind], rtol=0.05)
+
+
+def test_run_without_true_f_keeps_every_other_result():
+    from afsnc_drake.diagram import build_closed_loop, run_loop
+    loop = build_closed_loop(short_scenario(2.5), "afsnc")
+    full = run_loop(loop)
+    lean = run_loop(loop, true_f=False)
+    assert lean.f is None and "f" not in lean.arrays()
+    assert lean.metrics["f_error_rms"] == [None, None]
+    assert all(v is not None for v in full.metrics["f_error_rms"])
+    np.testing.assert_array_equal(lean.q, full.q)
+    for key in ("rms", "rms_late", "t_c", "tv_per_s", "peak_tau"):
+        assert lean.metrics[key] == full.metrics[key], key
