@@ -22,6 +22,8 @@ context, exactly as ``run_loop`` does):
   per-sample check).
 - ``paper/afsnc-no-monitor``: the AFSNC loop run with ``monitor="off"``: no minimum-step
   guard and no per-step monitor (only the controller's own per-sample check).
+- ``paper/afsnc-numpy-step``: the AFSNC loop with the numpy control step
+  (``step="numpy"``) instead of the compiled one that every other library case runs.
 - ``paper/replay-no-monitor``: the floor of a Python controller of this structure: the
   AFSNC LeafSystem (same ports, groups, events) whose update only writes the torque a
   real AFSNC run computed at that sample.
@@ -321,6 +323,8 @@ def run_benchmark(repeats, duration, seed=0, joints=JOINTS, centres=CENTRES, log
             log(f"repeat {rep + 1}/{repeats} done ({time.perf_counter() - t_start:.0f} s, "
                 f"load {load[-1][0]:.2f})")
         counts = {name: integrator_counts(cases[name][0].simulator) for name in names}
+        steps = {name: getattr(getattr(cases[name][0].loop, "controller", None), "step", None)
+                 for name in names}
     results = {}
     for name in names:
         group = cases[name][1]
@@ -329,7 +333,7 @@ def run_benchmark(repeats, duration, seed=0, joints=JOINTS, centres=CENTRES, log
         results[name] = {
             "group": group, "wall_s": quantiles(times[name]),
             "ratio_to_cpp": quantiles(paired), "rms": rms[name], "integrator": counts[name],
-            "raw_wall_s": times[name]}
+            "control_step": steps[name], "raw_wall_s": times[name]}
     return {"machine": machine_info(), "loadavg": load, "repeats": repeats,
             "duration_s": duration, "control_period_s": 0.005, "cases": results,
             "date_utc": time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())}
