@@ -32,22 +32,22 @@ class _Acc:
     count = 0
 
 
+def _timed(update, context, discrete_state):
+    t0 = _clock()
+    status = update(context, discrete_state)
+    _Acc.total += _clock() - t0
+    _Acc.count += 1
+    return status
+
+
 class TimedAfsnc(C.AfsncController):
     """AFSNC whose updates add their own wall time to ``_Acc``."""
 
     def _update_compiled(self, context, discrete_state):
-        t0 = _clock()
-        status = super()._update_compiled(context, discrete_state)
-        _Acc.total += _clock() - t0
-        _Acc.count += 1
-        return status
+        return _timed(super()._update_compiled, context, discrete_state)
 
     def _update_numpy(self, context, discrete_state):
-        t0 = _clock()
-        status = super()._update_numpy(context, discrete_state)
-        _Acc.total += _clock() - t0
-        _Acc.count += 1
-        return status
+        return _timed(super()._update_numpy, context, discrete_state)
 
 
 class TimerOnly(C.AfsncController):
