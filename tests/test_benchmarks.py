@@ -48,3 +48,12 @@ def test_update_cost_times_both_steps(tmp_path):
     res = json.loads(out.read_text())
     assert set(res) == {"compiled", "numpy", "timer only"}
     assert all(r["median_us"] > 0 for r in res.values())
+
+
+def test_numba_dispatch_times_the_kernel(capsys, monkeypatch):
+    if not kernel.available():
+        pytest.skip(f"no compiled step: {kernel.unavailable_reason()}")
+    module = _load("numba_dispatch")
+    monkeypatch.setattr(module, "CALLS", 100)
+    module.kernel_cost()
+    assert "Kernel.step, a whole AFSNC sample" in capsys.readouterr().out
