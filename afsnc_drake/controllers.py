@@ -12,6 +12,11 @@ Ports:
     outputs: ``generalized_force`` tau_k (n); ``sliding_surface`` s_k (n);
         ``nn_estimate`` f_hat_k (n); ``adaptive_gain`` xi_k (1), the gain used in tau_k;
         ``rbf_weights`` W_(k+1) (b n, row-major (b, n)), the weights the next update uses.
+
+The update has two implementations of the same sample (``step``): the compiled one (C,
+:mod:`afsnc_drake.kernel`), the default when it is installed, and the numpy one
+(``_update_numpy``); both are tested against the plain functions of surfaces.py, rbf.py
+and laws.py.
 """
 import math
 import warnings
@@ -306,8 +311,8 @@ class SlidingModeControllerBase(LeafSystem):
         return views
 
     def _update_compiled(self, context, discrete_state):
-        # The compiled step (afsnc_drake.kernel): the same sample as the numpy path of
-        # _update below, in one C call; its return code says when the slow paths of the
+        # The compiled step (afsnc_drake.kernel): the same sample as _update_numpy
+        # below, in one C call; its return code says when the slow paths of the
         # divergence check must run here.
         views = self._views
         if views is None or views[0] is not discrete_state:
