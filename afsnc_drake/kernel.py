@@ -50,7 +50,11 @@ if _ext is not None:
 
 def source_hash():
     """The hash setup.py compiles in (sha256 of the C source, 16 hex digits), or None
-    when the source is not at hand (an installed package without it)."""
+    when the source is not at hand (an installed package without it).
+
+    setup.py computes it the same way (it runs before the package can be imported);
+    ``test_the_compiled_step_is_built_from_this_source`` fails if the two ever differ.
+    """
     try:
         return hashlib.sha256(SOURCE.read_bytes()).hexdigest()[:16]
     except OSError:
