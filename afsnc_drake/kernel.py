@@ -27,6 +27,8 @@ import os
 import pathlib
 import warnings
 
+import numpy as np
+
 from .errors import ConfigError
 
 try:
@@ -144,8 +146,6 @@ def make_kernel(n, b, p, surface_map, features, torque_map, q_period, period, *,
         takes one sample and returns DONE, DUPLICATE, CHECK_STATE (nothing done: check
         the state, then step again with check_state False) or CHECK_TORQUE.
     """
-    import numpy as np
-
     def vec(value):
         return np.ascontiguousarray(np.broadcast_to(np.asarray(value, float), n))
 

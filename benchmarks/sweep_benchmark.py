@@ -77,9 +77,7 @@ def main(argv=None):
     ap.add_argument("--no-dask", action="store_true", help="skip the Dask backend")
     ap.add_argument("--out", default=str(REPO / "benchmarks" / "sweep_results.json"))
     args = ap.parse_args(argv)
-    res = {"sweep": str(Path(args.sweep).resolve().relative_to(REPO))
-           if Path(args.sweep).resolve().is_relative_to(REPO) else args.sweep,
-           "nproc": os.cpu_count(), "load_before": loadavg(),
+    res = {"sweep": args.sweep, "nproc": os.cpu_count(), "load_before": loadavg(),
            "date_utc": time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
