@@ -1,4 +1,4 @@
-"""The ``afsnc-drake`` command line (SPEC section 9).
+"""The ``afsnc-drake`` command line (THEORY.md section 9).
 
 Subcommands:
     run [SCENARIO] --controller KIND --out DIR: one controller; writes DIR/log.npz and
@@ -13,6 +13,7 @@ Subcommands:
 
 Bad input prints one line ``afsnc-drake: error: <field>: <message>`` and exits with 2.
 """
+
 import argparse
 import sys
 
@@ -22,9 +23,12 @@ from .scenario import PRESETS
 
 
 def _add_scenario_arg(parser):
-    parser.add_argument("scenario", nargs="?", default="paper",
-                        help=f"a preset ({', '.join(PRESETS)}) or a YAML file "
-                             "(default: paper)")
+    parser.add_argument(
+        "scenario",
+        nargs="?",
+        default="paper",
+        help=f"a preset ({', '.join(PRESETS)}) or a YAML file (default: paper)",
+    )
 
 
 class OneLineErrorParser(argparse.ArgumentParser):
@@ -47,40 +51,57 @@ class OneLineErrorParser(argparse.ArgumentParser):
 def build_parser():
     """The argparse parser of ``afsnc-drake``."""
     parser = OneLineErrorParser(
-        prog="afsnc-drake",
-        description="AFSNC and its sliding-mode baselines on a Drake arm.")
+        prog="afsnc-drake", description="AFSNC and its sliding-mode baselines on a Drake arm."
+    )
     sub = parser.add_subparsers(dest="command", required=True)
 
     run = sub.add_parser("run", help="simulate one controller")
     _add_scenario_arg(run)
-    run.add_argument("--controller", default="afsnc", choices=CONTROLLER_KINDS,
-                     help="controller kind (default: afsnc)")
+    run.add_argument(
+        "--controller",
+        default="afsnc",
+        choices=CONTROLLER_KINDS,
+        help="controller kind (default: afsnc)",
+    )
     run.add_argument("--out", default="out/run", help="output folder (default: out/run)")
     add_meshcat_args(run)
     run.set_defaults(func=cmd_run)
 
-    compare = sub.add_parser("compare", help="all four controllers, the paper's Table and "
-                                             "Figures 2-6")
+    compare = sub.add_parser(
+        "compare", help="all four controllers, the paper's Table and Figures 2-6"
+    )
     _add_scenario_arg(compare)
-    compare.add_argument("--out", default="out/compare",
-                         help="output folder (default: out/compare)")
-    compare.add_argument("--no-figures", action="store_true",
-                         help="skip drawing the figures")
+    compare.add_argument(
+        "--out", default="out/compare", help="output folder (default: out/compare)"
+    )
+    compare.add_argument("--no-figures", action="store_true", help="skip drawing the figures")
     add_meshcat_args(compare)
     compare.set_defaults(func=cmd_compare)
 
-    sweep = sub.add_parser("sweep", help="Monte Carlo / parameter sweep over local cores "
-                                          "(or a Dask cluster), resumable")
+    sweep = sub.add_parser(
+        "sweep",
+        help="Monte Carlo / parameter sweep over local cores (or a Dask cluster), resumable",
+    )
     sweep.add_argument("sweep_file", metavar="SWEEP.yaml", help="the sweep file")
     sweep.add_argument("--out", required=True, help="output folder")
-    sweep.add_argument("--resume", action="store_true",
-                       help="continue the sweep in --out, skipping finished runs")
-    sweep.add_argument("--workers", type=int, default=None,
-                       help="worker processes (default: number of CPUs; 1: no pool)")
-    sweep.add_argument("--backend", choices=("local", "dask"), default="local",
-                       help="local process pool (default) or Dask distributed")
-    sweep.add_argument("--scheduler", default=None,
-                       help="Dask scheduler address (default: start a LocalCluster)")
+    sweep.add_argument(
+        "--resume", action="store_true", help="continue the sweep in --out, skipping finished runs"
+    )
+    sweep.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="worker processes (default: number of CPUs; 1: no pool)",
+    )
+    sweep.add_argument(
+        "--backend",
+        choices=("local", "dask"),
+        default="local",
+        help="local process pool (default) or Dask distributed",
+    )
+    sweep.add_argument(
+        "--scheduler", default=None, help="Dask scheduler address (default: start a LocalCluster)"
+    )
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
     sweep.set_defaults(func=cmd_sweep)
     return parser
@@ -90,20 +111,40 @@ def add_meshcat_args(parser):
     """Adds the Meshcat options (``--meshcat``, ``--rate``, ``--meshcat-host``,
     ``--meshcat-port``, ``--replay``) to a subcommand's parser."""
     group = parser.add_argument_group("Meshcat (Drake's browser viewer)")
-    group.add_argument("--meshcat", action="store_true",
-                       help="watch the run live in Meshcat (the URL is printed): the arm, "
-                            "a translucent ghost at the desired qd(t) and the tip paths")
-    group.add_argument("--rate", type=float, default=None, metavar="R",
-                       help="target real-time rate with --meshcat (default 1 = real time; "
-                            "0 = as fast as possible)")
-    group.add_argument("--meshcat-host", default=None, metavar="HOST",
-                       help="interface Meshcat listens on (default localhost, loopback "
-                            "only; '*' = every interface, exposing the viewer)")
-    group.add_argument("--meshcat-port", type=int, default=None, metavar="PORT",
-                       help="Meshcat's TCP port (default: the first free one in 7000-7099)")
-    group.add_argument("--replay", default=None, metavar="FILE.html",
-                       help="record the run and write a self-contained replay that opens "
-                            "in any browser from disk")
+    group.add_argument(
+        "--meshcat",
+        action="store_true",
+        help="watch the run live in Meshcat (the URL is printed): the arm, "
+        "a translucent ghost at the desired qd(t) and the tip paths",
+    )
+    group.add_argument(
+        "--rate",
+        type=float,
+        default=None,
+        metavar="R",
+        help="target real-time rate with --meshcat (default 1 = real time; "
+        "0 = as fast as possible)",
+    )
+    group.add_argument(
+        "--meshcat-host",
+        default=None,
+        metavar="HOST",
+        help="interface Meshcat listens on (default localhost, loopback "
+        "only; '*' = every interface, exposing the viewer)",
+    )
+    group.add_argument(
+        "--meshcat-port",
+        type=int,
+        default=None,
+        metavar="PORT",
+        help="Meshcat's TCP port (default: the first free one in 7000-7099)",
+    )
+    group.add_argument(
+        "--replay",
+        default=None,
+        metavar="FILE.html",
+        help="record the run and write a self-contained replay that opens in any browser from disk",
+    )
 
 
 def wants_meshcat(args):
@@ -121,10 +162,10 @@ def wants_meshcat(args):
     """
     if args.replay is not None and not str(args.replay).lower().endswith((".html", ".htm")):
         raise ConfigError("--replay", f"must be an .html file name, got {args.replay!r}")
-    if not args.meshcat and (args.rate is not None or args.meshcat_host is not None
-                             or args.meshcat_port is not None):
-        raise ConfigError("--meshcat", "--rate, --meshcat-host and --meshcat-port need "
-                          "--meshcat")
+    if not args.meshcat and (
+        args.rate is not None or args.meshcat_host is not None or args.meshcat_port is not None
+    ):
+        raise ConfigError("--meshcat", "--rate, --meshcat-host and --meshcat-port need --meshcat")
     return bool(args.meshcat or args.replay is not None)
 
 
@@ -145,26 +186,39 @@ def run_in_meshcat(args, scenario, controllers, on_result=None, keep_going=False
         The list of :class:`~afsnc_drake.visualization.MeshcatRun`.
     """
     from .visualization import DEFAULT_HOST, simulate_in_meshcat, start_meshcat, write_replay
+
     wants_meshcat(args)
     rate = args.rate if args.meshcat else 0.0
     if rate is None:
         rate = 1.0
     meshcat = start_meshcat(args.meshcat_host or DEFAULT_HOST, args.meshcat_port)
     if args.meshcat:
-        print(f"Meshcat: open {meshcat.web_url()} (listening on "
-              f"{args.meshcat_host or DEFAULT_HOST}:{meshcat.port()}); "
-              f"target real-time rate {rate:g}", flush=True)
+        print(
+            f"Meshcat: open {meshcat.web_url()} (listening on "
+            f"{args.meshcat_host or DEFAULT_HOST}:{meshcat.port()}); "
+            f"target real-time rate {rate:g}",
+            flush=True,
+        )
+
     def save_replay():
         if args.replay is not None:
             size = write_replay(meshcat, args.replay)
-            print(f"wrote replay {args.replay} ({size / 1e6:.1f} MB; open it in a browser, "
-                  f"no network needed)")
+            print(
+                f"wrote replay {args.replay} ({size / 1e6:.1f} MB; open it in a browser, "
+                f"no network needed)"
+            )
 
     try:
-        runs = simulate_in_meshcat(scenario, controllers, meshcat, rate=rate,
-                                   record=args.meshcat or args.replay is not None,
-                                   live=args.meshcat, on_result=on_result,
-                                   keep_going=keep_going)
+        runs = simulate_in_meshcat(
+            scenario,
+            controllers,
+            meshcat,
+            rate=rate,
+            record=args.meshcat or args.replay is not None,
+            live=args.meshcat,
+            on_result=on_result,
+            keep_going=keep_going,
+        )
     except SimulationDiverged:
         save_replay()
         raise
@@ -188,22 +242,28 @@ def cmd_run(args):
     from .diagram import simulate
     from .scenario import load_scenario
     from .validation import validate_output_folder, validate_scenario
+
     visual = wants_meshcat(args)
     scenario = load_scenario(args.scenario)
-    validate_scenario(scenario)      # bad input: one line, exit 2, before any output
+    validate_scenario(scenario)  # bad input: one line, exit 2, before any output
     validate_output_folder(args.out)
-    print(f"running {args.controller} on scenario '{scenario.name}' "
-          f"({scenario.duration:g} s, T = {scenario.control_period * 1e3:g} ms)", flush=True)
+    print(
+        f"running {args.controller} on scenario '{scenario.name}' "
+        f"({scenario.duration:g} s, T = {scenario.control_period * 1e3:g} ms)",
+        flush=True,
+    )
     if visual:
         result = run_in_meshcat(args, scenario, [args.controller])[0].result
     else:
         result = simulate(scenario, args.controller)
     result.save(args.out)
     m = result.metrics
-    print(f"{args.controller}: rms {_format_row(m['rms'])} rad, rms_late "
-          f"{_format_row(m['rms_late'])} rad, peak_tau {_format_row(m['peak_tau'])} N m, "
-          f"{m['wall_time_s']:.2f} s wall ({m['realtime_factor']:.0f}x real time, "
-          f"{m['control_step']} step)")
+    print(
+        f"{args.controller}: rms {_format_row(m['rms'])} rad, rms_late "
+        f"{_format_row(m['rms_late'])} rad, peak_tau {_format_row(m['peak_tau'])} N m, "
+        f"{m['wall_time_s']:.2f} s wall ({m['realtime_factor']:.0f}x real time, "
+        f"{m['control_step']} step)"
+    )
     print(f"wrote {args.out}/log.npz and {args.out}/metrics.json")
     return 0
 
@@ -211,15 +271,20 @@ def cmd_run(args):
 def cmd_compare(args):
     """``afsnc-drake compare``: the four controllers on one scenario, table and figures."""
     import time
+
     from .compare import run_comparison, write_comparison
     from .scenario import load_scenario
     from .validation import validate_output_folder, validate_scenario
+
     visual = wants_meshcat(args)
     scenario = load_scenario(args.scenario)
-    validate_scenario(scenario)      # all four controllers' fields, before running any
+    validate_scenario(scenario)  # all four controllers' fields, before running any
     validate_output_folder(args.out)
-    print(f"comparing {', '.join(CONTROLLER_KINDS)} on scenario '{scenario.name}' "
-          f"({scenario.duration:g} s, T = {scenario.control_period * 1e3:g} ms)", flush=True)
+    print(
+        f"comparing {', '.join(CONTROLLER_KINDS)} on scenario '{scenario.name}' "
+        f"({scenario.duration:g} s, T = {scenario.control_period * 1e3:g} ms)",
+        flush=True,
+    )
     wall0 = time.perf_counter()
     if visual:
         comparison = _compare_in_meshcat(args, scenario)
@@ -228,9 +293,11 @@ def cmd_compare(args):
     if not args.no_figures:
         print("drawing figures", flush=True)
     write_comparison(comparison, args.out, figures=not args.no_figures)
-    print(f"wrote {args.out}/<kind>/log.npz, metrics.json, {args.out}/table.md"
-          + ("" if args.no_figures else " and fig2_position.png ... fig6_f_estimate.png")
-          + f" ({time.perf_counter() - wall0:.1f} s)")
+    print(
+        f"wrote {args.out}/<kind>/log.npz, metrics.json, {args.out}/table.md"
+        + ("" if args.no_figures else " and fig2_position.png ... fig6_f_estimate.png")
+        + f" ({time.perf_counter() - wall0:.1f} s)"
+    )
     for kind, exc in comparison.diverged.items():
         print(f"afsnc-drake: error: {kind}: {exc}", file=sys.stderr)
     return 3 if comparison.diverged else 0
@@ -247,34 +314,55 @@ def _compare_in_meshcat(args, scenario):
         else:
             print(f"  {kind:7s} rms {_pair(result.metrics['rms'])} rad", flush=True)
 
-    runs = run_in_meshcat(args, scenario, CONTROLLER_KINDS, on_result=progress,
-                          keep_going=True)
-    return Comparison(scenario, {r.kind: r.result for r in runs if r.error is None},
-                      {r.kind: r.error for r in runs if r.error is not None})
+    runs = run_in_meshcat(args, scenario, CONTROLLER_KINDS, on_result=progress, keep_going=True)
+    return Comparison(
+        scenario,
+        {r.kind: r.result for r in runs if r.error is None},
+        {r.kind: r.error for r in runs if r.error is not None},
+    )
+
 
 def cmd_sweep(args):
     """``afsnc-drake sweep``: a parallel, resumable sweep."""
     from .sweep import expand_runs, load_sweep, run_sweep
+
     cfg = load_sweep(args.sweep_file)
-    print(f"sweep {args.sweep_file}: {len(expand_runs(cfg))} runs "
-          f"({', '.join(cfg.controllers)}) -> {args.out}", flush=True)
+    print(
+        f"sweep {args.sweep_file}: {len(expand_runs(cfg))} runs "
+        f"({', '.join(cfg.controllers)}) -> {args.out}",
+        flush=True,
+    )
     try:
-        info = run_sweep(cfg, args.out, resume=args.resume, workers=args.workers,
-                         backend=args.backend, scheduler=args.scheduler,
-                         progress=not args.no_progress)
+        info = run_sweep(
+            cfg,
+            args.out,
+            resume=args.resume,
+            workers=args.workers,
+            backend=args.backend,
+            scheduler=args.scheduler,
+            progress=not args.no_progress,
+        )
     except KeyboardInterrupt:
         from .sweep import RESULTS, read_results
+
         done = len({r["id"] for r in read_results(f"{args.out}/{RESULTS}")})
-        print(f"afsnc-drake: interrupted: {done} runs are in {args.out}/{RESULTS}; "
-              f"continue with --resume", file=sys.stderr)
+        print(
+            f"afsnc-drake: interrupted: {done} runs are in {args.out}/{RESULTS}; "
+            f"continue with --resume",
+            file=sys.stderr,
+        )
         return 130
-    print(f"{info['done_now']} runs done now ({info['done_before']} before) of "
-          f"{info['total']} in {info['wall_time_s']:.1f} s on {info['workers']} "
-          f"worker(s) ({info['backend']})")
+    print(
+        f"{info['done_now']} runs done now ({info['done_before']} before) of "
+        f"{info['total']} in {info['wall_time_s']:.1f} s on {info['workers']} "
+        f"worker(s) ({info['backend']})"
+    )
     for kind, e in info["summary"].items():
         rms = " / ".join(f"{v:.4f}" for v in e.get("rms_median", [])) or "-"
-        print(f"  {kind}: {e['ok']}/{e['runs']} ok, {e['diverged']} diverged, "
-              f"{e['error']} errors, median rms {rms} rad")
+        print(
+            f"  {kind}: {e['ok']}/{e['runs']} ok, {e['diverged']} diverged, "
+            f"{e['error']} errors, median rms {rms} rad"
+        )
     print(f"wrote {args.out}/results.jsonl, summary.md, summary.json, rms_distribution.png")
     return 0
 

@@ -1,5 +1,5 @@
 """``afsnc-drake compare``: the four controllers on one scenario, the paper's Table beside
-ours, and its Figures 2-6 (SPEC section 9).
+ours, and its Figures 2-6 (THEORY.md section 9).
 
 Writes into the output folder::
 
@@ -7,15 +7,16 @@ Writes into the output folder::
     table.md                               our metrics beside the paper's Table
     fig2_position.png ... fig6_f_estimate.png
 """
+
 import dataclasses
 import time
 from pathlib import Path
 
 from .errors import SimulationDiverged
-from .io import staged_folder, write_json, write_text
+from .outputs import staged_folder, write_json, write_text
 from .params import CONTROLLER_KINDS
 
-#: The paper's Table: RMS of the tracking error (rad), joint 1 and joint 2 (SPEC section 7).
+#: The paper's Table: RMS of the tracking error (rad), joint 1 and joint 2 (THEORY.md section 7).
 PAPER_RMS = {
     "smc": (0.0185, 0.0082),
     "nnsmc": (0.0150, 0.0078),
@@ -35,6 +36,7 @@ class Comparison:
         diverged: kind -> SimulationDiverged, for those that diverged.
         out_dir: the output folder (None if nothing was written).
     """
+
     scenario: object
     results: dict
     diverged: dict
@@ -56,6 +58,7 @@ def run_comparison(scenario, kinds=CONTROLLER_KINDS, progress=None):
         A :class:`Comparison`.
     """
     from .diagram import simulate
+
     results, diverged = {}, {}
     for kind in kinds:
         wall0 = time.perf_counter()
@@ -68,8 +71,10 @@ def run_comparison(scenario, kinds=CONTROLLER_KINDS, progress=None):
             continue
         if progress:
             m = results[kind].metrics
-            progress(f"  {kind:7s} rms {_pair(m['rms'])} rad   "
-                     f"({time.perf_counter() - wall0:.1f} s, {m['control_step']} step)")
+            progress(
+                f"  {kind:7s} rms {_pair(m['rms'])} rad   "
+                f"({time.perf_counter() - wall0:.1f} s, {m['control_step']} step)"
+            )
     return Comparison(scenario, results, diverged)
 
 
@@ -83,7 +88,7 @@ def _pair(values, fmt="{:.4f}"):
 
 def format_table(comparison):
     """The Markdown of ``table.md``: our RMS beside the paper's Table, then the other
-    metrics of SPEC section 5.
+    metrics of THEORY.md section 5.
 
     Args:
         comparison: a :class:`Comparison`.
@@ -100,20 +105,23 @@ def format_table(comparison):
         "| controller | ours joint 1 | paper joint 1 | ours joint 2 | paper joint 2 |",
         "| --- | --- | --- | --- | --- |",
     ]
-    kinds = [k for k in CONTROLLER_KINDS
-             if k in comparison.results or k in comparison.diverged]
+    kinds = [k for k in CONTROLLER_KINDS if k in comparison.results or k in comparison.diverged]
     for kind in kinds:
         paper = PAPER_RMS.get(kind, (None, None))
         if kind in comparison.results:
             ours = comparison.results[kind].metrics["rms"]
-            cells = [_num(ours[0]), _num(paper[0]), _num(ours[1]) if len(ours) > 1 else "-",
-                     _num(paper[1])]
+            cells = [
+                _num(ours[0]),
+                _num(paper[0]),
+                _num(ours[1]) if len(ours) > 1 else "-",
+                _num(paper[1]),
+            ]
         else:
             cells = ["diverged", _num(paper[0]), "diverged", _num(paper[1])]
         lines.append(f"| {LABELS.get(kind, kind)} | " + " | ".join(cells) + " |")
     lines += [
         "",
-        "## Other metrics (SPEC section 5)",
+        "## Other metrics (THEORY.md section 5)",
         "",
         "rms_late: RMS over t >= 2 s; t_c: first time after which |e_i| <= 0.002 rad for "
         "the rest of the run (- if never); tv_per_s: total variation of tau per second "
@@ -128,15 +136,18 @@ def format_table(comparison):
     for kind in kinds:
         if kind not in comparison.results:
             exc = comparison.diverged[kind]
-            lines.append(f"| {LABELS.get(kind, kind)} | diverged at t = {exc.time:.4f} s, "
-                         f"joint {exc.joint + 1} | | | | | | |")
+            lines.append(
+                f"| {LABELS.get(kind, kind)} | diverged at t = {exc.time:.4f} s, "
+                f"joint {exc.joint + 1} | | | | | | |"
+            )
             continue
         m = comparison.results[kind].metrics
         lines.append(
             f"| {LABELS.get(kind, kind)} | {_pair(m['rms_late'], '{:.2e}')} | "
             f"{_pair(m['t_c'], '{:.3f}')} | {_pair(m['tv_per_s'], '{:.1f}')} | "
             f"{_pair(m['hf_fraction'], '{:.3f}')} | {_pair(m['peak_tau'], '{:.1f}')} | "
-            f"{_pair(m['f_error_rms'], '{:.3f}')} | {m['wall_time_s']:.2f} |")
+            f"{_pair(m['f_error_rms'], '{:.3f}')} | {m['wall_time_s']:.2f} |"
+        )
     lines.append("")
     return "\n".join(lines)
 
@@ -161,20 +172,26 @@ def write_comparison(comparison, out_dir, figures=True):
             result.save(stage / kind)
             written += [stage / kind / "log.npz", stage / kind / "metrics.json"]
         for kind, exc in comparison.diverged.items():
-            write_json(stage / kind / "metrics.json", {
-                "controller": kind, "scenario": comparison.scenario.name,
-                "diverged": {"time": exc.time, "joint": exc.joint, "message": exc.message}})
+            write_json(
+                stage / kind / "metrics.json",
+                {
+                    "controller": kind,
+                    "scenario": comparison.scenario.name,
+                    "diverged": {"time": exc.time, "joint": exc.joint, "message": exc.message},
+                },
+            )
             written.append(stage / kind / "metrics.json")
         write_text(stage / "table.md", format_table(comparison))
         written.append(stage / "table.md")
         if figures and comparison.results:
             from .plots import make_figures
+
             logs = {k: r.arrays() for k, r in comparison.results.items()}
             written += make_figures(logs, stage)
         written = [out_dir / Path(p).relative_to(stage) for p in written]
     for kind in comparison.diverged:
         stale = out_dir / kind / "log.npz"
-        if stale.exists():          # from an earlier run: it would not match metrics.json
+        if stale.exists():  # from an earlier run: it would not match metrics.json
             stale.unlink()
     comparison.out_dir = out_dir
     return written

@@ -1,4 +1,4 @@
-"""The four controllers as Drake LeafSystems over one shared base (SPEC sections 4, 9).
+"""The four controllers as Drake LeafSystems over one shared base (THEORY.md sections 4, 9).
 
 Each controller samples its inputs at ``t_k = k T`` (an initialization update at t = 0
 and a periodic update from T on), computes the torque from the current weights and gain,
@@ -18,6 +18,7 @@ The update has two implementations of the same sample (``step``): the compiled o
 (``_update_numpy``); both are tested against the plain functions of surfaces.py, rbf.py
 and laws.py.
 """
+
 import math
 import warnings
 
@@ -32,7 +33,6 @@ from .params import check_kind, default_params, resolve_params
 from .rbf import RbfFeatureMap, rbf_centers, weight_update_into
 from .surfaces import SurfaceMap, fast_surface, linear_surface
 
-
 # EventStatus is a value type (Drake copies it): one instance of each serves all updates
 # and saves a pybind construction per sample.
 _SUCCEEDED = EventStatus.Succeeded()
@@ -41,11 +41,12 @@ _DID_NOTHING = EventStatus.DidNothing()
 # of squares within the square of the smallest limit bounds every element by that limit,
 # so the exact per-element check runs only when the sum is larger (or not finite).
 _STATE_SAFE_SQ = min(ANGLE_LIMIT, VELOCITY_LIMIT) ** 2
-_TORQUE_SAFE_SQ = TORQUE_LIMIT ** 2
+_TORQUE_SAFE_SQ = TORQUE_LIMIT**2
 # Those sums of squares overflow (to inf, which the exact check then reports) only for
 # values beyond 1e154, in a run that is ending anyway: no warning for that.
-warnings.filterwarnings("ignore", message="overflow encountered in dot",
-                        category=RuntimeWarning, module=__name__)
+warnings.filterwarnings(
+    "ignore", message="overflow encountered in dot", category=RuntimeWarning, module=__name__
+)
 
 
 def _check_positive_int(value, field):
@@ -80,6 +81,7 @@ class SlidingModeControllerBase(LeafSystem):
             ``"numpy"`` (see :mod:`afsnc_drake.kernel`). Both compute the same values
             (equal to ~1e-15 relative); the compiled one is faster.
     """
+
     KIND = None
     SURFACE = "linear"
     USES_NETWORK = False
@@ -150,11 +152,10 @@ class SlidingModeControllerBase(LeafSystem):
         self._features = RbfFeatureMap(self._centers, p.width)
         # Scratch buffers of the update: x = [q, v, qd, vd, ad] lives in the feature map.
         self._x = self._features.x
-        self._x_parts = (self._x[:2 * n], self._x[2 * n:4 * n], self._x[4 * n:])
+        self._x_parts = (self._x[: 2 * n], self._x[2 * n : 4 * n], self._x[4 * n :])
         # s and tau as matrix-vector products; s, sw(s) and f_hat are computed into the
         # torque map's buffer and copied into the state.
-        self._surface_map = SurfaceMap(n, self.SURFACE, lam=p.lam, phi1=p.phi1,
-                                       phi2=p.phi2, r=p.r)
+        self._surface_map = SurfaceMap(n, self.SURFACE, lam=p.lam, phi1=p.phi1, phi2=p.phi2, r=p.r)
         self._torque_map = TorqueMap(n, p.k1, p.k2)
         self._zeros_n = np.zeros(n)
         self._work_row = np.zeros((1, n))
@@ -167,10 +168,21 @@ class SlidingModeControllerBase(LeafSystem):
         self._kernel = None
         if self._step == "compiled":
             self._kernel = _kernel.make_kernel(
-                n, b, p, self._surface_map, self._features, self._torque_map,
-                self._q_period, self._T, fast=self._fast, network=self._network,
-                adaptive=self._adaptive, xi_constant=self._xi_constant,
-                state_safe_sq=_STATE_SAFE_SQ, torque_safe_sq=_TORQUE_SAFE_SQ)
+                n,
+                b,
+                p,
+                self._surface_map,
+                self._features,
+                self._torque_map,
+                self._q_period,
+                self._T,
+                fast=self._fast,
+                network=self._network,
+                adaptive=self._adaptive,
+                xi_constant=self._xi_constant,
+                state_safe_sq=_STATE_SAFE_SQ,
+                torque_safe_sq=_TORQUE_SAFE_SQ,
+            )
 
     def set_params(self, params):
         """Replaces the controller's parameters without rebuilding the diagram.
@@ -190,13 +202,17 @@ class SlidingModeControllerBase(LeafSystem):
         """
         p = resolve_params(params, self._n, f"controllers.{self.KIND}")
         if p.num_centers != self._b:
-            raise ConfigError(f"controllers.{self.KIND}.num_centers",
-                              f"cannot change on a built controller ({self._b} -> "
-                              f"{p.num_centers}): build a new one")
+            raise ConfigError(
+                f"controllers.{self.KIND}.num_centers",
+                f"cannot change on a built controller ({self._b} -> "
+                f"{p.num_centers}): build a new one",
+            )
         if self.USES_ADAPTIVE_GAIN and p.xi0 != self._p.xi0:
-            raise ConfigError(f"controllers.{self.KIND}.xi0",
-                              f"cannot change on a built controller ({self._p.xi0:g} -> "
-                              f"{p.xi0:g}): it is the default state; build a new one")
+            raise ConfigError(
+                f"controllers.{self.KIND}.xi0",
+                f"cannot change on a built controller ({self._p.xi0:g} -> "
+                f"{p.xi0:g}): it is the default state; build a new one",
+            )
         self._set_resolved(p, params)
         return p
 
@@ -238,8 +254,11 @@ class SlidingModeControllerBase(LeafSystem):
         value = port.Eval(context)
         if not np.all(np.isfinite(value)):
             bad = int(np.flatnonzero(~np.isfinite(value))[0])
-            raise ConfigError(port.get_name(), f"input is not finite at t = "
-                              f"{context.get_time():.6g} s (element {bad}: {value[bad]})")
+            raise ConfigError(
+                port.get_name(),
+                f"input is not finite at t = "
+                f"{context.get_time():.6g} s (element {bad}: {value[bad]})",
+            )
         return value
 
     def _check_inputs(self, context):
@@ -301,9 +320,15 @@ class SlidingModeControllerBase(LeafSystem):
         """The mutable numpy views (discrete_state, internal [xi, t_last], s, W as
         (b, n), f_hat, xi used, tau) of one ``DiscreteValues``."""
         get = discrete_state.get_mutable_value
-        views = (discrete_state, get(self._xi_group), get(self._s_group),
-                 get(self._w_group).reshape(self._b, self._n), get(self._fhat_group),
-                 get(self._xi_used_group), get(self._tau_group))
+        views = (
+            discrete_state,
+            get(self._xi_group),
+            get(self._s_group),
+            get(self._w_group).reshape(self._b, self._n),
+            get(self._fhat_group),
+            get(self._xi_used_group),
+            get(self._tau_group),
+        )
         if self._cache_views:
             self._views = views
         if self._kernel is not None:
@@ -317,9 +342,12 @@ class SlidingModeControllerBase(LeafSystem):
         views = self._views
         if views is None or views[0] is not discrete_state:
             views = self._state_views(discrete_state)
-        code = self._kernel.step(context.get_time(), self._state_port.Eval(context),
-                                 self._desired_port.Eval(context),
-                                 self._accel_port.Eval(context))
+        code = self._kernel.step(
+            context.get_time(),
+            self._state_port.Eval(context),
+            self._desired_port.Eval(context),
+            self._accel_port.Eval(context),
+        )
         if code == _kernel.DONE:
             return _SUCCEEDED
         if code == _kernel.DUPLICATE:
@@ -328,14 +356,19 @@ class SlidingModeControllerBase(LeafSystem):
             # ||x||^2 is large or not finite: nothing is done yet. The exact checks
             # decide; then the sample is taken without the state check.
             x_state = self._state_port.Eval(context)
-            x = np.concatenate([x_state, self._desired_port.Eval(context),
-                                self._accel_port.Eval(context)])
+            x = np.concatenate(
+                [x_state, self._desired_port.Eval(context), self._accel_port.Eval(context)]
+            )
             stop = self._check_sample(context, x_state, float(np.dot(x, x)))
             if stop is not None:
                 return stop
-            code = self._kernel.step(context.get_time(), x_state,
-                                     self._desired_port.Eval(context),
-                                     self._accel_port.Eval(context), False)
+            code = self._kernel.step(
+                context.get_time(),
+                x_state,
+                self._desired_port.Eval(context),
+                self._accel_port.Eval(context),
+                False,
+            )
             if code == _kernel.DONE:
                 return _SUCCEEDED
         return self._check_torque(context, views[6])
@@ -348,12 +381,13 @@ class SlidingModeControllerBase(LeafSystem):
         return _SUCCEEDED
 
     def _update_numpy(self, context, discrete_state):
-        # The numpy step, the hot path without the compiled one: every array below is preallocated, the state is written through
-        # mutable views of ``discrete_state`` (which Drake fills with the current state
-        # before calling this; the views are kept across updates while ``run_loop``
-        # allows it, see _set_view_cache), and the math is the precomputed matrix forms
-        # (SurfaceMap, RbfFeatureMap, TorqueMap) and in-place variants of the functions
-        # in surfaces.py, rbf.py and laws.py, tested against the plain functions.
+        # The numpy step, the hot path without the compiled one: every array below is
+        # preallocated, the state is written through mutable views of ``discrete_state``
+        # (which Drake fills with the current state before calling this; the views are
+        # kept across updates while ``run_loop`` allows it, see _set_view_cache), and the
+        # math is the precomputed matrix forms (SurfaceMap, RbfFeatureMap, TorqueMap) and
+        # in-place variants of the functions in surfaces.py, rbf.py and laws.py, tested
+        # against the plain functions.
         views = self._views
         if views is None or views[0] is not discrete_state:
             views = self._state_views(discrete_state)
@@ -366,7 +400,7 @@ class SlidingModeControllerBase(LeafSystem):
         x = self._x
         x_state = self._state_port.Eval(context)
         x_desired = self._desired_port.Eval(context)
-        x_s, x_d, x_a = self._x_parts          # x = [q, v, qd, vd, ad]
+        x_s, x_d, x_a = self._x_parts  # x = [q, v, qd, vd, ad]
         x_s[...] = x_state
         x_d[...] = x_desired
         x_a[...] = self._accel_port.Eval(context)
@@ -380,7 +414,7 @@ class SlidingModeControllerBase(LeafSystem):
                 return stop
         surface, torque = self._surface_map, self._torque_map
         s_k = torque.s
-        np.subtract(x_desired, x_state, out=surface.err)     # [e, edot]
+        np.subtract(x_desired, x_state, out=surface.err)  # [e, edot]
         surface.evaluate(s_k)
         switching_into(s_k, p.switching, p.boundary, torque.sw)
         s[...] = s_k
@@ -388,16 +422,16 @@ class SlidingModeControllerBase(LeafSystem):
         if self._network:
             phi = self._features.evaluate(xx)
             f_k = torque.f_hat
-            np.dot(phi, W, out=f_k)                           # W_k^T phi
+            np.dot(phi, W, out=f_k)  # W_k^T phi
             f_hat[...] = f_k
-            weight_update_into(W, self._features.phi_col, s_k, self._q_period,
-                               self._work_row, self._work_bn)
+            weight_update_into(
+                W, self._features.phi_col, s_k, self._q_period, self._work_row, self._work_bn
+            )
         if self._adaptive:
             xi = float(internal[0])
             xi_used[0] = xi
             if not (self._xi_constant and 0.0 <= xi <= p.xi_max):
-                internal[0] = xi_update(xi, s_k, p.gamma_xi, p.sigma_xi, p.xi0, p.xi_max,
-                                        self._T)
+                internal[0] = xi_update(xi, s_k, p.gamma_xi, p.sigma_xi, p.xi0, p.xi_max, self._T)
         else:
             xi = 0.0
         torque.evaluate(xi, tau)
@@ -409,11 +443,13 @@ class SlidingModeControllerBase(LeafSystem):
 
 class SmcController(SlidingModeControllerBase):
     """Sliding-mode control: ``tau = K1 s + K2 sw(s)`` on the linear surface."""
+
     KIND = "smc"
 
 
 class NnsmcController(SlidingModeControllerBase):
     """Neural-network SMC: ``tau = f_hat + K1 s + K2 sw(s)`` on the linear surface."""
+
     KIND = "nnsmc"
     USES_NETWORK = True
 
@@ -421,6 +457,7 @@ class NnsmcController(SlidingModeControllerBase):
 class NnsmacController(SlidingModeControllerBase):
     """Neural-network sliding-mode adaptive control:
     ``tau = f_hat + (K1 + xi) s + K2 sw(s)`` on the linear surface."""
+
     KIND = "nnsmac"
     USES_NETWORK = True
     USES_ADAPTIVE_GAIN = True
@@ -429,14 +466,16 @@ class NnsmacController(SlidingModeControllerBase):
 class AfsncController(SlidingModeControllerBase):
     """Adaptive fast sliding neural control (the paper's method):
     ``tau = f_hat + (K1 + xi) s + K2 sw(s)`` on the fast surface of eq. (6)."""
+
     KIND = "afsnc"
     SURFACE = "fast"
     USES_NETWORK = True
     USES_ADAPTIVE_GAIN = True
 
 
-CONTROLLER_CLASSES = {cls.KIND: cls for cls in
-                      (SmcController, NnsmcController, NnsmacController, AfsncController)}
+CONTROLLER_CLASSES = {
+    cls.KIND: cls for cls in (SmcController, NnsmcController, NnsmacController, AfsncController)
+}
 
 
 def make_controller(kind, num_joints, params=None, control_period=0.005, step="auto"):

@@ -1,6 +1,6 @@
 """The closed loop as a Drake Diagram, and ``simulate(scenario, controller=KIND)``.
 
-Wiring (SPEC sections 1-5)::
+Wiring (THEORY.md sections 1-5)::
 
     reference ──desired_state, desired_acceleration──▶ controller
     plant.state ──estimated_state──▶ controller ──generalized_force──▶ plant.actuation
@@ -8,6 +8,7 @@ Wiring (SPEC sections 1-5)::
 
 Loggers (VectorLogSink) sample at the control period.
 """
+
 import dataclasses
 import time
 
@@ -16,7 +17,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, MatrixGain
 
-from .controllers import make_controller, _check_period
+from .controllers import _check_period, make_controller
 from .errors import ConfigError
 from .faults import add_actuator_faults, add_sensor_noise
 from .kernel import resolve_step
@@ -28,7 +29,7 @@ from .scenario import Scenario
 from .sources import make_disturbance, make_reference, seed_random_sources
 from .validation import validate_scenario
 
-#: Names of the logged signals and the arrays of log.npz (SPEC section 5).
+#: Names of the logged signals and the arrays of log.npz (THEORY.md section 5).
 LOG_KEYS = ("t", "q", "v", "qd", "vd", "tau", "s", "f_hat", "f", "xi")
 
 
@@ -52,6 +53,7 @@ class ClosedLoop:
         f_model: the model f(x) is computed from after a run, built on first use
             (:func:`~afsnc_drake.true_dynamics.make_model`).
     """
+
     diagram: object
     plant: object
     scene_graph: object
@@ -103,15 +105,20 @@ def add_closed_loop(builder, scenario, controller="afsnc", step="auto"):
 
     params = getattr(scenario.controllers, controller)
     ctrl = builder.AddNamedSystem(controller, make_controller(controller, n, params, T, step))
-    measured, noise_sources = add_sensor_noise(builder, plant.get_state_output_port(),
-                                               scenario.faults, n, T)
+    measured, noise_sources = add_sensor_noise(
+        builder, plant.get_state_output_port(), scenario.faults, n, T
+    )
     random_sources = random_sources + noise_sources
     builder.Connect(measured, ctrl.GetInputPort("estimated_state"))
     builder.Connect(reference.GetOutputPort("desired_state"), ctrl.GetInputPort("desired_state"))
-    builder.Connect(reference.GetOutputPort("desired_acceleration"),
-                    ctrl.GetInputPort("desired_acceleration"))
-    _connect_actuation(builder, plant, add_actuator_faults(
-        builder, ctrl.GetOutputPort("generalized_force"), scenario.faults, n))
+    builder.Connect(
+        reference.GetOutputPort("desired_acceleration"), ctrl.GetInputPort("desired_acceleration")
+    )
+    _connect_actuation(
+        builder,
+        plant,
+        add_actuator_faults(builder, ctrl.GetOutputPort("generalized_force"), scenario.faults, n),
+    )
 
     loggers = {
         "state": LogVectorOutput(plant.get_state_output_port(), builder, T),
@@ -123,12 +130,23 @@ def add_closed_loop(builder, scenario, controller="afsnc", step="auto"):
         # f(x) of eq. (15) is computed after the run from these logs (compute_true_f):
         # as a Python system in the loop it cost more than the controller.
         "desired_acceleration": LogVectorOutput(
-            reference.GetOutputPort("desired_acceleration"), builder, T),
+            reference.GetOutputPort("desired_acceleration"), builder, T
+        ),
     }
     for name, logger in loggers.items():
         logger.set_name(f"log_{name}")
-    return ClosedLoop(None, plant, scene_graph, ctrl, reference, disturbance, loggers,
-                      random_sources, scenario, controller)
+    return ClosedLoop(
+        None,
+        plant,
+        scene_graph,
+        ctrl,
+        reference,
+        disturbance,
+        loggers,
+        random_sources,
+        scenario,
+        controller,
+    )
 
 
 def compute_true_f(loop, result, ad):
@@ -144,12 +162,14 @@ def compute_true_f(loop, result, ad):
         The (N+1, n) array f.
     """
     from .true_dynamics import make_model, surface_coefficients, true_f_samples
+
     if loop.f_model is None:
         loop.f_model = make_model(loop.scenario.plant)
     plant, context, fv, fc = loop.f_model
     a, b, r = surface_coefficients(loop.kind, loop.controller.params)
-    return true_f_samples(plant, context, result.q, result.v, result.qd, result.vd,
-                          ad, a, b, r, fv, fc)
+    return true_f_samples(
+        plant, context, result.q, result.v, result.qd, result.vd, ad, a, b, r, fv, fc
+    )
 
 
 def _connect_actuation(builder, plant, force_port):
@@ -197,7 +217,7 @@ def set_initial_conditions(loop, context):
 
 @dataclasses.dataclass
 class SimulationResult:
-    """The logged arrays of one run (SPEC section 5) and its metrics.
+    """The logged arrays of one run (THEORY.md section 5) and its metrics.
 
     Row k of every array is the control instant t_k = k T, k = 0..N: the plant state
     and reference at t_k, and what the controller computed from them at t_k (the torque
@@ -206,9 +226,10 @@ class SimulationResult:
     Attributes:
         t: (N+1,) times; q, v, qd, vd, tau, s, f_hat: (N+1, n); xi: (N+1,).
         f: (N+1, n) true f(x) of eq. (15) where computed, else None.
-        metrics: dict of SPEC section 5 (per-joint lists).
+        metrics: dict of THEORY.md section 5 (per-joint lists).
         controller: kind; scenario: scenario name.
     """
+
     t: np.ndarray
     q: np.ndarray
     v: np.ndarray
@@ -229,7 +250,8 @@ class SimulationResult:
 
     def save(self, out_dir):
         """Writes ``out_dir/log.npz`` and ``out_dir/metrics.json`` (atomically)."""
-        from .io import write_run
+        from .outputs import write_run
+
         write_run(out_dir, self.arrays(), self.metrics)
 
 
@@ -239,11 +261,13 @@ def num_samples(scenario):
     try:
         duration = float(scenario.duration)
     except (TypeError, ValueError):
-        raise ConfigError("duration", f"must be a number of seconds > 0, "
-                          f"got {scenario.duration!r}") from None
+        raise ConfigError(
+            "duration", f"must be a number of seconds > 0, got {scenario.duration!r}"
+        ) from None
     if not np.isfinite(duration) or duration <= 0:
-        raise ConfigError("duration", f"must be a finite number of seconds > 0, "
-                          f"got {scenario.duration!r}")
+        raise ConfigError(
+            "duration", f"must be a finite number of seconds > 0, got {scenario.duration!r}"
+        )
     N = int(round(duration / T))
     if N < 1:
         raise ConfigError("duration", f"must be at least one control period ({T} s)")
@@ -260,14 +284,15 @@ def _monitor_mode(monitor):
     if monitor is False or monitor is None:
         return "off"
     if monitor not in MONITOR_MODES:
-        raise ConfigError("monitor", f"must be one of {MONITOR_MODES} (or True/False), "
-                          f"got {monitor!r}")
+        raise ConfigError(
+            "monitor", f"must be one of {MONITOR_MODES} (or True/False), got {monitor!r}"
+        )
     return monitor
 
 
 def run_loop(loop, simulator=None, monitor="sample", true_f=True):
     """Simulates a built :class:`ClosedLoop` over its scenario and returns the
-    :class:`SimulationResult` (metrics: all of SPEC section 5, see
+    :class:`SimulationResult` (metrics: all of THEORY.md section 5, see
     :func:`~afsnc_drake.metrics.compute_metrics`, and the wall time).
 
     Divergence (see :mod:`afsnc_drake.monitor` and docs/ROBUSTNESS.md): the controller
@@ -313,7 +338,7 @@ def run_loop(loop, simulator=None, monitor="sample", true_f=True):
         logger.FindMutableLog(context).Clear()
     controller = loop.controller
     controller.divergence = None
-    guard = DivergenceMonitor(loop)      # its raise_integrator_failure is used in any mode
+    guard = DivergenceMonitor(loop)  # its raise_integrator_failure is used in any mode
     if mode == "step":
         guard.attach(simulator)
     else:
@@ -341,7 +366,7 @@ def run_loop(loop, simulator=None, monitor="sample", true_f=True):
         if controller.divergence is not None:
             raise controller.divergence from None
         raise
-    except RuntimeError as exc:      # the integrator gave up before a check saw it
+    except RuntimeError as exc:  # the integrator gave up before a check saw it
         if controller.divergence is not None:
             raise controller.divergence from None
         if mode == "off":
@@ -355,14 +380,23 @@ def run_loop(loop, simulator=None, monitor="sample", true_f=True):
     wall = time.perf_counter() - wall0
     result = _collect(loop, context, N)
     if true_f:
-        ad = loop.loggers["desired_acceleration"].FindLog(context).data().T[:N + 1]
+        ad = loop.loggers["desired_acceleration"].FindLog(context).data().T[: N + 1]
         result.f = compute_true_f(loop, result, ad)
     result.metrics = compute_metrics(
-        result.t, result.q, result.qd, result.tau, f=result.f,
-        f_hat=result.f_hat if loop.controller.USES_NETWORK else None)
-    result.metrics.update(controller=loop.kind, scenario=scenario.name,
-                          wall_time_s=wall, realtime_factor=N * T / wall,
-                          control_step=controller.step)
+        result.t,
+        result.q,
+        result.qd,
+        result.tau,
+        f=result.f,
+        f_hat=result.f_hat if loop.controller.USES_NETWORK else None,
+    )
+    result.metrics.update(
+        controller=loop.kind,
+        scenario=scenario.name,
+        wall_time_s=wall,
+        realtime_factor=N * T / wall,
+        control_step=controller.step,
+    )
     return result
 
 
@@ -370,16 +404,23 @@ def _collect(loop, context, N):
     n = loop.num_joints
     logs = {k: lg.FindLog(context) for k, lg in loop.loggers.items()}
     data = {k: log.data().T for k, log in logs.items()}
-    state = data["state"][:N + 1]
-    desired = data["desired_state"][:N + 1]
-    ctrl = {k: data[k][1:N + 2] for k in ("tau", "s", "f_hat", "xi")}
+    state = data["state"][: N + 1]
+    desired = data["desired_state"][: N + 1]
+    ctrl = {k: data[k][1 : N + 2] for k in ("tau", "s", "f_hat", "xi")}
     return SimulationResult(
-        t=logs["state"].sample_times()[:N + 1].copy(),
-        q=state[:, :n].copy(), v=state[:, n:].copy(),
-        qd=desired[:, :n].copy(), vd=desired[:, n:].copy(),
-        tau=ctrl["tau"].copy(), s=ctrl["s"].copy(), f_hat=ctrl["f_hat"].copy(),
-        xi=ctrl["xi"][:, 0].copy(), f=None,
-        controller=loop.kind, scenario=loop.scenario.name)
+        t=logs["state"].sample_times()[: N + 1].copy(),
+        q=state[:, :n].copy(),
+        v=state[:, n:].copy(),
+        qd=desired[:, :n].copy(),
+        vd=desired[:, n:].copy(),
+        tau=ctrl["tau"].copy(),
+        s=ctrl["s"].copy(),
+        f_hat=ctrl["f_hat"].copy(),
+        xi=ctrl["xi"][:, 0].copy(),
+        f=None,
+        controller=loop.kind,
+        scenario=loop.scenario.name,
+    )
 
 
 def simulate(scenario=None, controller="afsnc", step="auto"):
@@ -393,6 +434,7 @@ def simulate(scenario=None, controller="afsnc", step="auto"):
         step: the controller's control step (see :func:`add_closed_loop`).
     """
     from .scenario import load_scenario
+
     if scenario is None or isinstance(scenario, str):
         scenario = load_scenario(scenario or "paper")
     loop = build_closed_loop(scenario, controller, step)

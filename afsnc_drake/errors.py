@@ -29,5 +29,4 @@ class SimulationDiverged(RuntimeError):
         self.time = time
         self.joint = joint
         self.message = message
-        super().__init__(
-            f"simulation diverged at t = {time:.4f} s, joint {joint + 1}: {message}")
+        super().__init__(f"simulation diverged at t = {time:.4f} s, joint {joint + 1}: {message}")

@@ -1,4 +1,4 @@
-"""Actuator and sensor faults of the scenario's ``faults`` section (SPEC section 9).
+"""Actuator and sensor faults of the scenario's ``faults`` section (THEORY.md section 9).
 
 Wiring added by :func:`afsnc_drake.diagram.add_closed_loop` (each stage only when the
 scenario asks for it)::
@@ -16,6 +16,7 @@ disturbance is), so runs are reproducible. The payload / mass mismatch
 (``plant.masses``) is applied to the plant's context by
 :func:`afsnc_drake.plant.apply_masses`.
 """
+
 import numpy as np
 from pydrake.common import RandomDistribution
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
@@ -50,9 +51,14 @@ class EffectivenessFault(LeafSystem):
         self._group = self.DeclareDiscreteState(BasicVector(start))
         self._in = self.DeclareVectorInputPort("commanded", n)
         self.DeclareVectorOutputPort(
-            "applied", n, self._calc,
-            prerequisites_of_calc={self.input_port_ticket(self._in.get_index()),
-                                   self.discrete_state_ticket(self._group)})
+            "applied",
+            n,
+            self._calc,
+            prerequisites_of_calc={
+                self.input_port_ticket(self._in.get_index()),
+                self.discrete_state_ticket(self._group),
+            },
+        )
         if self._fault_time > 0.0:
             # A periodic event whose first firing is fault_time; the period is long
             # enough that it never fires again (setting the same value would be harmless).
@@ -88,8 +94,9 @@ def add_actuator_faults(builder, force_port, faults, num_joints):
         port = sat.get_output_port()
     eff = per_joint(faults.effectiveness, n, "faults.effectiveness", inclusive=True)
     if np.any(eff != 1.0):
-        loe = builder.AddNamedSystem("loss_of_effectiveness",
-                                     EffectivenessFault(eff, faults.fault_time))
+        loe = builder.AddNamedSystem(
+            "loss_of_effectiveness", EffectivenessFault(eff, faults.fault_time)
+        )
         builder.Connect(port, loe.get_input_port())
         port = loe.get_output_port()
     return port
@@ -116,7 +123,8 @@ def add_sensor_noise(builder, state_port, faults, num_joints, period):
     if not np.any(std):
         return state_port, []
     rand = builder.AddNamedSystem(
-        "sensor_noise", RandomSource(RandomDistribution.kGaussian, m, period))
+        "sensor_noise", RandomSource(RandomDistribution.kGaussian, m, period)
+    )
     scale = builder.AddNamedSystem("sensor_noise_std", Gain(std))
     add = builder.AddNamedSystem("measured_state", Adder(2, m))
     builder.Connect(rand.get_output_port(), scale.get_input_port())

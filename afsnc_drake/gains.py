@@ -10,6 +10,7 @@ bound holds for the spectral radius of ``T M(q)^-1 K``: the paper's gains (K1 + 
 T = 5 ms) need a smallest mass-matrix eigenvalue well above 0.0625 kg m^2, which a
 7-DOF arm's wrist (about 3e-4 kg m^2 for the iiwa's flange) is far from.
 """
+
 import numpy as np
 
 from .params import per_joint

@@ -8,7 +8,7 @@ compiled step exists for speed only: one C call instead of about 25 numpy calls 
 2- to 24-element arrays, which brings the paper run close to an all-C++ Drake diagram
 (docs/PERFORMANCE.md).
 
-The compiled step is the extension module ``_afsnc_drake_step``, built from
+The compiled step is the extension module ``afsnc_drake._step``, built from
 ``afsnc_drake/csrc/step.c`` by ``pip install`` when a C compiler is present (it is
 optional: without one the install succeeds and the numpy step runs). It carries the hash
 of the source it was built from; when that source is at hand (a source checkout) and
@@ -21,6 +21,7 @@ Choosing (the ``step`` argument of the controllers, or the environment variable
 - ``"compiled"``: compiled, or a ConfigError saying why it is not available;
 - ``"numpy"``: the numpy step.
 """
+
 import functools
 import hashlib
 import os
@@ -32,7 +33,8 @@ import numpy as np
 from .errors import ConfigError
 
 try:
-    import _afsnc_drake_step as _ext
+    from . import _step as _ext
+
     _IMPORT_ERROR = None
 except ImportError as exc:  # built without a compiler, or not installed
     _ext = None
@@ -67,13 +69,17 @@ def source_hash():
 def unavailable_reason():
     """Why the compiled step cannot run, or None when it can."""
     if _ext is None:
-        return (f"the extension _afsnc_drake_step is not installed ({_IMPORT_ERROR}); "
-                f"reinstall with a C compiler present (pip install .)")
+        return (
+            f"the extension afsnc_drake._step is not installed ({_IMPORT_ERROR}); "
+            f"reinstall with a C compiler present (pip install .)"
+        )
     current = source_hash()
     if current is not None and _ext.SOURCE_HASH != current:
-        return (f"the installed _afsnc_drake_step was built from another version of "
-                f"{SOURCE} (hash {_ext.SOURCE_HASH}, source {current}); reinstall "
-                f"(pip install .)")
+        return (
+            f"the installed afsnc_drake._step was built from another version of "
+            f"{SOURCE} (hash {_ext.SOURCE_HASH}, source {current}); reinstall "
+            f"(pip install .)"
+        )
     return None
 
 
@@ -84,8 +90,11 @@ def available():
 
 @functools.lru_cache(maxsize=None)
 def _warn_stale_once():
-    warnings.warn(f"afsnc_drake: not using the compiled control step: "
-                  f"{unavailable_reason()}; the numpy step runs instead", stacklevel=3)
+    warnings.warn(
+        f"afsnc_drake: not using the compiled control step: "
+        f"{unavailable_reason()}; the numpy step runs instead",
+        stacklevel=3,
+    )
 
 
 def resolve_step(step="auto", field="step"):
@@ -120,8 +129,23 @@ def resolve_step(step="auto", field="step"):
     return "numpy"
 
 
-def make_kernel(n, b, p, surface_map, features, torque_map, q_period, period, *,
-                fast, network, adaptive, xi_constant, state_safe_sq, torque_safe_sq):
+def make_kernel(
+    n,
+    b,
+    p,
+    surface_map,
+    features,
+    torque_map,
+    q_period,
+    period,
+    *,
+    fast,
+    network,
+    adaptive,
+    xi_constant,
+    state_safe_sq,
+    torque_safe_sq,
+):
     """The compiled step of one controller, from its resolved parameters and maps.
 
     Args:
@@ -141,20 +165,35 @@ def make_kernel(n, b, p, surface_map, features, torque_map, q_period, period, *,
         torque_safe_sq: the bound on ||tau||^2 below which the torque check passes.
 
     Returns:
-        A ``_afsnc_drake_step.Kernel``: ``bind(internal, s, W, f_hat, xi_used, tau)``
+        A ``afsnc_drake._step.Kernel``: ``bind(internal, s, W, f_hat, xi_used, tau)``
         takes the state views, ``step(t, x_state, x_desired, x_accel[, check_state])``
         takes one sample and returns DONE, DUPLICATE, CHECK_STATE (nothing done: check
         the state, then step again with check_state False) or CHECK_TORQUE.
     """
+
     def vec(value):
         return np.ascontiguousarray(np.broadcast_to(np.asarray(value, float), n))
 
     return _ext.Kernel(
-        n=n, b=b, fast=fast, network=network, adaptive=adaptive,
-        switching=p.switching == "saturation", boundary=float(p.boundary),
-        A=np.ascontiguousarray(surface_map.A), r=vec(p.r),
-        G=np.ascontiguousarray(features.G), K=np.ascontiguousarray(torque_map.K),
-        k1=vec(p.k1), q_period=vec(q_period), gamma_xi=p.gamma_xi,
-        sigma_xi=p.sigma_xi, xi0=p.xi0, xi_max=p.xi_max, period=period,
-        xi_constant=xi_constant, state_safe_sq=state_safe_sq,
-        torque_safe_sq=torque_safe_sq)
+        n=n,
+        b=b,
+        fast=fast,
+        network=network,
+        adaptive=adaptive,
+        switching=p.switching == "saturation",
+        boundary=float(p.boundary),
+        A=np.ascontiguousarray(surface_map.A),
+        r=vec(p.r),
+        G=np.ascontiguousarray(features.G),
+        K=np.ascontiguousarray(torque_map.K),
+        k1=vec(p.k1),
+        q_period=vec(q_period),
+        gamma_xi=p.gamma_xi,
+        sigma_xi=p.sigma_xi,
+        xi0=p.xi0,
+        xi_max=p.xi_max,
+        period=period,
+        xi_constant=xi_constant,
+        state_safe_sq=state_safe_sq,
+        torque_safe_sq=torque_safe_sq,
+    )

@@ -1,5 +1,6 @@
-"""Control laws of SPEC section 4: the switching function, the torque shared by the
+"""Control laws of THEORY.md section 4: the switching function, the torque shared by the
 four controllers, and the bounded update of the adaptive gain xi."""
+
 import numpy as np
 
 SWITCHING_MODES = ("sign", "saturation")
@@ -110,13 +111,13 @@ class TorqueMap:
 
     def __init__(self, n, k1, k2):
         self._u = np.zeros(3 * n)
-        self.s, self.sw, self.f_hat = self._u[:n], self._u[n:2 * n], self._u[2 * n:]
+        self.s, self.sw, self.f_hat = self._u[:n], self._u[n : 2 * n], self._u[2 * n :]
         self.K = np.zeros((n, 3 * n))
         idx = np.arange(n)
         self.K[idx, n + idx] = np.broadcast_to(np.asarray(k2, dtype=float), n)
         self.K[idx, 2 * n + idx] = 1.0
         # The diagonal of the first block, a strided view into K.
-        self._gain = self.K.reshape(-1)[::3 * n + 1]
+        self._gain = self.K.reshape(-1)[:: 3 * n + 1]
         self._k1 = np.broadcast_to(np.asarray(k1, dtype=float), n).copy()
         self._xi = None
 

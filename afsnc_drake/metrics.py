@@ -1,7 +1,8 @@
-"""Metrics of SPEC section 5, computed from logged arrays by plain functions.
+"""Metrics of THEORY.md section 5, computed from logged arrays by plain functions.
 
 Every per-joint metric returns a list of n floats (or None entries where undefined).
 """
+
 import numpy as np
 
 #: Metrics ignore the first LATE_START seconds where the spec says "over t >= 2 s".
@@ -84,7 +85,7 @@ def convergence_time(t, e, tol=CONVERGENCE_TOL):
 
 def total_variation_rate(t, x, t0=LATE_START):
     """``tv_per_s``: total variation of each column of ``x`` over ``t >= t0``, divided by
-    the time span of those samples (the chattering measure of SPEC section 5).
+    the time span of those samples (the chattering measure of THEORY.md section 5).
 
     Args:
         t: (N,) sample times.
@@ -150,7 +151,7 @@ def tracking_metrics(t, q, qd, tau):
 
 
 def compute_metrics(t, q, qd, tau, f=None, f_hat=None):
-    """Every per-joint metric of SPEC section 5 from the logged arrays.
+    """Every per-joint metric of THEORY.md section 5 from the logged arrays.
 
     ``rms``, ``rms_late``, ``t_c`` of e = qd - q; ``tv_per_s``, ``hf_fraction`` and
     ``peak_tau`` of tau; ``f_error_rms`` (RMS of f - f_hat over t >= 2 s) when both

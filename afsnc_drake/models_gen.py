@@ -11,6 +11,7 @@ Command line (writes the shipped ``models/three_link_arm.urdf``)::
     python -m afsnc_drake.models_gen 3 --out afsnc_drake/models/three_link_arm.urdf
     python -m afsnc_drake.models_gen 5 --mass 1 --length 0.6 --out five_link_arm.urdf
 """
+
 import argparse
 import sys
 from pathlib import Path
@@ -20,8 +21,14 @@ import numpy as np
 from .errors import ConfigError
 from .params import per_joint
 
-_COLORS = ("0.2 0.4 0.8 1", "0.9 0.5 0.1 1", "0.2 0.7 0.3 1", "0.7 0.2 0.6 1",
-           "0.8 0.7 0.1 1", "0.1 0.6 0.7 1")
+_COLORS = (
+    "0.2 0.4 0.8 1",
+    "0.9 0.5 0.1 1",
+    "0.2 0.7 0.3 1",
+    "0.7 0.2 0.6 1",
+    "0.8 0.7 0.1 1",
+    "0.1 0.6 0.7 1",
+)
 
 
 def point_mass_arm_urdf(num_links, masses=1.0, lengths=1.0, name=None, base_xyz=(0, 0, 0)):
@@ -42,8 +49,7 @@ def point_mass_arm_urdf(num_links, masses=1.0, lengths=1.0, name=None, base_xyz=
         ConfigError: ``num_links`` is not an integer >= 1, or a mass or length is not
             finite and > 0 or has the wrong count.
     """
-    if isinstance(num_links, bool) or not isinstance(num_links, (int, np.integer)) \
-            or num_links < 1:
+    if isinstance(num_links, bool) or not isinstance(num_links, (int, np.integer)) or num_links < 1:
         raise ConfigError("num_links", f"must be an integer >= 1, got {num_links!r}")
     n = int(num_links)
     m = per_joint(masses, n, "masses")
@@ -54,46 +60,49 @@ def point_mass_arm_urdf(num_links, masses=1.0, lengths=1.0, name=None, base_xyz=
         "<!--",
         f"  Planar {n}-link point-mass arm in the vertical x-z plane, written by",
         "  afsnc_drake.models_gen. Point masses (kg) at the distal link ends: "
-        + ", ".join(f"{x:g}" for x in m) + ".",
+        + ", ".join(f"{x:g}" for x in m)
+        + ".",
         "  Link lengths (m): " + ", ".join(f"{x:g}" for x in lengths) + ".",
         "  Angles from the horizontal (+x), joint i > 1 relative to link i-1; axes -y, so a",
         "  positive angle lifts the tip. The links themselves carry no mass.",
         "-->",
         f'<robot name="{name}">',
         '  <link name="base">',
-        '    <visual>',
+        "    <visual>",
         '      <geometry><box size="0.1 0.1 0.1"/></geometry>',
         '      <material name="grey"><color rgba="0.4 0.4 0.4 1"/></material>',
-        '    </visual>',
-        '  </link>',
+        "    </visual>",
+        "  </link>",
     ]
     for i in range(1, n + 1):
         li, mi = float(lengths[i - 1]), float(m[i - 1])
         color = _COLORS[(i - 1) % len(_COLORS)]
         parts += [
             f'  <link name="link{i}">',
-            '    <inertial>',
+            "    <inertial>",
             f'      <origin xyz="{li!r} 0 0"/>',
             f'      <mass value="{mi!r}"/>',
             '      <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>',
-            '    </inertial>',
-            '    <visual>',
+            "    </inertial>",
+            "    <visual>",
             f'      <origin xyz="{li / 2!r} 0 0" rpy="0 1.5707963267948966 0"/>',
             f'      <geometry><cylinder radius="0.02" length="{li!r}"/></geometry>',
             f'      <material name="link{i}_color"><color rgba="{color}"/></material>',
-            '    </visual>',
-            '    <visual>',
+            "    </visual>",
+            "    <visual>",
             f'      <origin xyz="{li!r} 0 0"/>',
             '      <geometry><sphere radius="0.06"/></geometry>',
             '      <material name="dark"><color rgba="0.1 0.1 0.1 1"/></material>',
-            '    </visual>',
-            '  </link>',
+            "    </visual>",
+            "  </link>",
         ]
-    parts += ['  <joint name="base_weld" type="fixed">',
-              '    <parent link="world"/>',
-              '    <child link="base"/>',
-              '    <origin xyz="' + " ".join(repr(float(c)) for c in base_xyz) + '"/>',
-              '  </joint>']
+    parts += [
+        '  <joint name="base_weld" type="fixed">',
+        '    <parent link="world"/>',
+        '    <child link="base"/>',
+        '    <origin xyz="' + " ".join(repr(float(c)) for c in base_xyz) + '"/>',
+        "  </joint>",
+    ]
     for i in range(1, n + 1):
         parent = "base" if i == 1 else f"link{i - 1}"
         origin = "0 0 0" if i == 1 else f"{float(lengths[i - 2])!r} 0 0"
@@ -103,16 +112,16 @@ def point_mass_arm_urdf(num_links, masses=1.0, lengths=1.0, name=None, base_xyz=
             f'    <child link="link{i}"/>',
             f'    <origin xyz="{origin}"/>',
             '    <axis xyz="0 -1 0"/>',
-            '  </joint>',
+            "  </joint>",
         ]
     for i in range(1, n + 1):
         parts += [
             f'  <transmission name="t{i}">',
-            '    <type>transmission_interface/SimpleTransmission</type>',
+            "    <type>transmission_interface/SimpleTransmission</type>",
             f'    <joint name="joint{i}"><hardwareInterface>EffortJointInterface'
-            '</hardwareInterface></joint>',
+            "</hardwareInterface></joint>",
             f'    <actuator name="motor{i}"/>',
-            '  </transmission>',
+            "  </transmission>",
         ]
     parts.append("</robot>")
     return "\n".join(parts) + "\n"
@@ -153,15 +162,22 @@ def main(argv=None):
     """
     parser = argparse.ArgumentParser(
         prog="python -m afsnc_drake.models_gen",
-        description="Write the URDF of a planar n-link point-mass arm.")
+        description="Write the URDF of a planar n-link point-mass arm.",
+    )
     parser.add_argument("num_links", type=int, help="number of links (>= 1)")
     parser.add_argument("--out", required=True, help="output URDF file")
-    parser.add_argument("--mass", type=_floats, default=[1.0],
-                        help="tip mass (kg): one value or n comma-separated values "
-                             "(default 1)")
-    parser.add_argument("--length", type=_floats, default=[1.0],
-                        help="link length (m): one value or n comma-separated values "
-                             "(default 1)")
+    parser.add_argument(
+        "--mass",
+        type=_floats,
+        default=[1.0],
+        help="tip mass (kg): one value or n comma-separated values (default 1)",
+    )
+    parser.add_argument(
+        "--length",
+        type=_floats,
+        default=[1.0],
+        help="link length (m): one value or n comma-separated values (default 1)",
+    )
     parser.add_argument("--name", default=None, help="robot name")
     args = parser.parse_args(argv)
     masses = args.mass[0] if len(args.mass) == 1 else args.mass

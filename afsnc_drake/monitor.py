@@ -1,4 +1,4 @@
-"""Divergence limits and guards for the closed loop (SPEC section 6): a run stops as soon
+"""Divergence limits and guards for the closed loop (THEORY.md section 6): a run stops as soon
 as the state or the commanded torque is non-finite or absurd, and the time and the joint
 are reported as :class:`~afsnc_drake.errors.SimulationDiverged`.
 
@@ -25,6 +25,7 @@ Any NaN or infinity in q, v or tau stops the run too. Without any guard a diverg
 run does not fail: the error-controlled integrator shrinks its steps as the state blows
 up and the run crawls (the paper-printed gains at T = 5 ms ran for minutes).
 """
+
 import numpy as np
 from pydrake.systems.framework import EventStatus
 
@@ -46,8 +47,9 @@ TORQUE_LIMIT = 1e6
 MINIMUM_STEP = 1e-8
 
 
-def first_violation(q, v, tau, angle_limit=ANGLE_LIMIT, velocity_limit=VELOCITY_LIMIT,
-                    torque_limit=TORQUE_LIMIT):
+def first_violation(
+    q, v, tau, angle_limit=ANGLE_LIMIT, velocity_limit=VELOCITY_LIMIT, torque_limit=TORQUE_LIMIT
+):
     """The first non-finite or out-of-limit value among q, v and tau.
 
     Args:
@@ -61,9 +63,11 @@ def first_violation(q, v, tau, angle_limit=ANGLE_LIMIT, velocity_limit=VELOCITY_
     Returns:
         None if all are fine, else (joint index, message).
     """
-    signals = (("q", np.asarray(q), angle_limit, "rad"),
-               ("v", np.asarray(v), velocity_limit, "rad/s"),
-               ("tau", np.asarray(tau), torque_limit, "N m"))
+    signals = (
+        ("q", np.asarray(q), angle_limit, "rad"),
+        ("v", np.asarray(v), velocity_limit, "rad/s"),
+        ("tau", np.asarray(tau), torque_limit, "N m"),
+    )
     for name, x, _, _ in signals:
         bad = np.flatnonzero(~np.isfinite(x))
         if bad.size:
@@ -71,8 +75,10 @@ def first_violation(q, v, tau, angle_limit=ANGLE_LIMIT, velocity_limit=VELOCITY_
     for name, x, limit, unit in signals:
         bad = np.flatnonzero(np.abs(x) > limit)
         if bad.size:
-            return int(bad[0]), (f"|{name}| = {abs(x[bad[0]]):.6g} {unit} exceeds the "
-                                 f"divergence limit {limit:g} {unit}")
+            return int(bad[0]), (
+                f"|{name}| = {abs(x[bad[0]]):.6g} {unit} exceeds the "
+                f"divergence limit {limit:g} {unit}"
+            )
     return None
 
 
@@ -91,8 +97,13 @@ class DivergenceMonitor:
         torque_limit: |tau| limit (N m) on the commanded torque.
     """
 
-    def __init__(self, loop, angle_limit=ANGLE_LIMIT, velocity_limit=VELOCITY_LIMIT,
-                 torque_limit=TORQUE_LIMIT):
+    def __init__(
+        self,
+        loop,
+        angle_limit=ANGLE_LIMIT,
+        velocity_limit=VELOCITY_LIMIT,
+        torque_limit=TORQUE_LIMIT,
+    ):
         self._plant = loop.plant
         self._state_port = loop.plant.get_state_output_port()
         self._tau_port = loop.controller.GetOutputPort("generalized_force")
@@ -100,8 +111,7 @@ class DivergenceMonitor:
         self._diagram = loop.diagram
         self._n = loop.plant.num_velocities()
         self._limits = (angle_limit, velocity_limit, torque_limit)
-        self._state_limit = np.r_[np.full(self._n, angle_limit),
-                                  np.full(self._n, velocity_limit)]
+        self._state_limit = np.r_[np.full(self._n, angle_limit), np.full(self._n, velocity_limit)]
         self._torque_limit = torque_limit
         self._did_nothing = EventStatus.DidNothing()
         self._root = None
@@ -128,7 +138,7 @@ class DivergenceMonitor:
         # Fast path (NaN compares False, so it falls through to the full check).
         if (np.abs(x) <= self._state_limit).all() and (np.abs(tau) <= self._torque_limit).all():
             return self._did_nothing
-        found = first_violation(x[:self._n], x[self._n:], tau, *self._limits)
+        found = first_violation(x[: self._n], x[self._n :], tau, *self._limits)
         if found is None:
             return self._did_nothing
         joint, message = found
@@ -155,14 +165,18 @@ class DivergenceMonitor:
         n = self._n
         q_lim, v_lim, tau_lim = self._limits
         with np.errstate(invalid="ignore"):
-            ratio = np.nan_to_num(np.vstack([np.abs(x[:n]) / q_lim, np.abs(x[n:]) / v_lim,
-                                             np.abs(tau) / tau_lim]), nan=np.inf)
+            ratio = np.nan_to_num(
+                np.vstack([np.abs(x[:n]) / q_lim, np.abs(x[n:]) / v_lim, np.abs(tau) / tau_lim]),
+                nan=np.inf,
+            )
         joint = int(np.argmax(ratio.max(axis=0)))
         first = text.split(". ")[0].strip()
         raise SimulationDiverged(
-            root_context.get_time(), joint,
+            root_context.get_time(),
+            joint,
             f"the integrator failed ({first}); there |v| = {abs(x[n + joint]):.3g} rad/s, "
-            f"|tau| = {abs(tau[joint]):.3g} N m") from None
+            f"|tau| = {abs(tau[joint]):.3g} N m",
+        ) from None
 
     def raise_if_diverged(self):
         """Raises the recorded :class:`SimulationDiverged`, if any."""

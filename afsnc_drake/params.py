@@ -1,5 +1,6 @@
-"""Controller parameters (SPEC section 4): one dataclass for the four kinds, with each
+"""Controller parameters (THEORY.md section 4): one dataclass for the four kinds, with each
 kind's defaults, and validation that names the bad field."""
+
 import dataclasses
 import math
 
@@ -44,6 +45,7 @@ class ControllerParams:
         switching: ``sign`` or ``saturation``.
         boundary: boundary-layer width Phi (> 0), used with ``saturation``.
     """
+
     k1: np.ndarray = _gain(15.0)
     k2: np.ndarray = _gain(1.0)
     lam: np.ndarray = _gain(20.0)
@@ -78,8 +80,9 @@ def default_params(kind):
 def check_kind(kind, field="controller"):
     """Raises ConfigError unless ``kind`` is one of :data:`CONTROLLER_KINDS`."""
     if kind not in CONTROLLER_KINDS:
-        raise ConfigError(field, f"unknown controller kind {kind!r}; accepted: "
-                          f"{', '.join(CONTROLLER_KINDS)}")
+        raise ConfigError(
+            field, f"unknown controller kind {kind!r}; accepted: {', '.join(CONTROLLER_KINDS)}"
+        )
 
 
 def _finite_scalar(value, path, low, inclusive=False):
@@ -110,25 +113,30 @@ def per_joint(value, n, path, low=0.0, inclusive=False):
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise ConfigError(path, f"must be a number or a list of {n} numbers, "
-                          f"got {value!r}") from None
+        raise ConfigError(
+            path, f"must be a number or a list of {n} numbers, got {value!r}"
+        ) from None
     if arr.ndim == 0:
         arr = np.full(n, float(arr))
     elif arr.shape != (n,):
-        raise ConfigError(path, f"must be a number or a list of {n} numbers (one per "
-                          f"joint), got {arr.size} values")
+        raise ConfigError(
+            path,
+            f"must be a number or a list of {n} numbers (one per joint), got {arr.size} values",
+        )
     if not np.all(np.isfinite(arr)):
         raise ConfigError(path, f"must be finite, got {arr.tolist()}")
     bad = arr < low if inclusive else arr <= low
     if np.any(bad):
-        raise ConfigError(path, f"must be {'>=' if inclusive else '>'} {low:g} "
-                          f"(per joint), got {arr.tolist()}")
+        raise ConfigError(
+            path, f"must be {'>=' if inclusive else '>'} {low:g} (per joint), got {arr.tolist()}"
+        )
     return arr
 
 
 @dataclasses.dataclass(frozen=True)
 class ResolvedParams:
     """ControllerParams checked and broadcast to n joints (arrays of length n)."""
+
     k1: np.ndarray
     k2: np.ndarray
     lam: np.ndarray
@@ -172,11 +180,14 @@ def resolve_params(params, n, path="params"):
     out["sigma_xi"] = _finite_scalar(params.sigma_xi, f"{path}.sigma_xi", 0.0, inclusive=True)
     out["xi_max"] = _finite_scalar(params.xi_max, f"{path}.xi_max", 0.0, inclusive=True)
     if out["xi_max"] < out["xi0"]:
-        raise ConfigError(f"{path}.xi_max", f"must be >= xi0 = {out['xi0']:g}, "
-                          f"got {out['xi_max']:g}")
+        raise ConfigError(
+            f"{path}.xi_max", f"must be >= xi0 = {out['xi0']:g}, got {out['xi_max']:g}"
+        )
     if params.switching not in SWITCHING_MODES:
-        raise ConfigError(f"{path}.switching", f"must be one of {', '.join(SWITCHING_MODES)},"
-                          f" got {params.switching!r}")
+        raise ConfigError(
+            f"{path}.switching",
+            f"must be one of {', '.join(SWITCHING_MODES)}, got {params.switching!r}",
+        )
     out["switching"] = params.switching
     out["boundary"] = _finite_scalar(params.boundary, f"{path}.boundary", 0.0)
     return ResolvedParams(**out)

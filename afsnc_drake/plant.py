@@ -1,5 +1,6 @@
-"""The simulated arm: a MultibodyPlant loaded from URDF (SPEC section 1), and the
+"""The simulated arm: a MultibodyPlant loaded from URDF (THEORY.md section 1), and the
 external generalized force of eq. (1), ``-(lambda_d + F(v))``."""
+
 import numpy as np
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
@@ -22,8 +23,9 @@ def load_arm_into(plant, model):
     try:
         return Parser(plant).AddModels(path)
     except Exception as exc:
-        raise ConfigError("plant.model", f"could not parse {path}: "
-                          f"{str(exc).splitlines()[0]}") from None
+        raise ConfigError(
+            "plant.model", f"could not parse {path}: {str(exc).splitlines()[0]}"
+        ) from None
 
 
 def check_fully_actuated(plant, field="plant.model"):
@@ -40,12 +42,15 @@ def check_fully_actuated(plant, field="plant.model"):
     if nv == 0:
         raise ConfigError(field, "the model has no moving joints")
     if nq != nv or nu != nv:
-        raise ConfigError(field, f"must be fully actuated with 1-dof joints: it has "
-                          f"{nq} positions, {nv} velocities and {nu} actuators")
+        raise ConfigError(
+            field,
+            f"must be fully actuated with 1-dof joints: it has "
+            f"{nq} positions, {nv} velocities and {nu} actuators",
+        )
     B = plant.MakeActuationMatrix()
-    if not np.array_equal(np.sort(B, axis=0), np.vstack([np.zeros((nv - 1, nv)),
-                                                         np.ones((1, nv))])) \
-            or not np.array_equal(B.sum(axis=1), np.ones(nv)):
+    if not np.array_equal(
+        np.sort(B, axis=0), np.vstack([np.zeros((nv - 1, nv)), np.ones((1, nv))])
+    ) or not np.array_equal(B.sum(axis=1), np.ones(nv)):
         raise ConfigError(field, "must have exactly one actuator on each joint")
     return B
 
@@ -83,8 +88,11 @@ def apply_masses(plant, plant_context, masses):
     bodies = moving_bodies(plant)
     arr = np.asarray(masses, dtype=float)
     if arr.shape != (len(bodies),):
-        raise ConfigError("plant.masses", f"must list {len(bodies)} masses (one per moving "
-                          f"body: {', '.join(b.name() for b in bodies)}), got {arr.size}")
+        raise ConfigError(
+            "plant.masses",
+            f"must list {len(bodies)} masses (one per moving "
+            f"body: {', '.join(b.name() for b in bodies)}), got {arr.size}",
+        )
     if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
         raise ConfigError("plant.masses", f"must be finite and > 0, got {arr.tolist()}")
     for body, m in zip(bodies, arr):
@@ -113,7 +121,7 @@ def add_arm(builder, plant_config, time_step=0.0):
     Args:
         builder: a DiagramBuilder.
         plant_config: :class:`~afsnc_drake.scenario.PlantConfig`.
-        time_step: 0 (default) for the continuous plant of SPEC section 1.
+        time_step: 0 (default) for the continuous plant of THEORY.md section 1.
 
     Returns:
         (plant, scene_graph), the plant finalized and checked to be fully actuated.
@@ -152,7 +160,7 @@ class ExternalForce(LeafSystem):
         self.DeclareVectorOutputPort("generalized_force", n, self._calc)
 
     def _calc(self, context, output):
-        v = self.get_input_port(1).Eval(context)[self._n:]
+        v = self.get_input_port(1).Eval(context)[self._n :]
         lam = self.get_input_port(0).Eval(context)
         output.SetFromVector(-(lam + self._fv * v + self._fc * np.sign(v)))
 

@@ -4,6 +4,7 @@ Every function takes ``logs``, a dict from controller kind to the arrays of its
 ``log.npz`` (``t``, ``q``, ``v``, ``qd``, ``vd``, ``tau``, ``f_hat``, ``f``), in the
 order the curves are drawn, and writes one PNG atomically.
 """
+
 import io as _io
 
 import matplotlib
@@ -12,7 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .io import write_bytes  # noqa: E402
+from .outputs import write_bytes  # noqa: E402
 
 #: Line colours and labels per controller kind (AFSNC drawn last, on top).
 STYLE = {
@@ -23,9 +24,14 @@ STYLE = {
 }
 #: Length (s) of the zoomed right-hand column (the transient).
 ZOOM_S = 3.0
-#: File names of the figures (SPEC section 9).
-FIGURES = ("fig2_position.png", "fig3_velocity.png", "fig4_torque.png", "fig5_error.png",
-           "fig6_f_estimate.png")
+#: File names of the figures (THEORY.md section 9).
+FIGURES = (
+    "fig2_position.png",
+    "fig3_velocity.png",
+    "fig4_torque.png",
+    "fig5_error.png",
+    "fig6_f_estimate.png",
+)
 
 
 def _save(fig, path):
@@ -48,19 +54,32 @@ def _two_joint_figure(logs, series, ylabel, title, path, reference=None, zoom_yl
         zoom_ylim: optional function (logs, joint) -> (low, high) for the zoomed column.
     """
     n = next(iter(logs.values()))["q"].shape[1]
-    fig, axes = plt.subplots(n, 2, figsize=(13, 3.4 * n), squeeze=False,
-                             gridspec_kw=dict(width_ratios=[2.2, 1]))
+    fig, axes = plt.subplots(
+        n, 2, figsize=(13, 3.4 * n), squeeze=False, gridspec_kw=dict(width_ratios=[2.2, 1])
+    )
     for i in range(n):
         for col, ax in enumerate(axes[i]):
             if reference is not None:
                 any_log = next(iter(logs.values()))
-                ax.plot(any_log["t"], reference(any_log)[:, i], "k--", lw=1.6,
-                        label="reference", zorder=5)
+                ax.plot(
+                    any_log["t"],
+                    reference(any_log)[:, i],
+                    "k--",
+                    lw=1.6,
+                    label="reference",
+                    zorder=5,
+                )
             for z, (kind, log) in enumerate(logs.items()):
                 style = STYLE.get(kind, dict(label=kind))
                 # SMC chatters over a wide band: draw it thin and light, underneath.
-                ax.plot(log["t"], series(log)[:, i], lw=0.8 if kind == "smc" else 1.3,
-                        alpha=0.55 if kind == "smc" else 0.95, zorder=1 + z, **style)
+                ax.plot(
+                    log["t"],
+                    series(log)[:, i],
+                    lw=0.8 if kind == "smc" else 1.3,
+                    alpha=0.55 if kind == "smc" else 0.95,
+                    zorder=1 + z,
+                    **style,
+                )
             ax.grid(True, alpha=0.3)
             ax.set_xlabel("time t (s)")
             if col == 0:
@@ -73,8 +92,15 @@ def _two_joint_figure(logs, series, ylabel, title, path, reference=None, zoom_yl
                     ax.set_ylim(*zoom_ylim(logs, i))
     handles, labels = axes[0, 0].get_legend_handles_labels()
     fig.suptitle(title, fontsize=13, y=0.995)
-    fig.legend(handles, labels, loc="upper center", ncol=len(labels), fontsize=10,
-               bbox_to_anchor=(0.5, 0.97), frameon=False)
+    fig.legend(
+        handles,
+        labels,
+        loc="upper center",
+        ncol=len(labels),
+        fontsize=10,
+        bbox_to_anchor=(0.5, 0.97),
+        frameon=False,
+    )
     fig.tight_layout(rect=(0, 0, 1, 0.95))
     _save(fig, path)
 
@@ -87,11 +113,13 @@ def _zoom_limits(series, t_end=ZOOM_S, margin=0.08):
         t_end: end of the zoom window (s).
         margin: padding, as a fraction of the range.
     """
+
     def limits(logs, i):
         values = np.concatenate([series(log)[log["t"] <= t_end, i] for log in logs.values()])
         lo, hi = float(np.min(values)), float(np.max(values))
         pad = margin * max(hi - lo, 1e-9)
         return lo - pad, hi + pad
+
     return limits
 
 
@@ -102,9 +130,15 @@ def figure_position(logs, path):
         logs: dict kind -> arrays of its log.npz.
         path: the PNG file to write.
     """
-    _two_joint_figure(logs, lambda log: log["q"], "position $q_@$ (rad)",
-                      "Fig. 2: position tracking", path, reference=lambda log: log["qd"],
-                      zoom_ylim=_zoom_limits(lambda log: log["q"]))
+    _two_joint_figure(
+        logs,
+        lambda log: log["q"],
+        "position $q_@$ (rad)",
+        "Fig. 2: position tracking",
+        path,
+        reference=lambda log: log["qd"],
+        zoom_ylim=_zoom_limits(lambda log: log["q"]),
+    )
 
 
 def figure_velocity(logs, path):
@@ -114,9 +148,15 @@ def figure_velocity(logs, path):
         logs: dict kind -> arrays of its log.npz.
         path: the PNG file to write.
     """
-    _two_joint_figure(logs, lambda log: log["v"], "velocity $\\dot q_@$ (rad/s)",
-                      "Fig. 3: velocity tracking", path, reference=lambda log: log["vd"],
-                      zoom_ylim=_zoom_limits(lambda log: log["v"]))
+    _two_joint_figure(
+        logs,
+        lambda log: log["v"],
+        "velocity $\\dot q_@$ (rad/s)",
+        "Fig. 3: velocity tracking",
+        path,
+        reference=lambda log: log["vd"],
+        zoom_ylim=_zoom_limits(lambda log: log["v"]),
+    )
 
 
 def figure_torque(logs, path):
@@ -126,8 +166,9 @@ def figure_torque(logs, path):
         logs: dict kind -> arrays of its log.npz.
         path: the PNG file to write.
     """
-    _two_joint_figure(logs, lambda log: log["tau"], "torque $\\tau_@$ (N m)",
-                      "Fig. 4: control input", path)
+    _two_joint_figure(
+        logs, lambda log: log["tau"], "torque $\\tau_@$ (N m)", "Fig. 4: control input", path
+    )
 
 
 def figure_error(logs, path):
@@ -137,9 +178,13 @@ def figure_error(logs, path):
         logs: dict kind -> arrays of its log.npz.
         path: the PNG file to write.
     """
-    _two_joint_figure(logs, lambda log: log["q"] - log["qd"],
-                      "error $q_@ - q_{d,@}$ (rad)", "Fig. 5: tracking error e = q - qd",
-                      path)
+    _two_joint_figure(
+        logs,
+        lambda log: log["q"] - log["qd"],
+        "error $q_@ - q_{d,@}$ (rad)",
+        "Fig. 5: tracking error e = q - qd",
+        path,
+    )
 
 
 def figure_f_estimate(logs, path):
@@ -152,8 +197,9 @@ def figure_f_estimate(logs, path):
     """
     kinds = [k for k in logs if k != "smc"]
     n = next(iter(logs.values()))["q"].shape[1]
-    fig, axes = plt.subplots(n, len(kinds), figsize=(4.6 * len(kinds), 3.4 * n),
-                             squeeze=False, sharex=True)
+    fig, axes = plt.subplots(
+        n, len(kinds), figsize=(4.6 * len(kinds), 3.4 * n), squeeze=False, sharex=True
+    )
     for j, kind in enumerate(kinds):
         log = logs[kind]
         style = STYLE.get(kind, dict(label=kind))
@@ -161,13 +207,22 @@ def figure_f_estimate(logs, path):
             ax = axes[i, j]
             f = log["f"][:, i]
             ax.plot(log["t"], f, color="0.6", lw=0.6, label="true f(x), eq. (15)")
-            ax.plot(log["t"], moving_average(f, log["t"]), color="k", lw=1.1,
-                    label=f"f(x), {AVERAGE_S:g} s moving average")
-            ax.plot(log["t"], log["f_hat"][:, i], color=style.get("color"), lw=1.6,
-                    label="estimate $\\hat f(x)$")
+            ax.plot(
+                log["t"],
+                moving_average(f, log["t"]),
+                color="k",
+                lw=1.1,
+                label=f"f(x), {AVERAGE_S:g} s moving average",
+            )
+            ax.plot(
+                log["t"],
+                log["f_hat"][:, i],
+                color=style.get("color"),
+                lw=1.6,
+                label="estimate $\\hat f(x)$",
+            )
             # Scale to the estimate and the bulk of f (f of the fast surface has spikes).
-            values = np.concatenate([log["f_hat"][:, i],
-                                     np.percentile(log["f"][:, i], [1, 99])])
+            values = np.concatenate([log["f_hat"][:, i], np.percentile(log["f"][:, i], [1, 99])])
             lo, hi = float(values.min()), float(values.max())
             pad = 0.1 * max(hi - lo, 1.0)
             ax.set_ylim(lo - pad, hi + pad)
@@ -199,8 +254,7 @@ def moving_average(x, t, window_s=AVERAGE_S):
     dt = (t[-1] - t[0]) / max(len(t) - 1, 1)
     k = max(int(round(window_s / dt)), 1)
     kernel = np.ones(k)
-    return np.convolve(x, kernel, mode="same") / np.convolve(np.ones_like(x), kernel,
-                                                              mode="same")
+    return np.convolve(x, kernel, mode="same") / np.convolve(np.ones_like(x), kernel, mode="same")
 
 
 def make_figures(logs, out_dir):
@@ -215,9 +269,9 @@ def make_figures(logs, out_dir):
         The list of paths written.
     """
     from pathlib import Path
+
     out_dir = Path(out_dir)
-    writers = (figure_position, figure_velocity, figure_torque, figure_error,
-               figure_f_estimate)
+    writers = (figure_position, figure_velocity, figure_torque, figure_error, figure_f_estimate)
     paths = []
     for name, writer in zip(FIGURES, writers):
         if writer is figure_f_estimate and not any(k != "smc" for k in logs):

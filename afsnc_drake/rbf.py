@@ -1,9 +1,10 @@
 """Gaussian RBF network of eq. (16)-(17) and its weight update of eq. (24)."""
+
 import numpy as np
 
 
 def rbf_centers(num_centers, c_span, input_size):
-    """Centres of SPEC section 4: centre j has all ``input_size`` coordinates equal to
+    """Centres of THEORY.md section 4: centre j has all ``input_size`` coordinates equal to
     ``linspace(-c_span, c_span, num_centers)[j]``.
 
     Args:

@@ -1,6 +1,7 @@
-"""Scenario dataclasses (SPEC section 9), loaded from YAML with
+"""Scenario dataclasses (THEORY.md section 9), loaded from YAML with
 ``pydrake.common.yaml.yaml_load_typed``. Every field is optional and defaults to the
 paper scenario; unknown keys are an error."""
+
 import dataclasses
 import math
 import os
@@ -42,6 +43,7 @@ class PlantConfig:
         viscous_friction: Fv per joint (N m s/rad), scalar or list.
         coulomb_friction: Fc per joint (N m), scalar or list.
     """
+
     model: str = "models/two_link_arm.urdf"
     gravity: float = 9.8
     masses: typing.Optional[np.ndarray] = None
@@ -52,13 +54,15 @@ class PlantConfig:
 @dataclasses.dataclass
 class InitialState:
     """Initial joint positions q (rad) and velocities v (rad/s)."""
+
     q: np.ndarray = _vec(0.09, -0.09)
     v: np.ndarray = _all_joints(0.0)
 
 
 @dataclasses.dataclass
 class ReferenceConfig:
-    """``qd_i(t) = offset_i + amplitude_i sin(frequency_i t + phase_i)`` (SPEC section 2)."""
+    """``qd_i(t) = offset_i + amplitude_i sin(frequency_i t + phase_i)`` (THEORY.md section 2)."""
+
     amplitude: np.ndarray = _all_joints(0.1)
     frequency: np.ndarray = _all_joints(0.5)
     phase: np.ndarray = _vec(math.pi / 2, 0.0)
@@ -68,6 +72,7 @@ class ReferenceConfig:
 @dataclasses.dataclass
 class Sinusoidal:
     """``lambda_d_i = offset_i + amplitude_i sin(frequency_i t + phase_i)`` (N m)."""
+
     offset: np.ndarray = _all_joints(0.5)
     amplitude: np.ndarray = _all_joints(0.4)
     frequency: np.ndarray = _all_joints(1.0)
@@ -77,6 +82,7 @@ class Sinusoidal:
 @dataclasses.dataclass
 class Uniform:
     """Independent uniform values in [low, high), redrawn every ``period`` seconds."""
+
     low: np.ndarray = _all_joints(0.0)
     high: np.ndarray = _all_joints(1.0)
     period: float = 0.005
@@ -93,7 +99,7 @@ Disturbance = typing.Union[Sinusoidal, Uniform, NoDisturbance]
 
 @dataclasses.dataclass
 class FaultsConfig:
-    """Actuator and sensor faults (SPEC section 9).
+    """Actuator and sensor faults (THEORY.md section 9).
 
     Attributes:
         effectiveness: from ``fault_time`` on, applied torque = effectiveness * commanded.
@@ -102,6 +108,7 @@ class FaultsConfig:
         sensor_noise_std: optional per-coordinate std of noise on the fed-back [q, v].
         seed: seed of the sensor noise.
     """
+
     effectiveness: np.ndarray = _all_joints(1.0)
     fault_time: float = 0.0
     torque_limit: typing.Optional[np.ndarray] = None
@@ -116,6 +123,7 @@ def _params(kind):
 @dataclasses.dataclass
 class ControllersConfig:
     """Parameters per controller kind; each kind has its own defaults."""
+
     smc: ControllerParams = _params("smc")
     nnsmc: ControllerParams = _params("nnsmc")
     nnsmac: ControllerParams = _params("nnsmac")
@@ -137,6 +145,7 @@ class Scenario:
         faults: actuator and sensor faults.
         controllers: parameters per controller kind.
     """
+
     name: str = "paper"
     duration: float = 20.0
     control_period: float = 0.005
@@ -180,12 +189,16 @@ def check_joint_counts(scenario, num_joints):
             if arr.ndim == 0 or arr.shape == (n,):
                 continue
             path = f"{section}.{f.name}"
-            message = (f"must be a number or a list of {n} numbers (one per joint of "
-                       f"{Path(scenario.plant.model).name}), got {arr.size} values")
+            message = (
+                f"must be a number or a list of {n} numbers (one per joint of "
+                f"{Path(scenario.plant.model).name}), got {arr.size} values"
+            )
             default = np.asarray(getattr(defaults, f.name))
             if arr.shape == default.shape and np.array_equal(arr, default):
-                message += (f"; {default.tolist()} is the default for the 2-joint paper "
-                            f"arm: set {path} in the scenario")
+                message += (
+                    f"; {default.tolist()} is the default for the 2-joint paper "
+                    f"arm: set {path} in the scenario"
+                )
             raise ConfigError(path, message)
 
 
@@ -196,14 +209,23 @@ def resolve_model_path(model, base_dir=None):
     Raises:
         ConfigError: ``plant.model`` names no existing file.
     """
-    candidates = [Path(model)] if os.path.isabs(model) else [
-        *([Path(base_dir) / model] if base_dir is not None else []),
-        Path.cwd() / model, PACKAGE_DIR / model]
+    candidates = (
+        [Path(model)]
+        if os.path.isabs(model)
+        else [
+            *([Path(base_dir) / model] if base_dir is not None else []),
+            Path.cwd() / model,
+            PACKAGE_DIR / model,
+        ]
+    )
     for path in candidates:
         if path.is_file():
             return str(path.resolve())
-    raise ConfigError("plant.model", f"no model file {model!r} (looked in: "
-                      f"{', '.join(str(c) for c in candidates)}); give a URDF path")
+    raise ConfigError(
+        "plant.model",
+        f"no model file {model!r} (looked in: "
+        f"{', '.join(str(c) for c in candidates)}); give a URDF path",
+    )
 
 
 def load_scenario(name_or_path="paper"):
@@ -226,8 +248,11 @@ def load_scenario(name_or_path="paper"):
     else:
         path = Path(name_or_path)
         if not path.is_file():
-            raise ConfigError("scenario", f"{name_or_path!r} is neither a preset "
-                              f"({', '.join(PRESETS)}) nor an existing YAML file")
+            raise ConfigError(
+                "scenario",
+                f"{name_or_path!r} is neither a preset "
+                f"({', '.join(PRESETS)}) nor an existing YAML file",
+            )
     try:
         text = path.read_text()
     except (OSError, UnicodeDecodeError) as exc:
@@ -235,12 +260,16 @@ def load_scenario(name_or_path="paper"):
     try:
         raw = yaml_load(data=text or "{}")
     except Exception as exc:  # YAML syntax
-        raise ConfigError("scenario", f"{path} is not valid YAML: "
-                          f"{_yaml_syntax_message(exc)}") from None
-    check_document(raw, Scenario)   # unknown keys and wrong types, with field paths
+        raise ConfigError(
+            "scenario", f"{path} is not valid YAML: {_yaml_syntax_message(exc)}"
+        ) from None
+    check_document(raw, Scenario)  # unknown keys and wrong types, with field paths
     try:
-        scenario = yaml_load_typed(schema=Scenario, data=text if raw is not None else "{}",
-                                   defaults=Scenario(name=path.stem))
+        scenario = yaml_load_typed(
+            schema=Scenario,
+            data=text if raw is not None else "{}",
+            defaults=Scenario(name=path.stem),
+        )
     except ConfigError:
         raise
     except Exception as exc:  # yaml syntax, unknown key, wrong type
@@ -261,5 +290,6 @@ def _yaml_syntax_message(exc):
     if mark is None or problem is None:
         return _yaml_message(exc)
     context = getattr(exc, "context", None)
-    return (f"line {mark.line + 1}, column {mark.column + 1}: {problem}"
-            + (f" ({context})" if context else ""))
+    return f"line {mark.line + 1}, column {mark.column + 1}: {problem}" + (
+        f" ({context})" if context else ""
+    )

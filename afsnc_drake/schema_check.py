@@ -7,6 +7,7 @@ It knows the field types the schema uses: nested dataclasses, tagged unions
 (``!Sinusoidal {...}``), ``Optional``, ``float``, ``int``, ``str``, ``bool``,
 ``numpy.ndarray`` (a number or a flat list of numbers) and ``list[float]``.
 """
+
 import dataclasses
 import numbers
 import typing
@@ -93,16 +94,17 @@ def _check_dataclass(data, schema, path):
     if data is None:
         return
     if not isinstance(data, dict):
-        raise ConfigError(path or "scenario", f"must be a mapping of "
-                          f"{schema.__name__} fields, got {_describe(data)}")
+        raise ConfigError(
+            path or "scenario",
+            f"must be a mapping of {schema.__name__} fields, got {_describe(data)}",
+        )
     hints = typing.get_type_hints(schema)
     names = [f.name for f in dataclasses.fields(schema)]
     for key, value in data.items():
         if key == "_tag":
             continue
         if key not in names:
-            raise ConfigError(_join(path, key), f"unknown key; accepted here: "
-                              f"{', '.join(names)}")
+            raise ConfigError(_join(path, key), f"unknown key; accepted here: {', '.join(names)}")
         check_document(value, hints[key], _join(path, key))
 
 

@@ -1,10 +1,17 @@
-"""Source systems: the desired trajectory (SPEC section 2) and the disturbance
+"""Source systems: the desired trajectory (THEORY.md section 2) and the disturbance
 (section 3), each a small Diagram of Drake primitives with named output ports."""
+
 import numpy as np
 from pydrake.common import RandomDistribution, RandomGenerator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import (Adder, ConstantVectorSource, Gain,
-                                        Multiplexer, RandomSource, Sine)
+from pydrake.systems.primitives import (
+    Adder,
+    ConstantVectorSource,
+    Gain,
+    Multiplexer,
+    RandomSource,
+    Sine,
+)
 
 from .errors import ConfigError
 from .params import per_joint
@@ -38,8 +45,9 @@ def make_reference(reference_config, num_joints, field="reference"):
         ``desired_acceleration`` (n).
     """
     n = num_joints
-    amp = per_joint(reference_config.amplitude, n, f"{field}.amplitude", inclusive=True,
-                    low=-np.inf)
+    amp = per_joint(
+        reference_config.amplitude, n, f"{field}.amplitude", inclusive=True, low=-np.inf
+    )
     freq = per_joint(reference_config.frequency, n, f"{field}.frequency", inclusive=True)
     phase = per_joint(reference_config.phase, n, f"{field}.phase", low=-np.inf)
     offset = per_joint(reference_config.offset, n, f"{field}.offset", low=-np.inf)
@@ -56,7 +64,7 @@ def make_reference(reference_config, num_joints, field="reference"):
 
 
 def make_disturbance(disturbance_config, num_joints, field="disturbance"):
-    """The disturbance lambda_d of SPEC section 3.
+    """The disturbance lambda_d of THEORY.md section 3.
 
     Args:
         disturbance_config: :class:`~afsnc_drake.scenario.Sinusoidal`,
@@ -80,24 +88,29 @@ def make_disturbance(disturbance_config, num_joints, field="disturbance"):
             per_joint(cfg.amplitude, n, f"{field}.amplitude", low=-np.inf),
             per_joint(cfg.frequency, n, f"{field}.frequency", inclusive=True),
             per_joint(cfg.phase, n, f"{field}.phase", low=-np.inf),
-            per_joint(cfg.offset, n, f"{field}.offset", low=-np.inf))
+            per_joint(cfg.offset, n, f"{field}.offset", low=-np.inf),
+        )
     elif isinstance(cfg, Uniform):
         low = per_joint(cfg.low, n, f"{field}.low", low=-np.inf)
         high = per_joint(cfg.high, n, f"{field}.high", low=-np.inf)
         if np.any(high <= low):
-            raise ConfigError(f"{field}.high", f"must be > low per joint, got low = "
-                              f"{low.tolist()}, high = {high.tolist()}")
+            raise ConfigError(
+                f"{field}.high",
+                f"must be > low per joint, got low = {low.tolist()}, high = {high.tolist()}",
+            )
         period = per_joint(cfg.period, 1, f"{field}.period")[0]
         seed = _seed(cfg.seed, f"{field}.seed")
         rand = builder.AddNamedSystem(
-            "uniform", RandomSource(RandomDistribution.kUniform, n, period))
+            "uniform", RandomSource(RandomDistribution.kUniform, n, period)
+        )
         random_sources.append((rand, seed))
         out = _affine(builder, rand.get_output_port(), high - low, low)
     elif isinstance(cfg, NoDisturbance):
         out = builder.AddNamedSystem("zero", ConstantVectorSource(np.zeros(n))).get_output_port()
     else:
-        raise ConfigError(field, f"must be !Sinusoidal, !Uniform or !NoDisturbance, got "
-                          f"{type(cfg).__name__}")
+        raise ConfigError(
+            field, f"must be !Sinusoidal, !Uniform or !NoDisturbance, got {type(cfg).__name__}"
+        )
     builder.ExportOutput(out, "disturbance")
     diagram = builder.Build()
     diagram.set_name("disturbance")

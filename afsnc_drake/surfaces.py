@@ -1,11 +1,12 @@
-"""Sliding surfaces and the signed power sig(e)^r (SPEC section 4).
+"""Sliding surfaces and the signed power sig(e)^r (THEORY.md section 4).
 
 Plain numpy functions, elementwise over joints. Error convention: ``e = qd - q``,
 ``edot = qd_dot - q_dot``.
 """
+
 import numpy as np
 
-#: Floor on |e| inside |e|^(r-1) when r < 1 (SPEC section 5), so that the derivative of
+#: Floor on |e| inside |e|^(r-1) when r < 1 (THEORY.md section 5), so that the derivative of
 #: sig(e)^r stays finite at e = 0.
 ABS_FLOOR = 1e-6
 
@@ -23,7 +24,7 @@ def sig(e, r):
 def sig_rate(e, edot, r):
     """Time derivative of sig(e)^r: ``r |e|^(r-1) edot``.
 
-    For r < 1, |e| is floored at :data:`ABS_FLOOR` inside |e|^(r-1) (SPEC section 5).
+    For r < 1, |e| is floored at :data:`ABS_FLOOR` inside |e|^(r-1) (THEORY.md section 5).
 
     Args:
         e: array of errors.
@@ -147,15 +148,15 @@ class SurfaceMap:
         if fast:
             self.A[idx, idx] = np.broadcast_to(np.asarray(phi1, dtype=float), n)
             self.A[idx, 2 * n + idx] = np.broadcast_to(np.asarray(phi2, dtype=float), n)
-            self._sig = self._z[2 * n:]
+            self._sig = self._z[2 * n :]
             self._r = r
         else:
             self.A[idx, idx] = np.broadcast_to(np.asarray(lam, dtype=float), n)
             self._sig = None
         #: ``[e, edot]`` (2n), a view: write the errors here before :meth:`evaluate`.
-        self.err = self._z[:2 * n]
+        self.err = self._z[: 2 * n]
         #: e and edot, views into :attr:`err`.
-        self.e, self.edot = self._z[:n], self._z[n:2 * n]
+        self.e, self.edot = self._z[:n], self._z[n : 2 * n]
 
     def evaluate(self, out):
         """s at the errors held in :attr:`err`, written into ``out`` (length n).

@@ -37,6 +37,7 @@ context): the structure is everything but the controller gains. Gains change thr
 ``num_centers``, ``xi0``, ``switching``, the disturbance parameters and the duration
 are structure (a new diagram, cached per worker).
 """
+
 import dataclasses
 import itertools
 import json
@@ -61,15 +62,30 @@ RESULTS = "results.jsonl"
 MANIFEST = "sweep.json"
 
 #: Controller fields a sweep may vary; those in STRUCTURE_FIELDS need a new diagram.
-NUMERIC_CONTROLLER_FIELDS = ("k1", "k2", "lam", "phi1", "phi2", "r", "q_gain", "num_centers",
-                             "width", "c_span", "xi0", "gamma_xi", "sigma_xi", "xi_max",
-                             "boundary")
+NUMERIC_CONTROLLER_FIELDS = (
+    "k1",
+    "k2",
+    "lam",
+    "phi1",
+    "phi2",
+    "r",
+    "q_gain",
+    "num_centers",
+    "width",
+    "c_span",
+    "xi0",
+    "gamma_xi",
+    "sigma_xi",
+    "xi_max",
+    "boundary",
+)
 STRUCTURE_FIELDS = ("num_centers", "xi0", "switching")
 
 
 @dataclasses.dataclass
 class RandomRange:
     """A parameter drawn uniformly from [low, high] (log-uniformly with ``log``)."""
+
     low: float = 0.0
     high: float = 1.0
     log: bool = False
@@ -78,6 +94,7 @@ class RandomRange:
 @dataclasses.dataclass
 class RandomSample:
     """``count`` random parameter points drawn from ``parameters`` with ``seed``."""
+
     count: int = 0
     seed: int = 0
     parameters: typing.Dict[str, RandomRange] = dataclasses.field(default_factory=dict)
@@ -97,10 +114,12 @@ class SweepConfig:
         grid: parameter -> list of values; the sweep takes their cartesian product.
         random: a random sample of parameter points.
     """
+
     scenario: str = "paper"
     duration: typing.Optional[float] = None
     controllers: typing.List[str] = dataclasses.field(
-        default_factory=lambda: list(CONTROLLER_KINDS))
+        default_factory=lambda: list(CONTROLLER_KINDS)
+    )
     seeds: typing.List[int] = dataclasses.field(default_factory=lambda: [0])
     num_seeds: int = 0
     initial_q_std: float = 0.0
@@ -116,13 +135,16 @@ def load_sweep(path):
         ConfigError: bad YAML, unknown keys or values out of range, naming the field.
     """
     from pydrake.common.yaml import yaml_load_typed
+
     from .scenario import PRESETS, _yaml_message
+
     path = Path(path)
     if not path.is_file():
         raise ConfigError("sweep", f"no sweep file {str(path)!r}")
     try:
-        cfg = yaml_load_typed(schema=SweepConfig, data=path.read_text() or "{}",
-                              defaults=SweepConfig())
+        cfg = yaml_load_typed(
+            schema=SweepConfig, data=path.read_text() or "{}", defaults=SweepConfig()
+        )
     except Exception as exc:
         raise ConfigError(f"sweep {path}", _yaml_message(exc)) from None
     if cfg.scenario not in PRESETS and not os.path.isabs(cfg.scenario):
@@ -138,14 +160,21 @@ def _parse_key(key, field="grid"):
     parts = key.split(".")
     if len(parts) == 2 and parts[0] == "controller" and parts[1] in NUMERIC_CONTROLLER_FIELDS:
         return "controller", None, parts[1]
-    if (len(parts) == 3 and parts[0] == "controllers" and parts[1] in CONTROLLER_KINDS
-            and parts[2] in NUMERIC_CONTROLLER_FIELDS):
+    if (
+        len(parts) == 3
+        and parts[0] == "controllers"
+        and parts[1] in CONTROLLER_KINDS
+        and parts[2] in NUMERIC_CONTROLLER_FIELDS
+    ):
         return "controller", parts[1], parts[2]
     if len(parts) == 2 and parts[0] == "disturbance":
         return "disturbance", None, parts[1]
-    raise ConfigError(f"{field}.{key}", "unknown parameter; accepted: controller.<field>, "
-                      "controllers.<kind>.<field> (fields: "
-                      f"{', '.join(NUMERIC_CONTROLLER_FIELDS)}) or disturbance.<field>")
+    raise ConfigError(
+        f"{field}.{key}",
+        "unknown parameter; accepted: controller.<field>, "
+        "controllers.<kind>.<field> (fields: "
+        f"{', '.join(NUMERIC_CONTROLLER_FIELDS)}) or disturbance.<field>",
+    )
 
 
 def check_sweep(cfg):
@@ -180,8 +209,9 @@ def check_sweep(cfg):
         if key in cfg.grid:
             raise ConfigError(f"random.parameters.{key}", "is also a grid parameter")
         if not (math.isfinite(rng.low) and math.isfinite(rng.high) and rng.low <= rng.high):
-            raise ConfigError(f"random.parameters.{key}",
-                              f"needs finite low <= high, got [{rng.low}, {rng.high}]")
+            raise ConfigError(
+                f"random.parameters.{key}", f"needs finite low <= high, got [{rng.low}, {rng.high}]"
+            )
         if rng.log and rng.low <= 0:
             raise ConfigError(f"random.parameters.{key}.low", "must be > 0 with log: true")
 
@@ -194,8 +224,10 @@ def sweep_seeds(cfg):
 def parameter_points(cfg):
     """The parameter points: grid product x random sample, each a {key: value} dict."""
     keys = list(cfg.grid)
-    grid = [dict(zip(keys, (float(v) for v in combo)))
-            for combo in itertools.product(*(np.asarray(cfg.grid[k]) for k in keys))]
+    grid = [
+        dict(zip(keys, (float(v) for v in combo)))
+        for combo in itertools.product(*(np.asarray(cfg.grid[k]) for k in keys))
+    ]
     r = cfg.random
     if r.count == 0:
         return grid
@@ -218,8 +250,15 @@ def expand_runs(cfg):
     for p_index, point in enumerate(parameter_points(cfg)):
         for kind in cfg.controllers:
             for seed in sweep_seeds(cfg):
-                runs.append({"id": f"{kind}/p{p_index}/s{seed}", "controller": kind,
-                             "point_index": p_index, "point": point, "seed": seed})
+                runs.append(
+                    {
+                        "id": f"{kind}/p{p_index}/s{seed}",
+                        "controller": kind,
+                        "point_index": p_index,
+                        "point": point,
+                        "seed": seed,
+                    }
+                )
     return runs
 
 
@@ -232,17 +271,19 @@ def _config_json(cfg):
         if isinstance(x, dict):
             return {k: conv(v) for k, v in x.items()}
         return x
+
     return conv(cfg)
 
 
 # --- one run (in a worker) ------------------------------------------------------------------
-_CACHE = {}          # structure key -> (loop, base seeds), per worker process
+_CACHE = {}  # structure key -> (loop, base seeds), per worker process
 _CACHE_SIZE = 16
 _SCENARIOS = {}
 
 
 def _base_scenario(name):
     from .scenario import load_scenario
+
     if name not in _SCENARIOS:
         _SCENARIOS[name] = load_scenario(name)
     return _SCENARIOS[name]
@@ -251,7 +292,9 @@ def _base_scenario(name):
 def _apply_point(cfg_json, run):
     """The run's scenario (a fresh copy) with the point's parameters applied."""
     import copy
+
     from .params import default_params
+
     sc = copy.deepcopy(_base_scenario(cfg_json["scenario"]))
     if cfg_json["duration"] is not None:
         sc.duration = float(cfg_json["duration"])
@@ -263,17 +306,22 @@ def _apply_point(cfg_json, run):
         target, only_kind, field = _parse_key(key)
         if target == "controller":
             if only_kind is None or only_kind == kind:
-                setattr(params, field, int(round(value)) if field == "num_centers"
-                        else np.array(float(value)))
+                setattr(
+                    params,
+                    field,
+                    int(round(value)) if field == "num_centers" else np.array(float(value)),
+                )
         else:
             dist = sc.disturbance
             if not dataclasses.is_dataclass(dist) or field not in {
-                    f.name for f in dataclasses.fields(dist)}:
-                raise ConfigError(key, f"the scenario's disturbance "
-                                  f"({type(dist).__name__}) has no field {field!r}")
+                f.name for f in dataclasses.fields(dist)
+            }:
+                raise ConfigError(
+                    key,
+                    f"the scenario's disturbance ({type(dist).__name__}) has no field {field!r}",
+                )
             old = getattr(dist, field)
-            new = (np.full(np.shape(old), float(value)) if np.ndim(old)
-                   else type(old)(value))
+            new = np.full(np.shape(old), float(value)) if np.ndim(old) else type(old)(value)
             setattr(dist, field, new)
     setattr(sc.controllers, kind, params)
     return sc, params
@@ -281,18 +329,19 @@ def _apply_point(cfg_json, run):
 
 def _structure_key(sc, kind, params):
     """Everything that needs a new diagram: the scenario without the controller gains."""
-    from .io import _jsonable
+    from .outputs import _jsonable
+
     d = dataclasses.asdict(sc)
     d.pop("controllers")
     d.pop("initial_state")
     d["disturbance_type"] = type(sc.disturbance).__name__
-    d["controller"] = {"kind": kind, **{f: _jsonable(getattr(params, f))
-                                        for f in STRUCTURE_FIELDS}}
+    d["controller"] = {"kind": kind, **{f: _jsonable(getattr(params, f)) for f in STRUCTURE_FIELDS}}
     return json.dumps(_jsonable(d), sort_keys=True)
 
 
 def _get_loop(sc, kind, params):
     from .diagram import build_closed_loop
+
     key = _structure_key(sc, kind, params)
     hit = _CACHE.pop(key, None)
     if hit is None:
@@ -300,8 +349,8 @@ def _get_loop(sc, kind, params):
         hit = (loop, [seed for _, seed in loop.random_sources])
     else:
         hit[0].controller.set_params(params)
-    _CACHE[key] = hit                      # most recently used last
-    while len(_CACHE) > _CACHE_SIZE:       # (an evicted diagram is leaked by Drake)
+    _CACHE[key] = hit  # most recently used last
+    while len(_CACHE) > _CACHE_SIZE:  # (an evicted diagram is leaked by Drake)
         _CACHE.pop(next(iter(_CACHE)))
     return hit
 
@@ -314,14 +363,20 @@ def run_one(cfg_json, run):
         run: one item of :func:`expand_runs`.
     """
     t0 = time.perf_counter()
-    record = {"id": run["id"], "controller": run["controller"], "seed": run["seed"],
-              "point_index": run["point_index"], "point": run["point"]}
+    record = {
+        "id": run["id"],
+        "controller": run["controller"],
+        "seed": run["seed"],
+        "point_index": run["point_index"],
+        "point": run["point"],
+    }
     try:
         sc, params = _apply_point(cfg_json, run)
         loop, base_seeds = _get_loop(sc, run["controller"], params)
         # A fresh Simulator per run (0.6 ms): a reused one carries its integrator's
         # step-size state over, and the run would depend (at ~1e-8) on what ran before.
         from pydrake.systems.analysis import Simulator
+
         simulator = Simulator(loop.diagram)
         seed = int(run["seed"])
         n = loop.num_joints
@@ -331,29 +386,39 @@ def run_one(cfg_json, run):
         sc.initial_state.q = q0
         loop.scenario = sc
         # Seed 0 keeps the scenario's own seeds; seed k shifts each source's seed by k.
-        loop.random_sources = [(src, (base + 7919 * seed) % (2 ** 31))
-                               for (src, _), base in zip(loop.random_sources, base_seeds)]
+        loop.random_sources = [
+            (src, (base + 7919 * seed) % (2**31))
+            for (src, _), base in zip(loop.random_sources, base_seeds)
+        ]
         from .diagram import run_loop
+
         with warnings.catch_warnings():
             # Metrics over t >= 2 s of a shorter run are NaN (written as null).
             warnings.simplefilter("ignore", RuntimeWarning)
-            result = run_loop(loop, simulator, true_f=False)   # only tracking metrics kept
+            result = run_loop(loop, simulator, true_f=False)  # only tracking metrics kept
         m = result.metrics
         finite = bool(np.all(np.isfinite(result.q)) and np.all(np.isfinite(result.tau)))
-        record.update(status="ok" if finite else "diverged",
-                      metrics={k: m[k] for k in ("rms", "rms_late", "peak_tau",
-                                                 "wall_time_s", "control_step")},
-                      message=None if finite else "non-finite state or torque")
+        record.update(
+            status="ok" if finite else "diverged",
+            metrics={
+                k: m[k] for k in ("rms", "rms_late", "peak_tau", "wall_time_s", "control_step")
+            },
+            message=None if finite else "non-finite state or torque",
+        )
     except SimulationDiverged as exc:
         record.update(status="diverged", metrics=None, message=str(exc))
     except ConfigError as exc:
         record.update(status="error", metrics=None, message=str(exc))
     except Exception as exc:  # a run that fails must not stop the sweep
-        record.update(status="error", metrics=None,
-                      message=f"{type(exc).__name__}: {str(exc).splitlines()[0][:300]}")
+        record.update(
+            status="error",
+            metrics=None,
+            message=f"{type(exc).__name__}: {str(exc).splitlines()[0][:300]}",
+        )
     record["worker_pid"] = os.getpid()
     record["run_wall_s"] = time.perf_counter() - t0
-    from .io import _jsonable
+    from .outputs import _jsonable
+
     return _jsonable(record)
 
 
@@ -365,7 +430,7 @@ def _run_packed(args):
 def _watch_parent(parent_pid):
     while True:
         time.sleep(0.5)
-        if os.getppid() != parent_pid:     # the sweep process died (e.g. kill -9)
+        if os.getppid() != parent_pid:  # the sweep process died (e.g. kill -9)
             os._exit(1)
 
 
@@ -385,8 +450,7 @@ def _iter_pool(cfg_json, runs, workers, state):
     pool = ctx.Pool(workers, initializer=_worker_init, initargs=(os.getpid(),))
     state["pool"] = pool
     try:
-        yield from pool.imap_unordered(_run_packed, [(cfg_json, r) for r in runs],
-                                       chunksize=1)
+        yield from pool.imap_unordered(_run_packed, [(cfg_json, r) for r in runs], chunksize=1)
         pool.close()
     finally:
         pool.terminate()
@@ -397,14 +461,16 @@ def _iter_dask(cfg_json, runs, workers, scheduler, state):
     try:
         from dask.distributed import Client, LocalCluster, as_completed
     except ImportError:
-        raise ConfigError("--backend", "dask needs the optional extra: "
-                          "pip install 'afsnc_drake[distributed]'") from None
+        raise ConfigError(
+            "--backend", "dask needs the optional extra: pip install 'afsnc_drake[distributed]'"
+        ) from None
     cluster = None
     if scheduler:
         client = Client(scheduler)
     else:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+        cluster = LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+        )
         client = Client(cluster)
     state["client"] = client
     try:
@@ -442,8 +508,9 @@ def _lock(out):
     lock = open(out / ".lock", "w")
     try:
         import fcntl
+
         fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except ImportError:          # not POSIX: no lock
+    except ImportError:  # not POSIX: no lock
         pass
     except OSError:
         lock.close()
@@ -468,21 +535,34 @@ def _prepare_out(out, cfg_json, resume):
         if manifest.exists():
             old = json.loads(manifest.read_text())["config"]
             if old != cfg_json:
-                raise ConfigError("--resume", f"{out} holds the results of a different "
-                                  "sweep (its sweep.json differs); use a new --out")
+                raise ConfigError(
+                    "--resume",
+                    f"{out} holds the results of a different "
+                    "sweep (its sweep.json differs); use a new --out",
+                )
         done = read_results(results, repair=True)
     else:
         if results.exists() and results.stat().st_size > 0:
-            raise ConfigError("--out", f"{results} exists: pass --resume to continue that "
-                              "sweep, or choose a new folder")
+            raise ConfigError(
+                "--out",
+                f"{results} exists: pass --resume to continue that sweep, or choose a new folder",
+            )
         done = []
         results.write_text("")
     manifest.write_text(json.dumps({"config": cfg_json}, indent=2) + "\n")
     return out, done
 
 
-def run_sweep(cfg, out, resume=False, workers=None, backend="local", scheduler=None,
-              progress=True, max_runs=None):
+def run_sweep(
+    cfg,
+    out,
+    resume=False,
+    workers=None,
+    backend="local",
+    scheduler=None,
+    progress=True,
+    max_runs=None,
+):
     """Runs (or resumes) a sweep and writes its results and summary into ``out``.
 
     Args:
@@ -513,20 +593,24 @@ def run_sweep(cfg, out, resume=False, workers=None, backend="local", scheduler=N
         # Ctrl-C, kill -INT and kill -TERM stop the sweep cleanly (workers terminated,
         # every finished run already on disk), even when started in the background
         # where the shell makes SIGINT ignored.
-        handlers = {sig: signal.signal(sig, h) for sig, h in
-                    ((signal.SIGINT, signal.default_int_handler),
-                     (signal.SIGTERM, _raise_interrupt))}
+        handlers = {
+            sig: signal.signal(sig, h)
+            for sig, h in (
+                (signal.SIGINT, signal.default_int_handler),
+                (signal.SIGTERM, _raise_interrupt),
+            )
+        }
     try:
-        return _run_sweep(cfg, cfg_json, runs, Path(out), resume, workers, backend,
-                          scheduler, progress, max_runs)
+        return _run_sweep(
+            cfg, cfg_json, runs, Path(out), resume, workers, backend, scheduler, progress, max_runs
+        )
     finally:
         for sig, h in handlers.items():
             signal.signal(sig, h)
         lock.close()
 
 
-def _run_sweep(cfg, cfg_json, runs, out, resume, workers, backend, scheduler, progress,
-               max_runs):
+def _run_sweep(cfg, cfg_json, runs, out, resume, workers, backend, scheduler, progress, max_runs):
     out, done = _prepare_out(out, cfg_json, resume)
     done_ids = {r["id"] for r in done}
     pending = [r for r in runs if r["id"] not in done_ids]
@@ -542,8 +626,10 @@ def _run_sweep(cfg, cfg_json, runs, out, resume, workers, backend, scheduler, pr
     bar = None
     if progress:
         from tqdm import tqdm
-        bar = tqdm(total=len(runs), initial=len(done_ids), unit="run", file=sys.stderr,
-                   desc="sweep")
+
+        bar = tqdm(
+            total=len(runs), initial=len(done_ids), unit="run", file=sys.stderr, desc="sweep"
+        )
     t0 = time.perf_counter()
     n_new = 0
     try:
@@ -560,9 +646,15 @@ def _run_sweep(cfg, cfg_json, runs, out, resume, workers, backend, scheduler, pr
         it.close()
     wall = time.perf_counter() - t0
     summary = write_summary(out, cfg)
-    return {"total": len(runs), "done_before": len(done_ids), "done_now": n_new,
-            "wall_time_s": wall, "workers": workers, "backend": backend,
-            "summary": summary}
+    return {
+        "total": len(runs),
+        "done_before": len(done_ids),
+        "done_now": n_new,
+        "wall_time_s": wall,
+        "workers": workers,
+        "backend": backend,
+        "summary": summary,
+    }
 
 
 # --- summary --------------------------------------------------------------------------------
@@ -577,17 +669,21 @@ def summarize(records, controllers):
     for kind in controllers:
         rs = [r for r in records if r["controller"] == kind]
         ok = [r for r in rs if r["status"] == "ok"]
-        entry = {"runs": len(rs), "ok": len(ok),
-                 "diverged": sum(r["status"] == "diverged" for r in rs),
-                 "error": sum(r["status"] == "error" for r in rs)}
+        entry = {
+            "runs": len(rs),
+            "ok": len(ok),
+            "diverged": sum(r["status"] == "diverged" for r in rs),
+            "error": sum(r["status"] == "error" for r in rs),
+        }
         if ok:
             rms = np.array([r["metrics"]["rms"] for r in ok], dtype=float)
-            entry.update(rms_median=np.median(rms, axis=0).tolist(),
-                         rms_mean=rms.mean(axis=0).tolist(),
-                         rms_p95=np.percentile(rms, 95, axis=0).tolist(),
-                         rms_max=rms.max(axis=0).tolist(),
-                         run_wall_s_median=float(np.median(
-                             [r["metrics"]["wall_time_s"] for r in ok])))
+            entry.update(
+                rms_median=np.median(rms, axis=0).tolist(),
+                rms_mean=rms.mean(axis=0).tolist(),
+                rms_p95=np.percentile(rms, 95, axis=0).tolist(),
+                rms_max=rms.max(axis=0).tolist(),
+                run_wall_s_median=float(np.median([r["metrics"]["wall_time_s"] for r in ok])),
+            )
         out[kind] = entry
     return out
 
@@ -598,25 +694,35 @@ def _fmt(values):
 
 def write_summary(out, cfg):
     """Writes summary.json, summary.md and rms_distribution.png from results.jsonl."""
-    from .io import write_json
+    from .outputs import write_json
+
     out = Path(out)
     records = read_results(out / RESULTS)
     total = len(expand_runs(cfg))
     summary = summarize(records, cfg.controllers)
     ids = [r["id"] for r in records]
-    meta = {"runs_total": total, "runs_recorded": len(records),
-            "runs_unique": len(set(ids)), "complete": len(set(ids)) == total}
+    meta = {
+        "runs_total": total,
+        "runs_recorded": len(records),
+        "runs_unique": len(set(ids)),
+        "complete": len(set(ids)) == total,
+    }
     write_json(out / "summary.json", {"meta": meta, "controllers": summary})
-    lines = [f"# Sweep summary ({meta['runs_unique']} of {total} runs"
-             f"{'' if meta['complete'] else ', incomplete'})", "",
-             "RMS of the tracking error per joint (rad), over the runs that finished "
-             "without diverging.", "",
-             "| controller | runs | ok | diverged | error | RMS median | RMS mean | "
-             "RMS p95 | RMS max |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    lines = [
+        f"# Sweep summary ({meta['runs_unique']} of {total} runs"
+        f"{'' if meta['complete'] else ', incomplete'})",
+        "",
+        "RMS of the tracking error per joint (rad), over the runs that finished without diverging.",
+        "",
+        "| controller | runs | ok | diverged | error | RMS median | RMS mean | RMS p95 | RMS max |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
     for kind, e in summary.items():
-        lines.append(f"| {kind} | {e['runs']} | {e['ok']} | {e['diverged']} | {e['error']} "
-                     f"| {_fmt(e.get('rms_median'))} | {_fmt(e.get('rms_mean'))} | "
-                     f"{_fmt(e.get('rms_p95'))} | {_fmt(e.get('rms_max'))} |")
+        lines.append(
+            f"| {kind} | {e['runs']} | {e['ok']} | {e['diverged']} | {e['error']} "
+            f"| {_fmt(e.get('rms_median'))} | {_fmt(e.get('rms_mean'))} | "
+            f"{_fmt(e.get('rms_p95'))} | {_fmt(e.get('rms_max'))} |"
+        )
     (out / "summary.md").write_text("\n".join(lines) + "\n")
     _plot(out / "rms_distribution.png", records, cfg.controllers)
     return summary
@@ -624,8 +730,10 @@ def write_summary(out, cfg):
 
 def _plot(path, records, controllers):
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     ok = [r for r in records if r["status"] == "ok"]
     if not ok:
         return
@@ -633,8 +741,7 @@ def _plot(path, records, controllers):
     fig, axes = plt.subplots(1, n, figsize=(4 * n, 3.5), squeeze=False)
     for j in range(n):
         ax = axes[0, j]
-        data = [[r["metrics"]["rms"][j] for r in ok if r["controller"] == k]
-                for k in controllers]
+        data = [[r["metrics"]["rms"][j] for r in ok if r["controller"] == k] for k in controllers]
         ax.boxplot([d if d else [np.nan] for d in data])
         ax.set_xticks(range(1, len(controllers) + 1), controllers)
         ax.set_title(f"joint {j + 1}")

@@ -5,7 +5,7 @@ The network controllers learn ``f_hat`` as an estimate of
     f = D(q) (qd_ddot + a e_dot + b d/dt sig(e)^r) + C(q, q_dot) (qd_dot + a e + b sig(e)^r)
         + F(q_dot) + g(q)
 
-(SPEC section 5), where the surface is ``s = e_dot + a e + b sig(e)^r``: a = phi1, b = phi2
+(THEORY.md section 5), where the surface is ``s = e_dot + a e + b sig(e)^r``: a = phi1, b = phi2
 for AFSNC's fast surface, a = Lambda, b = 0 for the linear surface of SMC, NNSMC and
 NNSMAC. :class:`TrueDynamics` evaluates it from its *own* MultibodyPlant (the controllers
 never see the model), with the simulated plant's masses and friction, so that Fig. 6 can
@@ -20,6 +20,7 @@ skew-symmetric, and the one printed in the paper's appendix),
 
     C(q, v) w = (c(v + w) - c(v - w)) / 4.
 """
+
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
@@ -70,8 +71,7 @@ def surface_coefficients(kind, params):
     return params.lam, np.zeros(n), np.ones(n)
 
 
-def true_f(plant, context, q, v, qd, vd, ad, a, b, r, viscous_friction=0.0,
-           coulomb_friction=0.0):
+def true_f(plant, context, q, v, qd, vd, ad, a, b, r, viscous_friction=0.0, coulomb_friction=0.0):
     """Eq. (15): the nonlinearity the network estimates, from the plant model.
 
     ``f = D (ad + a e_dot + b d/dt sig(e)^r) + C(q, v) (vd + a e + b sig(e)^r) + F(v) + g``
@@ -92,12 +92,12 @@ def true_f(plant, context, q, v, qd, vd, ad, a, b, r, viscous_friction=0.0,
         The (n,) vector f(x).
     """
     rows = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (q, v, qd, vd, ad))
-    return true_f_samples(plant, context, *rows, a, b, r, viscous_friction,
-                          coulomb_friction)[0]
+    return true_f_samples(plant, context, *rows, a, b, r, viscous_friction, coulomb_friction)[0]
 
 
-def true_f_samples(plant, context, q, v, qd, vd, ad, a, b, r, viscous_friction=0.0,
-                   coulomb_friction=0.0):
+def true_f_samples(
+    plant, context, q, v, qd, vd, ad, a, b, r, viscous_friction=0.0, coulomb_friction=0.0
+):
     """:func:`true_f` at many samples at once (rows), e.g. over a run's logs.
 
     The elementwise terms are computed for all rows together; only the model's D(q),
@@ -125,9 +125,11 @@ def true_f_samples(plant, context, q, v, qd, vd, ad, a, b, r, viscous_friction=0
     out = viscous_friction * v + coulomb_friction * np.sign(v)
     for k in range(q.shape[0]):
         plant.SetPositions(context, q[k])
-        out[k] += (plant.CalcMassMatrix(context) @ qr_ddot[k]
-                   + coriolis_times(plant, context, v[k], qr_dot[k])
-                   - plant.CalcGravityGeneralizedForces(context))
+        out[k] += (
+            plant.CalcMassMatrix(context) @ qr_ddot[k]
+            + coriolis_times(plant, context, v[k], qr_dot[k])
+            - plant.CalcGravityGeneralizedForces(context)
+        )
     return out
 
 
@@ -145,11 +147,12 @@ def make_model(plant_config):
     context = plant.CreateDefaultContext()
     apply_masses(plant, context, plant_config.masses)
     n = plant.num_velocities()
-    return (plant, context,
-            per_joint(plant_config.viscous_friction, n, "plant.viscous_friction",
-                      inclusive=True),
-            per_joint(plant_config.coulomb_friction, n, "plant.coulomb_friction",
-                      inclusive=True))
+    return (
+        plant,
+        context,
+        per_joint(plant_config.viscous_friction, n, "plant.viscous_friction", inclusive=True),
+        per_joint(plant_config.coulomb_friction, n, "plant.coulomb_friction", inclusive=True),
+    )
 
 
 class TrueDynamics(LeafSystem):
@@ -191,6 +194,19 @@ class TrueDynamics(LeafSystem):
         x = self.get_input_port(0).Eval(context)
         xd = self.get_input_port(1).Eval(context)
         ad = self.get_input_port(2).Eval(context)
-        output.SetFromVector(true_f(self._plant, self._context, x[:n], x[n:], xd[:n],
-                                    xd[n:], ad, self._a, self._b, self._r, self._fv,
-                                    self._fc))
+        output.SetFromVector(
+            true_f(
+                self._plant,
+                self._context,
+                x[:n],
+                x[n:],
+                xd[:n],
+                xd[n:],
+                ad,
+                self._a,
+                self._b,
+                self._r,
+                self._fv,
+                self._fc,
+            )
+        )

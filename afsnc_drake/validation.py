@@ -1,4 +1,4 @@
-"""Up-front validation of a whole scenario (SPEC section 6): every field is checked
+"""Up-front validation of a whole scenario (THEORY.md section 6): every field is checked
 before any Drake system is built, so that bad input gives one
 :class:`~afsnc_drake.errors.ConfigError` naming the field path and what is accepted,
 never a traceback from deep inside Drake or numpy, a silent NaN or a half-written file.
@@ -8,6 +8,7 @@ never a traceback from deep inside Drake or numpy, a silent NaN or a half-writte
 It checks all four controllers' parameters, not only the one about to run, so a
 comparison fails before it runs anything.
 """
+
 import numbers
 
 import numpy as np
@@ -15,8 +16,16 @@ import numpy as np
 from .errors import ConfigError
 from .monitor import ANGLE_LIMIT, VELOCITY_LIMIT
 from .params import CONTROLLER_KINDS, ControllerParams, per_joint, resolve_params
-from .scenario import (ControllersConfig, FaultsConfig, InitialState, PlantConfig,
-                       ReferenceConfig, Scenario, Uniform, check_joint_counts)
+from .scenario import (
+    ControllersConfig,
+    FaultsConfig,
+    InitialState,
+    PlantConfig,
+    ReferenceConfig,
+    Scenario,
+    Uniform,
+    check_joint_counts,
+)
 from .sources import make_disturbance, make_reference
 
 #: Upper bound on the number of control periods in one run (duration / control_period):
@@ -28,8 +37,11 @@ MAX_CENTERS = 10_000
 
 def _scalar(value, path, low=None, inclusive=True, high=None):
     """A finite number within [low, high] (``low`` exclusive unless ``inclusive``)."""
-    if isinstance(value, bool) or not isinstance(value, (numbers.Real, np.ndarray)) \
-            or np.ndim(value) != 0:
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (numbers.Real, np.ndarray))
+        or np.ndim(value) != 0
+    ):
         raise ConfigError(path, f"must be a number, got {value!r}")
     x = float(value)
     if not np.isfinite(x):
@@ -55,8 +67,9 @@ def _per_coordinate(value, size, path, what, low=0.0, inclusive=True):
     are not one per joint (e.g. the 2n coordinates of [q, v])."""
     arr = np.asarray(value, dtype=object)
     if arr.ndim > 1 or (arr.ndim == 1 and arr.shape[0] != size):
-        raise ConfigError(path, f"must be a number or a list of {size} numbers ({what}), "
-                          f"got {arr.size} values")
+        raise ConfigError(
+            path, f"must be a number or a list of {size} numbers ({what}), got {arr.size} values"
+        )
     try:
         return per_joint(value, size, path, low=low, inclusive=inclusive)
     except ConfigError as exc:
@@ -81,22 +94,28 @@ def validate_plant(plant_config, plant=None, path="plant"):
         The finalized MultibodyPlant (the given one, or a standalone one).
     """
     from .plant import make_plant, moving_bodies
+
     _check_type(plant_config, PlantConfig, path)
     if not isinstance(plant_config.model, (str, bytes)) and not hasattr(
-            plant_config.model, "__fspath__"):
-        raise ConfigError(f"{path}.model", f"must be a URDF file path, got "
-                          f"{plant_config.model!r}")
+        plant_config.model, "__fspath__"
+    ):
+        raise ConfigError(f"{path}.model", f"must be a URDF file path, got {plant_config.model!r}")
     _scalar(plant_config.gravity, f"{path}.gravity", low=0.0)
     if plant is None:
-        plant = make_plant(plant_config)     # model exists, parses, is fully actuated
+        plant = make_plant(plant_config)  # model exists, parses, is fully actuated
     n = plant.num_velocities()
     per_joint(plant_config.viscous_friction, n, f"{path}.viscous_friction", inclusive=True)
     per_joint(plant_config.coulomb_friction, n, f"{path}.coulomb_friction", inclusive=True)
     if plant_config.masses is not None:
         bodies = moving_bodies(plant)
-        _per_coordinate(plant_config.masses, len(bodies), f"{path}.masses",
-                        f"one per moving body: {', '.join(b.name() for b in bodies)}",
-                        low=0.0, inclusive=False)
+        _per_coordinate(
+            plant_config.masses,
+            len(bodies),
+            f"{path}.masses",
+            f"one per moving body: {', '.join(b.name() for b in bodies)}",
+            low=0.0,
+            inclusive=False,
+        )
     return plant
 
 
@@ -113,22 +132,28 @@ def validate_faults(faults, n, path="faults"):
         path: field-path prefix.
     """
     _check_type(faults, FaultsConfig, path)
-    eff = per_joint(faults.effectiveness, n, f"{path}.effectiveness", low=0.0,
-                    inclusive=True)
+    eff = per_joint(faults.effectiveness, n, f"{path}.effectiveness", low=0.0, inclusive=True)
     if np.any(eff > 1.0):
-        raise ConfigError(f"{path}.effectiveness", f"must be in [0, 1] per joint (the "
-                          f"share of the commanded torque applied), got {eff.tolist()}")
+        raise ConfigError(
+            f"{path}.effectiveness",
+            f"must be in [0, 1] per joint (the "
+            f"share of the commanded torque applied), got {eff.tolist()}",
+        )
     _scalar(faults.fault_time, f"{path}.fault_time", low=0.0)
     if faults.torque_limit is not None:
         per_joint(faults.torque_limit, n, f"{path}.torque_limit", low=0.0)
     if faults.sensor_noise_std is not None:
-        _per_coordinate(faults.sensor_noise_std, 2 * n, f"{path}.sensor_noise_std",
-                        f"one per coordinate of [q, v] for {n} joints")
+        _per_coordinate(
+            faults.sensor_noise_std,
+            2 * n,
+            f"{path}.sensor_noise_std",
+            f"one per coordinate of [q, v] for {n} joints",
+        )
     _integer(faults.seed, f"{path}.seed", low=0, high=2**32 - 1)
 
 
 def validate_disturbance(cfg, n, path="disturbance"):
-    """Checks the disturbance of SPEC section 3 for an n-joint arm (by building its
+    """Checks the disturbance of THEORY.md section 3 for an n-joint arm (by building its
     source Diagram of C++ primitives, which checks every field, and the seed's range).
 
     Args:
@@ -157,8 +182,10 @@ def validate_controllers(controllers, n, path="controllers"):
         _check_type(params, ControllerParams, f"{path}.{kind}")
         resolved = resolve_params(params, n, f"{path}.{kind}")
         if resolved.num_centers > MAX_CENTERS:
-            raise ConfigError(f"{path}.{kind}.num_centers", f"must be an integer in "
-                              f"[1, {MAX_CENTERS}], got {resolved.num_centers}")
+            raise ConfigError(
+                f"{path}.{kind}.num_centers",
+                f"must be an integer in [1, {MAX_CENTERS}], got {resolved.num_centers}",
+            )
 
 
 def validate_scenario(scenario, plant=None):
@@ -191,36 +218,46 @@ def validate_scenario(scenario, plant=None):
     duration = _scalar(scenario.duration, "duration", low=0.0, inclusive=False)
     samples = duration / T
     if round(samples) < 1:
-        raise ConfigError("duration", f"must be at least one control period "
-                          f"({T:g} s), got {duration:g}")
+        raise ConfigError(
+            "duration", f"must be at least one control period ({T:g} s), got {duration:g}"
+        )
     if samples > MAX_SAMPLES:
-        raise ConfigError("control_period", f"duration / control_period must be <= "
-                          f"{MAX_SAMPLES:.0e} samples, got {duration:g} / {T:g} = "
-                          f"{samples:.3g}")
+        raise ConfigError(
+            "control_period",
+            f"duration / control_period must be <= "
+            f"{MAX_SAMPLES:.0e} samples, got {duration:g} / {T:g} = "
+            f"{samples:.3g}",
+        )
     plant = validate_plant(scenario.plant, plant)
     n = plant.num_velocities()
-    check_joint_counts(scenario, n)     # list lengths, with a hint for 2-joint defaults
+    check_joint_counts(scenario, n)  # list lengths, with a hint for 2-joint defaults
 
     _check_type(scenario.initial_state, InitialState, "initial_state")
-    per_joint(scenario.initial_state.q, n, "initial_state.q", low=-ANGLE_LIMIT,
-              inclusive=True)
-    per_joint(scenario.initial_state.v, n, "initial_state.v", low=-VELOCITY_LIMIT,
-              inclusive=True)
+    per_joint(scenario.initial_state.q, n, "initial_state.q", low=-ANGLE_LIMIT, inclusive=True)
+    per_joint(scenario.initial_state.v, n, "initial_state.v", low=-VELOCITY_LIMIT, inclusive=True)
     for field, limit in (("q", ANGLE_LIMIT), ("v", VELOCITY_LIMIT)):
         value = np.asarray(getattr(scenario.initial_state, field), dtype=float)
         if np.any(value > limit):
-            raise ConfigError(f"initial_state.{field}", f"must be within "
-                              f"[-{limit:g}, {limit:g}] per joint, got {value.tolist()}")
+            raise ConfigError(
+                f"initial_state.{field}",
+                f"must be within [-{limit:g}, {limit:g}] per joint, got {value.tolist()}",
+            )
 
     _check_type(scenario.reference, ReferenceConfig, "reference")
-    make_reference(scenario.reference, n)   # checks finiteness and frequency >= 0
+    make_reference(scenario.reference, n)  # checks finiteness and frequency >= 0
     ref = scenario.reference
     with np.errstate(over="ignore", invalid="ignore"):
-        peaks = (np.abs(np.asarray(ref.offset, float)) + np.abs(np.asarray(ref.amplitude, float))
-                 * (1.0 + np.asarray(ref.frequency, float)) ** 2)
+        peaks = (
+            np.abs(np.asarray(ref.offset, float))
+            + np.abs(np.asarray(ref.amplitude, float))
+            * (1.0 + np.asarray(ref.frequency, float)) ** 2
+        )
     if not np.all(np.isfinite(peaks)):
-        raise ConfigError("reference.frequency", "amplitude * frequency^2 (the peak desired "
-                          "acceleration) must be finite: lower the frequency or amplitude")
+        raise ConfigError(
+            "reference.frequency",
+            "amplitude * frequency^2 (the peak desired "
+            "acceleration) must be finite: lower the frequency or amplitude",
+        )
 
     validate_disturbance(scenario.disturbance, n)
     validate_faults(scenario.faults, n)
@@ -241,6 +278,7 @@ def validate_output_folder(out_dir, field="--out"):
     """
     import os
     from pathlib import Path
+
     path = Path(out_dir)
     if path.exists() and not path.is_dir():
         raise ConfigError(field, f"{out_dir} is a file; give a folder (created if missing)")
@@ -251,4 +289,3 @@ def validate_output_folder(out_dir, field="--out"):
         raise ConfigError(field, f"{ancestor} is a file, so {out_dir} cannot be created")
     if not os.access(ancestor, os.W_OK | os.X_OK):
         raise ConfigError(field, f"cannot write into {ancestor}")
-

@@ -18,6 +18,7 @@ Typical use::
     results = simulate_in_meshcat(scenario, ["afsnc"], meshcat, rate=1.0)
     write_replay(meshcat, "afsnc.html")
 """
+
 import base64
 import dataclasses
 import io
@@ -26,9 +27,18 @@ import math
 
 import numpy as np
 from pydrake.common import MemoryFile
-from pydrake.geometry import (IllustrationProperties, InMemoryMesh, Mesh, Meshcat, MeshcatParams,
-                              MeshcatVisualizer, MeshcatVisualizerParams, Rgba, Role,
-                              SceneGraph)
+from pydrake.geometry import (
+    IllustrationProperties,
+    InMemoryMesh,
+    Mesh,
+    Meshcat,
+    MeshcatParams,
+    MeshcatVisualizer,
+    MeshcatVisualizerParams,
+    Rgba,
+    Role,
+    SceneGraph,
+)
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import Simulator
@@ -79,23 +89,33 @@ def start_meshcat(host=DEFAULT_HOST, port=None):
             could not listen there (e.g. the port is taken).
     """
     if not isinstance(host, str) or not host.strip() or any(c.isspace() for c in host):
-        raise ConfigError("meshcat.host", f"must be a host name or IP address such as "
-                          f"localhost or 127.0.0.1 (or * for every interface), got {host!r}")
+        raise ConfigError(
+            "meshcat.host",
+            f"must be a host name or IP address such as "
+            f"localhost or 127.0.0.1 (or * for every interface), got {host!r}",
+        )
     params = MeshcatParams()
     params.host = host
     if port is not None:
-        if isinstance(port, bool) or not isinstance(port, (int, np.integer)) \
-                or not 1 <= int(port) <= 65535:
-            raise ConfigError("meshcat.port", f"must be an integer TCP port in 1..65535, "
-                              f"got {port!r}")
+        if (
+            isinstance(port, bool)
+            or not isinstance(port, (int, np.integer))
+            or not 1 <= int(port) <= 65535
+        ):
+            raise ConfigError(
+                "meshcat.port", f"must be an integer TCP port in 1..65535, got {port!r}"
+            )
         params.port = int(port)
     try:
         return Meshcat(params)
     except RuntimeError as exc:
         where = "meshcat.port" if port is not None else "meshcat.host"
-        raise ConfigError(where, f"Meshcat could not listen on {host}:"
-                          f"{port if port is not None else '7000-7099'}: "
-                          f"{str(exc).splitlines()[0]}") from None
+        raise ConfigError(
+            where,
+            f"Meshcat could not listen on {host}:"
+            f"{port if port is not None else '7000-7099'}: "
+            f"{str(exc).splitlines()[0]}",
+        ) from None
 
 
 def _recolor(scene_graph, source_id, rgba):
@@ -145,8 +165,7 @@ class TipPaths(LeafSystem):
         period: seconds between points.
     """
 
-    def __init__(self, plant, meshcat, path, actual_color, desired_color,
-                 period=PUBLISH_PERIOD):
+    def __init__(self, plant, meshcat, path, actual_color, desired_color, period=PUBLISH_PERIOD):
         LeafSystem.__init__(self)
         self._plant = plant
         self._context = plant.CreateDefaultContext()
@@ -167,8 +186,11 @@ class TipPaths(LeafSystem):
         """World position (3,) of the traced tip point at joint positions ``q``."""
         self._plant.SetPositions(self._context, q)
         return self._plant.CalcPointsPositions(
-            self._context, self._body.body_frame(), self._p_BT.reshape(3, 1),
-            self._plant.world_frame())[:, 0]
+            self._context,
+            self._body.body_frame(),
+            self._p_BT.reshape(3, 1),
+            self._plant.world_frame(),
+        )[:, 0]
 
     def _restart(self, context):
         # The periodic event at t = 0 draws the first point.
@@ -177,12 +199,11 @@ class TipPaths(LeafSystem):
 
     def _append(self, context):
         for name, port in (("actual", 0), ("desired", 1)):
-            q = self.get_input_port(port).Eval(context)[:self._n]
+            q = self.get_input_port(port).Eval(context)[: self._n]
             self._points[name].append(self.tip_position(q))
             pts = np.array(self._points[name]).T
             if pts.shape[1] >= 2:
-                self._meshcat.SetLine(f"{self._path}/{name}", pts, 2.0,
-                                      self._colors[name])
+                self._meshcat.SetLine(f"{self._path}/{name}", pts, 2.0, self._colors[name])
 
 
 @dataclasses.dataclass
@@ -200,6 +221,7 @@ class ArmView:
         tip_paths: the :class:`TipPaths` system (None without tip paths).
         offset: (3,) translation of the whole view in the world (m).
     """
+
     prefix: str
     visualizer: object
     ghost_visualizer: object
@@ -208,8 +230,17 @@ class ArmView:
     offset: np.ndarray
 
 
-def add_arm_view(builder, loop, meshcat, prefix="arm", offset=(0.0, 0.0, 0.0),
-                 color=None, ghost=True, tip_paths=True, publish_period=PUBLISH_PERIOD):
+def add_arm_view(
+    builder,
+    loop,
+    meshcat,
+    prefix="arm",
+    offset=(0.0, 0.0, 0.0),
+    color=None,
+    ghost=True,
+    tip_paths=True,
+    publish_period=PUBLISH_PERIOD,
+):
     """Adds the simulated arm of ``loop``, a ghost arm at qd and the tip paths to
     ``meshcat``. Call between :func:`~afsnc_drake.diagram.add_closed_loop` and
     ``builder.Build()``.
@@ -234,21 +265,27 @@ def add_arm_view(builder, loop, meshcat, prefix="arm", offset=(0.0, 0.0, 0.0),
         ConfigError: ``prefix`` is empty or ``publish_period`` is not > 0.
     """
     if not isinstance(prefix, str) or not prefix.strip("/") or " " in prefix:
-        raise ConfigError("meshcat.prefix", f"must be a non-empty Meshcat path without "
-                          f"spaces, got {prefix!r}")
+        raise ConfigError(
+            "meshcat.prefix", f"must be a non-empty Meshcat path without spaces, got {prefix!r}"
+        )
     prefix = prefix.strip("/")
     period = float(publish_period)
     if not math.isfinite(period) or period <= 0:
-        raise ConfigError("meshcat.publish_period", f"must be a number of seconds > 0, "
-                          f"got {publish_period!r}")
+        raise ConfigError(
+            "meshcat.publish_period", f"must be a number of seconds > 0, got {publish_period!r}"
+        )
     offset = np.asarray(offset, dtype=float).reshape(3)
     desired_port = loop.reference.GetOutputPort("desired_state")
     if color is not None:
         _recolor(loop.scene_graph, loop.plant.get_source_id(), color)
     visualizer = MeshcatVisualizer.AddToBuilder(
-        builder, loop.scene_graph, meshcat,
-        MeshcatVisualizerParams(publish_period=period, prefix=f"{prefix}/actual",
-                                role=Role.kIllustration))
+        builder,
+        loop.scene_graph,
+        meshcat,
+        MeshcatVisualizerParams(
+            publish_period=period, prefix=f"{prefix}/actual", role=Role.kIllustration
+        ),
+    )
     visualizer.set_name(f"meshcat_{prefix.replace('/', '_')}_actual")
 
     ghost_plant = ghost_visualizer = None
@@ -259,31 +296,45 @@ def add_arm_view(builder, loop, meshcat, prefix="arm", offset=(0.0, 0.0, 0.0),
         ghost_scene_graph = None
         if ghost:
             ghost_scene_graph = builder.AddNamedSystem(
-                f"{prefix.replace('/', '_')}_ghost_scene_graph", SceneGraph())
+                f"{prefix.replace('/', '_')}_ghost_scene_graph", SceneGraph()
+            )
             ghost_plant.RegisterAsSourceForSceneGraph(ghost_scene_graph)
         load_arm_into(ghost_plant, loop.scenario.plant.model)
         ghost_plant.Finalize()
     if ghost:
         to_pose = builder.AddNamedSystem(
             f"{prefix.replace('/', '_')}_ghost_pose",
-            MultibodyPositionToGeometryPose(ghost_plant, input_multibody_state=True))
+            MultibodyPositionToGeometryPose(ghost_plant, input_multibody_state=True),
+        )
         builder.Connect(desired_port, to_pose.get_input_port())
-        builder.Connect(to_pose.get_output_port(),
-                        ghost_scene_graph.get_source_pose_port(ghost_plant.get_source_id()))
+        builder.Connect(
+            to_pose.get_output_port(),
+            ghost_scene_graph.get_source_pose_port(ghost_plant.get_source_id()),
+        )
         _recolor(ghost_scene_graph, ghost_plant.get_source_id(), GHOST_COLOR)
         ghost_visualizer = MeshcatVisualizer.AddToBuilder(
-            builder, ghost_scene_graph, meshcat,
-            MeshcatVisualizerParams(publish_period=period, prefix=f"{prefix}/desired/arm",
-                                    role=Role.kIllustration))
+            builder,
+            ghost_scene_graph,
+            meshcat,
+            MeshcatVisualizerParams(
+                publish_period=period, prefix=f"{prefix}/desired/arm", role=Role.kIllustration
+            ),
+        )
         ghost_visualizer.set_name(f"meshcat_{prefix.replace('/', '_')}_desired")
 
     paths = None
     if tip_paths:
         paths = builder.AddNamedSystem(
             f"{prefix.replace('/', '_')}_tip_paths",
-            TipPaths(ghost_plant, meshcat, f"/drake/{prefix}/tip_path",
-                     color if color is not None else ACTUAL_PATH_COLOR,
-                     DESIRED_PATH_COLOR, period))
+            TipPaths(
+                ghost_plant,
+                meshcat,
+                f"/drake/{prefix}/tip_path",
+                color if color is not None else ACTUAL_PATH_COLOR,
+                DESIRED_PATH_COLOR,
+                period,
+            ),
+        )
         builder.Connect(loop.plant.get_state_output_port(), paths.get_input_port(0))
         builder.Connect(desired_port, paths.get_input_port(1))
 
@@ -292,17 +343,18 @@ def add_arm_view(builder, loop, meshcat, prefix="arm", offset=(0.0, 0.0, 0.0),
     # The ghost sits GHOST_DEPTH behind the arm (away from the -y camera): no z-fighting
     # where they coincide, and no visible shift under the orthographic camera.
     if ghost:
-        meshcat.SetTransform(f"/drake/{prefix}/desired",
-                             RigidTransform([0.0, GHOST_DEPTH, 0.0]))
+        meshcat.SetTransform(f"/drake/{prefix}/desired", RigidTransform([0.0, GHOST_DEPTH, 0.0]))
     return ArmView(prefix, visualizer, ghost_visualizer, ghost_plant, paths, offset)
 
 
 # --- text labels --------------------------------------------------------------------
 
+
 def _text_png(text, rgb, height_px=96):
     """PNG bytes of ``text`` in colour ``rgb`` (0..1) on a transparent background."""
     import matplotlib
     from PIL import Image, ImageDraw, ImageFont
+
     font_path = matplotlib.get_data_path() + "/fonts/ttf/DejaVuSans-Bold.ttf"
     font = ImageFont.truetype(font_path, int(height_px * 0.75))
     left, top, right, bottom = font.getbbox(text)
@@ -312,8 +364,7 @@ def _text_png(text, rgb, height_px=96):
     image = Image.new("RGBA", (width, height_px), (255, 255, 255, 0))
     draw = ImageDraw.Draw(image)
     fill = tuple(int(round(255 * c)) for c in rgb) + (255,)
-    draw.text((pad - left, (height_px - (bottom - top)) // 2 - top), text, font=font,
-              fill=fill)
+    draw.text((pad - left, (height_px - (bottom - top)) // 2 - top), text, font=font, fill=fill)
     buf = io.BytesIO()
     image.save(buf, format="PNG")
     return buf.getvalue(), width / height_px
@@ -332,29 +383,57 @@ def _label_gltf(png, aspect, height):
     blobs = [positions.tobytes(), normals.tobytes(), uvs.tobytes(), indices.tobytes()]
     offsets = np.cumsum([0] + [len(b) for b in blobs])
     data = b"".join(blobs)
-    views = [{"buffer": 0, "byteOffset": int(offsets[i]), "byteLength": len(blobs[i])}
-             for i in range(4)]
+    views = [
+        {"buffer": 0, "byteOffset": int(offsets[i]), "byteLength": len(blobs[i])} for i in range(4)
+    ]
     gltf = {
         "asset": {"version": "2.0", "generator": "afsnc_drake"},
         "extensionsUsed": ["KHR_materials_unlit"],
-        "scene": 0, "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
-        "meshes": [{"primitives": [{
-            "attributes": {"POSITION": 0, "NORMAL": 1, "TEXCOORD_0": 2},
-            "indices": 3, "material": 0}]}],
-        "materials": [{
-            "pbrMetallicRoughness": {"baseColorTexture": {"index": 0},
-                                     "metallicFactor": 0.0, "roughnessFactor": 1.0},
-            "alphaMode": "BLEND", "doubleSided": True,
-            "extensions": {"KHR_materials_unlit": {}}}],
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}],
+        "meshes": [
+            {
+                "primitives": [
+                    {
+                        "attributes": {"POSITION": 0, "NORMAL": 1, "TEXCOORD_0": 2},
+                        "indices": 3,
+                        "material": 0,
+                    }
+                ]
+            }
+        ],
+        "materials": [
+            {
+                "pbrMetallicRoughness": {
+                    "baseColorTexture": {"index": 0},
+                    "metallicFactor": 0.0,
+                    "roughnessFactor": 1.0,
+                },
+                "alphaMode": "BLEND",
+                "doubleSided": True,
+                "extensions": {"KHR_materials_unlit": {}},
+            }
+        ],
         "textures": [{"source": 0, "sampler": 0}],
         "samplers": [{"magFilter": 9729, "minFilter": 9729}],
         "images": [{"uri": "data:image/png;base64," + base64.b64encode(png).decode()}],
-        "buffers": [{"byteLength": len(data), "uri": "data:application/octet-stream;base64,"
-                     + base64.b64encode(data).decode()}],
+        "buffers": [
+            {
+                "byteLength": len(data),
+                "uri": "data:application/octet-stream;base64," + base64.b64encode(data).decode(),
+            }
+        ],
         "bufferViews": views,
         "accessors": [
-            {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3",
-             "min": [0.0, 0.0, 0.0], "max": [float(w), float(h), 0.0]},
+            {
+                "bufferView": 0,
+                "componentType": 5126,
+                "count": 4,
+                "type": "VEC3",
+                "min": [0.0, 0.0, 0.0],
+                "max": [float(w), float(h), 0.0],
+            },
             {"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC3"},
             {"bufferView": 2, "componentType": 5126, "count": 4, "type": "VEC2"},
             {"bufferView": 3, "componentType": 5123, "count": 6, "type": "SCALAR"},
@@ -391,6 +470,7 @@ def set_label(meshcat, path, text, color, position, height=0.12, max_width=None)
 
 # --- layout, camera ------------------------------------------------------------------
 
+
 def _extent(plant, positions):
     """(min, max) world x-z box of every moving body's origin and the tip over a
     sequence of joint positions, with the base at the origin."""
@@ -401,21 +481,25 @@ def _extent(plant, positions):
         plant.SetPositions(context, q)
         for b in moving_bodies(plant):
             points.append(b.EvalPoseInWorld(context).translation())
-        points.append(plant.CalcPointsPositions(context, body.body_frame(),
-                                                p_BT.reshape(3, 1),
-                                                plant.world_frame())[:, 0])
+        points.append(
+            plant.CalcPointsPositions(
+                context, body.body_frame(), p_BT.reshape(3, 1), plant.world_frame()
+            )[:, 0]
+        )
     pts = np.array(points)
     return pts.min(axis=0), pts.max(axis=0)
 
 
 def _desired_positions(scenario, n, samples=64):
-    """qd at ``samples`` times over the scenario (SPEC section 2), plus q(0)."""
+    """qd at ``samples`` times over the scenario (THEORY.md section 2), plus q(0)."""
     ref = scenario.reference
     t = np.linspace(0.0, float(scenario.duration), samples)[:, None]
-    qd = (np.broadcast_to(np.asarray(ref.offset, float), (n,))
-          + np.broadcast_to(np.asarray(ref.amplitude, float), (n,))
-          * np.sin(np.broadcast_to(np.asarray(ref.frequency, float), (n,)) * t
-                   + np.broadcast_to(np.asarray(ref.phase, float), (n,))))
+    qd = np.broadcast_to(np.asarray(ref.offset, float), (n,)) + np.broadcast_to(
+        np.asarray(ref.amplitude, float), (n,)
+    ) * np.sin(
+        np.broadcast_to(np.asarray(ref.frequency, float), (n,)) * t
+        + np.broadcast_to(np.asarray(ref.phase, float), (n,))
+    )
     q0 = np.broadcast_to(np.asarray(scenario.initial_state.q, float), (n,))
     return np.vstack([qd, q0[None, :]])
 
@@ -432,6 +516,7 @@ class Layout:
         lo_all: (3,) lower corner of the whole drawing (arms, labels, legend).
         hi_all: (3,) upper corner of the whole drawing.
     """
+
     offsets: np.ndarray
     lo: np.ndarray
     hi: np.ndarray
@@ -441,8 +526,7 @@ class Layout:
 
     def label_position(self, i):
         """Lower-left corner of arm ``i``'s label, above its box."""
-        return self.offsets[i] + np.array([self.lo[0], -0.2,
-                                           self.hi[2] + 0.5 * self.label_height])
+        return self.offsets[i] + np.array([self.lo[0], -0.2, self.hi[2] + 0.5 * self.label_height])
 
     def legend_position(self):
         """Lower-left corner of the legend, above everything."""
@@ -473,11 +557,11 @@ def grid_layout(scenario, plant, count, columns=2):
     rows = (count + columns - 1) // columns
     dx = width + 0.25 * max(width, 0.5)
     dz = height + 2.0 * label + 0.1 * max(width, 0.5)
-    offsets = np.array([[(i % columns) * dx, 0.0, (rows - 1 - i // columns) * dz]
-                        for i in range(count)])
+    offsets = np.array(
+        [[(i % columns) * dx, 0.0, (rows - 1 - i // columns) * dz] for i in range(count)]
+    )
     lo_all = lo + offsets.min(axis=0) - np.array([0.05, 0.0, 0.05]) * max(width, 0.5)
-    hi_all = hi + offsets.max(axis=0) + np.array([0.05 * max(width, 0.5), 0.0,
-                                                  3.5 * label])
+    hi_all = hi + offsets.max(axis=0) + np.array([0.05 * max(width, 0.5), 0.0, 3.5 * label])
     # Move the drawing so that its lower-left corner is at the world origin (see
     # frame_camera).
     shift = np.array([-lo_all[0], 0.0, -lo_all[2]])
@@ -503,11 +587,13 @@ def frame_camera(meshcat, width, height, aspect=1.6):
     """
     top = max(float(height), float(width) / float(aspect))
     margin = (top - float(height)) / 2.0
-    meshcat.Set2dRenderMode(RigidTransform([0.0, -10.0, 0.0]), -margin, width + margin,
-                            -margin, float(height) + margin)
+    meshcat.Set2dRenderMode(
+        RigidTransform([0.0, -10.0, 0.0]), -margin, width + margin, -margin, float(height) + margin
+    )
 
 
 # --- running -------------------------------------------------------------------------
+
 
 @dataclasses.dataclass
 class MeshcatRun:
@@ -522,6 +608,7 @@ class MeshcatRun:
         error: the :class:`~afsnc_drake.errors.SimulationDiverged` of a run that
             diverged, else None.
     """
+
     kind: str
     loop: object
     view: ArmView
@@ -535,14 +622,25 @@ def _check_rate(rate):
     except (TypeError, ValueError):
         value = float("nan")
     if not math.isfinite(value) or value < 0:
-        raise ConfigError("rate", f"must be a target real-time rate >= 0 (1 = real time, "
-                          f"0 = as fast as possible), got {rate!r}")
+        raise ConfigError(
+            "rate",
+            f"must be a target real-time rate >= 0 (1 = real time, "
+            f"0 = as fast as possible), got {rate!r}",
+        )
     return value
 
 
-def simulate_in_meshcat(scenario, controllers, meshcat, rate=1.0, record=True,
-                        live=True, publish_period=PUBLISH_PERIOD, on_result=None,
-                        keep_going=False):
+def simulate_in_meshcat(
+    scenario,
+    controllers,
+    meshcat,
+    rate=1.0,
+    record=True,
+    live=True,
+    publish_period=PUBLISH_PERIOD,
+    on_result=None,
+    keep_going=False,
+):
     """Runs each controller on ``scenario`` in turn, drawing it in ``meshcat``: one arm
     (with its ghost at qd and tip paths) per controller, laid out side by side when there
     are several, coloured per controller with a label.
@@ -569,8 +667,9 @@ def simulate_in_meshcat(scenario, controllers, meshcat, rate=1.0, record=True,
     Returns:
         A list of :class:`MeshcatRun`, one per controller, in order.
     """
-    from .errors import SimulationDiverged
     from .diagram import add_closed_loop, run_loop
+    from .errors import SimulationDiverged
+
     rate = _check_rate(rate)
     controllers = list(controllers)
     if not controllers:
@@ -579,8 +678,10 @@ def simulate_in_meshcat(scenario, controllers, meshcat, rate=1.0, record=True,
         check_kind(kind)
     several = len(controllers) > 1
     if record:
-        meshcat.StartRecording(frames_per_second=1.0 / float(publish_period),
-                               set_visualizations_while_recording=bool(live))
+        meshcat.StartRecording(
+            frames_per_second=1.0 / float(publish_period),
+            set_visualizations_while_recording=bool(live),
+        )
     runs = []
     layout = None
     try:
@@ -591,14 +692,25 @@ def simulate_in_meshcat(scenario, controllers, meshcat, rate=1.0, record=True,
                 layout = grid_layout(scenario, loop.plant, len(controllers))
                 frame_camera(meshcat, *(layout.hi_all - layout.lo_all)[[0, 2]])
             color = CONTROLLER_COLORS[kind] if several else None
-            view = add_arm_view(builder, loop, meshcat, prefix=kind,
-                                offset=layout.offsets[i], color=color,
-                                publish_period=publish_period)
+            view = add_arm_view(
+                builder,
+                loop,
+                meshcat,
+                prefix=kind,
+                offset=layout.offsets[i],
+                color=color,
+                publish_period=publish_period,
+            )
             loop.diagram = builder.Build()
             loop.diagram.set_name(f"closed_loop_{kind}_meshcat")
             label_color = CONTROLLER_COLORS[kind] if several else ACTUAL_PATH_COLOR
-            label = dict(meshcat=meshcat, path=f"/drake/labels/{kind}", color=label_color,
-                         position=layout.label_position(i), height=layout.label_height)
+            label = dict(
+                meshcat=meshcat,
+                path=f"/drake/labels/{kind}",
+                color=label_color,
+                position=layout.label_position(i),
+                height=layout.label_height,
+            )
             set_label(text=kind.upper(), **label)
             simulator = Simulator(loop.diagram)
             simulator.set_target_realtime_rate(rate)
@@ -618,11 +730,15 @@ def simulate_in_meshcat(scenario, controllers, meshcat, rate=1.0, record=True,
                 on_result(kind, run.result if run.error is None else run.error)
     finally:
         if layout is not None:
-            set_label(meshcat, "/drake/labels/legend",
-                      "solid: simulated arm    gold ghost: desired qd(t)    "
-                      "lines: tip paths", Rgba(0.15, 0.15, 0.15, 1.0),
-                      layout.legend_position(), 0.7 * layout.label_height,
-                      max_width=layout.hi_all[0] - layout.lo_all[0] - layout.lo[0])
+            set_label(
+                meshcat,
+                "/drake/labels/legend",
+                "solid: simulated arm    gold ghost: desired qd(t)    lines: tip paths",
+                Rgba(0.15, 0.15, 0.15, 1.0),
+                layout.legend_position(),
+                0.7 * layout.label_height,
+                max_width=layout.hi_all[0] - layout.lo_all[0] - layout.lo[0],
+            )
         if record:
             meshcat.StopRecording()
             meshcat.PublishRecording()
@@ -641,7 +757,8 @@ def write_replay(meshcat, path):
     Returns:
         The number of bytes written.
     """
-    from .io import write_bytes
+    from .outputs import write_bytes
+
     html = meshcat.StaticHtml().encode("utf-8")
-    write_bytes(path, html)          # atomic, with the usual 0666 & ~umask mode
+    write_bytes(path, html)  # atomic, with the usual 0666 & ~umask mode
     return len(html)

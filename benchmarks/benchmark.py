@@ -36,6 +36,7 @@ All cases run interleaved: each repeat runs every case once, in a freshly shuffl
 so that a change of machine load hits all cases alike. The ratio of a case is the median
 over repeats of (its time / the C++ case's time in the same repeat).
 """
+
 import argparse
 import json
 import os
@@ -52,17 +53,21 @@ import numpy as np
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from pydrake.systems.analysis import Simulator  # noqa: E402
-from pydrake.systems.controllers import InverseDynamicsController  # noqa: E402
-from pydrake.systems.framework import DiagramBuilder  # noqa: E402
-from pydrake.systems.primitives import LogVectorOutput, ZeroOrderHold  # noqa: E402
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.controllers import InverseDynamicsController
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput, ZeroOrderHold
 
-from afsnc_drake.models_gen import write_point_mass_arm  # noqa: E402
-from afsnc_drake.diagram import (build_closed_loop, num_samples, run_loop,  # noqa: E402
-                                 set_initial_conditions)
-from afsnc_drake.plant import add_arm, add_external_force, make_plant  # noqa: E402
-from afsnc_drake.scenario import Sinusoidal, load_scenario  # noqa: E402
-from afsnc_drake.sources import make_disturbance, make_reference  # noqa: E402
+from afsnc_drake.diagram import (
+    build_closed_loop,
+    num_samples,
+    run_loop,
+    set_initial_conditions,
+)
+from afsnc_drake.models_gen import write_point_mass_arm
+from afsnc_drake.plant import add_arm, add_external_force, make_plant
+from afsnc_drake.scenario import Sinusoidal, load_scenario
+from afsnc_drake.sources import make_disturbance, make_reference
 
 KINDS = ("smc", "nnsmc", "nnsmac", "afsnc")
 JOINTS = (2, 3, 7)
@@ -91,14 +96,18 @@ class CppLoop:
         add_external_force(builder, self.plant, disturbance.get_output_port(), scenario.plant)
         # InverseDynamicsController does not keep its model plant alive (DRAKE_NOTES).
         self.model = make_plant(scenario.plant)
-        idc = builder.AddSystem(InverseDynamicsController(
-            self.model, np.full(n, kp), np.zeros(n), np.full(n, kd), True))
+        idc = builder.AddSystem(
+            InverseDynamicsController(self.model, np.full(n, kp), np.zeros(n), np.full(n, kd), True)
+        )
         zoh = builder.AddSystem(ZeroOrderHold(T, n))
         builder.Connect(self.plant.get_state_output_port(), idc.get_input_port_estimated_state())
-        builder.Connect(reference.GetOutputPort("desired_state"),
-                        idc.get_input_port_desired_state())
-        builder.Connect(reference.GetOutputPort("desired_acceleration"),
-                        idc.get_input_port_desired_acceleration())
+        builder.Connect(
+            reference.GetOutputPort("desired_state"), idc.get_input_port_desired_state()
+        )
+        builder.Connect(
+            reference.GetOutputPort("desired_acceleration"),
+            idc.get_input_port_desired_acceleration(),
+        )
         builder.Connect(idc.get_output_port_generalized_force(), zoh.get_input_port())
         builder.Connect(zoh.get_output_port(), self.plant.get_actuation_input_port())
         self.loggers = [
@@ -128,9 +137,9 @@ class CppLoop:
         simulator.Initialize()
         simulator.AdvanceTo((N + 1.5) * T)
         wall = time.perf_counter() - wall0
-        x = self.loggers[0].FindLog(context).data()[:, :N + 1]
-        xd = self.loggers[1].FindLog(context).data()[:, :N + 1]
-        e = xd[:self.num_joints] - x[:self.num_joints]
+        x = self.loggers[0].FindLog(context).data()[:, : N + 1]
+        xd = self.loggers[1].FindLog(context).data()[:, : N + 1]
+        e = xd[: self.num_joints] - x[: self.num_joints]
         return wall, np.sqrt(np.mean(e * e, axis=1)).tolist()
 
 
@@ -151,6 +160,7 @@ def n_link_scenario(n, folder, duration):
 
     def alt(pair):
         return np.array([pair[i % 2] for i in range(n)], dtype=float)
+
     sc.initial_state.q = alt(sc.initial_state.q)
     sc.initial_state.v = alt(sc.initial_state.v)
     ref = sc.reference
@@ -212,8 +222,9 @@ def replay_case(scenario):
     """The floor of a Python controller with this structure: the AFSNC LeafSystem (same
     ports, state groups and events) whose update only writes the torque a real AFSNC run
     computed at that sample (no monitor)."""
-    from afsnc_drake import controllers as C
     import afsnc_drake.diagram as D
+    from afsnc_drake import controllers as C
+
     ref = run_loop(build_closed_loop(scenario, "afsnc"))
     table = np.vstack([ref.tau, ref.tau[-1:], ref.tau[-1:]])
     T = float(scenario.control_period)
@@ -230,7 +241,8 @@ def replay_case(scenario):
 
     make = D.make_controller
     D.make_controller = lambda kind, n, params, period, step: ReplayController(
-        n, params, period, "numpy")
+        n, params, period, "numpy"
+    )
     try:
         return NoMonitorCase(scenario, "afsnc")
     finally:
@@ -239,10 +251,11 @@ def replay_case(scenario):
 
 def integrator_counts(simulator):
     integ = simulator.get_integrator()
-    return {"steps": simulator.get_num_steps_taken(),
-            "derivative_evaluations": integ.get_num_derivative_evaluations(),
-            "step_shrinkages_from_error_control":
-                integ.get_num_step_shrinkages_from_error_control()}
+    return {
+        "steps": simulator.get_num_steps_taken(),
+        "derivative_evaluations": integ.get_num_derivative_evaluations(),
+        "step_shrinkages_from_error_control": integ.get_num_step_shrinkages_from_error_control(),
+    }
 
 
 def make_cases(duration, folder, joints=JOINTS, centres=CENTRES):
@@ -270,8 +283,10 @@ def make_cases(duration, folder, joints=JOINTS, centres=CENTRES):
 
 
 def machine_info():
-    import drake  # noqa: F401  (version below)
     from importlib.metadata import version
+
+    import drake  # noqa: F401  (version below)
+
     cpu = "unknown"
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -280,9 +295,14 @@ def machine_info():
                 break
     except OSError:
         pass
-    return {"nproc": os.cpu_count(), "cpu": cpu, "platform": platform.platform(),
-            "python": platform.python_version(), "drake": version("drake"),
-            "numpy": np.__version__}
+    return {
+        "nproc": os.cpu_count(),
+        "cpu": cpu,
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "drake": version("drake"),
+        "numpy": np.__version__,
+    }
 
 
 def loadavg():
@@ -298,8 +318,7 @@ def quantiles(values):
     return {"median": statistics.median(v), "p25": q[0], "p75": q[2], "min": v[0]}
 
 
-def run_benchmark(repeats, duration, seed=0, joints=JOINTS, centres=CENTRES, log=print,
-                  only=None):
+def run_benchmark(repeats, duration, seed=0, joints=JOINTS, centres=CENTRES, log=print, only=None):
     """Runs every case ``repeats`` times, interleaved; returns the results dict."""
     with tempfile.TemporaryDirectory() as folder:
         cases = make_cases(duration, folder, joints, centres)
@@ -311,7 +330,7 @@ def run_benchmark(repeats, duration, seed=0, joints=JOINTS, centres=CENTRES, log
         rng = random.Random(seed)
         load = [loadavg()]
         log(f"warm-up: {len(names)} cases")
-        for name in names:                      # warm-up run, not timed
+        for name in names:  # warm-up run, not timed
             rms[name] = cases[name][0].run()[1]
         t_start = time.perf_counter()
         for rep in range(repeats):
@@ -320,34 +339,53 @@ def run_benchmark(repeats, duration, seed=0, joints=JOINTS, centres=CENTRES, log
             for name in order:
                 times[name].append(cases[name][0].run()[0])
             load.append(loadavg())
-            log(f"repeat {rep + 1}/{repeats} done ({time.perf_counter() - t_start:.0f} s, "
-                f"load {load[-1][0]:.2f})")
+            log(
+                f"repeat {rep + 1}/{repeats} done ({time.perf_counter() - t_start:.0f} s, "
+                f"load {load[-1][0]:.2f})"
+            )
         counts = {name: integrator_counts(cases[name][0].simulator) for name in names}
-        steps = {name: getattr(getattr(cases[name][0].loop, "controller", None), "step", None)
-                 for name in names}
+        steps = {
+            name: getattr(getattr(cases[name][0].loop, "controller", None), "step", None)
+            for name in names
+        }
     results = {}
     for name in names:
         group = cases[name][1]
         ref = times[f"{group}/cpp"]
         paired = [t / c for t, c in zip(times[name], ref)]
         results[name] = {
-            "group": group, "wall_s": quantiles(times[name]),
-            "ratio_to_cpp": quantiles(paired), "rms": rms[name], "integrator": counts[name],
-            "control_step": steps[name], "raw_wall_s": times[name]}
-    return {"machine": machine_info(), "loadavg": load, "repeats": repeats,
-            "duration_s": duration, "control_period_s": 0.005, "cases": results,
-            "date_utc": time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())}
+            "group": group,
+            "wall_s": quantiles(times[name]),
+            "ratio_to_cpp": quantiles(paired),
+            "rms": rms[name],
+            "integrator": counts[name],
+            "control_step": steps[name],
+            "raw_wall_s": times[name],
+        }
+    return {
+        "machine": machine_info(),
+        "loadavg": load,
+        "repeats": repeats,
+        "duration_s": duration,
+        "control_period_s": 0.005,
+        "cases": results,
+        "date_utc": time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime()),
+    }
 
 
 def format_table(res):
-    lines = ["| case | median wall (s) | IQR (s) | ratio to C++ (median, IQR) | steps | rms (rad) |",
-             "| --- | --- | --- | --- | --- | --- |"]
+    lines = [
+        "| case | median wall (s) | IQR (s) | ratio to C++ (median, IQR) | steps | rms (rad) |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
     for name, c in res["cases"].items():
         w, r = c["wall_s"], c["ratio_to_cpp"]
         rms = ", ".join(f"{x:.4f}" for x in c["rms"][:3]) + (" ..." if len(c["rms"]) > 3 else "")
-        lines.append(f"| {name} | {w['median']:.3f} | {w['p25']:.3f}-{w['p75']:.3f} | "
-                     f"{r['median']:.3f} ({r['p25']:.3f}-{r['p75']:.3f}) | "
-                     f"{c['integrator']['steps']} | {rms} |")
+        lines.append(
+            f"| {name} | {w['median']:.3f} | {w['p25']:.3f}-{w['p75']:.3f} | "
+            f"{r['median']:.3f} ({r['p25']:.3f}-{r['p75']:.3f}) | "
+            f"{c['integrator']['steps']} | {rms} |"
+        )
     return "\n".join(lines)
 
 
@@ -355,11 +393,16 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=15, help="timed runs per case")
     parser.add_argument("--duration", type=float, default=20.0, help="simulated seconds")
-    parser.add_argument("--out", default=str(REPO / "benchmarks" / "results.json"),
-                        help="JSON file to write")
+    parser.add_argument(
+        "--out", default=str(REPO / "benchmarks" / "results.json"), help="JSON file to write"
+    )
     parser.add_argument("--seed", type=int, default=0, help="seed of the shuffling")
-    parser.add_argument("--only", nargs="*", default=None,
-                        help="case groups to run (e.g. paper joints=7); default: all")
+    parser.add_argument(
+        "--only",
+        nargs="*",
+        default=None,
+        help="case groups to run (e.g. paper joints=7); default: all",
+    )
     args = parser.parse_args(argv)
     res = run_benchmark(args.repeats, args.duration, args.seed, only=args.only)
     table = format_table(res)

@@ -13,6 +13,7 @@ views between calls as the C ``Kernel`` does) and with only the 4 per-sample one
 the cost of a whole AFSNC sample in ``Kernel.step`` at the paper's sizes. Each figure is
 the best of 5 loops of 200000 calls. Whatever is not installed is skipped.
 """
+
 import importlib.util
 import time
 
@@ -43,28 +44,43 @@ def numba_costs():
     def step4(t, xs, xd, xa):
         return 0
 
-    args = (0.0, np.zeros(4), np.zeros(4), np.zeros(2), np.zeros(2), np.zeros(2),
-            np.zeros((12, 2)), np.zeros(2), np.zeros(1), np.zeros(2))
+    args = (
+        0.0,
+        np.zeros(4),
+        np.zeros(4),
+        np.zeros(2),
+        np.zeros(2),
+        np.zeros(2),
+        np.zeros((12, 2)),
+        np.zeros(2),
+        np.zeros(1),
+        np.zeros(2),
+    )
     t0 = time.perf_counter()
     step10(*args)
-    print(f"numba {numba.__version__}: first call (compile) of the 10-argument stub: "
-          f"{time.perf_counter() - t0:.2f} s")
+    print(
+        f"numba {numba.__version__}: first call (compile) of the 10-argument stub: "
+        f"{time.perf_counter() - t0:.2f} s"
+    )
     step4(*args[:4])
     print(f"numba dispatch of an empty function, 10 arguments: {best_us(step10, args):.2f} us")
-    print(f"numba dispatch of an empty function, 4 arguments: "
-          f"{best_us(step4, args[:4]):.2f} us")
+    print(f"numba dispatch of an empty function, 4 arguments: {best_us(step4, args[:4]):.2f} us")
 
 
 def kernel_cost():
     from afsnc_drake.controllers import make_controller
+
     kernel = make_controller("afsnc", 2, step="compiled")._kernel
-    kernel.bind(np.full(2, -np.inf), np.zeros(2), np.zeros(24), np.zeros(2), np.zeros(1),
-                np.zeros(2))
-    clock = iter(range(10 ** 9))       # a new sample time at every call (no duplicate)
+    kernel.bind(
+        np.full(2, -np.inf), np.zeros(2), np.zeros(24), np.zeros(2), np.zeros(1), np.zeros(2)
+    )
+    clock = iter(range(10**9))  # a new sample time at every call (no duplicate)
     xs, xd, xa = np.full(4, 0.1), np.zeros(4), np.zeros(2)
     us = best_us(lambda: kernel.step(float(next(clock)), xs, xd, xa), ())
-    print(f"afsnc_drake Kernel.step, a whole AFSNC sample (n = 2, b = 12), including this "
-          f"loop's lambda and clock: {us:.2f} us")
+    print(
+        f"afsnc_drake Kernel.step, a whole AFSNC sample (n = 2, b = 12), including this "
+        f"loop's lambda and clock: {us:.2f} us"
+    )
 
 
 if __name__ == "__main__":

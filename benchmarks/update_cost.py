@@ -12,6 +12,7 @@ is printed for the compiled step, the numpy step, and the timer alone (an update
 only reads the clock, whose loop diverges: its runs end early, which does not matter for
 the timer's own cost). The three loops run interleaved, one run of each per repeat.
 """
+
 import argparse
 import json
 import time
@@ -72,8 +73,11 @@ def build(cls, step):
 
 
 def measure(repeats):
-    loops = {"compiled": build(TimedAfsnc, "compiled"), "numpy": build(TimedAfsnc, "numpy"),
-             "timer only": build(TimerOnly, "numpy")}
+    loops = {
+        "compiled": build(TimedAfsnc, "compiled"),
+        "numpy": build(TimedAfsnc, "numpy"),
+        "timer only": build(TimerOnly, "numpy"),
+    }
     per_update = {name: [] for name in loops}
     for _ in range(repeats):
         for name, (loop, sim) in loops.items():
@@ -81,10 +85,11 @@ def measure(repeats):
             try:
                 D.run_loop(loop, sim, true_f=False)
             except SimulationDiverged:
-                pass                      # the timer-only loop has no controller
+                pass  # the timer-only loop has no controller
             per_update[name].append(_Acc.total / _Acc.count * 1e6)
-    return {name: {"median_us": float(np.median(v)), "runs_us": v}
-            for name, v in per_update.items()}
+    return {
+        name: {"median_us": float(np.median(v)), "runs_us": v} for name, v in per_update.items()
+    }
 
 
 def main(argv=None):

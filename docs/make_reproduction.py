@@ -11,6 +11,7 @@ It runs ``compare`` on the paper scenario (logs, table.md and figures under
 ``afsnc-drake run scenarios/paper_printed_5ms.yaml --controller afsnc`` in a subprocess
 with a time limit, then writes ``docs/REPRODUCTION.md``. About two minutes on one core.
 """
+
 import argparse
 import os
 import shutil
@@ -24,28 +25,39 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from afsnc_drake.compare import (LABELS, PAPER_RMS, format_table,  # noqa: E402
-                                 run_comparison, write_comparison)
-from afsnc_drake.io import write_text  # noqa: E402
-from afsnc_drake.metrics import LATE_START, convergence_time, rms_after  # noqa: E402
-from afsnc_drake.params import CONTROLLER_KINDS  # noqa: E402
-from afsnc_drake.plots import AVERAGE_S, FIGURES, moving_average  # noqa: E402
-from afsnc_drake.scenario import load_scenario  # noqa: E402
+from afsnc_drake.compare import (
+    LABELS,
+    PAPER_RMS,
+    format_table,
+    run_comparison,
+    write_comparison,
+)
+from afsnc_drake.metrics import LATE_START, convergence_time, rms_after
+from afsnc_drake.outputs import write_text
+from afsnc_drake.params import CONTROLLER_KINDS
+from afsnc_drake.plots import AVERAGE_S, FIGURES, moving_average
+from afsnc_drake.scenario import load_scenario
 
 #: Sensitivity scenarios (files in scenarios/) and what each changes.
 SENSITIVITY = [
-    ("literal_initial_state", "the literal six-entry x(0) read as [q1, q1dot, q2, q2dot]: "
-                              "q(0) = (0.9, 0.5) rad, v(0) = (0.4, 3.0) rad/s"),
+    (
+        "literal_initial_state",
+        "the literal six-entry x(0) read as [q1, q1dot, q2, q2dot]: "
+        "q(0) = (0.9, 0.5) rad, v(0) = (0.4, 3.0) rad/s",
+    ),
     ("boundary_layer", "boundary-layer switching sat(s / 0.05) in all four controllers"),
     ("uniform_disturbance", "disturbance uniform in [0, 1) N m, redrawn every 5 ms"),
     ("adaptive_xi", "xi adapting: gamma_xi = 200, sigma_xi = 0.5, xi_max = 100"),
     ("heavy_payload", "m2 = 1.5 kg instead of 1 kg (the controllers are not told)"),
-    ("fast_reference", "reference 0.3/0.2 rad at 1.5/1.0 rad/s with offsets, K1 = 25, "
-                       "Lambda = phi1 = 15, T = 2 ms"),
+    (
+        "fast_reference",
+        "reference 0.3/0.2 rad at 1.5/1.0 rad/s with offsets, K1 = 25, "
+        "Lambda = phi1 = 15, T = 2 ms",
+    ),
 ]
 #: Tolerance of the estimate's settling time in the Fig. 6 claim, relative to RMS(f_i).
 F_REL_TOL = 0.1
-PAPER_ORDER = ("smc", "nnsmc", "nnsmac", "afsnc")     # the paper: RMS decreasing
+PAPER_ORDER = ("smc", "nnsmc", "nnsmac", "afsnc")  # the paper: RMS decreasing
 
 
 def _f(x, fmt="{:.4f}"):
@@ -88,6 +100,7 @@ def probe_printed_5ms():
     or None when the divergence monitor stops even this short run."""
     from afsnc_drake.diagram import simulate
     from afsnc_drake.errors import SimulationDiverged
+
     sc = load_scenario(ROOT / "scenarios" / "paper_printed_5ms.yaml")
     sc.duration = PROBE_S
     try:
@@ -105,13 +118,23 @@ def run_printed_5ms(out_dir, timeout):
         out_dir: folder for the run's output.
         timeout: time limit (s).
     """
-    cmd = [sys.executable, "-m", "afsnc_drake", "run", "scenarios/paper_printed_5ms.yaml",
-           "--controller", "afsnc", "--out", str(out_dir / "paper_printed_5ms")]
+    cmd = [
+        sys.executable,
+        "-m",
+        "afsnc_drake",
+        "run",
+        "scenarios/paper_printed_5ms.yaml",
+        "--controller",
+        "afsnc",
+        "--out",
+        str(out_dir / "paper_printed_5ms"),
+    ]
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     t0 = time.perf_counter()
     try:
-        proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True,
-                              timeout=timeout)
+        proc = subprocess.run(
+            cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=timeout
+        )
         status, err = proc.returncode, (proc.stderr.strip().splitlines() or [""])[-1]
     except subprocess.TimeoutExpired:
         status, err = None, ""
@@ -139,29 +162,33 @@ def claims(paper, boundary):
     paper_rank = " > ".join(LABELS[k] for k in PAPER_ORDER)
     holds = all(o == paper_rank for o in ours)
     nn_freq = dominant_frequency(res["nnsmc"].t, res["nnsmc"].qd[:, 0] - res["nnsmc"].q[:, 0])
-    ratio = {k: [res[k].metrics["rms"][i] / PAPER_RMS[k][i] for i in range(n)]
-             for k in PAPER_ORDER}
-    afsnc_best = all(min(res, key=lambda k: res[k].metrics["rms"][i]) == "afsnc"
-                     for i in range(n))
+    ratio = {k: [res[k].metrics["rms"][i] / PAPER_RMS[k][i] for i in range(n)] for k in PAPER_ORDER}
+    afsnc_best = all(min(res, key=lambda k: res[k].metrics["rms"][i]) == "afsnc" for i in range(n))
     lines += [
         "### 1. The ranking of the Table (RMS: SMC > NNSMC > NNSMAC > AFSNC)",
         "",
         f"Ours, joint 1: {ours[0]}; joint 2: {ours[1]}. "
-        + ("The paper's order holds on both joints." if holds else
-           "The paper's full order does **not** hold. "
-           + ("AFSNC is the best on both joints, as the paper says, and NNSMAC second; "
-              if afsnc_best else "")
-           + f"but NNSMC is the *worst* controller here, not the second worst: with the "
-             f"paper's gains (K1 = 15, Q = 20, no xi) its weights and the arm oscillate at "
-             f"{nn_freq:.2f} Hz (the largest peak of its joint-1 error spectrum over the "
-             f"first 10 s) until t_c = {_pair(res['nnsmc'].metrics['t_c'], '{:.1f}')} s "
-             f"(Fig. 2, 5 and 6)."),
+        + (
+            "The paper's order holds on both joints."
+            if holds
+            else "The paper's full order does **not** hold. "
+            + (
+                "AFSNC is the best on both joints, as the paper says, and NNSMAC second; "
+                if afsnc_best
+                else ""
+            )
+            + f"but NNSMC is the *worst* controller here, not the second worst: with the "
+            f"paper's gains (K1 = 15, Q = 20, no xi) its weights and the arm oscillate at "
+            f"{nn_freq:.2f} Hz (the largest peak of its joint-1 error spectrum over the "
+            f"first 10 s) until t_c = {_pair(res['nnsmc'].metrics['t_c'], '{:.1f}')} s "
+            f"(Fig. 2, 5 and 6)."
+        ),
         "",
         "Ours divided by the paper's, joint 1 / joint 2: "
         + "; ".join(f"{LABELS[k]} {_pair(ratio[k], '{:.2f}')}" for k in PAPER_ORDER)
         + ". The paper's values cannot be reproduced exactly: it does not give K1, K2, the "
-          "horizon, the disturbance or an initial state that fits a 2-link arm (SPEC "
-          "section 8).",
+        "horizon, the disturbance or an initial state that fits a 2-link arm (THEORY.md "
+        "section 8).",
         "",
     ]
 
@@ -170,37 +197,49 @@ def claims(paper, boundary):
     a_tc = tc["afsnc"]
     within = all(v is not None and v <= 1.6 for v in a_tc)
     others = {k: v for k, v in tc.items() if k != "afsnc"}
-    fastest = all(all(o[i] is None or a_tc[i] is not None and a_tc[i] <= o[i]
-                      for o in others.values()) for i in range(n))
+    fastest = all(
+        all(o[i] is None or a_tc[i] is not None and a_tc[i] <= o[i] for o in others.values())
+        for i in range(n)
+    )
     smc_late = res["smc"].t >= LATE_START
     smc_err = (res["smc"].q - res["smc"].qd)[smc_late]
     smc_bias, smc_std = smc_err.mean(axis=0), smc_err.std(axis=0)
-    lines += [
-        "### 2. AFSNC's tracking error converges by 1.6 s",
-        "",
-        "Measured as t_c, the first time after which |e_i| <= 0.002 rad for the rest of the "
-        "run (SPEC section 5):",
-        "",
-        "| controller | t_c joint 1 (s) | t_c joint 2 (s) |",
-        "| --- | --- | --- |",
-    ] + [f"| {LABELS[k]} | {_f(v[0], '{:.3f}')} | {_f(v[1], '{:.3f}')} |"
-         for k, v in tc.items()] + [
-        "",
-        ("AFSNC converges by 1.6 s on both joints" if within else
-         "AFSNC does not converge by 1.6 s on both joints")
-        + (" and before every other controller (- means never within the band): the "
-           "claim holds." if fastest else "; it is not the fastest on every joint."),
-        "",
-        "The paper also says the errors of *all* methods converge to zero (Fig. 5). SMC's "
-        f"does not: after {LATE_START:g} s its error q - qd has a mean of "
-        f"{_pair(smc_bias, '{:.4f}')} rad and a standard deviation of "
-        f"{_pair(smc_std, '{:.4f}')} rad: with K2 = 35 N m switched by sgn(s) only every "
-        "5 ms the loop settles into a sampled relay limit cycle (Fig. 3 and 4) with an "
-        "offset. The independent numpy implementation (`tests/independent_spec.py`) "
-        "agrees with SMC's RMS in the scenarios `tests/test_independent.py` checks; we "
-        "have not analysed the limit cycle further.",
-        "",
-    ]
+    lines += (
+        [
+            "### 2. AFSNC's tracking error converges by 1.6 s",
+            "",
+            "Measured as t_c, the first time after which |e_i| <= 0.002 rad for the rest of the "
+            "run (THEORY.md section 5):",
+            "",
+            "| controller | t_c joint 1 (s) | t_c joint 2 (s) |",
+            "| --- | --- | --- |",
+        ]
+        + [f"| {LABELS[k]} | {_f(v[0], '{:.3f}')} | {_f(v[1], '{:.3f}')} |" for k, v in tc.items()]
+        + [
+            "",
+            (
+                "AFSNC converges by 1.6 s on both joints"
+                if within
+                else "AFSNC does not converge by 1.6 s on both joints"
+            )
+            + (
+                " and before every other controller (- means never within the band): the "
+                "claim holds."
+                if fastest
+                else "; it is not the fastest on every joint."
+            ),
+            "",
+            "The paper also says the errors of *all* methods converge to zero (Fig. 5). SMC's "
+            f"does not: after {LATE_START:g} s its error q - qd has a mean of "
+            f"{_pair(smc_bias, '{:.4f}')} rad and a standard deviation of "
+            f"{_pair(smc_std, '{:.4f}')} rad: with K2 = 35 N m switched by sgn(s) only every "
+            "5 ms the loop settles into a sampled relay limit cycle (Fig. 3 and 4) with an "
+            "offset. The independent numpy implementation (`tests/independent_spec.py`) "
+            "agrees with SMC's RMS in the scenarios `tests/test_independent.py` checks; we "
+            "have not analysed the limit cycle further.",
+            "",
+        ]
+    )
 
     # 3. The estimate converges within 2 s.
     rows = []
@@ -210,57 +249,70 @@ def claims(paper, boundary):
         rel = np.asarray(r.metrics["f_error_rms"]) / rms_after(r.t, r.f)
         tol = F_REL_TOL * rms_after(r.t, r.f)
         t_raw = [convergence_time(r.t, (r.f - r.f_hat)[:, [i]], tol[i])[0] for i in range(n)]
-        t_avg = [convergence_time(r.t, (f_avg - r.f_hat)[:, [i]], tol[i])[0]
-                 for i in range(n)]
+        t_avg = [convergence_time(r.t, (f_avg - r.f_hat)[:, [i]], tol[i])[0] for i in range(n)]
         err_avg = rms_after(r.t, f_avg - r.f_hat)
         rows.append((k, r.metrics["f_error_rms"], rel, err_avg, t_raw, t_avg))
+
     def settled(times):
         return all(v is not None and v <= 2.0 for v in times)
+
     a_ok, m_ok = settled(rows[2][5]), settled(rows[1][5])
     if a_ok:
         f_verdict = "holds (averaged f)"
-        f_verdict_text = ("So the claim holds for the averaged f: AFSNC's estimate "
-                          "settles within 10 % by 2 s" + (", as NNSMAC's does." if m_ok
-                                                           else ", NNSMAC's does not."))
+        f_verdict_text = (
+            "So the claim holds for the averaged f: AFSNC's estimate "
+            "settles within 10 % by 2 s"
+            + (", as NNSMAC's does." if m_ok else ", NNSMAC's does not.")
+        )
     else:
         f_verdict = "does not hold" + ("; NNSMAC's does" if m_ok else "")
-        f_verdict_text = ("So the claim does **not** hold: AFSNC's estimate does not "
-                          "settle within 10 % of the averaged f by 2 s on both joints"
-                          + (", while NNSMAC's does." if m_ok else "."))
-    lines += [
-        "### 3. The estimate f_hat converges to f(x) within 2 s (Fig. 6)",
-        "",
-        "f(x) is eq. (15) computed from a separate model of the plant "
-        "(`afsnc_drake/true_dynamics.py`) with each controller's own surface. "
-        f"f_error_rms is the RMS of f - f_hat over t >= {LATE_START:g} s; 'relative' divides "
-        f"it by the RMS of f; the last columns use the {AVERAGE_S:g} s moving average of f "
-        f"drawn in Fig. 6. Settling time: the first time after which |f_i - f_hat_i| stays "
-        f"within {F_REL_TOL:.0%} of the RMS of f_i (over t >= {LATE_START:g} s) for the rest "
-        "of the run (- if never).",
-        "",
-        "| controller | f_error_rms (N m) | relative | error vs averaged f (N m) | "
-        "settles, raw f (s) | settles, averaged f (s) |",
-        "| --- | --- | --- | --- | --- | --- |",
-    ] + [f"| {LABELS[k]} | {_pair(e, '{:.3f}')} | {_pair(rel, '{:.1%}')} | "
-         f"{_pair(ea, '{:.3f}')} | {_pair(tr, '{:.2f}')} | {_pair(ta, '{:.2f}')} |"
-         for k, e, rel, ea, tr, ta in rows] + [
-        "",
-        f"Against the averaged f, the estimates of NNSMAC and AFSNC settle within "
-        f"{F_REL_TOL:.0%} at {_pair(rows[1][5], '{:.2f}')} s and "
-        f"{_pair(rows[2][5], '{:.2f}')} s (last column; Fig. 6): "
-        + ("both within the paper's 2 s. " if all(v is not None and v <= 2.0
-                                                  for v in rows[1][5] + rows[2][5])
-           else "not all within the paper's 2 s. ")
-        + "But they do not *converge to* f: after 2 s they stay off by the RMS of the "
-          "fourth column (a 12-node network whose centres have identical coordinates "
-          "cannot represent f exactly). For AFSNC "
-        "the true f of eq. (15) itself chatters: it contains D phi2 r |e|^(r-1) e_dot, "
-        "which grows without bound as e -> 0 for r = 3/5 (AFSNC's rms_late is "
-        f"{_pair(res['afsnc'].metrics['rms_late'], '{:.1e}')} rad), so against the raw f "
-        "AFSNC's f_error_rms is far larger than NNSMAC's. NNSMC's estimate reaches f "
-        "only when its oscillation has died out. " + f_verdict_text,
-        "",
-    ]
+        f_verdict_text = (
+            "So the claim does **not** hold: AFSNC's estimate does not "
+            "settle within 10 % of the averaged f by 2 s on both joints"
+            + (", while NNSMAC's does." if m_ok else ".")
+        )
+    lines += (
+        [
+            "### 3. The estimate f_hat converges to f(x) within 2 s (Fig. 6)",
+            "",
+            "f(x) is eq. (15) computed from a separate model of the plant "
+            "(`afsnc_drake/true_dynamics.py`) with each controller's own surface. "
+            f"f_error_rms is the RMS of f - f_hat over t >= {LATE_START:g} s; 'relative' divides "
+            f"it by the RMS of f; the last columns use the {AVERAGE_S:g} s moving average of f "
+            f"drawn in Fig. 6. Settling time: the first time after which |f_i - f_hat_i| stays "
+            f"within {F_REL_TOL:.0%} of the RMS of f_i (over t >= {LATE_START:g} s) for the rest "
+            "of the run (- if never).",
+            "",
+            "| controller | f_error_rms (N m) | relative | error vs averaged f (N m) | "
+            "settles, raw f (s) | settles, averaged f (s) |",
+            "| --- | --- | --- | --- | --- | --- |",
+        ]
+        + [
+            f"| {LABELS[k]} | {_pair(e, '{:.3f}')} | {_pair(rel, '{:.1%}')} | "
+            f"{_pair(ea, '{:.3f}')} | {_pair(tr, '{:.2f}')} | {_pair(ta, '{:.2f}')} |"
+            for k, e, rel, ea, tr, ta in rows
+        ]
+        + [
+            "",
+            f"Against the averaged f, the estimates of NNSMAC and AFSNC settle within "
+            f"{F_REL_TOL:.0%} at {_pair(rows[1][5], '{:.2f}')} s and "
+            f"{_pair(rows[2][5], '{:.2f}')} s (last column; Fig. 6): "
+            + (
+                "both within the paper's 2 s. "
+                if all(v is not None and v <= 2.0 for v in rows[1][5] + rows[2][5])
+                else "not all within the paper's 2 s. "
+            )
+            + "But they do not *converge to* f: after 2 s they stay off by the RMS of the "
+            "fourth column (a 12-node network whose centres have identical coordinates "
+            "cannot represent f exactly). For AFSNC "
+            "the true f of eq. (15) itself chatters: it contains D phi2 r |e|^(r-1) e_dot, "
+            "which grows without bound as e -> 0 for r = 3/5 (AFSNC's rms_late is "
+            f"{_pair(res['afsnc'].metrics['rms_late'], '{:.1e}')} rad), so against the raw f "
+            "AFSNC's f_error_rms is far larger than NNSMAC's. NNSMC's estimate reaches f "
+            "only when its oscillation has died out. " + f_verdict_text,
+            "",
+        ]
+    )
 
     # 4. Least chattering.
     tv = {k: res[k].metrics["tv_per_s"] for k in res}
@@ -271,41 +323,63 @@ def claims(paper, boundary):
     smc_swing = np.ptp(smc.tau[late], axis=0)
     btv = {k: boundary.results[k].metrics["tv_per_s"] for k in boundary.results}
     bline = "; ".join(f"{LABELS[k]} {_pair(v, '{:.0f}')}" for k, v in btv.items())
-    lines += [
-        "### 4. AFSNC chatters least (Fig. 4)",
-        "",
-        f"Measured over t >= {LATE_START:g} s: tv_per_s, the total variation of tau per "
-        "second, and hf_fraction, the share of the energy of tau - mean above 5 Hz.",
-        "",
-        "| controller | tv_per_s (N m/s) | hf_fraction |",
-        "| --- | --- | --- |",
-    ] + [f"| {LABELS[k]} | {_pair(tv[k], '{:.1f}')} | {_pair(hf[k], '{:.3f}')} |"
-         for k in res] + [
-        "",
-        f"Least total variation: joint 1 {LABELS[least_tv[0]]}, joint 2 "
-        f"{LABELS[least_tv[1]]}. "
-        + ("The claim holds." if all(k == "afsnc" for k in least_tv) else
-           "The claim does **not** hold as stated: SMC chatters by far the most (after "
-           f"2 s its torque swings over {_pair(smc_swing, '{:.0f}')} N m), as the paper "
-           "says, but AFSNC and NNSMAC chatter about the same (their switching term "
-           "K2 sgn(s) is +-1 N m and their (K1 + xi) s terms are alike once s is near 0), "
-           "and NNSMC, whose error stays larger so that sgn(s) switches less often, has "
-           "the smoothest torque after 2 s."),
-        "",
-        f"With the boundary layer sat(s / 0.05) (`boundary_layer`) tv_per_s becomes: "
-        f"{bline} N m/s"
-        + ("; the three network controllers nearly stop chattering, SMC does not "
-           "(with K2 = 35 the layer's slope K2 / 0.05 is far too steep for T = 5 ms)."
-           if all(btv[k][i] < 0.5 * tv[k][i] for k in ("nnsmc", "nnsmac", "afsnc")
-                  for i in range(n)) and all(btv["smc"][i] > 0.5 * tv["smc"][i]
-                                             for i in range(n)) else "."),
-        "",
-    ]
+    lines += (
+        [
+            "### 4. AFSNC chatters least (Fig. 4)",
+            "",
+            f"Measured over t >= {LATE_START:g} s: tv_per_s, the total variation of tau per "
+            "second, and hf_fraction, the share of the energy of tau - mean above 5 Hz.",
+            "",
+            "| controller | tv_per_s (N m/s) | hf_fraction |",
+            "| --- | --- | --- |",
+        ]
+        + [f"| {LABELS[k]} | {_pair(tv[k], '{:.1f}')} | {_pair(hf[k], '{:.3f}')} |" for k in res]
+        + [
+            "",
+            f"Least total variation: joint 1 {LABELS[least_tv[0]]}, joint 2 "
+            f"{LABELS[least_tv[1]]}. "
+            + (
+                "The claim holds."
+                if all(k == "afsnc" for k in least_tv)
+                else "The claim does **not** hold as stated: SMC chatters by far the most (after "
+                f"2 s its torque swings over {_pair(smc_swing, '{:.0f}')} N m), as the paper "
+                "says, but AFSNC and NNSMAC chatter about the same (their switching term "
+                "K2 sgn(s) is +-1 N m and their (K1 + xi) s terms are alike once s is near 0), "
+                "and NNSMC, whose error stays larger so that sgn(s) switches less often, has "
+                "the smoothest torque after 2 s."
+            ),
+            "",
+            f"With the boundary layer sat(s / 0.05) (`boundary_layer`) tv_per_s becomes: "
+            f"{bline} N m/s"
+            + (
+                "; the three network controllers nearly stop chattering, SMC does not "
+                "(with K2 = 35 the layer's slope K2 / 0.05 is far too steep for T = 5 ms)."
+                if all(
+                    btv[k][i] < 0.5 * tv[k][i]
+                    for k in ("nnsmc", "nnsmac", "afsnc")
+                    for i in range(n)
+                )
+                and all(btv["smc"][i] > 0.5 * tv["smc"][i] for i in range(n))
+                else "."
+            ),
+            "",
+        ]
+    )
+    ranking = (
+        "holds"
+        if holds
+        else "AFSNC best holds; full order does not"
+        if afsnc_best
+        else "does not hold"
+    )
+    chatter = (
+        "holds" if all(k == "afsnc" for k in least_tv) else "does not hold (less than SMC: yes)"
+    )
     summary = [
         "| claim of the paper | what we measured | verdict |",
         "| --- | --- | --- |",
         f"| RMS ranking SMC > NNSMC > NNSMAC > AFSNC | {ours[0]} (joint 1), {ours[1]} "
-        f"(joint 2) | {'holds' if holds else 'AFSNC best holds; full order does not' if afsnc_best else 'does not hold'} |",
+        f"(joint 2) | {ranking} |",
         f"| AFSNC's error converges by 1.6 s | t_c {_pair(a_tc, '{:.2f}')} s (|e| <= 2 mrad) "
         f"| {'holds' if within and fastest else 'does not hold'} |",
         f"| f_hat converges to f within 2 s | within {F_REL_TOL:.0%} of the averaged f from "
@@ -316,7 +390,7 @@ def claims(paper, boundary):
         f"| AFSNC chatters least | least tv_per_s: {LABELS[least_tv[0]]} / "
         f"{LABELS[least_tv[1]]}; AFSNC {_pair(tv['afsnc'], '{:.0f}')} vs NNSMAC "
         f"{_pair(tv['nnsmac'], '{:.0f}')} vs SMC {_pair(tv['smc'], '{:.0f}')} N m/s | "
-        f"{'holds' if all(k == 'afsnc' for k in least_tv) else 'does not hold (less than SMC: yes)'} |",
+        f"{chatter} |",
     ]
     return lines, summary
 
@@ -336,14 +410,30 @@ def sensitivity_tables(runs):
             return f"diverged at {exc.time:.3f} s (joint {exc.joint + 1})"
         return _pair(cmp.results[kind].metrics[key], fmt)
 
-    rms_rows = [f"| `{name}` | " + " | ".join(cell(c, k, "rms", "{:.4f}")
-                                              for k in CONTROLLER_KINDS) + " |"
-                for name, c in runs.items()]
-    tv_rows = [f"| `{name}` | " + " | ".join(cell(c, k, "tv_per_s", "{:.0f}")
-                                             for k in CONTROLLER_KINDS) + " |"
-               for name, c in runs.items()]
-    return ["RMS of e (rad), joint 1 / joint 2:", "", head, sep, *rms_rows, "",
-            "Chattering, tv_per_s (N m/s), joint 1 / joint 2:", "", head, sep, *tv_rows, ""]
+    rms_rows = [
+        f"| `{name}` | " + " | ".join(cell(c, k, "rms", "{:.4f}") for k in CONTROLLER_KINDS) + " |"
+        for name, c in runs.items()
+    ]
+    tv_rows = [
+        f"| `{name}` | "
+        + " | ".join(cell(c, k, "tv_per_s", "{:.0f}") for k in CONTROLLER_KINDS)
+        + " |"
+        for name, c in runs.items()
+    ]
+    return [
+        "RMS of e (rad), joint 1 / joint 2:",
+        "",
+        head,
+        sep,
+        *rms_rows,
+        "",
+        "Chattering, tv_per_s (N m/s), joint 1 / joint 2:",
+        "",
+        head,
+        sep,
+        *tv_rows,
+        "",
+    ]
 
 
 def render(paper, runs, printed, printed_5ms, probe, wall):
@@ -360,11 +450,13 @@ def render(paper, runs, printed, printed_5ms, probe, wall):
     cmd5, status5, err5, secs5 = printed_5ms
 
     if status5 is None:
-        outcome5 = (f"**not caught**: the run did not finish within {secs5:.0f} s (the "
-                    "time limit of this script) and was stopped. The state blows up, the "
-                    "error-controlled integrator takes ever smaller steps and the "
-                    "simulation never reaches its end: without a divergence monitor "
-                    "(`SimulationDiverged`, issue 5) this run hangs instead of reporting.")
+        outcome5 = (
+            f"**not caught**: the run did not finish within {secs5:.0f} s (the "
+            "time limit of this script) and was stopped. The state blows up, the "
+            "error-controlled integrator takes ever smaller steps and the "
+            "simulation never reaches its end: without a divergence monitor "
+            "(`SimulationDiverged`, issue 5) this run hangs instead of reporting."
+        )
     elif status5 == 3:
         outcome5 = f"caught and reported in {secs5:.1f} s, exit status 3: `{err5}`"
     else:
@@ -375,16 +467,18 @@ def render(paper, runs, printed, printed_5ms, probe, wall):
         f"t_c {_pair(pr.metrics['t_c'], '{:.3f}')} s, peak torque "
         f"{_pair(pr.metrics['peak_tau'], '{:.0f}')} N m, tv_per_s "
         f"{_pair(pr.metrics['tv_per_s'], '{:.0f}')} N m/s (wall time "
-        f"{pr.metrics['wall_time_s']:.1f} s)." if pr is not None else
-        f"AFSNC with the printed gains at T = 0.5 ms diverged: {printed.diverged['afsnc']}.")
+        f"{pr.metrics['wall_time_s']:.1f} s)."
+        if pr is not None
+        else f"AFSNC with the printed gains at T = 0.5 ms diverged: {printed.diverged['afsnc']}."
+    )
     # Drop the title line and nest the table's sections under this document's heading.
     table = format_table(paper).split("\n", 2)[2].replace("\n## ", "\n### ")
     claim_lines, summary = claims(paper, runs["boundary_layer"])
     out = [
         "# Reproducing the paper",
         "",
-        "\"Adaptive fast sliding neural control for robot manipulator\": its Table and "
-        "Figures 2-6 against this implementation of [SPEC.md](../../shared/SPEC.md).",
+        '"Adaptive fast sliding neural control for robot manipulator": its Table and '
+        "Figures 2-6 against this implementation of [THEORY.md](THEORY.md).",
         "",
         "**Generated** by `python docs/make_reproduction.py` (it ran for "
         f"{wall:.0f} s); every number below comes from the runs it makes, so rerun it "
@@ -397,7 +491,7 @@ def render(paper, runs, printed, printed_5ms, probe, wall):
         "",
         "## The Table: ours beside the paper's",
         "",
-        "Paper scenario (SPEC section 5): the appendix arm, qd = 0.1 (cos 0.5t, sin 0.5t), "
+        "Paper scenario (THEORY.md section 5): the appendix arm, qd = 0.1 (cos 0.5t, sin 0.5t), "
         "the sinusoidal disturbance, q(0) = (0.09, -0.09), 20 s, T = 5 ms.",
         "",
         table,
@@ -413,70 +507,85 @@ def render(paper, runs, printed, printed_5ms, probe, wall):
         "fig4_torque.png": "Fig. 4: control torques (SMC drawn light, underneath).",
         "fig5_error.png": "Fig. 5: tracking error q - qd (the paper's sign).",
         "fig6_f_estimate.png": "Fig. 6: true f(x) of eq. (15) (grey, and its "
-                               f"{AVERAGE_S:g} s moving average in black) and each "
-                               "network's estimate.",
+        f"{AVERAGE_S:g} s moving average in black) and each "
+        "network's estimate.",
     }
     for name in FIGURES:
         out += [f"![{captions[name]}](figures/{name})", "", f"*{captions[name]}*", ""]
     out += ["## The paper's claims, one by one", ""] + claim_lines
-    out += [
-        "## Where the paper contradicts itself (SPEC section 8), and what we did",
-        "",
-        "| # | the paper | what we implement | what we measured |",
-        "| --- | --- | --- | --- |",
-        "| a | kappa1 = 2.5, kappa2 = 1.5, r = kappa1/kappa2 = 5/3, yet 'kappa2 > kappa1, "
-        "odd integers' and finite-time convergence | r = kappa2/kappa1 = 3/5 (the fast "
-        "terminal surface the text describes) | the printed r = 5/3 with phi2 = 3000 runs "
-        "at T = 0.5 ms, not at 5 ms (next section) |",
-        "| b | phi2 = 3000 | phi2 = 3 | as (a) |",
-        "| c | e = qd - q with the torque sign -k1 s - k2 sgn(s) | tau = +K1 s + K2 sw(s) "
-        "| the spec reports that the printed sign diverges in 0.03 s; not rerun here (no "
-        "option flips the sign) |",
-        "| d | RBF centres with 'zero mean' | centres spread over [-1.5, 1.5] | - |",
-        "| e | an unbounded xi law, yet 'xi is selected as 10' | constant xi = 10; "
-        "optional bounded adaptation | `adaptive_xi` below |",
-        "| f | x(0) with six entries for a 2-link arm | q(0) = (0.09, -0.09), v(0) = 0 | "
-        "`literal_initial_state` below |",
-        "| g | k1, k2 never given, 'C = diag{15, 15}' | K1 = 15; K2 = 35 (SMC), 1 (others) "
-        "| - |",
-        "| h | disturbance '0 < lambda_d < 1', friction and horizon unspecified | a "
-        "sinusoid in (0.1, 0.9) N m, F = 0, 20 s | `uniform_disturbance` below |",
-        "",
-        "## The printed gains: diverging at 5 ms, running at 0.5 ms",
-        "",
-        "The preset `paper-printed` (r = 5/3, phi2 = 3000, T = 0.5 ms):",
-        "",
-        printed_line,
-        "",
-        "| controller | RMS joint 1 | RMS joint 2 |",
-        "| --- | --- | --- |",
-    ] + [f"| {LABELS[k]} | " + (" | ".join(_f(v) for v in r.metrics["rms"])) + " |"
-         for k, r in printed.results.items()] + [
-        "",
-        f"The same gains at the paper's 5 ms (`{cmd5}`): {outcome5}",
-        "",
-    ] + ([] if probe is None else [
-        f"Its first {PROBE_S:g} s ({int(round(PROBE_S / 0.005))} control samples, run "
-        f"in-process): peak |q| {_pair(probe[0], '{:.3g}')} rad, peak |v| "
-        f"{_pair(probe[2], '{:.3g}')} rad/s, peak |tau| {_pair(probe[1], '{:.3g}')} N m: "
-        "the loop grows from the first samples on (with phi2 = 3000 the surface's "
-        "slope phi1 + phi2 r |e|^(r-1) is about 10^3 rad/s per rad at |e| = 0.1 rad, too "
-        "stiff for a 5 ms sampler).",
-        "",
-    ]) + [
-        "## Sensitivity runs",
-        "",
-        "Each is `afsnc-drake compare scenarios/<name>.yaml`, 20 s unless the file says "
-        "otherwise; the paper row is the baseline.",
-        "",
-    ] + [f"- `{name}`: {what}" for name, what in SENSITIVITY] + [""]
+    out += (
+        [
+            "## Where the paper contradicts itself (THEORY.md section 8), and what we did",
+            "",
+            "| # | the paper | what we implement | what we measured |",
+            "| --- | --- | --- | --- |",
+            "| a | kappa1 = 2.5, kappa2 = 1.5, r = kappa1/kappa2 = 5/3, yet 'kappa2 > kappa1, "
+            "odd integers' and finite-time convergence | r = kappa2/kappa1 = 3/5 (the fast "
+            "terminal surface the text describes) | the printed r = 5/3 with phi2 = 3000 runs "
+            "at T = 0.5 ms, not at 5 ms (next section) |",
+            "| b | phi2 = 3000 | phi2 = 3 | as (a) |",
+            "| c | e = qd - q with the torque sign -k1 s - k2 sgn(s) | tau = +K1 s + K2 sw(s) "
+            "| the spec reports that the printed sign diverges in 0.03 s; not rerun here (no "
+            "option flips the sign) |",
+            "| d | RBF centres with 'zero mean' | centres spread over [-1.5, 1.5] | - |",
+            "| e | an unbounded xi law, yet 'xi is selected as 10' | constant xi = 10; "
+            "optional bounded adaptation | `adaptive_xi` below |",
+            "| f | x(0) with six entries for a 2-link arm | q(0) = (0.09, -0.09), v(0) = 0 | "
+            "`literal_initial_state` below |",
+            "| g | k1, k2 never given, 'C = diag{15, 15}' | K1 = 15; K2 = 35 (SMC), 1 (others) "
+            "| - |",
+            "| h | disturbance '0 < lambda_d < 1', friction and horizon unspecified | a "
+            "sinusoid in (0.1, 0.9) N m, F = 0, 20 s | `uniform_disturbance` below |",
+            "",
+            "## The printed gains: diverging at 5 ms, running at 0.5 ms",
+            "",
+            "The preset `paper-printed` (r = 5/3, phi2 = 3000, T = 0.5 ms):",
+            "",
+            printed_line,
+            "",
+            "| controller | RMS joint 1 | RMS joint 2 |",
+            "| --- | --- | --- |",
+        ]
+        + [
+            f"| {LABELS[k]} | " + (" | ".join(_f(v) for v in r.metrics["rms"])) + " |"
+            for k, r in printed.results.items()
+        ]
+        + [
+            "",
+            f"The same gains at the paper's 5 ms (`{cmd5}`): {outcome5}",
+            "",
+        ]
+        + (
+            []
+            if probe is None
+            else [
+                f"Its first {PROBE_S:g} s ({int(round(PROBE_S / 0.005))} control samples, run "
+                f"in-process): peak |q| {_pair(probe[0], '{:.3g}')} rad, peak |v| "
+                f"{_pair(probe[2], '{:.3g}')} rad/s, peak |tau| {_pair(probe[1], '{:.3g}')} N m: "
+                "the loop grows from the first samples on (with phi2 = 3000 the surface's "
+                "slope phi1 + phi2 r |e|^(r-1) is about 10^3 rad/s per rad at |e| = 0.1 rad, too "
+                "stiff for a 5 ms sampler).",
+                "",
+            ]
+        )
+        + [
+            "## Sensitivity runs",
+            "",
+            "Each is `afsnc-drake compare scenarios/<name>.yaml`, 20 s unless the file says "
+            "otherwise; the paper row is the baseline.",
+            "",
+        ]
+        + [f"- `{name}`: {what}" for name, what in SENSITIVITY]
+        + [""]
+    )
     out += sensitivity_tables({"paper": paper, **runs})
     xi_rows = []
     for kind in ("nnsmac", "afsnc"):
         r = runs["adaptive_xi"].results.get(kind)
         if r is not None:
-            xi_rows.append(f"{LABELS[kind]}: xi from {r.xi[0]:g} to max {r.xi.max():.2f}, "
-                           f"final {r.xi[-1]:.2f}")
+            xi_rows.append(
+                f"{LABELS[kind]}: xi from {r.xi[0]:g} to max {r.xi.max():.2f}, final {r.xi[-1]:.2f}"
+            )
     out += [
         "With xi adapting (`adaptive_xi`): " + "; ".join(xi_rows) + ".",
         "",
@@ -499,8 +608,12 @@ def main(argv=None):
     """
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="out/reproduction", help="folder for the runs")
-    parser.add_argument("--timeout", type=float, default=60.0,
-                        help="time limit (s) of the printed-gains run at 5 ms")
+    parser.add_argument(
+        "--timeout",
+        type=float,
+        default=60.0,
+        help="time limit (s) of the printed-gains run at 5 ms",
+    )
     args = parser.parse_args(argv)
     out = Path(args.out)
     wall0 = time.perf_counter()
@@ -516,8 +629,9 @@ def main(argv=None):
     runs = {}
     for name, _ in SENSITIVITY:
         print(f"scenarios/{name}.yaml", flush=True)
-        runs[name] = run_comparison(load_scenario(ROOT / "scenarios" / f"{name}.yaml"),
-                                    progress=print)
+        runs[name] = run_comparison(
+            load_scenario(ROOT / "scenarios" / f"{name}.yaml"), progress=print
+        )
         write_comparison(runs[name], out / name, figures=False)
 
     print("paper-printed (T = 0.5 ms)", flush=True)

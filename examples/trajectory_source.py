@@ -4,6 +4,7 @@ through waypoints, played by Drake's TrajectorySource into AFSNC's ``desired_sta
 
 Run: python examples/trajectory_source.py
 """
+
 import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
@@ -17,9 +18,9 @@ from afsnc_drake.scenario import PlantConfig
 T = 0.005
 #: Waypoint times (s) and joint positions (rad), one column per waypoint.
 KNOT_TIMES = np.array([0.0, 1.5, 3.0, 4.5, 6.0])
-KNOTS = np.array([[0.0, 0.3, 0.1, -0.2, 0.0],
-                  [0.0, -0.2, 0.2, 0.1, 0.0],
-                  [0.0, 0.2, -0.1, 0.3, 0.0]])
+KNOTS = np.array(
+    [[0.0, 0.3, 0.1, -0.2, 0.0], [0.0, -0.2, 0.2, 0.1, 0.0], [0.0, 0.2, -0.1, 0.3, 0.0]]
+)
 #: Per-joint K1 of docs/ARMS.md for this arm (the paper's 15 lets the heavy joint 1
 #: oscillate once the network learns its 58.8 N m of gravity).
 K1 = [45.0, 25.0, 10.0]
@@ -28,8 +29,7 @@ K1 = [45.0, 25.0, 10.0]
 def waypoint_trajectory():
     """A C2 cubic spline through the waypoints, at rest at both ends."""
     zero = np.zeros(3)
-    return PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
-        KNOT_TIMES, KNOTS, zero, zero)
+    return PiecewisePolynomial.CubicWithContinuousSecondDerivatives(KNOT_TIMES, KNOTS, zero, zero)
 
 
 def build(trajectory):
@@ -80,5 +80,5 @@ def run(duration=KNOT_TIMES[-1]):
 if __name__ == "__main__":
     t, q, qd = run()
     e = qd - q
-    print("RMS of qd - q per joint (rad):", np.sqrt(np.mean(e ** 2, axis=0)))
+    print("RMS of qd - q per joint (rad):", np.sqrt(np.mean(e**2, axis=0)))
     print("RMS of the motion qd - qd(0):  ", np.sqrt(np.mean((qd - qd[0]) ** 2, axis=0)))

@@ -5,6 +5,7 @@ actuation input port, which is how Drake composes several robots.
 
 Run: python examples/two_arms.py
 """
+
 import numpy as np
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
@@ -20,12 +21,32 @@ from afsnc_drake.sources import make_reference
 T = 0.005
 #: (name, number of links, controller kind, per-joint K1, base position, reference).
 ARMS = (
-    ("left", 2, "afsnc", 15.0, (0.0, -1.0, 0.0),
-     ReferenceConfig(amplitude=np.array(0.1), frequency=np.array(0.5),
-                     phase=np.array([np.pi / 2, 0.0]), offset=np.array(0.0))),
-    ("right", 3, "nnsmac", [45.0, 25.0, 10.0], (0.0, 1.0, 0.0),
-     ReferenceConfig(amplitude=np.array(0.15), frequency=np.array(0.7),
-                     phase=np.array([0.0, np.pi / 2, np.pi]), offset=np.array(0.0))),
+    (
+        "left",
+        2,
+        "afsnc",
+        15.0,
+        (0.0, -1.0, 0.0),
+        ReferenceConfig(
+            amplitude=np.array(0.1),
+            frequency=np.array(0.5),
+            phase=np.array([np.pi / 2, 0.0]),
+            offset=np.array(0.0),
+        ),
+    ),
+    (
+        "right",
+        3,
+        "nnsmac",
+        [45.0, 25.0, 10.0],
+        (0.0, 1.0, 0.0),
+        ReferenceConfig(
+            amplitude=np.array(0.15),
+            frequency=np.array(0.7),
+            phase=np.array([0.0, np.pi / 2, np.pi]),
+            offset=np.array(0.0),
+        ),
+    ),
 )
 
 
@@ -54,14 +75,18 @@ def build():
         state_port = plant.get_state_output_port(instance)
         builder.Connect(state_port, ctrl.GetInputPort("estimated_state"))
         builder.Connect(ref.GetOutputPort("desired_state"), ctrl.GetInputPort("desired_state"))
-        builder.Connect(ref.GetOutputPort("desired_acceleration"),
-                        ctrl.GetInputPort("desired_acceleration"))
-        builder.Connect(ctrl.GetOutputPort("generalized_force"),
-                        plant.get_actuation_input_port(instance))
-        arms[name] = dict(instance=instance, n=n,
-                          state=LogVectorOutput(state_port, builder, T),
-                          desired=LogVectorOutput(ref.GetOutputPort("desired_state"),
-                                                  builder, T))
+        builder.Connect(
+            ref.GetOutputPort("desired_acceleration"), ctrl.GetInputPort("desired_acceleration")
+        )
+        builder.Connect(
+            ctrl.GetOutputPort("generalized_force"), plant.get_actuation_input_port(instance)
+        )
+        arms[name] = dict(
+            instance=instance,
+            n=n,
+            state=LogVectorOutput(state_port, builder, T),
+            desired=LogVectorOutput(ref.GetOutputPort("desired_state"), builder, T),
+        )
     return builder.Build(), plant, arms
 
 

@@ -12,6 +12,7 @@ are side by side, coloured, and run one after the other; the replay shows them t
 The viewer listens on localhost only. To watch from another machine, forward the port
 (``ssh -L 7000:localhost:7000 host``) rather than passing ``--host '*'``.
 """
+
 import argparse
 import dataclasses
 import sys
@@ -28,16 +29,20 @@ def main(argv=None):
         argv: command-line arguments (None: sys.argv[1:]).
     """
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--controllers", nargs="+", default=["afsnc"],
-                        help="controller kinds (default: afsnc)")
+    parser.add_argument(
+        "--controllers", nargs="+", default=["afsnc"], help="controller kinds (default: afsnc)"
+    )
     parser.add_argument("--scenario", default="paper", help="preset or YAML file")
     parser.add_argument("--duration", type=float, default=None, help="seconds to simulate")
     parser.add_argument("--rate", type=float, default=1.0, help="target real-time rate")
     parser.add_argument("--host", default="localhost", help="interface to listen on")
     parser.add_argument("--port", type=int, default=None, help="TCP port")
     parser.add_argument("--replay", default=None, help="write the replay to this .html file")
-    parser.add_argument("--no-wait", action="store_true",
-                        help="start at once instead of waiting (up to 60 s) for a browser")
+    parser.add_argument(
+        "--no-wait",
+        action="store_true",
+        help="start at once instead of waiting (up to 60 s) for a browser",
+    )
     args = parser.parse_args(argv)
 
     scenario = load_scenario(args.scenario)
@@ -54,8 +59,9 @@ def main(argv=None):
         rms = " / ".join(f"{x:.4f}" for x in result.metrics["rms"])
         print(f"{kind}: rms {rms} rad", flush=True)
 
-    runs = simulate_in_meshcat(scenario, args.controllers, meshcat, rate=args.rate,
-                               on_result=report)
+    runs = simulate_in_meshcat(
+        scenario, args.controllers, meshcat, rate=args.rate, on_result=report
+    )
     if args.replay:
         write_replay(meshcat, args.replay)
         print(f"wrote {args.replay}: open it in any browser, no network needed")

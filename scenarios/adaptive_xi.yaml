@@ -1,4 +1,4 @@
-# The paper scenario with the adaptive gain xi actually adapting (SPEC section 4):
+# The paper scenario with the adaptive gain xi actually adapting (THEORY.md section 4):
 # xi_(k+1) = clip(xi_k + T (gamma_xi ||s||^2 - sigma_xi (xi_k - xi0)), 0, xi_max).
 # Only NNSMAC and AFSNC use xi.
 controllers:

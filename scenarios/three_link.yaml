@@ -20,7 +20,7 @@ disturbance: !Sinusoidal
   phase: [0.0, 1.5707963267948966, 3.141592653589793]
 controllers:
   # SMC needs K2 above the gravity + disturbance bound of each joint to slide, as on the
-  # 2-link arm (SPEC: 35 against ~30.4 N m). Near the horizontal, the gravity torque on
+  # 2-link arm (THEORY.md section 4: 35 against ~30.4 N m). Near the horizontal, the gravity torque on
   # joint i is 9.8 * sum over the masses beyond joint i of their distance to joint i:
   # 58.8, 29.4 and 9.8 N m, plus 0.9 N m of disturbance. The same 15 % margin as the
   # paper's 35 / 30.4 gives:

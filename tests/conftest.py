@@ -1,4 +1,5 @@
 """Shared fixtures: a light 3-link arm written on the fly, and short scenarios."""
+
 import dataclasses
 
 import numpy as np

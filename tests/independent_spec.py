@@ -1,4 +1,4 @@
-"""A test-only, independent implementation of SPEC.md for the paper's 2-link arm.
+"""A test-only, independent implementation of docs/THEORY.md for the paper's 2-link arm.
 
 Written from the spec's text alone, in plain numpy, without importing any of
 afsnc_drake's math: the appendix formulas for D(q), C(q, q_dot), g(q); the reference of
@@ -6,6 +6,7 @@ section 2; the sinusoidal disturbance of section 3; the four control laws, the R
 network and the sampled updates of section 4; fixed-step RK4 between the control
 samples with the torque held (the disturbance varies inside the interval).
 """
+
 import numpy as np
 
 GRAVITY = 9.8
@@ -16,24 +17,37 @@ def dynamics_terms(q, qdot, m1, m2):
     """Appendix: D(q), C(q, q_dot) (the matrix) and g(q) of the 2-link arm."""
     l1, l2 = LENGTHS
     cos2, sin2 = np.cos(q[1]), np.sin(q[1])
-    d11 = (m1 + m2) * l1 ** 2 + m2 * l2 ** 2 + 2 * m2 * l1 * l2 * cos2
-    d12 = m2 * l2 ** 2 + m2 * l1 * l2 * cos2
-    D = np.array([[d11, d12], [d12, m2 * l2 ** 2]])
+    d11 = (m1 + m2) * l1**2 + m2 * l2**2 + 2 * m2 * l1 * l2 * cos2
+    d12 = m2 * l2**2 + m2 * l1 * l2 * cos2
+    D = np.array([[d11, d12], [d12, m2 * l2**2]])
     h = m2 * l1 * l2 * sin2
     C = np.array([[-qdot[1] * h, -(qdot[0] + qdot[1]) * h], [qdot[0] * h, 0.0]])
-    g = np.array([(m1 + m2) * GRAVITY * l1 * np.cos(q[0])
-                  + m2 * GRAVITY * l2 * np.cos(q[0] + q[1]),
-                  m2 * GRAVITY * l2 * np.cos(q[0] + q[1])])
+    g = np.array(
+        [
+            (m1 + m2) * GRAVITY * l1 * np.cos(q[0]) + m2 * GRAVITY * l2 * np.cos(q[0] + q[1]),
+            m2 * GRAVITY * l2 * np.cos(q[0] + q[1]),
+        ]
+    )
     return D, C, g
 
 
 class Spec:
-    """The scenario's numbers, with the paper defaults of SPEC sections 2-5."""
+    """The scenario's numbers, with the paper defaults of THEORY.md sections 2-5."""
 
-    def __init__(self, kind, duration=3.0, period=0.005, masses=(1.0, 1.0),
-                 q0=(0.09, -0.09), v0=(0.0, 0.0),
-                 ref_amp=(0.1, 0.1), ref_freq=(0.5, 0.5), ref_phase=(np.pi / 2, 0.0),
-                 ref_offset=(0.0, 0.0), **gains):
+    def __init__(
+        self,
+        kind,
+        duration=3.0,
+        period=0.005,
+        masses=(1.0, 1.0),
+        q0=(0.09, -0.09),
+        v0=(0.0, 0.0),
+        ref_amp=(0.1, 0.1),
+        ref_freq=(0.5, 0.5),
+        ref_phase=(np.pi / 2, 0.0),
+        ref_offset=(0.0, 0.0),
+        **gains,
+    ):
         self.kind = kind
         self.duration, self.period = duration, period
         self.masses = masses
@@ -53,8 +67,7 @@ class Spec:
 def reference(spec, t):
     amp, freq, phase, offset = spec.ref
     arg = freq * t + phase
-    return (offset + amp * np.sin(arg), amp * freq * np.cos(arg),
-            -amp * freq ** 2 * np.sin(arg))
+    return (offset + amp * np.sin(arg), amp * freq * np.cos(arg), -amp * freq**2 * np.sin(arg))
 
 
 def disturbance(t):
@@ -91,8 +104,7 @@ def simulate_spec(spec, substeps=10):
             s = edot + spec.lam * e
         if uses_net:
             x = np.concatenate([q, qdot, qd, vd, ad])
-            phi = np.array([np.exp(-np.sum((x - c) ** 2) / (2 * spec.width ** 2))
-                            for c in levels])
+            phi = np.array([np.exp(-np.sum((x - c) ** 2) / (2 * spec.width**2)) for c in levels])
             f_hat = W.T @ phi
         else:
             f_hat = np.zeros(n)
@@ -101,8 +113,10 @@ def simulate_spec(spec, substeps=10):
         if uses_net:
             W = W + T * np.outer(phi, spec.q_gain * s)
         if uses_xi:
-            xi = min(max(xi + T * (spec.gamma_xi * s @ s - spec.sigma_xi * (xi - spec.xi0)),
-                         0.0), spec.xi_max)
+            xi = min(
+                max(xi + T * (spec.gamma_xi * s @ s - spec.sigma_xi * (xi - spec.xi0)), 0.0),
+                spec.xi_max,
+            )
         if k == N:
             break
         h = T / substeps
@@ -110,8 +124,9 @@ def simulate_spec(spec, substeps=10):
             tj = t + j * h
             y = np.concatenate([q, qdot])
 
-            def rhs(ti, yi):
+            def rhs(ti, yi, tau=tau):
                 return np.concatenate([yi[n:], accel(ti, yi[:n], yi[n:], tau)])
+
             k1 = rhs(tj, y)
             k2 = rhs(tj + h / 2, y + h / 2 * k1)
             k3 = rhs(tj + h / 2, y + h / 2 * k2)
@@ -124,4 +139,4 @@ def simulate_spec(spec, substeps=10):
 def spec_rms(spec):
     """Per-joint RMS of e over all control samples."""
     _, e = simulate_spec(spec)
-    return np.sqrt(np.mean(e ** 2, axis=0))
+    return np.sqrt(np.mean(e**2, axis=0))

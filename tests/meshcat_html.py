@@ -5,6 +5,7 @@ message (``fetch("data:application/octet-binary;base64,...")``). This module dec
 them with a small msgpack reader written from the msgpack specification, so the tests
 do not depend on Drake's own encoder to check what it encoded.
 """
+
 import base64
 import re
 import struct
@@ -18,7 +19,7 @@ class _Reader:
         self.pos = 0
 
     def take(self, n):
-        chunk = self.data[self.pos:self.pos + n]
+        chunk = self.data[self.pos : self.pos + n]
         if len(chunk) != n:
             raise ValueError("truncated msgpack data")
         self.pos += n
@@ -55,11 +56,21 @@ class _Reader:
         simple = {0xC0: None, 0xC2: False, 0xC3: True}
         if b in simple:
             return simple[b]
-        sized = {0xC4: ("B", "bin"), 0xC5: ("H", "bin"), 0xC6: ("I", "bin"),
-                 0xD9: ("B", "str"), 0xDA: ("H", "str"), 0xDB: ("I", "str"),
-                 0xDC: ("H", "array"), 0xDD: ("I", "array"),
-                 0xDE: ("H", "map"), 0xDF: ("I", "map"),
-                 0xC7: ("B", "ext"), 0xC8: ("H", "ext"), 0xC9: ("I", "ext")}
+        sized = {
+            0xC4: ("B", "bin"),
+            0xC5: ("H", "bin"),
+            0xC6: ("I", "bin"),
+            0xD9: ("B", "str"),
+            0xDA: ("H", "str"),
+            0xDB: ("I", "str"),
+            0xDC: ("H", "array"),
+            0xDD: ("I", "array"),
+            0xDE: ("H", "map"),
+            0xDF: ("I", "map"),
+            0xC7: ("B", "ext"),
+            0xC8: ("H", "ext"),
+            0xC9: ("I", "ext"),
+        }
         if b in sized:
             fmt, kind = sized[b]
             n = self.unpack(fmt)
@@ -68,8 +79,18 @@ class _Reader:
             if kind == "str":
                 return self.take(n).decode()
             return getattr(self, kind)(n)
-        numbers = {0xCA: "f", 0xCB: "d", 0xCC: "B", 0xCD: "H", 0xCE: "I", 0xCF: "Q",
-                   0xD0: "b", 0xD1: "h", 0xD2: "i", 0xD3: "q"}
+        numbers = {
+            0xCA: "f",
+            0xCB: "d",
+            0xCC: "B",
+            0xCD: "H",
+            0xCE: "I",
+            0xCF: "Q",
+            0xD0: "b",
+            0xD1: "h",
+            0xD2: "i",
+            0xD3: "q",
+        }
         if b in numbers:
             return self.unpack(numbers[b])
         fixext = {0xD4: 1, 0xD5: 2, 0xD6: 4, 0xD7: 8, 0xD8: 16}

@@ -1,5 +1,6 @@
 """Arms beyond two links (issue 7): the generated point-mass arms, the joint-count checks
 of a scenario, the sampled-loop gain limit, and the iiwa14 model and scenario."""
+
 import dataclasses
 from pathlib import Path
 
@@ -10,17 +11,25 @@ import afsnc_drake as ad
 from afsnc_drake.cli import main
 from afsnc_drake.errors import ConfigError
 from afsnc_drake.gains import effective_inertia, sampled_loop_margin
-from afsnc_drake.models_gen import main as gen_main, point_mass_arm_urdf
+from afsnc_drake.models_gen import main as gen_main
+from afsnc_drake.models_gen import point_mass_arm_urdf
 from afsnc_drake.plant import make_plant, moving_bodies
-from afsnc_drake.scenario import (InitialState, NoDisturbance, PlantConfig, ReferenceConfig,
-                                  Scenario, check_joint_counts, load_scenario)
+from afsnc_drake.scenario import (
+    InitialState,
+    NoDisturbance,
+    PlantConfig,
+    ReferenceConfig,
+    Scenario,
+    check_joint_counts,
+    load_scenario,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 G = 9.8
 
 
 # --- the 3-link arm against point-mass Jacobians derived by hand ----------------------------
-def point_mass_dynamics(q, v, m, l, g=G):
+def point_mass_dynamics(q, v, m, lengths, g=G):
     """M(q), C(q, v) v and g(q) of a planar chain of point masses, from the Jacobians.
 
     Mass i sits at p_i = sum_{j<=i} l_j (cos th_j, sin th_j) in the (x, z) plane, with
@@ -36,9 +45,10 @@ def point_mass_dynamics(q, v, m, l, g=G):
         J = np.zeros((2, n))
         for k in range(i + 1):
             for j in range(k, i + 1):
-                J[:, k] += l[j] * np.array([-np.sin(th[j]), np.cos(th[j])])
-        jdot_v = -sum(l[j] * w[j] ** 2 * np.array([np.cos(th[j]), np.sin(th[j])])
-                      for j in range(i + 1))
+                J[:, k] += lengths[j] * np.array([-np.sin(th[j]), np.cos(th[j])])
+        jdot_v = -sum(
+            lengths[j] * w[j] ** 2 * np.array([np.cos(th[j]), np.sin(th[j])]) for j in range(i + 1)
+        )
         M += m[i] * J.T @ J
         grav += m[i] * g * J[1]
         bias += m[i] * J.T @ jdot_v
@@ -93,10 +103,13 @@ def test_five_link_mass_matrix_and_gravity(q, v):
 
 
 # --- the generator ------------------------------------------------------------------------
-@pytest.mark.parametrize("name, args", [
-    ("three_link_arm", ["3", "--name", "three_link_arm"]),
-    ("five_link_arm", ["5", "--mass", "0.5", "--length", "0.5", "--name", "five_link_arm"]),
-])
+@pytest.mark.parametrize(
+    "name, args",
+    [
+        ("three_link_arm", ["3", "--name", "three_link_arm"]),
+        ("five_link_arm", ["5", "--mass", "0.5", "--length", "0.5", "--name", "five_link_arm"]),
+    ],
+)
 def test_shipped_urdfs_are_the_generators_output(tmp_path, name, args):
     out = tmp_path / f"{name}.urdf"
     assert gen_main(args + ["--out", str(out)]) == 0
@@ -113,9 +126,14 @@ def test_generated_arm_is_fully_actuated_with_n_joints(tmp_path, n):
     assert plant.CalcTotalMass(plant.CreateDefaultContext()) == pytest.approx(0.7 * n)
 
 
-@pytest.mark.parametrize("kwargs, field", [
-    (dict(num_links=0), "num_links"), (dict(num_links=3, masses=[1, 1]), "masses"),
-    (dict(num_links=2, lengths=-1.0), "lengths")])
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        (dict(num_links=0), "num_links"),
+        (dict(num_links=3, masses=[1, 1]), "masses"),
+        (dict(num_links=2, lengths=-1.0), "lengths"),
+    ],
+)
 def test_generator_rejects_bad_input_naming_the_field(kwargs, field):
     with pytest.raises(ConfigError) as info:
         point_mass_arm_urdf(**kwargs)
@@ -124,11 +142,14 @@ def test_generator_rejects_bad_input_naming_the_field(kwargs, field):
 
 # --- scenarios for n joints: broadcasting and length errors --------------------------------
 def _three_link_scenario(**changes):
-    base = Scenario(name="t3", duration=0.5,
-                    plant=PlantConfig(model=str(ROOT / "models" / "three_link_arm.urdf")),
-                    initial_state=InitialState(q=np.array([0.05, -0.05, 0.02])),
-                    reference=ReferenceConfig(phase=np.array(0.0)),
-                    disturbance=NoDisturbance())
+    base = Scenario(
+        name="t3",
+        duration=0.5,
+        plant=PlantConfig(model=str(ROOT / "models" / "three_link_arm.urdf")),
+        initial_state=InitialState(q=np.array([0.05, -0.05, 0.02])),
+        reference=ReferenceConfig(phase=np.array(0.0)),
+        disturbance=NoDisturbance(),
+    )
     return dataclasses.replace(base, **changes)
 
 
@@ -136,17 +157,34 @@ def test_scalars_broadcast_to_three_joints():
     result = ad.simulate(_three_link_scenario(), "afsnc")
     assert result.q.shape == (101, 3)
     # reference: qd = 0.1 sin(0.5 t) on every joint (scalar amplitude, frequency, phase 0)
-    np.testing.assert_allclose(result.qd, 0.1 * np.sin(0.5 * result.t)[:, None] * np.ones(3),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        result.qd, 0.1 * np.sin(0.5 * result.t)[:, None] * np.ones(3), atol=1e-12
+    )
 
 
-@pytest.mark.parametrize("changes, field", [
-    (dict(initial_state=InitialState(q=np.array([0.1, 0.2]))), "initial_state.q"),
-    (dict(reference=ReferenceConfig(amplitude=np.array([0.1, 0.1, 0.1, 0.1]),
-                                    phase=np.array(0.0))), "reference.amplitude"),
-    (dict(plant=PlantConfig(model=str(ROOT / "models" / "three_link_arm.urdf"),
-                            viscous_friction=np.array([0.1, 0.1]))), "plant.viscous_friction"),
-])
+@pytest.mark.parametrize(
+    "changes, field",
+    [
+        (dict(initial_state=InitialState(q=np.array([0.1, 0.2]))), "initial_state.q"),
+        (
+            dict(
+                reference=ReferenceConfig(
+                    amplitude=np.array([0.1, 0.1, 0.1, 0.1]), phase=np.array(0.0)
+                )
+            ),
+            "reference.amplitude",
+        ),
+        (
+            dict(
+                plant=PlantConfig(
+                    model=str(ROOT / "models" / "three_link_arm.urdf"),
+                    viscous_friction=np.array([0.1, 0.1]),
+                )
+            ),
+            "plant.viscous_friction",
+        ),
+    ],
+)
 def test_wrong_length_names_the_field(changes, field):
     with pytest.raises(ConfigError) as info:
         ad.build_closed_loop(_three_link_scenario(**changes), "afsnc")
@@ -155,7 +193,7 @@ def test_wrong_length_names_the_field(changes, field):
 
 
 def test_a_two_joint_default_left_in_place_is_called_a_default():
-    scenario = _three_link_scenario(reference=ReferenceConfig())   # phase (pi/2, 0)
+    scenario = _three_link_scenario(reference=ReferenceConfig())  # phase (pi/2, 0)
     with pytest.raises(ConfigError) as info:
         check_joint_counts(scenario, 3)
     assert info.value.field == "reference.phase"
@@ -166,7 +204,8 @@ def test_controller_gain_of_wrong_length_names_the_field():
     params = ad.default_params("smc")
     params.k1 = np.array([15.0, 15.0])
     scenario = _three_link_scenario(
-        controllers=dataclasses.replace(Scenario().controllers, smc=params))
+        controllers=dataclasses.replace(Scenario().controllers, smc=params)
+    )
     with pytest.raises(ConfigError) as info:
         ad.build_closed_loop(scenario, "smc")
     assert info.value.field == "controllers.smc.k1"
@@ -174,10 +213,12 @@ def test_controller_gain_of_wrong_length_names_the_field():
 
 def test_cli_reports_a_wrong_length_in_one_line(tmp_path, capsys):
     yaml = tmp_path / "bad.yaml"
-    yaml.write_text("plant: {model: models/three_link_arm.urdf}\n"
-                    "initial_state: {q: [0.0, 0.0, 0.0]}\nreference: {phase: 0.0}\n"
-                    "disturbance: !NoDisturbance {}\n"
-                    "controllers: {afsnc: {k2: [1.0, 1.0]}}\n")
+    yaml.write_text(
+        "plant: {model: models/three_link_arm.urdf}\n"
+        "initial_state: {q: [0.0, 0.0, 0.0]}\nreference: {phase: 0.0}\n"
+        "disturbance: !NoDisturbance {}\n"
+        "controllers: {afsnc: {k2: [1.0, 1.0]}}\n"
+    )
     assert main(["run", str(yaml), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "controllers.afsnc.k2" in err
@@ -200,13 +241,17 @@ def _one_link_regulation(tmp_path, a):
     path = tmp_path / "one_link.urdf"
     path.write_text(point_mass_arm_urdf(1, masses=0.5, lengths=0.4))
     params = ad.default_params("smc")
-    inertia, T = 0.5 * 0.4 ** 2, 0.005
+    inertia, T = 0.5 * 0.4**2, 0.005
     params.k1, params.k2 = np.array(a * inertia / T), np.array(1e-9)
-    scenario = Scenario(name="one", duration=1.0, control_period=T,
-                        plant=PlantConfig(model=str(path), gravity=0.0),
-                        initial_state=InitialState(q=np.array([0.1])),
-                        reference=ReferenceConfig(amplitude=np.array(0.0), phase=np.array(0.0)),
-                        disturbance=NoDisturbance())
+    scenario = Scenario(
+        name="one",
+        duration=1.0,
+        control_period=T,
+        plant=PlantConfig(model=str(path), gravity=0.0),
+        initial_state=InitialState(q=np.array([0.1])),
+        reference=ReferenceConfig(amplitude=np.array(0.0), phase=np.array(0.0)),
+        disturbance=NoDisturbance(),
+    )
     scenario.controllers.smc = params
     return ad.simulate(scenario, "smc")
 
@@ -230,7 +275,7 @@ def test_sampled_loop_margin_of_one_joint_is_k_t_over_i():
 
 
 def test_effective_inertia_is_one_over_the_inverse_diagonal():
-    M = np.array([[2.0, 1.0], [1.0, 1.0]])      # inverse [[1, -1], [-1, 2]]
+    M = np.array([[2.0, 1.0], [1.0, 1.0]])  # inverse [[1, -1], [-1, 2]]
     np.testing.assert_allclose(effective_inertia(M), [1.0, 0.5])
 
 
@@ -249,7 +294,7 @@ def test_iiwa_has_seven_actuated_joints_with_the_data_sheet_torques(iiwa):
 def test_iiwa_reach_is_the_data_sheet_sum(iiwa):
     # Zero configuration stands straight up: flange at 0.36 + 0.42 + 0.40 + 0.126 m.
     context = iiwa.CreateDefaultContext()
-    link7 = iiwa.GetBodyByName("link7").body_frame()       # the flange is 0.045 m along
+    link7 = iiwa.GetBodyByName("link7").body_frame()  # the flange is 0.045 m along
     z = iiwa.CalcPointsPositions(context, link7, [[0], [0], [0.045]], iiwa.world_frame())[2, 0]
     assert z == pytest.approx(1.306, abs=1e-12)
 
@@ -289,25 +334,28 @@ def test_actuators_declared_out_of_joint_order_give_the_same_run(tmp_path):
     plant = make_plant(PlantConfig(model=str(tmp_path / "reversed.urdf")))
     # actuator k drives joint 3 - k: the actuation matrix is the reversal permutation
     np.testing.assert_array_equal(plant.MakeActuationMatrix(), np.eye(3)[::-1])
-    runs = [ad.simulate(_three_link_scenario(
-        plant=PlantConfig(model=str(tmp_path / name))), "afsnc")
-        for name in ("in_order.urdf", "reversed.urdf")]
+    runs = [
+        ad.simulate(_three_link_scenario(plant=PlantConfig(model=str(tmp_path / name))), "afsnc")
+        for name in ("in_order.urdf", "reversed.urdf")
+    ]
     np.testing.assert_allclose(runs[1].q, runs[0].q, atol=1e-12)
     np.testing.assert_allclose(runs[1].tau, runs[0].tau, atol=1e-9)
 
 
 def test_an_under_actuated_model_is_rejected_naming_plant_model(tmp_path):
-    urdf = _reorder_transmissions(point_mass_arm_urdf(3), [0, 1])      # joint 3 unactuated
+    urdf = _reorder_transmissions(point_mass_arm_urdf(3), [0, 1])  # joint 3 unactuated
     (tmp_path / "under.urdf").write_text(urdf)
     with pytest.raises(ConfigError) as info:
-        ad.build_closed_loop(_three_link_scenario(
-            plant=PlantConfig(model=str(tmp_path / "under.urdf"))), "afsnc")
+        ad.build_closed_loop(
+            _three_link_scenario(plant=PlantConfig(model=str(tmp_path / "under.urdf"))), "afsnc"
+        )
     assert info.value.field == "plant.model"
     assert "2 actuators" in info.value.message
 
 
 def test_meshcat_draws_every_iiwa_link():
     from afsnc_drake.visualization import simulate_in_meshcat, start_meshcat
+
     scenario = load_scenario(str(ROOT / "scenarios" / "iiwa14.yaml"))
     scenario.duration = 0.1
     meshcat = start_meshcat()

@@ -1,5 +1,6 @@
 """The benchmark scripts still run and describe what they measured (no timing is
 asserted: speed is reported by the scripts themselves, see docs/PERFORMANCE.md)."""
+
 import importlib.util
 import json
 from pathlib import Path
@@ -21,13 +22,25 @@ def _load(name):
 
 def test_benchmark_runs_every_paper_case(tmp_path, capsys):
     out = tmp_path / "r.json"
-    _load("benchmark").main(["--repeats", "1", "--duration", "0.3", "--only", "paper",
-                             "--out", str(out)])
+    _load("benchmark").main(
+        ["--repeats", "1", "--duration", "0.3", "--only", "paper", "--out", str(out)]
+    )
     res = json.loads(out.read_text())
     cases = res["cases"]
-    expected = {f"paper/{k}" for k in ("smc", "nnsmc", "nnsmac", "afsnc", "cpp",
-                                       "afsnc-step-monitor", "afsnc-no-monitor",
-                                       "afsnc-numpy-step", "replay-no-monitor")}
+    expected = {
+        f"paper/{k}"
+        for k in (
+            "smc",
+            "nnsmc",
+            "nnsmac",
+            "afsnc",
+            "cpp",
+            "afsnc-step-monitor",
+            "afsnc-no-monitor",
+            "afsnc-numpy-step",
+            "replay-no-monitor",
+        )
+    }
     assert set(cases) == expected
     assert cases["paper/cpp"]["ratio_to_cpp"]["median"] == 1.0
     assert cases["paper/afsnc-numpy-step"]["control_step"] == "numpy"
@@ -35,8 +48,9 @@ def test_benchmark_runs_every_paper_case(tmp_path, capsys):
     if kernel.available():
         assert cases["paper/afsnc"]["control_step"] == "compiled"
     # The two steps track alike (rounding only).
-    np.testing.assert_allclose(cases["paper/afsnc"]["rms"],
-                               cases["paper/afsnc-numpy-step"]["rms"], rtol=1e-6)
+    np.testing.assert_allclose(
+        cases["paper/afsnc"]["rms"], cases["paper/afsnc-numpy-step"]["rms"], rtol=1e-6
+    )
     assert "| paper/afsnc-numpy-step |" in capsys.readouterr().out
 
 

@@ -4,17 +4,21 @@
 Skipped, with the reason, only where Chromium, its driver or Selenium is missing
 (``.ci/run`` installs them). Never downloads a browser: it uses the system binaries.
 """
+
 import io
 import time
 
 import numpy as np
 import pytest
-
-from afsnc_drake.browser import find_chromium, headless_chromium, open_replay, seek
-from afsnc_drake.visualization import (CONTROLLER_COLORS, simulate_in_meshcat, start_meshcat,
-                                       write_replay)
-
+from browser import find_chromium, headless_chromium, open_replay, seek
 from conftest import short_scenario
+
+from afsnc_drake.visualization import (
+    CONTROLLER_COLORS,
+    simulate_in_meshcat,
+    start_meshcat,
+    write_replay,
+)
 
 DURATION = 1.0
 
@@ -39,26 +43,33 @@ def browser(browser_missing_skip):
 def page(browser, tmp_path_factory):
     """The four-controller replay of a 1 s run, opened from disk and paused at t = 0.5."""
     meshcat = start_meshcat()
-    runs = simulate_in_meshcat(short_scenario(DURATION), list(CONTROLLER_COLORS), meshcat,
-                               rate=0.0, live=False)
+    runs = simulate_in_meshcat(
+        short_scenario(DURATION), list(CONTROLLER_COLORS), meshcat, rate=0.0, live=False
+    )
     path = tmp_path_factory.mktemp("browser") / "compare.html"
     write_replay(meshcat, path)
     open_replay(browser, path, 0.5)
     png = browser.get_screenshot_as_png()
     # The same view without the labels (drawn in the controllers' colours too).
-    browser.execute_script("viewer.scene_tree.find(['drake', 'labels']).set_property("
-                           "'visible', false); viewer.set_dirty();")
+    browser.execute_script(
+        "viewer.scene_tree.find(['drake', 'labels']).set_property("
+        "'visible', false); viewer.set_dirty();"
+    )
     time.sleep(0.5)
     arms_png = browser.get_screenshot_as_png()
-    browser.execute_script("viewer.scene_tree.find(['drake', 'labels']).set_property("
-                           "'visible', true); viewer.set_dirty();")
+    browser.execute_script(
+        "viewer.scene_tree.find(['drake', 'labels']).set_property("
+        "'visible', true); viewer.set_dirty();"
+    )
     logs = browser.get_log("browser")
-    return dict(browser=browser, runs={r.kind: r for r in runs}, png=png,
-                arms_png=arms_png, logs=logs)
+    return dict(
+        browser=browser, runs={r.kind: r for r in runs}, png=png, arms_png=arms_png, logs=logs
+    )
 
 
 def _pixels(png):
     from PIL import Image
+
     return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=float)
 
 
@@ -72,6 +83,7 @@ def test_canvas_is_not_blank(page):
 @pytest.mark.parametrize("kind", list(CONTROLLER_COLORS))
 def test_each_controller_arm_is_visible_in_its_colour(page, kind):
     from matplotlib.colors import rgb_to_hsv
+
     hsv = rgb_to_hsv(_pixels(page["arms_png"]) / 255.0)
     rgba = CONTROLLER_COLORS[kind]
     hue = rgb_to_hsv(np.array([rgba.r(), rgba.g(), rgba.b()]))[0]
@@ -96,7 +108,8 @@ def test_seeking_the_animation_poses_the_arm_as_logged(page, kind, t):
     seek(drv, t, render_wait=0.0)
     q = drv.execute_script(
         "return viewer.scene_tree.find(arguments[0]).object.quaternion.toArray();",
-        ["drake", kind, "actual", "two_link_arm", "link1"])
+        ["drake", kind, "actual", "two_link_arm", "link1"],
+    )
     x, y, z, w = q
     angle = 2.0 * np.arctan2(-y, w)  # rotation about -y, the joint axis
     result = page["runs"][kind].result
@@ -118,8 +131,7 @@ def test_missing_browser_is_reported(monkeypatch, tmp_path):
 def test_live_viewer_shows_the_scene_without_errors(browser_missing_skip):
     """The live server (not a replay): a browser connecting after a run gets the scene."""
     meshcat = start_meshcat()
-    simulate_in_meshcat(short_scenario(0.25), ["smc", "afsnc"], meshcat, rate=0.0,
-                        live=True)
+    simulate_in_meshcat(short_scenario(0.25), ["smc", "afsnc"], meshcat, rate=0.0, live=True)
     url = meshcat.web_url()
     with headless_chromium() as driver:
         driver.get(url)
@@ -129,7 +141,8 @@ def test_live_viewer_shows_the_scene_without_errors(browser_missing_skip):
             found = driver.execute_script(
                 "return typeof viewer !== 'undefined' && viewer.scene_tree.find("
                 "['drake', 'afsnc', 'actual', 'two_link_arm', 'link2']).object.children"
-                ".length > 0")
+                ".length > 0"
+            )
             time.sleep(0.2)
         time.sleep(1.0)
         img = _pixels(driver.get_screenshot_as_png())

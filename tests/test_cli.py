@@ -1,4 +1,5 @@
 """The ``afsnc-drake run`` command."""
+
 import json
 
 import numpy as np

@@ -1,19 +1,22 @@
 """The closed loop: sampled-data hold, initial torque, other arms, determinism, and the
 paper scenario's RMS against an independent implementation of the spec."""
-import dataclasses
 
 import numpy as np
 import pytest
+from conftest import short_scenario
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from afsnc_drake import simulate
 from afsnc_drake.diagram import add_closed_loop, set_initial_conditions
-from afsnc_drake.scenario import (InitialState, NoDisturbance, PlantConfig,
-                                  ReferenceConfig, Scenario, Sinusoidal)
-
-from conftest import short_scenario
+from afsnc_drake.scenario import (
+    InitialState,
+    PlantConfig,
+    ReferenceConfig,
+    Scenario,
+    Sinusoidal,
+)
 
 T = 0.005
 
@@ -68,12 +71,15 @@ def test_same_class_drives_a_three_joint_arm(three_link_urdf):
     # (K1 + xi) T lambda_max must stay well below 2 for the sampled loop, so this arm
     # runs at T = 1 ms (0.54) rather than 5 ms (2.7, where it chatters wildly).
     scenario = Scenario(
-        duration=4.0, control_period=0.001, plant=PlantConfig(model=three_link_urdf, viscous_friction=0.0,
-                                        coulomb_friction=0.0),
+        duration=4.0,
+        control_period=0.001,
+        plant=PlantConfig(model=three_link_urdf, viscous_friction=0.0, coulomb_friction=0.0),
         initial_state=InitialState(q=np.array([0.05, -0.05, 0.02]), v=np.zeros(3)),
-        reference=ReferenceConfig(amplitude=0.1, frequency=0.5, phase=[np.pi / 2, 0, 0],
-                                  offset=0.0),
-        disturbance=Sinusoidal(offset=0.5, amplitude=0.4, frequency=1.0, phase=0.0))
+        reference=ReferenceConfig(
+            amplitude=0.1, frequency=0.5, phase=[np.pi / 2, 0, 0], offset=0.0
+        ),
+        disturbance=Sinusoidal(offset=0.5, amplitude=0.4, frequency=1.0, phase=0.0),
+    )
     r = simulate(scenario, "afsnc")
     assert r.q.shape == (4001, 3)
     # It tracks: after the transient the error is a small fraction of the 0.1 rad motion.
@@ -92,6 +98,7 @@ def test_disturbance_enters_with_the_sign_of_eq1():
     # lambda_d = 0.5 must accelerate it as D qdd = -lambda_d (eq. 1 with tau = 0).
     from afsnc_drake.plant import add_arm, add_external_force
     from afsnc_drake.sources import make_disturbance
+
     builder = DiagramBuilder()
     plant, _ = add_arm(builder, PlantConfig(gravity=0.0))
     dist, _ = make_disturbance(Sinusoidal(offset=[0.5, 0.5], amplitude=[0.0, 0.0]), 2)
@@ -99,17 +106,20 @@ def test_disturbance_enters_with_the_sign_of_eq1():
     add_external_force(builder, plant, dist.get_output_port(), PlantConfig())
     diagram = builder.Build()
     ctx = diagram.CreateDefaultContext()
-    plant.get_actuation_input_port().FixValue(plant.GetMyMutableContextFromRoot(ctx),
-                                              np.zeros(2))
+    plant.get_actuation_input_port().FixValue(plant.GetMyMutableContextFromRoot(ctx), np.zeros(2))
     qdd = diagram.EvalTimeDerivatives(ctx).get_vector().CopyToVector()[2:]
-    D = np.array([[5.0, 2.0], [2.0, 1.0]])             # appendix D at q2 = 0
+    D = np.array([[5.0, 2.0], [2.0, 1.0]])  # appendix D at q2 = 0
     np.testing.assert_allclose(qdd, np.linalg.solve(D, [-0.5, -0.5]), atol=1e-12)
 
 
 # RMS (joint 1, joint 2) of an independent implementation of the spec on the paper
 # scenario (quoted in the foundation issue); a difference above 5 % means a departure.
-INDEPENDENT_RMS = {"smc": (0.0165, 0.0100), "nnsmc": (0.0340, 0.0136),
-                   "nnsmac": (0.0065, 0.0044), "afsnc": (0.0040, 0.0034)}
+INDEPENDENT_RMS = {
+    "smc": (0.0165, 0.0100),
+    "nnsmc": (0.0340, 0.0136),
+    "nnsmac": (0.0065, 0.0044),
+    "afsnc": (0.0040, 0.0034),
+}
 
 
 @pytest.mark.parametrize("kind", list(INDEPENDENT_RMS))
@@ -120,6 +130,7 @@ def test_paper_rms_matches_independent_implementation(kind):
 
 def test_run_without_true_f_keeps_every_other_result():
     from afsnc_drake.diagram import build_closed_loop, run_loop
+
     loop = build_closed_loop(short_scenario(2.5), "afsnc")
     full = run_loop(loop)
     lean = run_loop(loop, true_f=False)

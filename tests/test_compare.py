@@ -1,18 +1,28 @@
-"""``afsnc-drake compare``: the files of SPEC section 9, the paper's Table beside ours."""
+"""``afsnc-drake compare``: the files of THEORY.md section 9, the paper's Table beside ours."""
+
 import json
 
 import numpy as np
 import pytest
 
 from afsnc_drake.cli import main
-from afsnc_drake.io import read_log
+from afsnc_drake.outputs import read_log
 
 KINDS = ("smc", "nnsmc", "nnsmac", "afsnc")
-FIGURES = ("fig2_position.png", "fig3_velocity.png", "fig4_torque.png", "fig5_error.png",
-           "fig6_f_estimate.png")
-# SPEC section 7, typed from the paper's Table.
-PAPER = {"SMC": ("0.0185", "0.0082"), "NNSMC": ("0.0150", "0.0078"),
-         "NNSMAC": ("0.0128", "0.0066"), "AFSNC": ("0.0087", "0.0045")}
+FIGURES = (
+    "fig2_position.png",
+    "fig3_velocity.png",
+    "fig4_torque.png",
+    "fig5_error.png",
+    "fig6_f_estimate.png",
+)
+# THEORY.md section 7, typed from the paper's Table.
+PAPER = {
+    "SMC": ("0.0185", "0.0082"),
+    "NNSMC": ("0.0150", "0.0078"),
+    "NNSMAC": ("0.0128", "0.0066"),
+    "AFSNC": ("0.0087", "0.0045"),
+}
 
 
 @pytest.fixture(scope="module")
@@ -37,8 +47,7 @@ def test_writes_log_with_every_array_of_spec(compare_dir, kind):
 @pytest.mark.parametrize("kind", KINDS)
 def test_writes_metrics_with_every_key_of_spec(compare_dir, kind):
     m = json.loads((compare_dir / kind / "metrics.json").read_text())
-    for key in ("rms", "rms_late", "t_c", "tv_per_s", "hf_fraction", "peak_tau",
-                "f_error_rms"):
+    for key in ("rms", "rms_late", "t_c", "tv_per_s", "hf_fraction", "peak_tau", "f_error_rms"):
         assert len(m[key]) == 2, key
     assert m["controller"] == kind and m["scenario"] == "short"
     assert m["wall_time_s"] > 0 and m["realtime_factor"] > 0
@@ -56,11 +65,13 @@ def test_writes_each_figure_as_png(compare_dir, name):
 def test_table_has_our_rms_beside_the_papers(compare_dir, label):
     kind = label.lower()
     rms = json.loads((compare_dir / kind / "metrics.json").read_text())["rms"]
-    row = next(line for line in (compare_dir / "table.md").read_text().splitlines()
-               if line.startswith(f"| {label} |"))
+    row = next(
+        line
+        for line in (compare_dir / "table.md").read_text().splitlines()
+        if line.startswith(f"| {label} |")
+    )
     cells = [c.strip() for c in row.strip("|").split("|")]
-    assert cells == [label, f"{rms[0]:.4f}", PAPER[label][0], f"{rms[1]:.4f}",
-                     PAPER[label][1]]
+    assert cells == [label, f"{rms[0]:.4f}", PAPER[label][0], f"{rms[1]:.4f}", PAPER[label][1]]
 
 
 def test_bad_scenario_exits_2_with_one_line(tmp_path, capsys):
@@ -73,10 +84,12 @@ def test_bad_scenario_exits_2_with_one_line(tmp_path, capsys):
 
 
 def test_diverging_controller_is_reported_and_the_others_still_run(tmp_path, capsys):
-    # The paper's printed AFSNC gains at 5 ms diverge within 0.1 s (SPEC section 4).
+    # The paper's printed AFSNC gains at 5 ms diverge within 0.1 s (THEORY.md section 4).
     scenario = tmp_path / "printed_5ms.yaml"
-    scenario.write_text("duration: 0.3\ncontrol_period: 0.005\n"
-                        "controllers: {afsnc: {r: 1.6666666666666667, phi2: 3000.0}}\n")
+    scenario.write_text(
+        "duration: 0.3\ncontrol_period: 0.005\n"
+        "controllers: {afsnc: {r: 1.6666666666666667, phi2: 3000.0}}\n"
+    )
     out = tmp_path / "out"
     assert main(["compare", str(scenario), "--out", str(out), "--no-figures"]) == 3
     m = json.loads((out / "afsnc" / "metrics.json").read_text())

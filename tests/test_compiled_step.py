@@ -7,6 +7,7 @@ and must agree at every sample, in every mode of the math (both surfaces, both s
 functions, the network or not, xi fixed, adapting and clipped, per-joint gains, 1 to 7
 joints, 1 to 48 centres), on the divergence checks' slow paths, and in the closed loop.
 """
+
 import dataclasses
 import hashlib
 import os
@@ -24,8 +25,7 @@ from afsnc_drake.params import default_params
 from afsnc_drake.scenario import load_scenario
 
 T = 0.005
-OUTPUTS = ("generalized_force", "sliding_surface", "nn_estimate", "adaptive_gain",
-           "rbf_weights")
+OUTPUTS = ("generalized_force", "sliding_surface", "nn_estimate", "adaptive_gain", "rbf_weights")
 
 
 def test_the_compiled_step_is_built_from_this_source():
@@ -41,8 +41,9 @@ def test_the_compiled_step_is_built_from_this_source():
 
 def _params(kind, **changes):
     p = default_params(kind)
-    return dataclasses.replace(p, **{k: (np.asarray(v, float) if isinstance(v, list) else v)
-                                     for k, v in changes.items()})
+    return dataclasses.replace(
+        p, **{k: (np.asarray(v, float) if isinstance(v, list) else v) for k, v in changes.items()}
+    )
 
 
 def _inputs(n, steps, seed, scale=1.0, zero_error_every=5):
@@ -54,7 +55,7 @@ def _inputs(n, steps, seed, scale=1.0, zero_error_every=5):
     ad = rng.uniform(-scale, scale, (steps, n))
     for k in range(0, steps, zero_error_every):
         xd[k, : n // 2 + 1] = x[k, : n // 2 + 1]
-        xd[k, n: n + n // 2 + 1] = x[k, n: n + n // 2 + 1]
+        xd[k, n : n + n // 2 + 1] = x[k, n : n + n // 2 + 1]
     return x, xd, ad
 
 
@@ -63,8 +64,10 @@ def drive(ctrl, x, xd, ad):
     sample (rows) and the controller's divergence, if any."""
     sim = Simulator(ctrl)
     ctx = sim.get_mutable_context()
-    ports = [ctrl.GetInputPort(name) for name in
-             ("estimated_state", "desired_state", "desired_acceleration")]
+    ports = [
+        ctrl.GetInputPort(name)
+        for name in ("estimated_state", "desired_state", "desired_acceleration")
+    ]
     rows = {name: [] for name in OUTPUTS}
     for k in range(len(x)):
         for port, value in zip(ports, (x[k], xd[k], ad[k])):
@@ -84,8 +87,7 @@ def assert_same(a, b, rtol=1e-12):
     for name in OUTPUTS:
         assert a[name].shape == b[name].shape, name
         scale = max(1.0, float(np.abs(a[name]).max()))
-        np.testing.assert_allclose(b[name], a[name], rtol=0, atol=rtol * scale,
-                                   err_msg=name)
+        np.testing.assert_allclose(b[name], a[name], rtol=0, atol=rtol * scale, err_msg=name)
 
 
 CASES = {
@@ -97,11 +99,19 @@ CASES = {
     "nnsmac-saturation": ("nnsmac", 2, {"switching": "saturation", "boundary": 2.0}),
     "afsnc-adaptive-xi": ("afsnc", 2, {"gamma_xi": 0.5, "sigma_xi": 2.0}),
     "afsnc-xi-clipped-at-max": ("afsnc", 2, {"gamma_xi": 1e4, "xi_max": 12.0}),
-    "nnsmac-xi-clipped-at-0": ("nnsmac", 2, {"gamma_xi": 0.0, "sigma_xi": 400.0,
-                                             "xi0": 0.0}),
-    "afsnc-per-joint": ("afsnc", 3, {"k1": [15.0, 9.0, 4.0], "k2": [1.0, 2.0, 0.5],
-                                     "phi1": [20.0, 10.0, 5.0], "phi2": [3.0, 1.0, 2.0],
-                                     "r": [0.6, 5 / 3, 1.0], "q_gain": [20.0, 5.0, 1.0]}),
+    "nnsmac-xi-clipped-at-0": ("nnsmac", 2, {"gamma_xi": 0.0, "sigma_xi": 400.0, "xi0": 0.0}),
+    "afsnc-per-joint": (
+        "afsnc",
+        3,
+        {
+            "k1": [15.0, 9.0, 4.0],
+            "k2": [1.0, 2.0, 0.5],
+            "phi1": [20.0, 10.0, 5.0],
+            "phi2": [3.0, 1.0, 2.0],
+            "r": [0.6, 5 / 3, 1.0],
+            "q_gain": [20.0, 5.0, 1.0],
+        },
+    ),
     "nnsmc-per-joint-lam": ("nnsmc", 3, {"lam": [20.0, 5.0, 1.0]}),
     "afsnc-1-joint": ("afsnc", 1, {}),
     "afsnc-7-joints": ("afsnc", 7, {}),
@@ -148,10 +158,13 @@ def test_state_beyond_the_safe_sum_but_within_the_limits_goes_on(step):
     assert np.abs(got["sliding_surface"][2]).max() > 1e4
 
 
-@pytest.mark.parametrize("q, v, joint, word", [
-    ([0.0, 2e3], [0.0, 0.0], 1, "|q|"),
-    ([0.0, 0.0], [-1.5e3, 0.0], 0, "|v|"),
-])
+@pytest.mark.parametrize(
+    "q, v, joint, word",
+    [
+        ([0.0, 2e3], [0.0, 0.0], 1, "|q|"),
+        ([0.0, 0.0], [-1.5e3, 0.0], 0, "|v|"),
+    ],
+)
 def test_both_steps_stop_at_the_same_sample_and_joint(q, v, joint, word):
     x, xd, ad = _inputs(2, 8, seed=5)
     x[4] = np.concatenate([q, v])
@@ -178,16 +191,23 @@ def test_both_steps_stop_at_an_absurd_torque(step):
 
 
 @pytest.mark.parametrize("step", ["numpy", "compiled"])
-@pytest.mark.parametrize("port, row, value", [
-    ("desired_acceleration", 1, np.nan), ("estimated_state", 0, np.inf),
-    ("desired_state", 2, -np.inf)])
+@pytest.mark.parametrize(
+    "port, row, value",
+    [
+        ("desired_acceleration", 1, np.nan),
+        ("estimated_state", 0, np.inf),
+        ("desired_state", 2, -np.inf),
+    ],
+)
 def test_a_non_finite_input_is_refused_naming_the_port(step, port, row, value):
     # (run_loop turns a non-finite estimated_state into SimulationDiverged.)
-    inputs = dict(zip(("estimated_state", "desired_state", "desired_acceleration"),
-                      _inputs(2, 3, seed=7)))
+    inputs = dict(
+        zip(("estimated_state", "desired_state", "desired_acceleration"), _inputs(2, 3, seed=7))
+    )
     inputs[port][row, 1] = value
-    with pytest.raises(ConfigError, match=f"{port}: input is not finite at "
-                                          f"t = {row * T:g} s \\(element 1"):
+    with pytest.raises(
+        ConfigError, match=f"{port}: input is not finite at t = {row * T:g} s \\(element 1"
+    ):
         drive(make_controller("afsnc", 2, None, T, step), *inputs.values())
 
 
@@ -198,8 +218,7 @@ def test_closed_loop_runs_agree(kind):
     # each other and the metrics agree to many digits.
     sc = load_scenario("paper")
     sc.duration = 3.0
-    runs = {step: run_loop(build_closed_loop(sc, kind, step)) for step in
-            ("numpy", "compiled")}
+    runs = {step: run_loop(build_closed_loop(sc, kind, step)) for step in ("numpy", "compiled")}
     a, b = runs["numpy"], runs["compiled"]
     np.testing.assert_allclose(b.q, a.q, rtol=0, atol=1e-9)
     np.testing.assert_allclose(b.tau, a.tau, rtol=0, atol=1e-6 * np.abs(a.tau).max())
@@ -264,20 +283,24 @@ def test_environment_variable_chooses_for_auto(monkeypatch):
 
 
 def test_compiled_refused_with_the_reason_when_missing(monkeypatch):
-    monkeypatch.setattr(kernel, "unavailable_reason",
-                        lambda: "the extension _afsnc_drake_step is not installed")
+    monkeypatch.setattr(
+        kernel, "unavailable_reason", lambda: "the extension afsnc_drake._step is not installed"
+    )
     monkeypatch.setattr(kernel, "_ext", None)
-    with pytest.raises(ConfigError, match="step: the compiled step is not available: "
-                                          "the extension _afsnc_drake_step is not"):
+    with pytest.raises(
+        ConfigError,
+        match="step: the compiled step is not available: the extension afsnc_drake._step is not",
+    ):
         make_controller("afsnc", 2, step="compiled")
     with warnings.catch_warnings():
-        warnings.simplefilter("error")          # a missing build falls back silently
+        warnings.simplefilter("error")  # a missing build falls back silently
         assert make_controller("afsnc", 2).step == "numpy"
 
 
 def test_a_stale_build_is_not_used(monkeypatch):
     class Stale:
         SOURCE_HASH = "0000000000000000"
+
     monkeypatch.setattr(kernel, "_ext", Stale)
     kernel.unavailable_reason.cache_clear()
     kernel._warn_stale_once.cache_clear()

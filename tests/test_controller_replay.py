@@ -7,6 +7,7 @@ rbf.py and laws.py (the straightforward update the controllers had before their 
 was optimized), step by step, with W_0 = 0 and xi_0 = xi0. This also checks the
 alignment of the logs: row k must hold what the controller computed from row k's state.
 """
+
 import dataclasses
 
 import numpy as np
@@ -34,13 +35,15 @@ def replay(kind, params, n, T, t, q, v, qd, vd, ad):
     out = {k: [] for k in ("tau", "s", "f_hat", "xi")}
     for k in range(len(t)):
         e, edot = qd[k] - q[k], vd[k] - v[k]
-        s = (fast_surface(e, edot, p.phi1, p.phi2, p.r) if kind == "afsnc"
-             else linear_surface(e, edot, p.lam))
+        s = (
+            fast_surface(e, edot, p.phi1, p.phi2, p.r)
+            if kind == "afsnc"
+            else linear_surface(e, edot, p.lam)
+        )
         sw = switching(s, p.switching, p.boundary)
         f_hat = np.zeros(n)
         if network:
-            phi = rbf_features(network_input(q[k], v[k], qd[k], vd[k], ad[k]), centers,
-                               p.width)
+            phi = rbf_features(network_input(q[k], v[k], qd[k], vd[k], ad[k]), centers, p.width)
             f_hat = phi @ W
             W = weight_update(W, phi, s, p.q_gain, T)
         tau = sliding_torque(s, f_hat, p.k1, p.k2, xi if adaptive else 0.0, sw)
@@ -52,8 +55,10 @@ def replay(kind, params, n, T, t, q, v, qd, vd, ad):
 
 
 def desired_acceleration(reference, t):
-    a, w, ph = (np.asarray(x, dtype=float) for x in
-                (reference.amplitude, reference.frequency, reference.phase))
+    a, w, ph = (
+        np.asarray(x, dtype=float)
+        for x in (reference.amplitude, reference.frequency, reference.phase)
+    )
     return -a * w * w * np.sin(np.outer(t, w) + ph)
 
 
@@ -77,12 +82,14 @@ def test_logs_equal_plain_formulas(kind, variant, step):
     sc = _scenario(variant)
     r = run_loop(build_closed_loop(sc, kind, step))
     ad = desired_acceleration(sc.reference, r.t)
-    expected = replay(kind, getattr(sc.controllers, kind), 2, sc.control_period,
-                      r.t, r.q, r.v, r.qd, r.vd, ad)
+    expected = replay(
+        kind, getattr(sc.controllers, kind), 2, sc.control_period, r.t, r.q, r.v, r.qd, r.vd, ad
+    )
     for key in ("s", "f_hat", "tau", "xi"):
         scale = max(1.0, float(np.abs(expected[key]).max()))
-        np.testing.assert_allclose(getattr(r, key), expected[key], rtol=0,
-                                   atol=1e-12 * scale, err_msg=key)
+        np.testing.assert_allclose(
+            getattr(r, key), expected[key], rtol=0, atol=1e-12 * scale, err_msg=key
+        )
 
 
 def test_one_update_at_the_start():

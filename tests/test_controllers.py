@@ -1,11 +1,17 @@
 """The four controller LeafSystems, driven alone with fixed inputs, against hand
-computations of SPEC section 4."""
+computations of THEORY.md section 4."""
+
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from afsnc_drake.controllers import (AfsncController, NnsmacController, NnsmcController,
-                                     SmcController, make_controller)
+from afsnc_drake.controllers import (
+    AfsncController,
+    NnsmacController,
+    NnsmcController,
+    SmcController,
+    make_controller,
+)
 from afsnc_drake.errors import ConfigError
 from afsnc_drake.params import ControllerParams
 
@@ -14,16 +20,15 @@ T = 0.005
 # vd = (0, 0.05), ad = (-0.025, 0).
 Q0, V0 = np.array([0.09, -0.09]), np.zeros(2)
 QD0, VD0, AD0 = np.array([0.1, 0.0]), np.array([0.0, 0.05]), np.array([-0.025, 0.0])
-E0 = np.array([0.01, 0.09])          # qd - q
-ED0 = np.array([0.0, 0.05])          # vd - v
-S_LIN = ED0 + 20.0 * E0              # (0.2, 1.85)
-S_FAST = ED0 + 20.0 * E0 + 3.0 * np.array([0.01 ** 0.6, 0.09 ** 0.6])
+E0 = np.array([0.01, 0.09])  # qd - q
+ED0 = np.array([0.0, 0.05])  # vd - v
+S_LIN = ED0 + 20.0 * E0  # (0.2, 1.85)
+S_FAST = ED0 + 20.0 * E0 + 3.0 * np.array([0.01**0.6, 0.09**0.6])
 
 
-def phi_by_hand(x, b=12, c_span=1.5, sigma=np.sqrt(2.0)):
+def phi_by_hand(x, b=12, c_span=1.5, sigma=2.0**0.5):
     centres = [-c_span + 2 * c_span * j / (b - 1) for j in range(b)]
-    return np.array([np.exp(-sum((xi - c) ** 2 for xi in x) / (2 * sigma ** 2))
-                     for c in centres])
+    return np.array([np.exp(-sum((xi - c) ** 2 for xi in x) / (2 * sigma**2)) for c in centres])
 
 
 X0 = np.concatenate([Q0, V0, QD0, VD0, AD0])
@@ -59,8 +64,7 @@ FIRST_TAU = {
 def test_first_update_by_hand(kind):
     ctrl = make_controller(kind, 2, control_period=T)
     _, ctx = run_alone(ctrl, 0.0)
-    np.testing.assert_allclose(out(ctrl, ctx, "generalized_force"), FIRST_TAU[kind],
-                               rtol=1e-14)
+    np.testing.assert_allclose(out(ctrl, ctx, "generalized_force"), FIRST_TAU[kind], rtol=1e-14)
     expected_s = S_FAST if kind == "afsnc" else S_LIN
     np.testing.assert_allclose(out(ctrl, ctx, "sliding_surface"), expected_s, rtol=1e-14)
 
@@ -81,8 +85,11 @@ def test_second_update_uses_learned_weights(cls):
     f_hat = T * (phi @ phi) * 20.0 * S_LIN
     xi = 10.0 if cls is NnsmacController else 0.0
     np.testing.assert_allclose(out(ctrl, ctx, "nn_estimate"), f_hat, rtol=1e-12)
-    np.testing.assert_allclose(out(ctrl, ctx, "generalized_force"),
-                               f_hat + (15.0 + xi) * S_LIN + np.sign(S_LIN), rtol=1e-12)
+    np.testing.assert_allclose(
+        out(ctrl, ctx, "generalized_force"),
+        f_hat + (15.0 + xi) * S_LIN + np.sign(S_LIN),
+        rtol=1e-12,
+    )
 
 
 def test_weights_grow_linearly_under_fixed_inputs():
@@ -90,19 +97,17 @@ def test_weights_grow_linearly_under_fixed_inputs():
     ctrl = AfsncController(2, control_period=T)
     _, ctx = run_alone(ctrl, 4.5 * T)
     W = out(ctrl, ctx, "rbf_weights").reshape(12, 2)
-    np.testing.assert_allclose(W, 5 * T * np.outer(phi_by_hand(X0), 20.0 * S_FAST),
-                               rtol=1e-12)
+    np.testing.assert_allclose(W, 5 * T * np.outer(phi_by_hand(X0), 20.0 * S_FAST), rtol=1e-12)
 
 
 def test_adaptive_gain_evolves_as_specified():
     # xi_(k+1) = xi_k + T (gamma ||s||^2 - sigma (xi_k - xi0)); the output is the xi used
     # in the held torque, i.e. xi_k after the update at t_k.
     gamma, sigma = 2.0, 0.5
-    ctrl = NnsmacController(2, ControllerParams(gamma_xi=gamma, sigma_xi=sigma),
-                            control_period=T)
+    ctrl = NnsmacController(2, ControllerParams(gamma_xi=gamma, sigma_xi=sigma), control_period=T)
     _, ctx = run_alone(ctrl, 3.5 * T)
     xi = 10.0
-    for _ in range(3):                       # updates at 0, T, 2T produce xi_1, xi_2, xi_3
+    for _ in range(3):  # updates at 0, T, 2T produce xi_1, xi_2, xi_3
         xi = xi + T * (gamma * (S_LIN @ S_LIN) - sigma * (xi - 10.0))
     assert out(ctrl, ctx, "adaptive_gain")[0] == pytest.approx(xi, rel=1e-14)
 
@@ -126,21 +131,30 @@ def test_no_direct_feedthrough(kind):
 @pytest.mark.parametrize("n", [1, 3, 7])
 def test_port_sizes_follow_num_joints(n):
     ctrl = AfsncController(n, ControllerParams(num_centers=5))
-    sizes = {ctrl.get_input_port(i).get_name(): ctrl.get_input_port(i).size()
-             for i in range(ctrl.num_input_ports())}
-    assert sizes == {"estimated_state": 2 * n, "desired_state": 2 * n,
-                     "desired_acceleration": n}
-    outs = {ctrl.get_output_port(i).get_name(): ctrl.get_output_port(i).size()
-            for i in range(ctrl.num_output_ports())}
-    assert outs == {"generalized_force": n, "sliding_surface": n, "nn_estimate": n,
-                    "adaptive_gain": 1, "rbf_weights": 5 * n}
+    sizes = {
+        ctrl.get_input_port(i).get_name(): ctrl.get_input_port(i).size()
+        for i in range(ctrl.num_input_ports())
+    }
+    assert sizes == {"estimated_state": 2 * n, "desired_state": 2 * n, "desired_acceleration": n}
+    outs = {
+        ctrl.get_output_port(i).get_name(): ctrl.get_output_port(i).size()
+        for i in range(ctrl.num_output_ports())
+    }
+    assert outs == {
+        "generalized_force": n,
+        "sliding_surface": n,
+        "nn_estimate": n,
+        "adaptive_gain": 1,
+        "rbf_weights": 5 * n,
+    }
 
 
 def test_per_joint_gains_act_per_joint():
     ctrl = SmcController(2, ControllerParams(k1=[10.0, 30.0], k2=[2.0, 3.0]))
     _, ctx = run_alone(ctrl, 0.0)
-    np.testing.assert_allclose(out(ctrl, ctx, "generalized_force"),
-                               [10.0 * 0.2 + 2.0, 30.0 * 1.85 + 3.0], rtol=1e-14)
+    np.testing.assert_allclose(
+        out(ctrl, ctx, "generalized_force"), [10.0 * 0.2 + 2.0, 30.0 * 1.85 + 3.0], rtol=1e-14
+    )
 
 
 def test_nan_input_is_refused_with_the_port_name():
@@ -149,11 +163,14 @@ def test_nan_input_is_refused_with_the_port_name():
         run_alone(ctrl, 0.0, q=np.array([np.nan, 0.0]))
 
 
-@pytest.mark.parametrize("kwargs, field", [
-    (dict(num_joints=0), "num_joints"),
-    (dict(num_joints=2, control_period=0.0), "control_period"),
-    (dict(num_joints=2, control_period=-1.0), "control_period"),
-])
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        (dict(num_joints=0), "num_joints"),
+        (dict(num_joints=2, control_period=0.0), "control_period"),
+        (dict(num_joints=2, control_period=-1.0), "control_period"),
+    ],
+)
 def test_bad_construction_names_the_field(kwargs, field):
     with pytest.raises(ConfigError) as info:
         AfsncController(**kwargs)

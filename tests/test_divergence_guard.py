@@ -1,6 +1,7 @@
 """run_loop's divergence guards: the controller's per-sample check, the integrator's
 minimum step between samples, and the optional per-step monitor; and the controller's
 cached state views across simulators."""
+
 import time
 
 import numpy as np
@@ -52,7 +53,7 @@ def test_minimum_step_alone_stops_a_blow_up_between_samples(monkeypatch):
     wall = time.perf_counter()
     with pytest.raises(SimulationDiverged, match="integrator failed") as info:
         run_loop(loop)
-    assert time.perf_counter() - wall < 30.0       # not a crawl (it takes ~1 s)
+    assert time.perf_counter() - wall < 30.0  # not a crawl (it takes ~1 s)
     assert 0.05 < info.value.time < 0.1
 
 
@@ -62,10 +63,13 @@ def test_unknown_monitor_mode_is_refused():
         run_loop(loop, monitor="sometimes")
 
 
-@pytest.mark.parametrize("q, v, joint, word", [
-    ([0.0, 2e3], [0.0, 0.0], 1, "|q|"),
-    ([0.0, 0.0], [-1.5e3, 0.0], 0, "|v|"),
-])
+@pytest.mark.parametrize(
+    "q, v, joint, word",
+    [
+        ([0.0, 2e3], [0.0, 0.0], 1, "|q|"),
+        ([0.0, 0.0], [-1.5e3, 0.0], 0, "|v|"),
+    ],
+)
 def test_controller_alone_stops_at_a_state_beyond_the_limits(q, v, joint, word):
     ctrl = AfsncController(2)
     sim = Simulator(ctrl)
@@ -73,7 +77,7 @@ def test_controller_alone_stops_at_a_state_beyond_the_limits(q, v, joint, word):
     ctrl.GetInputPort("estimated_state").FixValue(ctx, np.concatenate([q, v]))
     ctrl.GetInputPort("desired_state").FixValue(ctx, np.zeros(4))
     ctrl.GetInputPort("desired_acceleration").FixValue(ctx, np.zeros(2))
-    sim.Initialize()             # the initialization update finds it at t = 0
+    sim.Initialize()  # the initialization update finds it at t = 0
     assert ctrl.divergence.time == 0.0
     assert ctrl.divergence.joint == joint and word in ctrl.divergence.message
     # Drake's Initialize does not end on it; the next sample ends AdvanceTo.
@@ -107,4 +111,4 @@ def test_alternating_simulators_give_identical_runs():
     for other in runs[1:]:
         np.testing.assert_array_equal(other.tau, runs[0].tau)
         np.testing.assert_array_equal(other.q, runs[0].q)
-    assert loop.controller._views is None          # dropped after the run
+    assert loop.controller._views is None  # dropped after the run

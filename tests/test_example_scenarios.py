@@ -1,4 +1,5 @@
 """The example scenarios in scenarios/ load, and set what their comments say."""
+
 from pathlib import Path
 
 import numpy as np
@@ -34,8 +35,9 @@ def test_boundary_layer_switches_with_saturation(kind):
     assert params.switching == "saturation" and params.boundary == 0.05
 
 
-@pytest.mark.parametrize("kind, adapts", [("nnsmac", True), ("afsnc", True),
-                                          ("smc", False), ("nnsmc", False)])
+@pytest.mark.parametrize(
+    "kind, adapts", [("nnsmac", True), ("afsnc", True), ("smc", False), ("nnsmc", False)]
+)
 def test_adaptive_xi_adapts_only_the_xi_controllers(kind, adapts):
     params = getattr(_load("adaptive_xi").controllers, kind)
     assert (params.gamma_xi > 0) == adapts

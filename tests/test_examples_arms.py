@@ -1,5 +1,6 @@
 """The composition examples (examples/trajectory_source.py, examples/two_arms.py) run and
 track."""
+
 import runpy
 from pathlib import Path
 
@@ -18,10 +19,10 @@ def _rms(x):
 
 def test_trajectory_source_example_tracks_the_spline():
     t, q, qd = _load("trajectory_source.py")["run"]()
-    assert t[-1] > 5.9                                  # ran the whole 6 s spline
+    assert t[-1] > 5.9  # ran the whole 6 s spline
     late = t >= 2.0
     # Standing still would leave an RMS error equal to the motion's RMS about its start;
-    # after the 2 s in which the network learns gravity (SPEC's rms_late window) the
+    # after the 2 s in which the network learns gravity (the rms_late window) the
     # error must be 20 times smaller than that on every joint.
     motion = _rms(qd[late] - qd[0])
     assert np.all(_rms(qd[late] - q[late]) < motion / 20)

@@ -1,4 +1,5 @@
 """The README's own-diagram example (examples/minimal_diagram.py) runs and regulates."""
+
 import runpy
 from pathlib import Path
 

@@ -1,5 +1,6 @@
 """Faults (saturation, loss of effectiveness, sensor noise, payload), the divergence
 monitor, and reproducibility."""
+
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
@@ -31,9 +32,9 @@ def _started(scenario, kind="afsnc"):
 
 def _commanded_and_applied(loop, context):
     tau = loop.controller.GetOutputPort("generalized_force").Eval(
-        loop.controller.GetMyContextFromRoot(context))
-    applied = loop.plant.get_actuation_input_port().Eval(
-        loop.plant.GetMyContextFromRoot(context))
+        loop.controller.GetMyContextFromRoot(context)
+    )
+    applied = loop.plant.get_actuation_input_port().Eval(loop.plant.GetMyContextFromRoot(context))
     return tau, applied
 
 
@@ -42,7 +43,7 @@ def test_saturation_clips_the_applied_torque_at_t0():
     limit = np.array([20.0, 8.0])
     loop, sim = _started(_scenario(torque_limit=limit))
     tau, applied = _commanded_and_applied(loop, sim.get_context())
-    assert np.any(np.abs(tau) > limit)        # the paper's tau(0) exceeds these limits
+    assert np.any(np.abs(tau) > limit)  # the paper's tau(0) exceeds these limits
     np.testing.assert_array_equal(applied, np.clip(tau, -limit, limit))
 
 
@@ -59,8 +60,10 @@ def test_without_faults_the_commanded_torque_is_applied():
 
 
 # --- loss of effectiveness -------------------------------------------------------------------
-@pytest.mark.parametrize("t, factor", [(0.1, [1.0, 1.0]), (0.2475, [1.0, 1.0]),
-                                       (0.2525, [0.5, 0.25]), (0.4, [0.5, 0.25])])
+@pytest.mark.parametrize(
+    "t, factor",
+    [(0.1, [1.0, 1.0]), (0.2475, [1.0, 1.0]), (0.2525, [0.5, 0.25]), (0.4, [0.5, 0.25])],
+)
 def test_effectiveness_applies_from_fault_time_on(t, factor):
     loop, sim = _started(_scenario(effectiveness=np.array([0.5, 0.25]), fault_time=0.25))
     sim.AdvanceTo(t)
@@ -79,22 +82,23 @@ def test_lost_effectiveness_degrades_smc_tracking():
     # SMC's K2 = 35 N m covers gravity + disturbance (~30.4 N m); at half effectiveness
     # it does not, so the late error must grow.
     nominal = ad.simulate(_scenario(duration=4.0), "smc")
-    faulty = ad.simulate(_scenario(duration=4.0, effectiveness=np.array([0.5, 0.5]),
-                                   fault_time=1.0), "smc")
+    faulty = ad.simulate(
+        _scenario(duration=4.0, effectiveness=np.array([0.5, 0.5]), fault_time=1.0), "smc"
+    )
     assert faulty.metrics["rms_late"][0] > 2 * nominal.metrics["rms_late"][0]
 
 
 # --- sensor noise -----------------------------------------------------------------------
 def _measurement_noise(std, seed=0, samples=400):
-    scenario = _scenario(duration=samples * 0.005, sensor_noise_std=np.asarray(std),
-                         seed=seed)
+    scenario = _scenario(duration=samples * 0.005, sensor_noise_std=np.asarray(std), seed=seed)
     loop, sim = _started(scenario, "smc")
     context = sim.get_context()
     noise = []
     for k in range(samples):
         sim.AdvanceTo((k + 0.5) * 0.005)
         measured = loop.controller.GetInputPort("estimated_state").Eval(
-            loop.controller.GetMyContextFromRoot(context))
+            loop.controller.GetMyContextFromRoot(context)
+        )
         true = loop.plant.get_state_output_port().Eval(loop.plant.GetMyContextFromRoot(context))
         noise.append(measured - true)
     return np.array(noise)
@@ -132,12 +136,22 @@ def test_masses_change_the_simulated_gravity_and_inertia(masses):
     q = np.array([0.3, -0.7])
     plant.SetPositions(ctx, q)
     # Appendix formulas (point masses at the link ends, angles from the horizontal).
-    g = np.array([(m1 + m2) * G * L1 * np.cos(q[0]) + m2 * G * L2 * np.cos(q[0] + q[1]),
-                  m2 * G * L2 * np.cos(q[0] + q[1])])
+    g = np.array(
+        [
+            (m1 + m2) * G * L1 * np.cos(q[0]) + m2 * G * L2 * np.cos(q[0] + q[1]),
+            m2 * G * L2 * np.cos(q[0] + q[1]),
+        ]
+    )
     c2 = np.cos(q[1])
-    D = np.array([[(m1 + m2) * L1**2 + m2 * L2**2 + 2 * m2 * L1 * L2 * c2,
-                   m2 * L2**2 + m2 * L1 * L2 * c2],
-                  [m2 * L2**2 + m2 * L1 * L2 * c2, m2 * L2**2]])
+    D = np.array(
+        [
+            [
+                (m1 + m2) * L1**2 + m2 * L2**2 + 2 * m2 * L1 * L2 * c2,
+                m2 * L2**2 + m2 * L1 * L2 * c2,
+            ],
+            [m2 * L2**2 + m2 * L1 * L2 * c2, m2 * L2**2],
+        ]
+    )
     np.testing.assert_allclose(-plant.CalcGravityGeneralizedForces(ctx), g, atol=1e-12)
     np.testing.assert_allclose(plant.CalcMassMatrix(ctx), D, atol=1e-12)
 
@@ -153,13 +167,16 @@ def test_heavier_payload_needs_more_holding_torque():
 
 
 # --- the divergence monitor ----------------------------------------------------------------
-@pytest.mark.parametrize("q, v, tau, joint, word", [
-    ([0.0, np.nan], [0.0, 0.0], [0.0, 0.0], 1, "q is not finite"),
-    ([0.0, 0.0], [0.0, 0.0], [np.inf, 0.0], 0, "tau is not finite"),
-    ([0.0, 0.0], [0.0, -1001.0], [0.0, 0.0], 1, "|v|"),
-    ([1e3 + 1, 0.0], [0.0, 0.0], [0.0, 0.0], 0, "|q|"),
-    ([0.0, 0.0], [0.0, 0.0], [0.0, 2e6], 1, "|tau|"),
-])
+@pytest.mark.parametrize(
+    "q, v, tau, joint, word",
+    [
+        ([0.0, np.nan], [0.0, 0.0], [0.0, 0.0], 1, "q is not finite"),
+        ([0.0, 0.0], [0.0, 0.0], [np.inf, 0.0], 0, "tau is not finite"),
+        ([0.0, 0.0], [0.0, -1001.0], [0.0, 0.0], 1, "|v|"),
+        ([1e3 + 1, 0.0], [0.0, 0.0], [0.0, 0.0], 0, "|q|"),
+        ([0.0, 0.0], [0.0, 0.0], [0.0, 2e6], 1, "|tau|"),
+    ],
+)
 def test_first_violation_finds_the_joint(q, v, tau, joint, word):
     found = first_violation(q, v, tau)
     assert found[0] == joint and word in found[1]
@@ -184,8 +201,10 @@ def test_paper_printed_gains_at_5ms_diverge_within_a_second():
 
 def test_cli_reports_divergence_in_one_line_without_output(tmp_path, capsys):
     path = tmp_path / "printed_5ms.yaml"
-    path.write_text("control_period: 0.005\nduration: 3.0\n"
-                    "controllers:\n  afsnc: {r: 1.6666666666666667, phi2: 3000.0}\n")
+    path.write_text(
+        "control_period: 0.005\nduration: 3.0\n"
+        "controllers:\n  afsnc: {r: 1.6666666666666667, phi2: 3000.0}\n"
+    )
     out = tmp_path / "out"
     assert main(["run", str(path), "--out", str(out)]) == 3
     err = capsys.readouterr().err
@@ -195,9 +214,11 @@ def test_cli_reports_divergence_in_one_line_without_output(tmp_path, capsys):
 
 # --- reproducibility -------------------------------------------------------------------------
 def _noisy(disturbance_seed=0, noise_seed=0):
-    return Scenario(duration=1.0, disturbance=Uniform(seed=disturbance_seed),
-                    faults=FaultsConfig(sensor_noise_std=np.array([1e-3, 1e-3, 1e-2, 1e-2]),
-                                        seed=noise_seed))
+    return Scenario(
+        duration=1.0,
+        disturbance=Uniform(seed=disturbance_seed),
+        faults=FaultsConfig(sensor_noise_std=np.array([1e-3, 1e-3, 1e-2, 1e-2]), seed=noise_seed),
+    )
 
 
 def test_same_seeds_give_bit_identical_logs():
@@ -225,8 +246,9 @@ def test_another_seed_changes_the_logs(seeds):
     assert not np.array_equal(base.tau, other.tau)
 
 
-@pytest.mark.parametrize("yaml", ["plant: {gravity: 1.0e300}",
-                                  "controllers:\n  afsnc: {q_gain: 1.0e300}"])
+@pytest.mark.parametrize(
+    "yaml", ["plant: {gravity: 1.0e300}", "controllers:\n  afsnc: {q_gain: 1.0e300}"]
+)
 def test_integrator_failure_from_absurd_values_is_a_divergence(tmp_path, capsys, yaml):
     # Finite but absurd values blow the state up within one step: Drake's integrator
     # gives up ("step smaller than minimum allowed") before the per-step monitor runs.

@@ -1,19 +1,29 @@
 """The in-place variants of the math (used by the controllers' update) against the plain
 functions of surfaces.py, rbf.py and laws.py, which stay the reference."""
+
 import numpy as np
 import pytest
 
 from afsnc_drake.laws import sliding_torque, sliding_torque_into, switching, switching_into
-from afsnc_drake.rbf import (RbfFeatureMap, rbf_centers, rbf_features, weight_update,
-                             weight_update_into)
-from afsnc_drake.surfaces import (fast_surface, fast_surface_into, linear_surface,
-                                  linear_surface_into)
+from afsnc_drake.rbf import (
+    RbfFeatureMap,
+    rbf_centers,
+    rbf_features,
+    weight_update,
+    weight_update_into,
+)
+from afsnc_drake.surfaces import (
+    fast_surface,
+    fast_surface_into,
+    linear_surface,
+    linear_surface_into,
+)
 
 
 def _errors(n, seed):
     rng = np.random.default_rng(seed)
     e = rng.normal(scale=0.05, size=n)
-    e[0] = 0.0                       # sig(0) = 0 must come out exactly
+    e[0] = 0.0  # sig(0) = 0 must come out exactly
     return e, rng.normal(scale=0.5, size=n)
 
 
@@ -62,8 +72,10 @@ def test_sliding_torque_into_is_bitwise_sliding_torque(with_network):
     np.testing.assert_array_equal(out, expected)
 
 
-@pytest.mark.parametrize("b,n,c_span,width", [(12, 2, 1.5, np.sqrt(2)), (192, 2, 1.5, 0.5),
-                                              (48, 7, 3.0, 2.0), (1, 1, 1.5, 1.0)])
+@pytest.mark.parametrize(
+    "b,n,c_span,width",
+    [(12, 2, 1.5, np.sqrt(2)), (192, 2, 1.5, 0.5), (48, 7, 3.0, 2.0), (1, 1, 1.5, 1.0)],
+)
 def test_feature_map_equals_rbf_features(b, n, c_span, width):
     centers = rbf_centers(b, c_span, 5 * n)
     fmap = RbfFeatureMap(centers, width)
@@ -79,12 +91,13 @@ def test_feature_map_equals_rbf_features(b, n, c_span, width):
 
 def test_feature_map_with_general_centres():
     rng = np.random.default_rng(7)
-    centers = rng.normal(size=(10, 6))          # not the spec's equal-coordinate centres
+    centers = rng.normal(size=(10, 6))  # not the spec's equal-coordinate centres
     fmap = RbfFeatureMap(centers, 1.3)
     x = rng.normal(size=6)
     fmap.x[:] = x
-    np.testing.assert_allclose(fmap.evaluate(float(x @ x)), rbf_features(x, centers, 1.3),
-                               rtol=1e-13)
+    np.testing.assert_allclose(
+        fmap.evaluate(float(x @ x)), rbf_features(x, centers, 1.3), rtol=1e-13
+    )
 
 
 @pytest.mark.parametrize("b,n", [(12, 2), (192, 7)])

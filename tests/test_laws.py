@@ -1,4 +1,5 @@
 """Switching functions, the shared torque law and the xi update."""
+
 import numpy as np
 import pytest
 
@@ -11,8 +12,8 @@ def test_sign_switching_has_sign_zero_at_zero():
 
 def test_saturation_is_linear_inside_the_boundary_layer():
     np.testing.assert_allclose(
-        switching(np.array([-1.0, 0.01, 0.05, 0.2]), "saturation", 0.05),
-        [-1.0, 0.2, 1.0, 1.0])
+        switching(np.array([-1.0, 0.01, 0.05, 0.2]), "saturation", 0.05), [-1.0, 0.2, 1.0, 1.0]
+    )
 
 
 def test_unknown_switching_mode_is_refused():
@@ -22,8 +23,9 @@ def test_unknown_switching_mode_is_refused():
 
 def test_sliding_torque_by_hand():
     # f_hat + (K1 + xi) s + K2 sw = (1, -2) + 25 * (0.1, -0.2) + 35 * (1, -1)
-    tau = sliding_torque(np.array([0.1, -0.2]), np.array([1.0, -2.0]), 15.0, 35.0, 10.0,
-                         np.array([1.0, -1.0]))
+    tau = sliding_torque(
+        np.array([0.1, -0.2]), np.array([1.0, -2.0]), 15.0, 35.0, 10.0, np.array([1.0, -1.0])
+    )
     np.testing.assert_allclose(tau, [1 + 2.5 + 35, -2 - 5 - 35], rtol=1e-15)
 
 
@@ -33,13 +35,17 @@ def test_xi_constant_with_zero_rates():
 
 def test_xi_update_by_hand():
     # 10 + 0.005 * (2 * 25 - 0.5 * (10 - 4)) = 10 + 0.005 * 47 = 10.235
-    assert xi_update(10.0, np.array([3.0, 4.0]), 2.0, 0.5, 4.0, 100.0, 0.005) == \
-        pytest.approx(10.235, rel=1e-15)
+    assert xi_update(10.0, np.array([3.0, 4.0]), 2.0, 0.5, 4.0, 100.0, 0.005) == pytest.approx(
+        10.235, rel=1e-15
+    )
 
 
-@pytest.mark.parametrize("xi, gamma, sigma, expected", [
-    (99.9, 1000.0, 0.0, 100.0),   # 99.9 + 0.005 * 1000 * 2 = 109.9 -> clipped at xi_max
-    (10.0, 0.0, 1000.0, 0.0),     # 10 + 0.005 * (-1000 * 10) = -40 -> clipped at 0
-])
+@pytest.mark.parametrize(
+    "xi, gamma, sigma, expected",
+    [
+        (99.9, 1000.0, 0.0, 100.0),  # 99.9 + 0.005 * 1000 * 2 = 109.9 -> clipped at xi_max
+        (10.0, 0.0, 1000.0, 0.0),  # 10 + 0.005 * (-1000 * 10) = -40 -> clipped at 0
+    ],
+)
 def test_xi_update_is_bounded(xi, gamma, sigma, expected):
     assert xi_update(xi, np.array([1.0, 1.0]), gamma, sigma, 0.0, 100.0, 0.005) == expected

@@ -1,11 +1,12 @@
 """The matrix forms of the surface and the torque (SurfaceMap, TorqueMap, used by the
 controllers' update) against the plain functions of surfaces.py and laws.py."""
+
 import numpy as np
 import pytest
+from test_inplace_math import _errors  # the same random errors (e[0] = 0)
 
 from afsnc_drake.laws import TorqueMap, sliding_torque
 from afsnc_drake.surfaces import SurfaceMap, fast_surface, linear_surface
-from test_inplace_math import _errors           # the same random errors (e[0] = 0)
 
 
 @pytest.mark.parametrize("n", [1, 2, 7])
@@ -27,16 +28,18 @@ def test_linear_surface_map_equals_linear_surface(n, lam):
     e, edot = _errors(n, 10 + n)
     smap = SurfaceMap(n, "linear", lam=lam)
     smap.e[:], smap.edot[:] = e, edot
-    np.testing.assert_allclose(smap.evaluate(np.empty(n)), linear_surface(e, edot, lam),
-                               rtol=1e-14, atol=1e-16)
+    np.testing.assert_allclose(
+        smap.evaluate(np.empty(n)), linear_surface(e, edot, lam), rtol=1e-14, atol=1e-16
+    )
 
 
 def test_surface_map_by_hand():
     # s = edot + 20 e + 3 sig(e)^0.5 at e = (0.04, -0.25), edot = (1, 0).
     smap = SurfaceMap(2, "fast", phi1=20.0, phi2=3.0, r=0.5)
     smap.err[:] = [0.04, -0.25, 1.0, 0.0]
-    np.testing.assert_allclose(smap.evaluate(np.empty(2)),
-                               [1.0 + 0.8 + 3 * 0.2, -5.0 - 3 * 0.5], rtol=1e-15)
+    np.testing.assert_allclose(
+        smap.evaluate(np.empty(2)), [1.0 + 0.8 + 3 * 0.2, -5.0 - 3 * 0.5], rtol=1e-15
+    )
 
 
 @pytest.mark.parametrize("with_network", [True, False])
@@ -44,18 +47,23 @@ def test_torque_map_equals_sliding_torque(with_network):
     rng = np.random.default_rng(3)
     k1, k2 = np.array([15.0, 12.0, 9.0]), np.array([1.0, 2.0, 35.0])
     tmap = TorqueMap(3, k1, k2)
-    for xi in (10.0, 10.0, 12.5, 0.0):          # repeated and changing xi
+    for xi in (10.0, 10.0, 12.5, 0.0):  # repeated and changing xi
         s = rng.normal(size=3)
         f_hat = rng.normal(size=3) if with_network else np.zeros(3)
         tmap.s[:], tmap.sw[:], tmap.f_hat[:] = s, np.sign(s), f_hat
         expected = sliding_torque(s, f_hat, k1, k2, xi, np.sign(s))
-        np.testing.assert_allclose(tmap.evaluate(xi, np.empty(3)), expected, rtol=1e-14,
-                                   atol=1e-15 * np.abs(expected).max())
+        np.testing.assert_allclose(
+            tmap.evaluate(xi, np.empty(3)),
+            expected,
+            rtol=1e-14,
+            atol=1e-15 * np.abs(expected).max(),
+        )
 
 
 def test_torque_map_by_hand():
     # tau = f_hat + (K1 + xi) s + K2 sgn(s) with scalar gains K1 = 15, K2 = 1, xi = 10.
     tmap = TorqueMap(2, 15.0, 1.0)
     tmap.s[:], tmap.sw[:], tmap.f_hat[:] = [0.2, -1.0], [1.0, -1.0], [0.5, 0.25]
-    np.testing.assert_allclose(tmap.evaluate(10.0, np.empty(2)),
-                               [0.5 + 25 * 0.2 + 1.0, 0.25 - 25.0 - 1.0], rtol=1e-15)
+    np.testing.assert_allclose(
+        tmap.evaluate(10.0, np.empty(2)), [0.5 + 25 * 0.2 + 1.0, 0.25 - 25.0 - 1.0], rtol=1e-15
+    )

@@ -1,10 +1,16 @@
-"""Metrics of SPEC section 5 on synthetic signals whose answers are known by hand."""
+"""Metrics of THEORY.md section 5 on synthetic signals whose answers are known by hand."""
+
 import numpy as np
 import pytest
 
-from afsnc_drake.metrics import (compute_metrics, convergence_time,
-                                 high_frequency_fraction, rms, rms_after,
-                                 total_variation_rate)
+from afsnc_drake.metrics import (
+    compute_metrics,
+    convergence_time,
+    high_frequency_fraction,
+    rms,
+    rms_after,
+    total_variation_rate,
+)
 
 T = 0.005
 
@@ -15,7 +21,7 @@ def _time(duration=10.0):
 
 @pytest.mark.parametrize("amplitude", [0.1, 2.0])
 def test_rms_of_sine_over_whole_periods_is_amplitude_over_sqrt2(amplitude):
-    t = np.arange(2000) * T                     # 10 s = 10 periods of a 1 Hz sine
+    t = np.arange(2000) * T  # 10 s = 10 periods of a 1 Hz sine
     x = amplitude * np.sin(2 * np.pi * t)
     assert rms(x[:, None])[0] == pytest.approx(amplitude / np.sqrt(2), rel=1e-12)
 
@@ -42,8 +48,8 @@ def test_total_variation_of_ramp_is_its_slope():
 
 @pytest.mark.parametrize("freq_hz, expected", [(10.0, 1.0), (1.0, 0.0), (3.0, 0.0)])
 def test_high_frequency_share_of_a_pure_tone(freq_hz, expected):
-    t = _time(12.0)[:-1]            # 2000 samples from t = 2 s: whole periods, no leakage
-    x = (5.0 + np.sin(2 * np.pi * freq_hz * t))[:, None]   # the mean does not count
+    t = _time(12.0)[:-1]  # 2000 samples from t = 2 s: whole periods, no leakage
+    x = (5.0 + np.sin(2 * np.pi * freq_hz * t))[:, None]  # the mean does not count
     assert high_frequency_fraction(t, x)[0] == pytest.approx(expected, abs=1e-9)
 
 
@@ -85,10 +91,16 @@ def test_compute_metrics_has_every_per_joint_key_of_spec_section_5():
     t = _time(3.0)
     q = np.column_stack([np.zeros_like(t), 0.01 * np.ones_like(t)])
     qd = np.zeros_like(q)
-    m = compute_metrics(t, q, qd, tau=np.ones_like(q), f=np.ones_like(q),
-                        f_hat=np.zeros_like(q))
-    assert set(m) == {"rms", "rms_late", "t_c", "tv_per_s", "hf_fraction", "peak_tau",
-                      "f_error_rms"}
+    m = compute_metrics(t, q, qd, tau=np.ones_like(q), f=np.ones_like(q), f_hat=np.zeros_like(q))
+    assert set(m) == {
+        "rms",
+        "rms_late",
+        "t_c",
+        "tv_per_s",
+        "hf_fraction",
+        "peak_tau",
+        "f_error_rms",
+    }
     assert all(len(v) == 2 for v in m.values())
     assert m["rms"] == pytest.approx([0.0, 0.01])
     assert m["f_error_rms"] == pytest.approx([1.0, 1.0])

@@ -1,15 +1,21 @@
 """The installed distribution ships the models, the built-in scenarios and the compiled
 control step (a plain, non-editable ``pip install .``, as .ci/run does, must be able to
 load them)."""
+
 import importlib.metadata
 import json
 import sysconfig
 
 import pytest
 
-SHIPPED = ["afsnc_drake/models/two_link_arm.urdf", "afsnc_drake/models/three_link_arm.urdf",
-           "afsnc_drake/models/iiwa14.urdf", "afsnc_drake/scenarios/paper.yaml",
-           "afsnc_drake/scenarios/paper-printed.yaml", "afsnc_drake/csrc/step.c"]
+SHIPPED = [
+    "afsnc_drake/models/two_link_arm.urdf",
+    "afsnc_drake/models/three_link_arm.urdf",
+    "afsnc_drake/models/iiwa14.urdf",
+    "afsnc_drake/scenarios/paper.yaml",
+    "afsnc_drake/scenarios/paper-printed.yaml",
+    "afsnc_drake/csrc/step.c",
+]
 
 
 def _installed_files():
@@ -33,6 +39,5 @@ def test_distribution_ships(path):
 
 def test_distribution_ships_the_compiled_step():
     files = _installed_files()
-    built = [f for f in files if f.startswith("_afsnc_drake_step") and
-             f.endswith((".so", ".pyd"))]
-    assert len(built) == 1, sorted(f for f in files if "afsnc_drake_step" in f)
+    built = [f for f in files if f.startswith("afsnc_drake/_step.") and f.endswith((".so", ".pyd"))]
+    assert len(built) == 1, sorted(f for f in files if "_step" in f)

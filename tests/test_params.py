@@ -1,4 +1,5 @@
 """Controller parameters: defaults per kind, broadcasting, and errors that name the field."""
+
 import numpy as np
 import pytest
 
@@ -6,8 +7,9 @@ from afsnc_drake.errors import ConfigError
 from afsnc_drake.params import CONTROLLER_KINDS, ControllerParams, default_params, resolve_params
 
 
-@pytest.mark.parametrize("kind, k2", [("smc", 35.0), ("nnsmc", 1.0), ("nnsmac", 1.0),
-                                      ("afsnc", 1.0)])
+@pytest.mark.parametrize(
+    "kind, k2", [("smc", 35.0), ("nnsmc", 1.0), ("nnsmac", 1.0), ("afsnc", 1.0)]
+)
 def test_k2_default_per_kind(kind, k2):
     assert float(default_params(kind).k2) == k2
 
@@ -24,17 +26,20 @@ def test_per_joint_list_is_kept():
     np.testing.assert_array_equal(p.k1, [10, 20, 30])
 
 
-@pytest.mark.parametrize("changes, field", [
-    (dict(k1=0.0), "controllers.afsnc.k1"),
-    (dict(k2=-1.0), "controllers.afsnc.k2"),
-    (dict(width=0.0), "controllers.afsnc.width"),
-    (dict(r=-0.5), "controllers.afsnc.r"),
-    (dict(num_centers=0), "controllers.afsnc.num_centers"),
-    (dict(k1=[1.0, 2.0, 3.0]), "controllers.afsnc.k1"),
-    (dict(phi2=float("nan")), "controllers.afsnc.phi2"),
-    (dict(switching="tanh"), "controllers.afsnc.switching"),
-    (dict(xi_max=5.0), "controllers.afsnc.xi_max"),
-])
+@pytest.mark.parametrize(
+    "changes, field",
+    [
+        (dict(k1=0.0), "controllers.afsnc.k1"),
+        (dict(k2=-1.0), "controllers.afsnc.k2"),
+        (dict(width=0.0), "controllers.afsnc.width"),
+        (dict(r=-0.5), "controllers.afsnc.r"),
+        (dict(num_centers=0), "controllers.afsnc.num_centers"),
+        (dict(k1=[1.0, 2.0, 3.0]), "controllers.afsnc.k1"),
+        (dict(phi2=float("nan")), "controllers.afsnc.phi2"),
+        (dict(switching="tanh"), "controllers.afsnc.switching"),
+        (dict(xi_max=5.0), "controllers.afsnc.xi_max"),
+    ],
+)
 def test_bad_field_is_named(changes, field):
     with pytest.raises(ConfigError) as info:
         resolve_params(ControllerParams(**changes), 2, "controllers.afsnc")

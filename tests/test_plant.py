@@ -1,4 +1,5 @@
 """Drake's dynamics of the built-in arm equal the paper's appendix formulas."""
+
 import numpy as np
 import pytest
 
@@ -23,8 +24,12 @@ def appendix_C(q, v):
 
 
 def appendix_g(q):
-    return np.array([(M1 + M2) * G * L1 * np.cos(q[0]) + M2 * G * L2 * np.cos(q[0] + q[1]),
-                     M2 * G * L2 * np.cos(q[0] + q[1])])
+    return np.array(
+        [
+            (M1 + M2) * G * L1 * np.cos(q[0]) + M2 * G * L2 * np.cos(q[0] + q[1]),
+            M2 * G * L2 * np.cos(q[0] + q[1]),
+        ]
+    )
 
 
 @pytest.fixture(scope="module")
@@ -46,13 +51,15 @@ def test_dynamics_match_appendix(plant_and_context, q, v):
     np.testing.assert_allclose(plant.CalcMassMatrix(context), appendix_D(q), atol=1e-12)
     np.testing.assert_allclose(plant.CalcBiasTerm(context), appendix_C(q, v) @ v, atol=1e-12)
     # Drake writes gravity on the right-hand side.
-    np.testing.assert_allclose(-plant.CalcGravityGeneralizedForces(context), appendix_g(q),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        -plant.CalcGravityGeneralizedForces(context), appendix_g(q), atol=1e-12
+    )
 
 
 def test_gravity_is_9_8(plant_and_context):
-    np.testing.assert_array_equal(plant_and_context[0].gravity_field().gravity_vector(),
-                                  [0, 0, -9.8])
+    np.testing.assert_array_equal(
+        plant_and_context[0].gravity_field().gravity_vector(), [0, 0, -9.8]
+    )
 
 
 def test_two_moving_bodies():

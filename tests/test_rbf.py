@@ -1,4 +1,5 @@
 """RBF network of eq. (16)-(17), (24) against hand computations."""
+
 import numpy as np
 import pytest
 
@@ -9,7 +10,7 @@ def test_centers_spread_evenly_with_equal_coordinates():
     c = rbf_centers(5, 1.5, 10)
     assert c.shape == (5, 10)
     np.testing.assert_allclose(c[:, 0], [-1.5, -0.75, 0.0, 0.75, 1.5])
-    assert np.all(c == c[:, :1])          # every coordinate of a centre is equal
+    assert np.all(c == c[:, :1])  # every coordinate of a centre is equal
 
 
 def test_single_center_sits_at_zero():
@@ -38,7 +39,8 @@ def test_network_input_order():
 def test_weight_update_by_hand():
     # W + T phi s^T Q: phi = (1, 2), s = (3, -1), Q = (20, 10), T = 0.005
     W = np.ones((2, 2))
-    W1 = weight_update(W, np.array([1.0, 2.0]), np.array([3.0, -1.0]),
-                       np.array([20.0, 10.0]), 0.005)
+    W1 = weight_update(
+        W, np.array([1.0, 2.0]), np.array([3.0, -1.0]), np.array([20.0, 10.0]), 0.005
+    )
     expected = 1.0 + 0.005 * np.array([[1 * 3 * 20, 1 * -1 * 10], [2 * 3 * 20, 2 * -1 * 10]])
     np.testing.assert_allclose(W1, expected, rtol=1e-15)

@@ -1,14 +1,20 @@
 """The study generator of docs/ROBUSTNESS.md (its helpers; the study itself is a doc)."""
+
 import numpy as np
 import pytest
+from repo_scripts import load_script
 
-from afsnc_drake.robustness import FAULTS, Fault, fault_scenario, replace_section, run_fault
+study = load_script("docs/make_robustness.py")
+FAULTS, Fault, fault_scenario = study.FAULTS, study.Fault, study.fault_scenario
+replace_section, run_fault = study.replace_section, study.run_fault
 
 
 def test_replace_section_rewrites_only_between_the_markers():
     text = "intro\n<!-- begin:t -->\nold\n<!-- end:t -->\noutro\n"
-    assert replace_section(text, "t", "new\n") == \
-        "intro\n<!-- begin:t -->\nnew\n<!-- end:t -->\noutro\n"
+    assert (
+        replace_section(text, "t", "new\n")
+        == "intro\n<!-- begin:t -->\nnew\n<!-- end:t -->\noutro\n"
+    )
 
 
 def test_replace_section_refuses_a_doc_without_markers():
@@ -26,14 +32,15 @@ def test_fault_scenario_sets_the_fault_fields():
 
 def test_run_fault_reports_a_divergence_as_not_held(tmp_path):
     path = tmp_path / "printed_5ms.yaml"
-    path.write_text("control_period: 0.005\nduration: 2.0\n"
-                    "controllers:\n  afsnc: {r: 1.6666666666666667, phi2: 3000.0}\n")
+    path.write_text(
+        "control_period: 0.005\nduration: 2.0\n"
+        "controllers:\n  afsnc: {r: 1.6666666666666667, phi2: 3000.0}\n"
+    )
     r = run_fault(Fault("none", "nothing"), "afsnc", base=str(path))
     assert r["held"] is False and "simulation diverged" in r["diverged"]
 
 
 def test_fuzz_of_every_field_gives_no_traceback_and_names_the_field():
-    from afsnc_drake.robustness import FUZZ_FIELDS, fuzz_table
-    summary, unnamed, raised = fuzz_table(values=(".nan", "[]", "true", "x"))
+    summary, unnamed, raised = study.fuzz_table(values=(".nan", "[]", "true", "x"))
     assert raised == [] and unnamed == []
-    assert f"= {4 * len(FUZZ_FIELDS)} scenarios" in summary
+    assert f"= {4 * len(study.FUZZ_FIELDS)} scenarios" in summary

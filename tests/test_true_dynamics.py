@@ -1,16 +1,20 @@
 """f(x) of eq. (15) from the plant model, checked against the paper's appendix formulas."""
+
 import numpy as np
 import pytest
+from conftest import short_scenario
 
 from afsnc_drake import simulate
 from afsnc_drake.params import default_params, resolve_params
 from afsnc_drake.plant import apply_masses, make_plant
 from afsnc_drake.scenario import PlantConfig
-from afsnc_drake.true_dynamics import (TrueDynamics, coriolis_times, surface_coefficients,
-                                       true_f_samples,
-                                       true_f)
-
-from conftest import short_scenario
+from afsnc_drake.true_dynamics import (
+    TrueDynamics,
+    coriolis_times,
+    surface_coefficients,
+    true_f,
+    true_f_samples,
+)
 
 G = 9.8
 
@@ -18,13 +22,23 @@ G = 9.8
 def appendix_D_C_g(q, v, m1=1.0, m2=1.0, l1=1.0, l2=1.0):
     """The appendix's D(q), C(q, v), g(q), typed from the paper."""
     c2, s2 = np.cos(q[1]), np.sin(q[1])
-    D = np.array([[(m1 + m2) * l1**2 + m2 * l2**2 + 2 * m2 * l1 * l2 * c2,
-                   m2 * l2**2 + m2 * l1 * l2 * c2],
-                  [m2 * l2**2 + m2 * l1 * l2 * c2, m2 * l2**2]])
+    D = np.array(
+        [
+            [
+                (m1 + m2) * l1**2 + m2 * l2**2 + 2 * m2 * l1 * l2 * c2,
+                m2 * l2**2 + m2 * l1 * l2 * c2,
+            ],
+            [m2 * l2**2 + m2 * l1 * l2 * c2, m2 * l2**2],
+        ]
+    )
     h = m2 * l1 * l2 * s2
     C = np.array([[-v[1] * h, -(v[0] + v[1]) * h], [v[0] * h, 0.0]])
-    g = np.array([(m1 + m2) * G * l1 * np.cos(q[0]) + m2 * G * l2 * np.cos(q[0] + q[1]),
-                  m2 * G * l2 * np.cos(q[0] + q[1])])
+    g = np.array(
+        [
+            (m1 + m2) * G * l1 * np.cos(q[0]) + m2 * G * l2 * np.cos(q[0] + q[1]),
+            m2 * G * l2 * np.cos(q[0] + q[1]),
+        ]
+    )
     return D, C, g
 
 
@@ -42,8 +56,7 @@ def test_coriolis_times_matches_appendix_matrix(seed):
     plant, context = _plant()
     plant.SetPositions(context, q)
     _, C, _ = appendix_D_C_g(q, v)
-    np.testing.assert_allclose(coriolis_times(plant, context, v, w), C @ w,
-                               rtol=0, atol=1e-12)
+    np.testing.assert_allclose(coriolis_times(plant, context, v, w), C @ w, rtol=0, atol=1e-12)
 
 
 def _f_by_hand(q, v, qd, vd, ad, a, b, r, masses=(1.0, 1.0), fv=0.0, fc=0.0):
@@ -51,8 +64,13 @@ def _f_by_hand(q, v, qd, vd, ad, a, b, r, masses=(1.0, 1.0), fv=0.0, fc=0.0):
     e, edot = qd - q, vd - v
     power = np.abs(e) ** r * np.sign(e)
     power_rate = r * np.abs(e) ** (r - 1) * edot
-    return (D @ (ad + a * edot + b * power_rate) + C @ (vd + a * e + b * power)
-            + fv * v + fc * np.sign(v) + g)
+    return (
+        D @ (ad + a * edot + b * power_rate)
+        + C @ (vd + a * e + b * power)
+        + fv * v
+        + fc * np.sign(v)
+        + g
+    )
 
 
 @pytest.mark.parametrize("kind", ["smc", "nnsmac", "afsnc"])
@@ -69,8 +87,11 @@ def test_true_f_matches_eq15_with_appendix_model(kind, seed):
 
 
 def test_system_uses_masses_and_friction_of_the_scenario():
-    config = PlantConfig(masses=[2.0, 0.5], viscous_friction=np.array([0.3, 0.2]),
-                         coulomb_friction=np.array([0.1, 0.4]))
+    config = PlantConfig(
+        masses=[2.0, 0.5],
+        viscous_friction=np.array([0.3, 0.2]),
+        coulomb_friction=np.array([0.1, 0.4]),
+    )
     p = resolve_params(default_params("afsnc"), 2)
     system = TrueDynamics(config, "afsnc", p)
     context = system.CreateDefaultContext()
@@ -80,8 +101,19 @@ def test_system_uses_masses_and_friction_of_the_scenario():
     system.get_input_port(1).FixValue(context, np.r_[qd, vd])
     system.get_input_port(2).FixValue(context, ad)
     got = system.get_output_port().Eval(context)
-    expected = _f_by_hand(q, v, qd, vd, ad, 20.0, 3.0, 0.6, masses=(2.0, 0.5),
-                          fv=np.array([0.3, 0.2]), fc=np.array([0.1, 0.4]))
+    expected = _f_by_hand(
+        q,
+        v,
+        qd,
+        vd,
+        ad,
+        20.0,
+        3.0,
+        0.6,
+        masses=(2.0, 0.5),
+        fv=np.array([0.3, 0.2]),
+        fc=np.array([0.1, 0.4]),
+    )
     np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-10)
 
 
@@ -92,8 +124,9 @@ def test_logged_f_is_eq15_at_the_logged_state():
     for k in (0, 37, len(result.t) - 1):
         t = result.t[k]
         ad = -0.1 * 0.25 * np.array([np.cos(0.5 * t), np.sin(0.5 * t)])
-        expected = _f_by_hand(result.q[k], result.v[k], result.qd[k], result.vd[k], ad,
-                              20.0, 3.0, 0.6)
+        expected = _f_by_hand(
+            result.q[k], result.v[k], result.qd[k], result.vd[k], ad, 20.0, 3.0, 0.6
+        )
         np.testing.assert_allclose(result.f[k], expected, rtol=1e-9, atol=1e-9)
 
 
@@ -104,6 +137,5 @@ def test_true_f_samples_equals_true_f_row_by_row():
     a, b, r = np.array([20.0, 15.0]), np.array([3.0, 1.0]), np.array([0.6, 0.6])
     got = true_f_samples(plant, context, *rows, a, b, r, np.array([0.3, 0.1]), 0.2)
     for k in range(6):
-        expected = true_f(plant, context, *(x[k] for x in rows), a, b, r,
-                          np.array([0.3, 0.1]), 0.2)
+        expected = true_f(plant, context, *(x[k] for x in rows), a, b, r, np.array([0.3, 0.1]), 0.2)
         np.testing.assert_allclose(got[k], expected, rtol=1e-13, atol=1e-13)

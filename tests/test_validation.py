@@ -1,10 +1,11 @@
-"""Bad input (SPEC section 6): every class gives one ConfigError naming the field path,
+"""Bad input (THEORY.md section 6): every class gives one ConfigError naming the field path,
 the command line prints it in one line with exit status 2 and writes nothing."""
+
 import numpy as np
 import pytest
+from bad_inputs import BAD_INPUTS, try_bad_input
 
 from afsnc_drake import ConfigError, simulate
-from afsnc_drake.robustness import BAD_INPUTS, try_bad_input
 from afsnc_drake.scenario import Scenario, Uniform, load_scenario
 from afsnc_drake.validation import validate_scenario
 
@@ -60,8 +61,7 @@ PYTHON_CASES = [
 ]
 
 
-@pytest.mark.parametrize("changes, field", PYTHON_CASES,
-                         ids=[f for _, f in PYTHON_CASES])
+@pytest.mark.parametrize("changes, field", PYTHON_CASES, ids=[f for _, f in PYTHON_CASES])
 def test_validate_scenario_names_the_field(changes, field):
     with pytest.raises(ConfigError) as info:
         validate_scenario(_with(**changes))
@@ -80,8 +80,10 @@ def test_simulate_validates_before_building():
         simulate(scenario, "afsnc")
 
 
-@pytest.mark.parametrize("text", ["faults: {sensor_noise_std: [1e-3, 1e-3, 1e-2, 1e-2]}",
-                                  "initial_state: {v: [1.0e2, 0]}"])
+@pytest.mark.parametrize(
+    "text",
+    ["faults: {sensor_noise_std: [1e-3, 1e-3, 1e-2, 1e-2]}", "initial_state: {v: [1.0e2, 0]}"],
+)
 def test_yaml_exponent_notation_is_a_number(tmp_path, text):
     # Untyped YAML 1.1 reads 1e-3 as a string; the schema check must not reject it.
     path = tmp_path / "s.yaml"
@@ -91,8 +93,10 @@ def test_yaml_exponent_notation_is_a_number(tmp_path, text):
 
 def test_optional_list_fields_load_from_yaml(tmp_path):
     path = tmp_path / "s.yaml"
-    path.write_text("plant: {masses: [1.0, 2.0]}\nfaults: {torque_limit: [40, 15], "
-                    "sensor_noise_std: [0.001, 0.001, 0.01, 0.01]}\n")
+    path.write_text(
+        "plant: {masses: [1.0, 2.0]}\nfaults: {torque_limit: [40, 15], "
+        "sensor_noise_std: [0.001, 0.001, 0.01, 0.01]}\n"
+    )
     scenario = load_scenario(path)
     np.testing.assert_array_equal(scenario.plant.masses, [1.0, 2.0])
     np.testing.assert_array_equal(scenario.faults.torque_limit, [40.0, 15.0])
@@ -106,14 +110,18 @@ def test_comment_only_yaml_is_the_default_scenario(tmp_path):
     assert scenario.duration == 20.0 and scenario.name == "empty"
 
 
-@pytest.mark.parametrize("argv, word", [
-    (["run", "--controller", "pid"], "--controller"),
-    (["run", "--rate", "fast"], "--rate"),
-    ([], "command"),
-    (["compare", "--bogus"], "--bogus"),
-])
+@pytest.mark.parametrize(
+    "argv, word",
+    [
+        (["run", "--controller", "pid"], "--controller"),
+        (["run", "--rate", "fast"], "--rate"),
+        ([], "command"),
+        (["compare", "--bogus"], "--bogus"),
+    ],
+)
 def test_cli_usage_errors_are_one_line_with_exit_2(capsys, argv, word):
     from afsnc_drake.cli import main
+
     with pytest.raises(SystemExit) as info:
         main(argv)
     err = capsys.readouterr().err

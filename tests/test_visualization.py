@@ -1,21 +1,25 @@
 """Meshcat views and replays, checked through Meshcat's API and the StaticHtml's inlined
 commands (no browser; tests/test_browser.py opens the replay in Chromium)."""
+
 import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import short_scenario
+from meshcat_html import animation_tracks, commands
 
 from afsnc_drake.cli import main
 from afsnc_drake.diagram import simulate
 from afsnc_drake.errors import ConfigError
 from afsnc_drake.scenario import resolve_model_path
-from afsnc_drake.visualization import (CONTROLLER_COLORS,
-                                       simulate_in_meshcat, start_meshcat, write_replay)
-
-from conftest import short_scenario
-from meshcat_html import animation_tracks, commands
+from afsnc_drake.visualization import (
+    CONTROLLER_COLORS,
+    simulate_in_meshcat,
+    start_meshcat,
+    write_replay,
+)
 
 DURATION = 1.0
 FPS = 32
@@ -38,8 +42,15 @@ def single(meshcat, tmp_path_factory):
     write_replay(meshcat, path)
     html = path.read_text()
     tracks, fps = animation_tracks(html)
-    return dict(scenario=scenario, run=runs[0], path=path, html=html, tracks=tracks,
-                fps=fps, meshcat=meshcat)
+    return dict(
+        scenario=scenario,
+        run=runs[0],
+        path=path,
+        html=html,
+        tracks=tracks,
+        fps=fps,
+        meshcat=meshcat,
+    )
 
 
 def _listening_addresses(port):
@@ -66,13 +77,16 @@ def test_default_meshcat_listens_on_loopback_only(meshcat):
     assert meshcat.web_url().startswith("http://localhost:")
 
 
-@pytest.mark.parametrize("host, port, field", [
-    ("", None, "meshcat.host"),
-    ("local host", None, "meshcat.host"),
-    ("localhost", 0, "meshcat.port"),
-    ("localhost", 70000, "meshcat.port"),
-    ("localhost", "7000", "meshcat.port"),
-])
+@pytest.mark.parametrize(
+    "host, port, field",
+    [
+        ("", None, "meshcat.host"),
+        ("local host", None, "meshcat.host"),
+        ("localhost", 0, "meshcat.port"),
+        ("localhost", 70000, "meshcat.port"),
+        ("localhost", "7000", "meshcat.port"),
+    ],
+)
 def test_bad_meshcat_options_name_the_field(host, port, field):
     with pytest.raises(ConfigError) as info:
         start_meshcat(host, port)
@@ -127,8 +141,7 @@ def _expected_angles(single, which, t):
 @pytest.mark.parametrize("link_index", [0, 1])
 def test_recorded_link_angles_follow_the_run(single, which, link_index):
     link = ("link1", "link2")[link_index]
-    keys = dict(single["tracks"][(f"/drake/afsnc/{which}/two_link_arm/{link}",
-                                  ".quaternion")])
+    keys = dict(single["tracks"][(f"/drake/afsnc/{which}/two_link_arm/{link}", ".quaternion")])
     # Frames 0, 4, 8, ... are at multiples of 0.125 s = 25 control periods: logged.
     for frame in range(0, int(DURATION * FPS) + 1, 4):
         t = frame / FPS
@@ -152,8 +165,9 @@ def test_replay_loads_nothing_from_the_network(single):
 
 
 def test_replay_file_is_the_static_html(single):
-    assert single["html"].lstrip().lower().startswith("<!doctype html") \
-        or single["html"].lstrip().lower().startswith("<html")
+    assert single["html"].lstrip().lower().startswith("<!doctype html") or single[
+        "html"
+    ].lstrip().lower().startswith("<html")
     assert any(c.get("type") == "set_animation" for c in commands(single["html"]))
     # No temporary file is left beside it.
     assert [p.name for p in single["path"].parent.iterdir()] == ["afsnc.html"]
@@ -175,8 +189,9 @@ def four(tmp_path_factory):
     kinds = list(CONTROLLER_COLORS)
     runs = simulate_in_meshcat(short_scenario(0.25), kinds, meshcat, rate=0.0, live=False)
     html = meshcat.StaticHtml()
-    return dict(meshcat=meshcat, runs=runs, kinds=kinds, html=html,
-                tracks=animation_tracks(html)[0])
+    return dict(
+        meshcat=meshcat, runs=runs, kinds=kinds, html=html, tracks=animation_tracks(html)[0]
+    )
 
 
 @pytest.mark.parametrize("kind", list(CONTROLLER_COLORS))
@@ -217,8 +232,9 @@ def short_yaml(tmp_path):
 
 def test_cli_run_writes_a_replay(short_yaml, tmp_path, capsys):
     replay = tmp_path / "run.html"
-    assert main(["run", str(short_yaml), "--out", str(tmp_path / "out"),
-                 "--replay", str(replay)]) == 0
+    assert (
+        main(["run", str(short_yaml), "--out", str(tmp_path / "out"), "--replay", str(replay)]) == 0
+    )
     assert (tmp_path / "out" / "log.npz").exists()
     tracks, _ = animation_tracks(replay.read_text())
     assert ("/drake/afsnc/actual/two_link_arm/link2", ".quaternion") in tracks
@@ -226,18 +242,23 @@ def test_cli_run_writes_a_replay(short_yaml, tmp_path, capsys):
 
 
 def test_cli_live_prints_a_loopback_url(short_yaml, tmp_path, capsys):
-    assert main(["run", str(short_yaml), "--out", str(tmp_path / "out"), "--meshcat",
-                 "--rate", "0"]) == 0
+    assert (
+        main(["run", str(short_yaml), "--out", str(tmp_path / "out"), "--meshcat", "--rate", "0"])
+        == 0
+    )
     assert re.search(r"Meshcat: open http://localhost:\d+ ", capsys.readouterr().out)
 
 
-@pytest.mark.parametrize("args, field", [
-    (["--rate", "2"], "--meshcat"),
-    (["--meshcat-port", "7001"], "--meshcat"),
-    (["--replay", "replay.txt"], "--replay"),
-    (["--meshcat", "--rate", "-1"], "rate"),
-    (["--meshcat", "--meshcat-port", "70000"], "meshcat.port"),
-])
+@pytest.mark.parametrize(
+    "args, field",
+    [
+        (["--rate", "2"], "--meshcat"),
+        (["--meshcat-port", "7001"], "--meshcat"),
+        (["--replay", "replay.txt"], "--replay"),
+        (["--meshcat", "--rate", "-1"], "rate"),
+        (["--meshcat", "--meshcat-port", "70000"], "meshcat.port"),
+    ],
+)
 def test_cli_bad_meshcat_options_exit_2(short_yaml, tmp_path, capsys, args, field):
     out = tmp_path / "out"
     assert main(["run", str(short_yaml), "--out", str(out)] + args) == 2
@@ -248,11 +269,13 @@ def test_cli_bad_meshcat_options_exit_2(short_yaml, tmp_path, capsys, args, fiel
 
 def test_watch_example_runs_and_writes_its_replay(tmp_path):
     import runpy
+
     example = Path(__file__).resolve().parents[1] / "examples" / "watch_in_meshcat.py"
     replay = tmp_path / "watch.html"
     namespace = runpy.run_path(str(example), run_name="example")
-    runs = namespace["main"](["--duration", "0.25", "--rate", "0", "--no-wait",
-                              "--replay", str(replay)])
+    runs = namespace["main"](
+        ["--duration", "0.25", "--rate", "0", "--no-wait", "--replay", str(replay)]
+    )
     assert [r.kind for r in runs] == ["afsnc"]
     tracks, fps = animation_tracks(replay.read_text())
     keys = tracks[("/drake/afsnc/desired/arm/two_link_arm/link1", ".quaternion")]
@@ -263,20 +286,28 @@ def _diverge_for(kind, monkeypatch):
     """Makes run_loop raise SimulationDiverged for controller ``kind`` only."""
     import afsnc_drake.diagram as diagram
     from afsnc_drake.errors import SimulationDiverged
+
     real = diagram.run_loop
 
     def run_loop(loop, simulator=None):
         if loop.kind == kind:
             raise SimulationDiverged(0.125, 1, "|q| exceeded the bound")
         return real(loop, simulator)
+
     monkeypatch.setattr(diagram, "run_loop", run_loop)
 
 
 def test_keep_going_records_a_diverged_run_and_runs_the_rest(monkeypatch):
     _diverge_for("nnsmc", monkeypatch)
     meshcat = start_meshcat()
-    runs = simulate_in_meshcat(short_scenario(0.1), ["smc", "nnsmc", "afsnc"], meshcat,
-                               rate=0.0, live=False, keep_going=True)
+    runs = simulate_in_meshcat(
+        short_scenario(0.1),
+        ["smc", "nnsmc", "afsnc"],
+        meshcat,
+        rate=0.0,
+        live=False,
+        keep_going=True,
+    )
     assert [r.error is None for r in runs] == [True, False, True]
     assert runs[1].error.time == 0.125 and runs[1].result is None
     assert runs[2].result.q.shape == (21, 2)
@@ -285,12 +316,12 @@ def test_keep_going_records_a_diverged_run_and_runs_the_rest(monkeypatch):
     assert ("/drake/afsnc/actual/two_link_arm/link1", ".quaternion") in tracks
 
 
-def test_cli_run_that_diverges_still_writes_its_replay(monkeypatch, short_yaml, tmp_path,
-                                                       capsys):
+def test_cli_run_that_diverges_still_writes_its_replay(monkeypatch, short_yaml, tmp_path, capsys):
     _diverge_for("afsnc", monkeypatch)
     replay = tmp_path / "diverged.html"
-    assert main(["run", str(short_yaml), "--out", str(tmp_path / "out"),
-                 "--replay", str(replay)]) == 3
+    assert (
+        main(["run", str(short_yaml), "--out", str(tmp_path / "out"), "--replay", str(replay)]) == 3
+    )
     assert "diverged at t = 0.1250 s, joint 2" in capsys.readouterr().err
     assert replay.exists() and not (tmp_path / "out").exists()
 
@@ -298,8 +329,12 @@ def test_cli_run_that_diverges_still_writes_its_replay(monkeypatch, short_yaml, 
 def test_cli_compare_writes_one_replay_with_the_four_arms(short_yaml, tmp_path, capsys):
     replay = tmp_path / "compare.html"
     out = tmp_path / "cmp"
-    assert main(["compare", str(short_yaml), "--out", str(out), "--no-figures",
-                 "--replay", str(replay)]) == 0
+    assert (
+        main(
+            ["compare", str(short_yaml), "--out", str(out), "--no-figures", "--replay", str(replay)]
+        )
+        == 0
+    )
     tracks, _ = animation_tracks(replay.read_text())
     for kind in CONTROLLER_COLORS:
         assert (f"/drake/{kind}/actual/two_link_arm/link1", ".quaternion") in tracks
@@ -308,12 +343,25 @@ def test_cli_compare_writes_one_replay_with_the_four_arms(short_yaml, tmp_path, 
     assert (out / "table.md").exists()
 
 
-def test_cli_compare_with_a_diverging_controller_keeps_the_others(monkeypatch, short_yaml,
-                                                                  tmp_path, capsys):
+def test_cli_compare_with_a_diverging_controller_keeps_the_others(
+    monkeypatch, short_yaml, tmp_path, capsys
+):
     _diverge_for("nnsmac", monkeypatch)
     out = tmp_path / "cmp"
-    assert main(["compare", str(short_yaml), "--out", str(out), "--no-figures",
-                 "--replay", str(tmp_path / "c.html")]) == 3
+    assert (
+        main(
+            [
+                "compare",
+                str(short_yaml),
+                "--out",
+                str(out),
+                "--no-figures",
+                "--replay",
+                str(tmp_path / "c.html"),
+            ]
+        )
+        == 3
+    )
     assert "nnsmac  DIVERGED" in capsys.readouterr().out
     assert (out / "afsnc" / "log.npz").exists() and not (out / "nnsmac" / "log.npz").exists()
 
@@ -322,8 +370,10 @@ def test_cli_compare_with_a_diverging_controller_keeps_the_others(monkeypatch, s
 def test_add_arm_view_draws_only_what_is_asked(ghost, tip_paths):
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
+
     from afsnc_drake.diagram import add_closed_loop
     from afsnc_drake.visualization import add_arm_view
+
     meshcat = start_meshcat()
     builder = DiagramBuilder()
     loop = add_closed_loop(builder, short_scenario(0.05), "smc")

@@ -1,4 +1,4 @@
-/* The compiled control step of afsnc_drake's controllers (module _afsnc_drake_step).
+/* The compiled control step of afsnc_drake's controllers (module afsnc_drake._step).
  *
  * One sample of SlidingModeControllerBase._update_numpy done in C: the same operations, in the
  * same order, on the same precomputed matrices as the numpy path of controllers.py.
@@ -309,7 +309,7 @@ static PyMethodDef Kernel_methods[] = {
 
 static PyTypeObject KernelType = {
     PyVarObject_HEAD_INIT(NULL, 0)
-    .tp_name = "_afsnc_drake_step.Kernel",
+    .tp_name = "afsnc_drake._step.Kernel",
     .tp_doc = "One controller's compiled control step (see afsnc_drake/kernel.py).",
     .tp_basicsize = sizeof(Kernel),
     .tp_flags = Py_TPFLAGS_DEFAULT,
@@ -320,11 +320,11 @@ static PyTypeObject KernelType = {
 };
 
 static struct PyModuleDef step_module = {
-    PyModuleDef_HEAD_INIT, "_afsnc_drake_step",
+    PyModuleDef_HEAD_INIT, "_step",
     "The compiled control step of afsnc_drake (used through afsnc_drake.kernel).", -1,
     NULL, NULL, NULL, NULL, NULL};
 
-PyMODINIT_FUNC PyInit__afsnc_drake_step(void) {
+PyMODINIT_FUNC PyInit__step(void) {
     if (PyType_Ready(&KernelType) < 0) return NULL;
     PyObject *mod = PyModule_Create(&step_module);
     if (!mod) return NULL;

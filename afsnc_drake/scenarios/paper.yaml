@@ -1,4 +1,4 @@
-# The paper's simulation (SPEC section 5): the appendix arm, qd1 = 0.1 cos 0.5t,
+# The paper's simulation (THEORY.md section 5): the appendix arm, qd1 = 0.1 cos 0.5t,
 # qd2 = 0.1 sin 0.5t, the sinusoidal disturbance, q(0) = (0.09, -0.09), 20 s, T = 5 ms.
 # Every field has this value by default; the file spells them out as a template.
 duration: 20.0

@@ -1,5 +1,6 @@
-"""Output files of a run (SPEC section 5), written atomically: a failed run leaves no
+"""Output files of a run (THEORY.md section 5), written atomically: a failed run leaves no
 half-written file behind."""
+
 import contextlib
 import json
 import os
@@ -23,7 +24,7 @@ def _atomic_write(path, write):
     try:
         with os.fdopen(fd, "wb") as f:
             write(f)
-        os.chmod(tmp, 0o666 & ~_umask())    # mkstemp makes 0600; give the usual mode
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual mode
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

@@ -3,10 +3,11 @@
 
 Used by the real-browser test and to take pictures of replays::
 
-    python -m afsnc_drake.browser out/compare.html --time 0.5 --png replay.png
+    python tests/browser.py out/compare.html --time 0.5 --png replay.png
 
 Never downloads a browser or driver: it uses the binaries on PATH.
 """
+
 import argparse
 import contextlib
 import os
@@ -17,20 +18,31 @@ import time
 from pathlib import Path
 
 #: Chromium flags that work in a container without a GPU, a display or a network.
-CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
-                  "--disable-quic", "--no-first-run", "--disable-background-networking",
-                  "--disable-component-update", "--disable-sync")
+CHROMIUM_FLAGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--enable-unsafe-swiftshader",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+)
 
 
 def find_chromium():
     """(chromium, chromedriver, missing): the paths found on PATH (or None) and a list
     naming what is missing, Selenium included."""
+
     def which(*names):
         return next((p for p in map(shutil.which, names) if p), None)
+
     chromium = which("chromium", "chromium-browser")
     driver = which("chromedriver")
-    missing = [name for name, found in (("chromium", chromium), ("chromedriver", driver))
-               if not found]
+    missing = [
+        name for name, found in (("chromium", chromium), ("chromedriver", driver)) if not found
+    ]
     try:
         import selenium  # noqa: F401
     except ImportError:
@@ -56,6 +68,7 @@ def headless_chromium(width=1280, height=800):
     os.environ.setdefault("SE_OFFLINE", "true")  # Selenium Manager must not download
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
+
     options = webdriver.ChromeOptions()
     options.binary_location = chromium
     for flag in CHROMIUM_FLAGS:
@@ -92,7 +105,8 @@ def open_replay(driver, path, t=None, timeout=30.0):
     deadline = time.time() + timeout
     while time.time() < deadline:
         if driver.execute_script(
-                "return typeof viewer !== 'undefined' && viewer.animator.duration > 0"):
+            "return typeof viewer !== 'undefined' && viewer.animator.duration > 0"
+        ):
             break
         time.sleep(0.2)
     else:
@@ -116,18 +130,20 @@ def seek(driver, t, render_wait=1.0):
 
 
 def main(argv=None):
-    """``python -m afsnc_drake.browser REPLAY --png OUT [--time T]``: saves a screenshot
+    """``python tests/browser.py REPLAY --png OUT [--time T]``: saves a screenshot
     of a replay taken in headless Chromium.
 
     Args:
         argv: command-line arguments (None: sys.argv[1:]).
     """
-    parser = argparse.ArgumentParser(prog="python -m afsnc_drake.browser",
-                                     description="screenshot a Meshcat replay")
+    parser = argparse.ArgumentParser(
+        prog="python tests/browser.py", description="screenshot a Meshcat replay"
+    )
     parser.add_argument("replay", help="the replay .html file")
     parser.add_argument("--png", required=True, help="the PNG to write")
-    parser.add_argument("--time", type=float, default=None,
-                        help="seconds into the animation (default: its end)")
+    parser.add_argument(
+        "--time", type=float, default=None, help="seconds into the animation (default: its end)"
+    )
     parser.add_argument("--size", default="1280x800", help="window size WxH (px)")
     args = parser.parse_args(argv)
     width, height = (int(v) for v in args.size.lower().split("x"))

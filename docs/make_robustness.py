@@ -1,0 +1,389 @@
+"""The robustness study of docs/ROBUSTNESS.md: the bad inputs tried (and the message each
+gets from the command line), the divergence of the paper-printed gains, and a fault
+study (each controller under each fault).
+
+Regenerate the tables of the doc with::
+
+    python docs/make_robustness.py --doc docs/ROBUSTNESS.md
+
+which replaces the text between the ``<!-- begin:NAME -->`` / ``<!-- end:NAME -->``
+markers of the doc (``bad-inputs``, ``divergence``, ``faults``) and leaves the rest.
+"""
+
+import argparse
+import contextlib
+import dataclasses
+import io
+import re
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+# The bad inputs are the test suite's own (tests/bad_inputs.py).
+sys.path.insert(0, str(ROOT / "tests"))
+
+from bad_inputs import (
+    BAD_INPUTS,
+    CLI_MISTAKES,
+    FUZZ_FIELDS,
+    FUZZ_VALUES,
+    _nested_yaml,
+    try_bad_input,
+)
+
+from afsnc_drake.errors import SimulationDiverged
+from afsnc_drake.params import CONTROLLER_KINDS
+
+#: A run "held" when it did not diverge and, over the last :data:`FINAL_WINDOW` seconds,
+#: the RMS tracking error of every joint is <= this (rad): 20% of the 0.1 rad amplitude of
+#: the reference (above it the arm is not tracking).
+HOLD_TOLERANCE = 0.02
+#: Length (s) of the final window that decides "held".
+FINAL_WINDOW = 5.0
+
+
+def cli_mistake_table():
+    """The markdown table of :data:`CLI_MISTAKES`: command, exit status, message."""
+    from afsnc_drake.cli import main
+
+    rows = ["| mistake | command | exit | message (stderr) |", "| --- | --- | --- | --- |"]
+    for what, argv in CLI_MISTAKES:
+        with tempfile.TemporaryDirectory() as folder:
+            (Path(folder) / "taken").write_text("a file")
+            args = [a.replace("{dir}", folder) for a in argv]
+            err = io.StringIO()
+            with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+                try:
+                    status = main(args)
+                except SystemExit as exc:
+                    status = exc.code
+            text = err.getvalue().strip().replace(folder, "DIR")
+        shown = " ".join(argv).replace("{dir}", "DIR")
+        rows.append(
+            f"| {what} | `afsnc-drake {shown}` | {status} | `{text.replace('|', chr(92) + '|')}` |"
+        )
+    return "\n".join(rows)
+
+
+#: The fuzz of :func:`fuzz_table`: scenario fields and the YAML values tried on each.
+
+
+def fuzz_table(fields=FUZZ_FIELDS, values=FUZZ_VALUES, duration=0.05):
+    """Every value of ``values`` in every field of ``fields`` (one at a time, runs of
+    ``duration`` s), through ``afsnc-drake run``: how many were refused (exit 2) naming
+    the field, ran (0), diverged (3), or escaped as an exception (a traceback).
+
+    Args:
+        fields: dotted scenario field paths.
+        values: YAML texts of the values.
+        duration: simulated time of each run (s).
+
+    Returns:
+        (markdown summary, list of the scenarios whose exit-2 message does not name the
+        field, list of those that raised).
+    """
+    from afsnc_drake.cli import main
+
+    counts = {0: 0, 2: 0, 3: 0, "exception": 0}
+    unnamed, raised = [], []
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "fuzz.yaml"
+        for field, value in ((f, v) for f in fields for v in values):
+            text = _nested_yaml(field, value)
+            if field != "duration":
+                text = f"duration: {duration}\n" + text
+            path.write_text(text)
+            err = io.StringIO()
+            try:
+                with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+                    status = main(["run", str(path), "--out", f"{folder}/out"])
+            except Exception as exc:  # a traceback would have escaped
+                counts["exception"] += 1
+                raised.append(f"{field} = {value}: {type(exc).__name__}: {exc}"[:200])
+                continue
+            counts[status] = counts.get(status, 0) + 1
+            line = err.getvalue().strip()
+            if status == 2 and f" {field}: " not in line and ": scenario: " not in line:
+                unnamed.append(f"{field} = {value}: `{line}`")
+    total = sum(counts.values())
+    summary = (
+        f"{len(fields)} fields x {len(values)} values = {total} scenarios "
+        f"(values: {', '.join(f'`{v}`' for v in values)}): "
+        f"**{counts[2]} refused** with exit 2, **{counts[0]} ran**, "
+        f"**{counts[3]} diverged** (exit 3), **{counts['exception']} tracebacks**. "
+        f"Refusals whose message names another field: {len(unnamed)}."
+    )
+    if unnamed:
+        summary += "\n\n" + "\n".join(f"- {u}" for u in unnamed)
+    if raised:
+        summary += "\n\nTracebacks:\n\n" + "\n".join(f"- {r}" for r in raised)
+    return summary, unnamed, raised
+
+
+def bad_input_table():
+    """The markdown table of :data:`BAD_INPUTS`: input, exit status, message."""
+    rows = [
+        "| bad input | scenario YAML | exit | message (stderr, one line) |",
+        "| --- | --- | --- | --- |",
+    ]
+    for case in BAD_INPUTS:
+        with tempfile.TemporaryDirectory() as folder:
+            status, err, _ = try_bad_input(case, folder)
+            err = err.strip().replace(str(Path(folder).resolve()), "DIR")
+            err = err.replace(folder, "DIR").replace(str(Path.cwd()), ".")
+        yaml = case.yaml.strip().replace("\n", " ↵ ").replace("|", "\\|")
+        rows.append(f"| {case.what} | `{yaml}` | {status} | `{err.replace('|', chr(92) + '|')}` |")
+    return "\n".join(rows)
+
+
+# --- divergence ---------------------------------------------------------------------------
+def divergence_table():
+    """The paper-printed gains (r = 5/3, phi2 = 3000) at their 0.5 ms and at 5 ms."""
+    from afsnc_drake.diagram import simulate
+    from afsnc_drake.scenario import load_scenario
+
+    rows = ["| scenario | T | result |", "| --- | --- | --- |"]
+    for T in (0.0005, 0.005):
+        scenario = load_scenario("paper-printed")
+        scenario.control_period = T
+        scenario.duration = 5.0
+        try:
+            result = simulate(scenario, "afsnc")
+            m = result.metrics
+            text = (
+                f"ran 5 s: rms_late {_fmt(m['rms_late'])} rad, peak tau "
+                f"{_fmt(m['peak_tau'], '.1f')} N m"
+            )
+        except SimulationDiverged as exc:
+            text = f"`{str(exc).replace('|', chr(92) + '|')}`"
+        rows.append(f"| paper-printed, afsnc | {T * 1e3:g} ms | {text} |")
+    return "\n".join(rows)
+
+
+# --- the fault study ----------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class Fault:
+    """One fault of the study.
+
+    Attributes:
+        name: short name (the table's column).
+        description: what it does.
+        faults: fields of ``faults`` to set.
+        masses: ``plant.masses`` to set, or None.
+    """
+
+    name: str
+    description: str
+    faults: tuple = ()
+    masses: tuple = None
+
+
+#: The faults studied, each on the paper scenario (20 s, T = 5 ms). Holding the arm
+#: against gravity near q = 0 needs about 29.4 N m on joint 1 and 9.8 N m on joint 2,
+#: plus the disturbance (< 0.9 N m).
+FAULTS = (
+    Fault("none", "the paper scenario"),
+    Fault(
+        "saturation 40/15",
+        "torque_limit [40, 15] N m: clips only the initial transient",
+        (("torque_limit", [40.0, 15.0]),),
+    ),
+    Fault(
+        "saturation 25/8",
+        "torque_limit [25, 8] N m: below the torque that holds the arm against gravity",
+        (("torque_limit", [25.0, 8.0]),),
+    ),
+    Fault(
+        "effectiveness 50% at 5 s",
+        "effectiveness [0.5, 0.5] from fault_time 5 s on",
+        (("effectiveness", [0.5, 0.5]), ("fault_time", 5.0)),
+    ),
+    Fault(
+        "sensor noise",
+        "Gaussian noise std 1 mrad on q, 10 mrad/s on v (seed 0), redrawn every period",
+        (("sensor_noise_std", [1e-3, 1e-3, 1e-2, 1e-2]),),
+    ),
+    Fault(
+        "payload 2 kg",
+        "plant.masses [1, 2]: twice the distal mass the gains were chosen for",
+        masses=(1.0, 2.0),
+    ),
+)
+
+
+def fault_scenario(fault, base="paper"):
+    """The scenario ``base`` with ``fault`` applied.
+
+    Args:
+        fault: a :class:`Fault`.
+        base: a preset name or YAML path.
+    """
+    from afsnc_drake.scenario import load_scenario
+
+    scenario = load_scenario(base)
+    for field, value in fault.faults:
+        setattr(
+            scenario.faults,
+            field,
+            np.asarray(value, dtype=float) if isinstance(value, list) else value,
+        )
+    if fault.masses is not None:
+        scenario.plant.masses = np.asarray(fault.masses, dtype=float)
+    scenario.name = f"{scenario.name}+{fault.name}"
+    return scenario
+
+
+def run_fault(fault, controller, base="paper"):
+    """Runs one controller under one fault.
+
+    Args:
+        fault: a :class:`Fault`.
+        controller: the controller kind.
+        base: the scenario the fault is applied to (preset name or YAML path).
+
+    Returns:
+        A dict: ``diverged`` (the exception text or None), ``rms_late``, ``rms_final``
+        (RMS error over the last :data:`FINAL_WINDOW` s), ``peak_tau`` (commanded),
+        ``max_f_hat`` (max |f_hat|, N m), ``tv_per_s`` (chattering, THEORY.md section 5),
+        ``held``.
+    """
+    from afsnc_drake.diagram import simulate
+    from afsnc_drake.metrics import rms_after
+
+    scenario = fault_scenario(fault, base)
+    try:
+        result = simulate(scenario, controller)
+    except SimulationDiverged as exc:
+        return {"diverged": str(exc), "held": False}
+    m = result.metrics
+    final = rms_after(result.t, result.qd - result.q, scenario.duration - FINAL_WINDOW)
+    return {
+        "diverged": None,
+        "rms_late": m["rms_late"],
+        "rms_final": final.tolist(),
+        "peak_tau": m["peak_tau"],
+        "max_f_hat": float(np.max(np.abs(result.f_hat))),
+        "tv_per_s": m.get("tv_per_s"),
+        "held": bool(np.max(final) <= HOLD_TOLERANCE),
+    }
+
+
+def _fmt(values, spec=".4f"):
+    return " / ".join(format(v, spec) for v in values)
+
+
+def fault_table(base="paper", controllers=CONTROLLER_KINDS, faults=FAULTS):
+    """The markdown table of the fault study (one row per fault and controller).
+
+    Args:
+        base: the scenario the faults are applied to (preset name or YAML path).
+        controllers: the controller kinds.
+        faults: the :class:`Fault` list.
+    """
+    rows = [
+        "| fault | controller | rms_late j1 / j2 (rad) | rms last 5 s j1 / j2 (rad) | "
+        "peak commanded tau j1 / j2 (N m) | max abs f_hat (N m) | tv_per_s j1 / j2 "
+        "(N m/s) | held |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for fault in faults:
+        for kind in controllers:
+            r = run_fault(fault, kind, base)
+            if r["diverged"]:
+                text = r["diverged"].replace("|", "\\|")
+                rows.append(f"| {fault.name} | {kind} | diverged: {text} | | | | | no |")
+                continue
+            tv = _fmt(r["tv_per_s"], ".0f") if r["tv_per_s"] else "-"
+            rows.append(
+                f"| {fault.name} | {kind} | {_fmt(r['rms_late'])} | "
+                f"{_fmt(r['rms_final'])} | {_fmt(r['peak_tau'], '.1f')} | "
+                f"{r['max_f_hat']:.1f} | {tv} | {'yes' if r['held'] else 'no'} |"
+            )
+    legend = "\n".join(f"- **{f.name}**: {f.description}." for f in faults)
+    return legend + "\n\n" + "\n".join(rows)
+
+
+def noise_seed_table(seeds=range(5), base="paper", controllers=CONTROLLER_KINDS):
+    """The sensor-noise fault over several noise seeds: rms_late per controller (mean and
+    range over the seeds), so that the fault table's single seed can be judged.
+
+    Args:
+        seeds: the ``faults.seed`` values.
+        base: the scenario the fault is applied to.
+        controllers: the controller kinds.
+    """
+    noise = next(f for f in FAULTS if f.name == "sensor noise")
+    rows = [
+        f"| controller | rms_late j1 (rad), mean [min, max] over seeds "
+        f"{', '.join(map(str, seeds))} | rms_late j2 (rad) |",
+        "| --- | --- | --- |",
+    ]
+    for kind in controllers:
+        values = []
+        for seed in seeds:
+            fault = dataclasses.replace(noise, faults=noise.faults + (("seed", int(seed)),))
+            r = run_fault(fault, kind, base)
+            values.append(r["rms_late"] if not r["diverged"] else [np.nan, np.nan])
+        v = np.array(values)
+        cells = [
+            f"{v[:, j].mean():.4f} [{v[:, j].min():.4f}, {v[:, j].max():.4f}]"
+            for j in range(v.shape[1])
+        ]
+        rows.append(f"| {kind} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+def replace_section(text, name, body):
+    """Replaces the text between ``<!-- begin:name -->`` and ``<!-- end:name -->``.
+
+    Args:
+        text: the document.
+        name: the marker name.
+        body: the new text between the markers.
+    """
+    pattern = re.compile(rf"(<!-- begin:{name} -->\n).*?(<!-- end:{name} -->)", re.S)
+    if not pattern.search(text):
+        raise ValueError(f"no <!-- begin:{name} --> ... <!-- end:{name} --> markers")
+    return pattern.sub(lambda m: m.group(1) + body.rstrip("\n") + "\n" + m.group(2), text)
+
+
+def main(argv=None):
+    """``python docs/make_robustness.py [--doc PATH]``: prints the tables, or writes
+    them into the doc's marked sections.
+
+    Args:
+        argv: command-line arguments (None: ``sys.argv``).
+    """
+    parser = argparse.ArgumentParser(
+        prog="python docs/make_robustness.py", description=__doc__.splitlines()[0]
+    )
+    parser.add_argument("--doc", help="update the marked sections of this markdown file")
+    args = parser.parse_args(argv)
+    sections = {
+        "bad-inputs": bad_input_table(),
+        "cli-mistakes": cli_mistake_table(),
+        "fuzz": fuzz_table()[0],
+        "divergence": divergence_table(),
+        "faults": fault_table(),
+        "noise-seeds": noise_seed_table(),
+    }
+    if args.doc is None:
+        for name, body in sections.items():
+            print(f"## {name}\n\n{body}\n")
+        return 0
+    path = Path(args.doc)
+    text = path.read_text()
+    for name, body in sections.items():
+        text = replace_section(text, name, body)
+    from afsnc_drake.outputs import write_text
+
+    write_text(path, text)
+    print(f"updated {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
