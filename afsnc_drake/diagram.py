@@ -23,7 +23,7 @@ from .faults import add_actuator_faults, add_sensor_noise
 from .kernel import resolve_step
 from .metrics import compute_metrics
 from .monitor import MINIMUM_STEP, DivergenceMonitor
-from .params import check_kind, per_joint
+from .params import check_kind, per_joint, with_actuator_limit
 from .plant import add_arm, add_external_force, apply_masses
 from .scenario import Scenario
 from .sources import make_disturbance, make_reference, seed_random_sources
@@ -95,7 +95,7 @@ def add_closed_loop(builder, scenario, controller="afsnc", step="auto"):
     resolve_step(step)
     validate_scenario(scenario)
     T = _check_period(scenario.control_period, "control_period")
-    plant, scene_graph = add_arm(builder, scenario.plant)
+    plant, scene_graph = add_arm(builder, scenario.plant, scenario.plant.time_step)
     n = plant.num_velocities()
 
     reference = builder.AddSystem(make_reference(scenario.reference, n))
@@ -103,7 +103,10 @@ def add_closed_loop(builder, scenario, controller="afsnc", step="auto"):
     disturbance = builder.AddSystem(dist_diagram)
     add_external_force(builder, plant, disturbance.get_output_port(), scenario.plant)
 
-    params = getattr(scenario.controllers, controller)
+    # A controller without a torque limit of its own respects the actuator's.
+    params = with_actuator_limit(
+        getattr(scenario.controllers, controller), scenario.faults.torque_limit
+    )
     ctrl = builder.AddNamedSystem(controller, make_controller(controller, n, params, T, step))
     measured, noise_sources = add_sensor_noise(
         builder, plant.get_state_output_port(), scenario.faults, n, T
@@ -117,7 +120,9 @@ def add_closed_loop(builder, scenario, controller="afsnc", step="auto"):
     _connect_actuation(
         builder,
         plant,
-        add_actuator_faults(builder, ctrl.GetOutputPort("generalized_force"), scenario.faults, n),
+        add_actuator_faults(
+            builder, ctrl.GetOutputPort("generalized_force"), scenario.faults, n, T
+        ),
     )
 
     loggers = {

@@ -4,6 +4,7 @@ Wiring added by :func:`afsnc_drake.diagram.add_closed_loop` (each stage only whe
 scenario asks for it)::
 
     controller.generalized_force (commanded tau, what the logs hold)
+        -> actuation delay (ZeroOrderHold / DiscreteTimeDelay) tau_k acts from t_(k+d)
         -> Saturation(-torque_limit, torque_limit)          at all times
         -> EffectivenessFault: 1 before fault_time, effectiveness from it on
         -> plant actuation
@@ -20,7 +21,14 @@ disturbance is), so runs are reproducible. The payload / mass mismatch
 import numpy as np
 from pydrake.common import RandomDistribution
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
-from pydrake.systems.primitives import Adder, Gain, RandomSource, Saturation
+from pydrake.systems.primitives import (
+    Adder,
+    DiscreteTimeDelay,
+    Gain,
+    RandomSource,
+    Saturation,
+    ZeroOrderHold,
+)
 
 from .params import per_joint
 
@@ -73,20 +81,53 @@ class EffectivenessFault(LeafSystem):
         output.SetFromVector(eps * self._in.Eval(context))
 
 
-def add_actuator_faults(builder, force_port, faults, num_joints):
-    """Adds torque saturation and loss of effectiveness after ``force_port``.
+def add_actuation_delay(builder, force_port, delay, num_joints, period):
+    """Delays the commanded torque by ``delay`` control periods: the torque the
+    controller computes at t_k acts on the plant over [t_(k+d), t_(k+d+1)), and zero
+    torque acts before the first one arrives (THEORY.md section 11).
+
+    A sampled system at t_k reads the controller's output from *before* the controller's
+    own update at t_k (simultaneous discrete updates see the same pre-update state). So a
+    ZeroOrderHold of period T already delays by one sample, and Drake's
+    ``DiscreteTimeDelay(T, m)`` by m + 1 (measured; tests/test_faults.py checks it).
+
+    Args:
+        builder: a DiagramBuilder.
+        force_port: the commanded generalized force (n).
+        delay: d >= 1, in control periods.
+        num_joints: n.
+        period: the control period T (s).
+
+    Returns:
+        The output port of the delayed torque.
+    """
+    if delay == 1:
+        system = ZeroOrderHold(period, num_joints)
+    else:
+        system = DiscreteTimeDelay(period, delay - 1, num_joints)
+    system = builder.AddNamedSystem("actuation_delay", system)
+    builder.Connect(force_port, system.get_input_port())
+    return system.get_output_port()
+
+
+def add_actuator_faults(builder, force_port, faults, num_joints, period):
+    """Adds the actuation delay, torque saturation and loss of effectiveness after
+    ``force_port``.
 
     Args:
         builder: a DiagramBuilder.
         force_port: the commanded generalized force (n).
         faults: :class:`~afsnc_drake.scenario.FaultsConfig` (already validated).
         num_joints: n.
+        period: the control period T (s), the delay's sample period.
 
     Returns:
         The output port of the applied torque (``force_port`` itself without faults).
     """
     n = num_joints
     port = force_port
+    if faults.actuation_delay > 0:
+        port = add_actuation_delay(builder, port, int(faults.actuation_delay), n, period)
     if faults.torque_limit is not None:
         limit = per_joint(faults.torque_limit, n, "faults.torque_limit")
         sat = builder.AddNamedSystem("torque_saturation", Saturation(-limit, limit))

@@ -4,6 +4,8 @@ four controllers, and the bounded update of the adaptive gain xi."""
 import numpy as np
 
 SWITCHING_MODES = ("sign", "saturation")
+#: Leakage modes of the weight update (THEORY.md section 10).
+LEAKAGE_MODES = ("none", "sigma", "e")
 
 
 def switching(s, mode="sign", boundary=0.05):

@@ -3,11 +3,12 @@ kind's defaults, and validation that names the bad field."""
 
 import dataclasses
 import math
+import typing
 
 import numpy as np
 
 from .errors import ConfigError
-from .laws import SWITCHING_MODES
+from .laws import LEAKAGE_MODES, SWITCHING_MODES
 
 #: The controller kinds, in ladder order.
 CONTROLLER_KINDS = ("smc", "nnsmc", "nnsmac", "afsnc")
@@ -44,6 +45,21 @@ class ControllerParams:
         xi_max: upper bound of xi (>= xi0).
         switching: ``sign`` or ``saturation``.
         boundary: boundary-layer width Phi (> 0), used with ``saturation``.
+        torque_limit: optional per-joint limit on |tau| (N m, > 0) that the controller
+            itself respects: it clips its output (THEORY.md section 10). None: no limit
+            of its own (the closed-loop builder then gives it ``faults.torque_limit``).
+        anti_windup: freeze the adaptation of a joint (and of xi) while its torque is
+            saturated in the direction of s (needs a torque limit).
+        leakage: ``none``, ``sigma`` (sigma-modification) or ``e`` (e-modification) of
+            the weight update.
+        sigma_w: leakage coefficient (>= 0; > 0 with ``sigma`` or ``e``).
+        w_max: optional per-joint bound (> 0) on the norm of each weight column: the
+            update projects the column back onto that ball.
+        dead_zone: per-joint width (>= 0): no adaptation of joint i while |s_i| <= it.
+        delay_compensation: samples of actuation delay the controller compensates
+            (integer >= 0; THEORY.md section 11); 0 keeps the laws of sections 4 and 10.
+        initial_weights: optional path of a ``weights.npz`` written by ``run`` to start
+            the RBF weights from (a warm start); None starts from zero weights.
     """
 
     k1: np.ndarray = _gain(15.0)
@@ -62,6 +78,14 @@ class ControllerParams:
     xi_max: float = 100.0
     switching: str = "sign"
     boundary: float = 0.05
+    torque_limit: typing.Optional[np.ndarray] = None
+    anti_windup: bool = False
+    leakage: str = "none"
+    sigma_w: float = 0.0
+    w_max: typing.Optional[np.ndarray] = None
+    dead_zone: np.ndarray = _gain(0.0)
+    delay_compensation: int = 0
+    initial_weights: typing.Optional[str] = None
 
 
 def default_params(kind):
@@ -153,6 +177,34 @@ class ResolvedParams:
     xi_max: float
     switching: str
     boundary: float
+    torque_limit: typing.Optional[np.ndarray]
+    anti_windup: bool
+    leakage: str
+    sigma_w: float
+    w_max: typing.Optional[np.ndarray]
+    dead_zone: np.ndarray
+    delay_compensation: int
+    initial_weights: typing.Optional[str]
+
+
+def with_actuator_limit(params, limit):
+    """``params`` with the actuator's torque limit as its own when it has none (the
+    closed loop gives a controller ``faults.torque_limit`` that way, THEORY.md section 10).
+
+    Args:
+        params: a :class:`ControllerParams`.
+        limit: the actuator's per-joint limit, or None.
+
+    Returns:
+        ``params`` itself, or a copy with ``torque_limit = limit``.
+    """
+    if limit is None or getattr(params, "torque_limit", None) is not None:
+        return params
+    return dataclasses.replace(params, torque_limit=np.asarray(limit, dtype=float))
+
+
+#: Upper bound on ``delay_compensation`` (samples).
+MAX_DELAY_SAMPLES = 1000
 
 
 def resolve_params(params, n, path="params"):
@@ -190,4 +242,54 @@ def resolve_params(params, n, path="params"):
         )
     out["switching"] = params.switching
     out["boundary"] = _finite_scalar(params.boundary, f"{path}.boundary", 0.0)
+    out.update(_resolve_robust(params, n, path))
     return ResolvedParams(**out)
+
+
+def _resolve_robust(params, n, path):
+    """The fields of THEORY.md sections 10 and 11, checked."""
+    out = {}
+    out["torque_limit"] = (
+        None
+        if params.torque_limit is None
+        else per_joint(params.torque_limit, n, f"{path}.torque_limit")
+    )
+    if not isinstance(params.anti_windup, (bool, np.bool_)):
+        raise ConfigError(
+            f"{path}.anti_windup", f"must be true or false, got {params.anti_windup!r}"
+        )
+    out["anti_windup"] = bool(params.anti_windup)
+    if out["anti_windup"] and out["torque_limit"] is None:
+        raise ConfigError(
+            f"{path}.anti_windup",
+            "needs a torque limit: set torque_limit (or faults.torque_limit in a scenario)",
+        )
+    if params.leakage not in LEAKAGE_MODES:
+        raise ConfigError(
+            f"{path}.leakage",
+            f"must be one of {', '.join(LEAKAGE_MODES)}, got {params.leakage!r}",
+        )
+    out["leakage"] = params.leakage
+    out["sigma_w"] = _finite_scalar(params.sigma_w, f"{path}.sigma_w", 0.0, inclusive=True)
+    if out["leakage"] != "none" and out["sigma_w"] == 0.0:
+        raise ConfigError(
+            f"{path}.sigma_w", f"must be > 0 with leakage: {out['leakage']} (0 leaks nothing)"
+        )
+    out["w_max"] = None if params.w_max is None else per_joint(params.w_max, n, f"{path}.w_max")
+    out["dead_zone"] = per_joint(params.dead_zone, n, f"{path}.dead_zone", inclusive=True)
+    d = params.delay_compensation
+    if (
+        isinstance(d, bool)
+        or not isinstance(d, (int, np.integer))
+        or not (0 <= d <= MAX_DELAY_SAMPLES)
+    ):
+        raise ConfigError(
+            f"{path}.delay_compensation",
+            f"must be an integer number of samples in [0, {MAX_DELAY_SAMPLES}], got {d!r}",
+        )
+    out["delay_compensation"] = int(d)
+    w0 = params.initial_weights
+    if w0 is not None and not isinstance(w0, str):
+        raise ConfigError(f"{path}.initial_weights", f"must be a file path, got {w0!r}")
+    out["initial_weights"] = w0
+    return out

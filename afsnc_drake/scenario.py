@@ -42,6 +42,9 @@ class PlantConfig:
         masses: optional list overriding the mass (kg) of each moving body, in model order.
         viscous_friction: Fv per joint (N m s/rad), scalar or list.
         coulomb_friction: Fc per joint (N m), scalar or list.
+        time_step: 0 (the default) for a continuous plant; > 0 for a discrete
+            MultibodyPlant stepping at this period (s), as Drake's hardware station
+            uses (THEORY.md section 11). The control period need not be a multiple of it.
     """
 
     model: str = "models/two_link_arm.urdf"
@@ -49,6 +52,7 @@ class PlantConfig:
     masses: typing.Optional[np.ndarray] = None
     viscous_friction: np.ndarray = _all_joints(0.0)
     coulomb_friction: np.ndarray = _all_joints(0.0)
+    time_step: float = 0.0
 
 
 @dataclasses.dataclass
@@ -107,6 +111,10 @@ class FaultsConfig:
         torque_limit: optional per-joint |tau| limit (saturation), at all times.
         sensor_noise_std: optional per-coordinate std of noise on the fed-back [q, v].
         seed: seed of the sensor noise.
+        actuation_delay: samples d (integer >= 0) by which the commanded torque reaches
+            the plant late: the torque computed at t_k acts from t_(k+d) (zero before
+            the first one arrives); one sample is what an LCM round trip to a real arm
+            costs (THEORY.md section 11). The logs keep the commanded torque.
     """
 
     effectiveness: np.ndarray = _all_joints(1.0)
@@ -114,6 +122,7 @@ class FaultsConfig:
     torque_limit: typing.Optional[np.ndarray] = None
     sensor_noise_std: typing.Optional[np.ndarray] = None
     seed: int = 0
+    actuation_delay: int = 0
 
 
 def _params(kind):
@@ -130,6 +139,28 @@ class ControllersConfig:
     afsnc: ControllerParams = _params("afsnc")
 
 
+#: Values of ``interface.kind``.
+INTERFACE_KINDS = ("direct", "lcm")
+
+
+@dataclasses.dataclass
+class InterfaceConfig:
+    """How the controller reaches the arm (THEORY.md section 11).
+
+    Attributes:
+        kind: ``direct`` (the controller's ports wired to the plant) or ``lcm`` (the
+            controller and a simulated iiwa on the two sides of an LCM bus, exchanging
+            Drake's ``lcmt_iiwa_status`` and torque-only ``lcmt_iiwa_command``).
+        lcm_url: the LCM URL with ``lcm``; ``memq://`` is in-process (no network).
+        watchdog: with ``lcm``, the longest gap between status messages (s) before the
+            controller commands zero torque and stops adapting.
+    """
+
+    kind: str = "direct"
+    lcm_url: str = "memq://"
+    watchdog: float = 0.05
+
+
 @dataclasses.dataclass
 class Scenario:
     """A complete simulation set-up; the defaults are the paper scenario.
@@ -144,6 +175,7 @@ class Scenario:
         disturbance: ``!Sinusoidal``, ``!Uniform`` or ``!NoDisturbance``.
         faults: actuator and sensor faults.
         controllers: parameters per controller kind.
+        interface: how the controller reaches the arm (direct or through LCM).
     """
 
     name: str = "paper"
@@ -155,6 +187,7 @@ class Scenario:
     disturbance: Disturbance = dataclasses.field(default_factory=Sinusoidal)
     faults: FaultsConfig = dataclasses.field(default_factory=FaultsConfig)
     controllers: ControllersConfig = dataclasses.field(default_factory=ControllersConfig)
+    interface: InterfaceConfig = dataclasses.field(default_factory=InterfaceConfig)
 
 
 #: Sections of a Scenario whose array fields hold one value per joint.

@@ -15,11 +15,19 @@ import numpy as np
 
 from .errors import ConfigError
 from .monitor import ANGLE_LIMIT, VELOCITY_LIMIT
-from .params import CONTROLLER_KINDS, ControllerParams, per_joint, resolve_params
+from .params import (
+    CONTROLLER_KINDS,
+    ControllerParams,
+    per_joint,
+    resolve_params,
+    with_actuator_limit,
+)
 from .scenario import (
+    INTERFACE_KINDS,
     ControllersConfig,
     FaultsConfig,
     InitialState,
+    InterfaceConfig,
     PlantConfig,
     ReferenceConfig,
     Scenario,
@@ -33,6 +41,11 @@ from .sources import make_disturbance, make_reference
 MAX_SAMPLES = 1_000_000
 #: Upper bound on the number of RBF nodes b (the features are b x 5n per sample).
 MAX_CENTERS = 10_000
+#: Upper bound on ``plant.time_step`` (s): a discrete plant stepping slower than this
+#: is not a model of an arm.
+MAX_TIME_STEP = 0.1
+#: Upper bound on ``faults.actuation_delay`` (samples).
+MAX_DELAY = 1000
 
 
 def _scalar(value, path, low=None, inclusive=True, high=None):
@@ -101,6 +114,7 @@ def validate_plant(plant_config, plant=None, path="plant"):
     ):
         raise ConfigError(f"{path}.model", f"must be a URDF file path, got {plant_config.model!r}")
     _scalar(plant_config.gravity, f"{path}.gravity", low=0.0)
+    _scalar(plant_config.time_step, f"{path}.time_step", low=0.0, high=MAX_TIME_STEP)
     if plant is None:
         plant = make_plant(plant_config)  # model exists, parses, is fully actuated
     n = plant.num_velocities()
@@ -150,6 +164,7 @@ def validate_faults(faults, n, path="faults"):
             f"one per coordinate of [q, v] for {n} joints",
         )
     _integer(faults.seed, f"{path}.seed", low=0, high=2**32 - 1)
+    _integer(faults.actuation_delay, f"{path}.actuation_delay", low=0, high=MAX_DELAY)
 
 
 def validate_disturbance(cfg, n, path="disturbance"):
@@ -167,25 +182,56 @@ def validate_disturbance(cfg, n, path="disturbance"):
     make_disturbance(cfg, n, path)
 
 
-def validate_controllers(controllers, n, path="controllers"):
+def validate_controllers(controllers, n, actuator_limit=None, path="controllers"):
     """Checks the parameters of all four kinds (ranges, finiteness, per-joint list
     lengths, switching mode, ``xi_max >= xi0``), so ``compare`` fails before running.
 
     Args:
         controllers: :class:`~afsnc_drake.scenario.ControllersConfig`.
         n: number of joints.
+        actuator_limit: ``faults.torque_limit`` (None: none), which a controller without
+            a ``torque_limit`` of its own is given (THEORY.md section 10).
         path: field-path prefix.
     """
     _check_type(controllers, ControllersConfig, path)
     for kind in CONTROLLER_KINDS:
         params = getattr(controllers, kind)
         _check_type(params, ControllerParams, f"{path}.{kind}")
-        resolved = resolve_params(params, n, f"{path}.{kind}")
+        resolved = resolve_params(with_actuator_limit(params, actuator_limit), n, f"{path}.{kind}")
         if resolved.num_centers > MAX_CENTERS:
             raise ConfigError(
                 f"{path}.{kind}.num_centers",
                 f"must be an integer in [1, {MAX_CENTERS}], got {resolved.num_centers}",
             )
+
+
+def validate_interface(interface, control_period, path="interface"):
+    """Checks the ``interface`` section: ``kind`` direct or lcm, ``lcm_url`` a string,
+    ``watchdog`` finite and at least two control periods (a shorter one trips between
+    two status messages of a healthy link).
+
+    Args:
+        interface: :class:`~afsnc_drake.scenario.InterfaceConfig`.
+        control_period: T (s).
+        path: field-path prefix.
+    """
+    _check_type(interface, InterfaceConfig, path)
+    if interface.kind not in INTERFACE_KINDS:
+        raise ConfigError(
+            f"{path}.kind",
+            f"must be one of {', '.join(INTERFACE_KINDS)}, got {_short(interface.kind)}",
+        )
+    if not isinstance(interface.lcm_url, str) or not interface.lcm_url:
+        raise ConfigError(
+            f"{path}.lcm_url",
+            f"must be an LCM URL such as memq://, got {_short(interface.lcm_url)}",
+        )
+    _scalar(interface.watchdog, f"{path}.watchdog", low=2 * control_period, high=60.0)
+
+
+def _short(value):
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def validate_scenario(scenario, plant=None):
@@ -261,7 +307,8 @@ def validate_scenario(scenario, plant=None):
 
     validate_disturbance(scenario.disturbance, n)
     validate_faults(scenario.faults, n)
-    validate_controllers(scenario.controllers, n)
+    validate_controllers(scenario.controllers, n, scenario.faults.torque_limit)
+    validate_interface(scenario.interface, T)
     return n
 
 

@@ -171,6 +171,54 @@ BAD_INPUTS = (
         "faults.sensor_noise_std",
     ),
     BadInput("negative noise seed", "faults: {seed: -3}\n", "faults.seed"),
+    BadInput(
+        "negative leakage coefficient",
+        "controllers:\n  nnsmc: {leakage: sigma, sigma_w: -0.1}\n",
+        "controllers.nnsmc.sigma_w",
+    ),
+    BadInput(
+        "leakage that leaks nothing",
+        "controllers:\n  nnsmc: {leakage: e}\n",
+        "controllers.nnsmc.sigma_w",
+    ),
+    BadInput(
+        "unknown leakage mode",
+        "controllers:\n  nnsmc: {leakage: lasso}\n",
+        "controllers.nnsmc.leakage",
+    ),
+    BadInput(
+        "zero weight bound", "controllers:\n  afsnc: {w_max: [0, 1]}\n", "controllers.afsnc.w_max"
+    ),
+    BadInput(
+        "negative dead zone",
+        "controllers:\n  afsnc: {dead_zone: -0.1}\n",
+        "controllers.afsnc.dead_zone",
+    ),
+    BadInput(
+        "anti-windup with no limit anywhere",
+        "controllers:\n  nnsmac: {anti_windup: true}\n",
+        "controllers.nnsmac.anti_windup",
+    ),
+    BadInput(
+        "zero controller torque limit",
+        "controllers:\n  smc: {torque_limit: [0, 1]}\n",
+        "controllers.smc.torque_limit",
+    ),
+    BadInput(
+        "fractional delay compensation",
+        "controllers:\n  afsnc: {delay_compensation: 1.5}\n",
+        "controllers.afsnc.delay_compensation",
+    ),
+    BadInput("negative plant time step", "plant: {time_step: -0.001}\n", "plant.time_step"),
+    BadInput(
+        "negative actuation delay", "faults: {actuation_delay: -1}\n", "faults.actuation_delay"
+    ),
+    BadInput("unknown interface kind", "interface: {kind: ros}\n", "interface.kind"),
+    BadInput(
+        "watchdog shorter than two periods",
+        "interface: {kind: lcm, watchdog: 0.001}\n",
+        "interface.watchdog",
+    ),
 )
 
 

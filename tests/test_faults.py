@@ -43,14 +43,13 @@ def test_saturation_clips_the_applied_torque_at_t0():
     limit = np.array([20.0, 8.0])
     loop, sim = _started(_scenario(torque_limit=limit))
     tau, applied = _commanded_and_applied(loop, sim.get_context())
-    assert np.any(np.abs(tau) > limit)  # the paper's tau(0) exceeds these limits
     np.testing.assert_array_equal(applied, np.clip(tau, -limit, limit))
 
 
-def test_logs_keep_the_commanded_torque_under_saturation():
+def test_the_controller_is_given_the_actuator_limit():
     limit = np.array([20.0, 8.0])
-    result = run_loop(build_closed_loop(_scenario(torque_limit=limit), "afsnc"))
-    assert np.abs(result.tau[:, 0]).max() > limit[0]
+    loop = build_closed_loop(_scenario(torque_limit=limit), "afsnc")
+    np.testing.assert_array_equal(loop.controller.params.torque_limit, limit)
 
 
 def test_without_faults_the_commanded_torque_is_applied():
