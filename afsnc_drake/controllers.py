@@ -107,6 +107,11 @@ class SlidingModeControllerBase(LeafSystem):
         self._state_port = self.DeclareVectorInputPort("estimated_state", 2 * n)
         self._desired_port = self.DeclareVectorInputPort("desired_state", 2 * n)
         self._accel_port = self.DeclareVectorInputPort("desired_acceleration", n)
+        # Optional gate (THEORY.md section 11): unconnected or >= 0.5, the controller runs;
+        # below 0.5 a sample commands zero torque and leaves the weights and xi unchanged.
+        self._enabled_port = self.DeclareVectorInputPort("enabled", 1)
+        self._zeros_accel = np.zeros(n)
+        self.set_name(self.KIND)
 
         xi_init = p.xi0 if self.USES_ADAPTIVE_GAIN else 0.0
         self._tau_group = self.DeclareDiscreteState(n)
@@ -261,9 +266,20 @@ class SlidingModeControllerBase(LeafSystem):
             )
         return value
 
+    def _accel(self, context):
+        """desired_acceleration, zero when the port is not connected."""
+        if self._accel_port.HasValue(context):
+            return self._accel_port.Eval(context)
+        return self._zeros_accel
+
+    def _disabled(self, context):
+        """True when the ``enabled`` input is connected and below 0.5."""
+        return self._enabled_port.HasValue(context) and self._enabled_port.Eval(context)[0] < 0.5
+
     def _check_inputs(self, context):
         for port in (self._state_port, self._desired_port, self._accel_port):
-            self._read_input(port, context)
+            if port.HasValue(context):
+                self._read_input(port, context)
 
     def _stop(self, context, found):
         """Records the divergence ``found`` = (joint, message) at this sample and
@@ -342,11 +358,13 @@ class SlidingModeControllerBase(LeafSystem):
         views = self._views
         if views is None or views[0] is not discrete_state:
             views = self._state_views(discrete_state)
+        if self._disabled(context):
+            return self._hold_zero(context, views)
         code = self._kernel.step(
             context.get_time(),
             self._state_port.Eval(context),
             self._desired_port.Eval(context),
-            self._accel_port.Eval(context),
+            self._accel(context),
         )
         if code == _kernel.DONE:
             return _SUCCEEDED
@@ -357,7 +375,7 @@ class SlidingModeControllerBase(LeafSystem):
             # decide; then the sample is taken without the state check.
             x_state = self._state_port.Eval(context)
             x = np.concatenate(
-                [x_state, self._desired_port.Eval(context), self._accel_port.Eval(context)]
+                [x_state, self._desired_port.Eval(context), self._accel(context)]
             )
             stop = self._check_sample(context, x_state, float(np.dot(x, x)))
             if stop is not None:
@@ -366,12 +384,22 @@ class SlidingModeControllerBase(LeafSystem):
                 context.get_time(),
                 x_state,
                 self._desired_port.Eval(context),
-                self._accel_port.Eval(context),
+                self._accel(context),
                 False,
             )
             if code == _kernel.DONE:
                 return _SUCCEEDED
         return self._check_torque(context, views[6])
+
+    def _hold_zero(self, context, views):
+        """A sample while disabled: zero torque, weights and xi unchanged."""
+        internal, tau = views[1], views[6]
+        t = context.get_time()
+        if internal[1] == t:
+            return _DID_NOTHING
+        internal[1] = t
+        tau[...] = 0.0
+        return _SUCCEEDED
 
     def _check_torque(self, context, tau):
         """The slow path of the torque check (``||tau||^2`` is large or not finite)."""
@@ -391,6 +419,8 @@ class SlidingModeControllerBase(LeafSystem):
         views = self._views
         if views is None or views[0] is not discrete_state:
             views = self._state_views(discrete_state)
+        if self._disabled(context):
+            return self._hold_zero(context, views)
         _, internal, s, W, f_hat, xi_used, tau = views
         t = context.get_time()
         if internal[1] == t:
@@ -403,7 +433,7 @@ class SlidingModeControllerBase(LeafSystem):
         x_s, x_d, x_a = self._x_parts  # x = [q, v, qd, vd, ad]
         x_s[...] = x_state
         x_d[...] = x_desired
-        x_a[...] = self._accel_port.Eval(context)
+        x_a[...] = self._accel(context)
         # Divergence check of the measured state, and the input check: ||x||^2 <= the
         # square of the smallest state limit bounds every |q_i|, |v_i| by the limits
         # (and is finite); otherwise (large, infinite or NaN) the exact checks decide.

@@ -135,7 +135,12 @@ def test_port_sizes_follow_num_joints(n):
         ctrl.get_input_port(i).get_name(): ctrl.get_input_port(i).size()
         for i in range(ctrl.num_input_ports())
     }
-    assert sizes == {"estimated_state": 2 * n, "desired_state": 2 * n, "desired_acceleration": n}
+    assert sizes == {
+        "estimated_state": 2 * n,
+        "desired_state": 2 * n,
+        "desired_acceleration": n,
+        "enabled": 1,
+    }
     outs = {
         ctrl.get_output_port(i).get_name(): ctrl.get_output_port(i).size()
         for i in range(ctrl.num_output_ports())
@@ -147,6 +152,48 @@ def test_port_sizes_follow_num_joints(n):
         "adaptive_gain": 1,
         "rbf_weights": 5 * n,
     }
+
+
+@pytest.mark.parametrize("kind", list(FIRST_TAU))
+def test_default_name_is_the_kind(kind):
+    assert make_controller(kind, 2).get_name() == kind
+
+
+def test_desired_acceleration_is_optional_and_zero_when_unconnected():
+    # SMC does not use ad; NNSMC's network input holds it, so with ad unconnected the
+    # second sample's f_hat is the one of ad = 0.
+    def second_fhat(ad_connected):
+        ctrl = NnsmcController(2, control_period=T)
+        sim = Simulator(ctrl)
+        ctx = sim.get_mutable_context()
+        ctrl.GetInputPort("estimated_state").FixValue(ctx, np.concatenate([Q0, V0]))
+        ctrl.GetInputPort("desired_state").FixValue(ctx, np.concatenate([QD0, VD0]))
+        if ad_connected:
+            ctrl.GetInputPort("desired_acceleration").FixValue(ctx, np.zeros(2))
+        sim.Initialize()
+        sim.AdvanceTo(1.5 * T)
+        return out(ctrl, ctx, "nn_estimate")
+
+    np.testing.assert_array_equal(second_fhat(False), second_fhat(True))
+    assert np.any(second_fhat(False))
+
+
+@pytest.mark.parametrize("kind", ["nnsmc", "afsnc"])
+def test_disabled_controller_commands_zero_and_does_not_adapt(kind):
+    ctrl = make_controller(kind, 2, control_period=T)
+    sim = Simulator(ctrl)
+    ctx = sim.get_mutable_context()
+    ctrl.GetInputPort("estimated_state").FixValue(ctx, np.concatenate([Q0, V0]))
+    ctrl.GetInputPort("desired_state").FixValue(ctx, np.concatenate([QD0, VD0]))
+    ctrl.GetInputPort("desired_acceleration").FixValue(ctx, AD0)
+    gate = ctrl.GetInputPort("enabled").FixValue(ctx, [0.0])
+    sim.Initialize()
+    sim.AdvanceTo(3.5 * T)
+    assert not np.any(out(ctrl, ctx, "generalized_force"))
+    assert not np.any(out(ctrl, ctx, "rbf_weights"))
+    gate.GetMutableData().set_value(np.array([1.0]))
+    sim.AdvanceTo(4.5 * T)  # the first enabled sample: W = 0 still, so tau = tau(0)
+    np.testing.assert_allclose(out(ctrl, ctx, "generalized_force"), FIRST_TAU[kind], rtol=1e-12)
 
 
 def test_per_joint_gains_act_per_joint():
