@@ -1,52 +1,79 @@
-"""The four controllers as Drake LeafSystems over one shared base (THEORY.md sections 4, 9).
+"""The four controllers as Drake LeafSystems over one shared base (THEORY.md sections 4,
+9, 10 and 12).
 
-Each controller samples its inputs at ``t_k = k T`` (an initialization update at t = 0
-and a periodic update from T on), computes the torque from the current weights and gain,
-then updates the weights and the gain. Everything it outputs is discrete state, published
-with ``DeclareStateOutputPort``, so no output has direct feedthrough and the torque is held
-between updates (a true zero-order hold).
+Each controller samples its inputs at ``t_k = k T`` with one periodic discrete update at
+offset 0 (Drake's ZeroOrderHold pattern: the update at t = 0 is processed at the start of
+the first step, so the plant integrates the torque of the sample taken at t = 0). It
+computes the torque from the current weights and gain, then updates them (see
+:mod:`afsnc_drake.update`). Everything it outputs is discrete state, so no output has
+direct feedthrough and the torque is held between samples (a true zero-order hold).
+
+Everything mutable lives in the Context (THEORY.md section 12):
+
+- the gains: one numeric parameter vector (the layout of
+  :data:`afsnc_drake.params.PARAM_VECTOR_FIELDS`), so two contexts of one diagram can hold
+  different gains (:meth:`~SlidingModeControllerBase.set_params`,
+  :meth:`~SlidingModeControllerBase.get_params`);
+- three discrete state groups: the held torque tau_k (n); the diagnostics
+  [s_k, f_hat_k, xi_k, ||W_(k+1),:,i||] (3n + 1) of the last sample; the learned state
+  [W_(k+1) (b x n, row-major), xi_(k+1)] for the next sample
+  (:meth:`~SlidingModeControllerBase.get_weights`, ``set_weights``,
+  ``get_adaptive_gain``, ``set_adaptive_gain``).
 
 Ports:
     inputs: ``estimated_state`` [q, v] (2n), ``desired_state`` [qd, vd] (2n),
-        ``desired_acceleration`` ad (n).
+        ``desired_acceleration`` qd_ddot (n; optional, zero when unconnected, as in
+        Drake's InverseDynamicsController), ``enabled`` (1; optional: unconnected or
+        >= 0.5 the controller runs, below 0.5 a sample commands zero torque and leaves the
+        weights and xi unchanged; the start-up gate and watchdog of THEORY.md section 11
+        drive it).
     outputs: ``generalized_force`` tau_k (n); ``sliding_surface`` s_k (n);
         ``nn_estimate`` f_hat_k (n); ``adaptive_gain`` xi_k (1), the gain used in tau_k;
-        ``rbf_weights`` W_(k+1) (b n, row-major (b, n)), the weights the next update uses.
+        ``rbf_weights`` W_(k+1) (b n, row-major (b, n)), the weights the next sample uses;
+        ``weight_norms`` ||W_(k+1),:,i||_2 (n); ``diagnostics`` [s, f_hat, xi, weight
+        norms] (3n + 1) in one vector (what the closed loop logs).
 
-The update has two implementations of the same sample (``step``): the compiled one (C,
-:mod:`afsnc_drake.kernel`), the default when it is installed, and the numpy one
-(``_update_numpy``); both are tested against the plain functions of surfaces.py, rbf.py
-and laws.py.
+The sample has two implementations: the compiled one (C, :mod:`afsnc_drake.kernel`), the
+default for float controllers when it is installed, and the numpy one
+(:func:`afsnc_drake.update.control_update`), which scalar-converted controllers
+(``ToAutoDiffXd``) run.
 """
 
-import math
-import warnings
-
 import numpy as np
-from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+from pydrake.systems.framework import (
+    BasicVector_,
+    DiscreteStateIndex,
+    EventStatus,
+    LeafSystem_,
+)
+from pydrake.systems.scalar_conversion import TemplateSystem
 
 from . import kernel as _kernel
 from .errors import ConfigError, SimulationDiverged
-from .laws import TorqueMap, switching_into, xi_update
 from .monitor import ANGLE_LIMIT, TORQUE_LIMIT, VELOCITY_LIMIT, first_violation
-from .params import check_kind, default_params, resolve_params
-from .rbf import RbfFeatureMap, rbf_centers, weight_update_into
-from .surfaces import SurfaceMap, fast_surface, linear_surface
-
-# EventStatus is a value type (Drake copies it): one instance of each serves all updates
-# and saves a pybind construction per sample.
-_SUCCEEDED = EventStatus.Succeeded()
-_DID_NOTHING = EventStatus.DidNothing()
-# The divergence check at each sample (see ``SlidingModeControllerBase._update_numpy``): a sum
-# of squares within the square of the smallest limit bounds every element by that limit,
-# so the exact per-element check runs only when the sum is larger (or not finite).
-_STATE_SAFE_SQ = min(ANGLE_LIMIT, VELOCITY_LIMIT) ** 2
-_TORQUE_SAFE_SQ = TORQUE_LIMIT**2
-# Those sums of squares overflow (to inf, which the exact check then reports) only for
-# values beyond 1e154, in a run that is ending anyway: no warning for that.
-warnings.filterwarnings(
-    "ignore", message="overflow encountered in dot", category=RuntimeWarning, module=__name__
+from .params import (
+    CONTROLLER_KINDS,
+    STRUCTURE_FIELDS,
+    ControllerParams,
+    check_kind,
+    default_params,
+    pack_params,
+    param_slices,
+    resolve_params,
+    unpack_params,
 )
+from .rbf import column_norms, rbf_centers
+from .update import control_update
+
+# EventStatus is a value type (Drake copies it): one instance serves all updates.
+_SUCCEEDED = EventStatus.Succeeded()
+# The torque and state checks' fast path (csrc/step.c) must agree with monitor.py.
+assert min(ANGLE_LIMIT, VELOCITY_LIMIT) ** 2 == 1e6 and TORQUE_LIMIT**2 == 1e12
+_STATE_SAFE_SQ = 1e6
+_TORQUE_SAFE_SQ = 1e12
+#: The scalar types the controllers convert between (``ToAutoDiffXd``; not Symbolic: the
+#: sign and clipping of the laws have no symbolic form here).
+SCALAR_TYPES = (float, None)
 
 
 def _check_positive_int(value, field):
@@ -65,16 +92,75 @@ def _check_period(value, field="control_period"):
     return T
 
 
-class SlidingModeControllerBase(LeafSystem):
-    """Shared base of SMC, NNSMC, NNSMAC and AFSNC.
+def _values(x):
+    """The float values of an array of floats or AutoDiffXd."""
+    x = np.asarray(x)
+    if x.dtype != object:
+        return x
+    return np.array([v.value() if hasattr(v, "value") else float(v) for v in x.ravel()])
 
-    Subclasses set three class attributes: ``KIND`` (the name), ``SURFACE``
-    (``"linear"`` or ``"fast"``), ``USES_NETWORK`` and ``USES_ADAPTIVE_GAIN``.
+
+def divergence_message(joint, message):
+    """The termination message a controller gives when it stops a run (joint 0-based);
+    :func:`parse_divergence` reads it back."""
+    return f"joint {joint + 1}: {message}"
+
+
+def parse_divergence(time, message):
+    """The :class:`~afsnc_drake.errors.SimulationDiverged` of a termination message of
+    :func:`divergence_message`, or None for another message."""
+    head, _, rest = message.partition(": ")
+    if not head.startswith("joint ") or not head[6:].isdigit():
+        return None
+    return SimulationDiverged(time, int(head[6:]) - 1, rest)
+
+
+def load_weights_file(path, num_centers, num_joints, field="initial_weights"):
+    """Reads the weights of a ``weights.npz`` that ``run`` wrote (array ``W``, (b, n)).
 
     Args:
+        path: the file.
+        num_centers: b of the controller that starts from them.
+        num_joints: n.
+        field: the field named in errors.
+
+    Returns:
+        The (b, n) float array.
+
+    Raises:
+        ConfigError: a missing or unreadable file, no ``W``, the wrong shape, non-finite.
+    """
+    try:
+        with np.load(path) as data:
+            if "W" not in data.files:
+                raise ConfigError(field, f"{path} holds no array W (a weights.npz of run)")
+            W = np.array(data["W"], dtype=float)
+    except ConfigError:
+        raise
+    except Exception as exc:
+        raise ConfigError(field, f"cannot read {path}: {str(exc).splitlines()[0][:200]}") from None
+    if W.shape != (num_centers, num_joints):
+        raise ConfigError(
+            field,
+            f"{path} holds weights of shape {W.shape}; this controller has "
+            f"num_centers = {num_centers} and {num_joints} joints",
+        )
+    if not np.all(np.isfinite(W)):
+        raise ConfigError(field, f"{path} holds non-finite weights")
+    return W
+
+
+class SlidingModeControllerBase:
+    """Shared base of SMC, NNSMC, NNSMAC and AFSNC (each a LeafSystem of its own scalar
+    type; ``isinstance(controller, SlidingModeControllerBase)`` holds for all of them).
+
+    Subclasses set ``KIND`` (the name), ``SURFACE`` (``"linear"`` or ``"fast"``),
+    ``USES_NETWORK`` and ``USES_ADAPTIVE_GAIN``.
+
+    Constructor args (of each controller class):
         num_joints: n, the number of joints (>= 1).
         params: a :class:`~afsnc_drake.params.ControllerParams`; None takes the kind's
-            "paper" defaults.
+            "paper" defaults. They are the default parameters of new contexts.
         control_period: sampling period T in seconds (> 0).
         step: which implementation of the control step runs: ``"auto"`` (the compiled
             one when it is installed and current, else numpy), ``"compiled"`` or
@@ -87,139 +173,80 @@ class SlidingModeControllerBase(LeafSystem):
     USES_NETWORK = False
     USES_ADAPTIVE_GAIN = False
 
-    def __init__(self, num_joints, params=None, control_period=0.005, step="auto"):
-        LeafSystem.__init__(self)
+    def _build(self, T_scalar, num_joints, params, control_period, step, initial_weights=None):
         n = _check_positive_int(num_joints, "num_joints")
         self._n = n
         self._T = _check_period(control_period)
-        self._step = _kernel.resolve_step(step)
-        # Class constants looked up once (the update is the hot path).
-        self._fast = self.SURFACE == "fast"
-        self._network = self.USES_NETWORK
-        self._adaptive = self.USES_ADAPTIVE_GAIN
         if params is None:
             params = default_params(self.KIND)
-        p = resolve_params(params, n, f"controllers.{self.KIND}")
-        b = p.num_centers
-        self._b = b
-        self._set_resolved(p, params)
+        self._path = f"controllers.{self.KIND}"
+        p = resolve_params(params, n, self._path)
+        if p.delay_compensation:
+            raise ConfigError(
+                f"{self._path}.delay_compensation",
+                "is not available in this version (0 only)",
+            )
+        self._p = p
+        self._b = b = p.num_centers
+        if initial_weights is None and p.initial_weights is not None and self.USES_NETWORK:
+            initial_weights = load_weights_file(
+                p.initial_weights, b, n, f"{self._path}.initial_weights"
+            )
+        W0 = np.zeros((b, n)) if initial_weights is None else np.array(initial_weights, float)
+        self._W0 = W0
+        self._scalar = T_scalar
+        self._step_choice = step
+        self._step = _kernel.resolve_step(step) if T_scalar is float else "numpy"
+        flags = 0
+        if self.SURFACE == "fast":
+            flags |= _kernel.FLAG_FAST
+        if self.USES_NETWORK:
+            flags |= _kernel.FLAG_NETWORK
+        if self.USES_ADAPTIVE_GAIN:
+            flags |= _kernel.FLAG_ADAPTIVE
+        self._flags = flags
+        self._slices, self._num_params = param_slices(n)
+        self._default_vector = pack_params(p, n)
 
         self._state_port = self.DeclareVectorInputPort("estimated_state", 2 * n)
         self._desired_port = self.DeclareVectorInputPort("desired_state", 2 * n)
         self._accel_port = self.DeclareVectorInputPort("desired_acceleration", n)
-        # Optional gate (THEORY.md section 11): unconnected or >= 0.5, the controller runs;
-        # below 0.5 a sample commands zero torque and leaves the weights and xi unchanged.
         self._enabled_port = self.DeclareVectorInputPort("enabled", 1)
-        self._zeros_accel = np.zeros(n)
+        self._param_index = self.DeclareNumericParameter(
+            BasicVector_[T_scalar](self._default_vector)
+        )
+
+        xi0 = p.xi0 if self.USES_ADAPTIVE_GAIN else 0.0
+        diag0 = np.concatenate([np.zeros(2 * n), [xi0], column_norms(W0)])
+        self._tau_group = self.DeclareDiscreteState(n)
+        self._diag_group = self.DeclareDiscreteState(BasicVector_[T_scalar](diag0))
+        self._learned_group = self.DeclareDiscreteState(
+            BasicVector_[T_scalar](np.concatenate([W0.ravel(), [xi0]]))
+        )
+        self.DeclareStateOutputPort("generalized_force", self._tau_group)
+        self._declare_slice_port("sliding_surface", self._diag_group, 0, n)
+        self._declare_slice_port("nn_estimate", self._diag_group, n, 2 * n)
+        self._declare_slice_port("adaptive_gain", self._diag_group, 2 * n, 2 * n + 1)
+        self._declare_slice_port("rbf_weights", self._learned_group, 0, b * n)
+        self._declare_slice_port("weight_norms", self._diag_group, 2 * n + 1, 3 * n + 1)
+        self.DeclareStateOutputPort("diagnostics", self._diag_group)
+        update = self._update_compiled if self._step == "compiled" else self._update_numpy
+        self.DeclarePeriodicDiscreteUpdateEvent(self._T, 0.0, update)
         self.set_name(self.KIND)
 
-        xi_init = p.xi0 if self.USES_ADAPTIVE_GAIN else 0.0
-        self._tau_group = self.DeclareDiscreteState(n)
-        self._s_group = self.DeclareDiscreteState(n)
-        self._fhat_group = self.DeclareDiscreteState(n)
-        self._xi_used_group = self.DeclareDiscreteState(BasicVector([xi_init]))
-        self._w_group = self.DeclareDiscreteState(b * n)
-        # Internal (unpublished) state: [xi_(k+1), time of the last sample]. The time lets
-        # the periodic event at the start time skip the sample the initialization event
-        # has just taken (see below); it shares the group with xi so that the update
-        # reads one group instead of two.
-        self._xi_group = self.DeclareDiscreteState(BasicVector([xi_init, -np.inf]))
+    def _declare_slice_port(self, name, group, start, stop):
+        def calc(context, output):
+            output.SetFromVector(context.get_discrete_state(group).value()[start:stop])
 
-        self.DeclareStateOutputPort("generalized_force", self._tau_group)
-        self.DeclareStateOutputPort("sliding_surface", self._s_group)
-        self.DeclareStateOutputPort("nn_estimate", self._fhat_group)
-        self.DeclareStateOutputPort("adaptive_gain", self._xi_used_group)
-        self.DeclareStateOutputPort("rbf_weights", self._w_group)
+        ticket = self.discrete_state_ticket(DiscreteStateIndex(int(group)))
+        self.DeclareVectorOutputPort(name, stop - start, calc, prerequisites_of_calc={ticket})
 
-        # One update at the start (initialization) and then at 0, T, 2T, ... The periodic
-        # event has offset 0 so that its times are exactly k*T, the times of Drake's
-        # periodic loggers and ZeroOrderHolds: with offset T its times T + (k-1) T differ
-        # from k T by one rounding step for about a third of the k, which adds a tiny
-        # integrator step at each of them and, where the update falls just before a
-        # logger, logs the next sample's values. The periodic event at the start time
-        # would repeat the initialization update; the sample-time state skips it.
-        #: The :class:`~afsnc_drake.errors.SimulationDiverged` found by the divergence
-        #: check of the last sample that stopped a run, else None (``run_loop`` clears
-        #: it before a run and raises it after).
-        self.divergence = None
-        self._set_view_cache(False)
-        # The step is chosen once (set_params keeps it): the event calls it directly.
-        update = self._update_compiled if self._step == "compiled" else self._update_numpy
-        self.DeclareInitializationDiscreteUpdateEvent(update)
-        self.DeclarePeriodicDiscreteUpdateEvent(self._T, 0.0, update)
+    def _copy_args(self):
+        """The constructor arguments that rebuild this controller (scalar conversion)."""
+        return (self._n, self._p_as_params(), self._T, self._step_choice, self._W0)
 
-    def _set_resolved(self, p, params):
-        """Stores resolved parameters and precomputes what the update needs."""
-        n, b = self._n, self._b
-        self._p = p
-        self._params = params
-        self._centers = rbf_centers(p.num_centers, p.c_span, 5 * n)
-        self._features = RbfFeatureMap(self._centers, p.width)
-        # Scratch buffers of the update: x = [q, v, qd, vd, ad] lives in the feature map.
-        self._x = self._features.x
-        self._x_parts = (self._x[: 2 * n], self._x[2 * n : 4 * n], self._x[4 * n :])
-        # s and tau as matrix-vector products; s, sw(s) and f_hat are computed into the
-        # torque map's buffer and copied into the state.
-        self._surface_map = SurfaceMap(n, self.SURFACE, lam=p.lam, phi1=p.phi1, phi2=p.phi2, r=p.r)
-        self._torque_map = TorqueMap(n, p.k1, p.k2)
-        self._zeros_n = np.zeros(n)
-        self._work_row = np.zeros((1, n))
-        self._work_bn = np.zeros((b, n))
-        self._q_period = p.q_gain * self._T
-        self._xi_constant = p.gamma_xi == 0.0 and p.sigma_xi == 0.0
-        # The compiled step holds a copy of these parameters and maps: a new one for new
-        # parameters (it binds the state views again at the next update).
-        self._views = None
-        self._kernel = None
-        if self._step == "compiled":
-            self._kernel = _kernel.make_kernel(
-                n,
-                b,
-                p,
-                self._surface_map,
-                self._features,
-                self._torque_map,
-                self._q_period,
-                self._T,
-                fast=self._fast,
-                network=self._network,
-                adaptive=self._adaptive,
-                xi_constant=self._xi_constant,
-                state_safe_sq=_STATE_SAFE_SQ,
-                torque_safe_sq=_TORQUE_SAFE_SQ,
-            )
-
-    def set_params(self, params):
-        """Replaces the controller's parameters without rebuilding the diagram.
-
-        The parameters belong to the system (like a Gain's gain), not to a context: the
-        change applies to every context from the next update on. Only parameters that
-        keep the state layout and defaults may change: ``num_centers`` (and ``xi0`` for
-        the adaptive kinds, the default of the xi state) must stay the same. The state
-        (weights, xi) is not touched; reset the context for a fresh run (``run_loop``
-        does). Use this to reuse one diagram across the runs of a sweep.
-
-        Args:
-            params: a :class:`~afsnc_drake.params.ControllerParams`.
-
-        Raises:
-            ConfigError: bad parameters, or a different ``num_centers``.
-        """
-        p = resolve_params(params, self._n, f"controllers.{self.KIND}")
-        if p.num_centers != self._b:
-            raise ConfigError(
-                f"controllers.{self.KIND}.num_centers",
-                f"cannot change on a built controller ({self._b} -> "
-                f"{p.num_centers}): build a new one",
-            )
-        if self.USES_ADAPTIVE_GAIN and p.xi0 != self._p.xi0:
-            raise ConfigError(
-                f"controllers.{self.KIND}.xi0",
-                f"cannot change on a built controller ({self._p.xi0:g} -> "
-                f"{p.xi0:g}): it is the default state; build a new one",
-            )
-        self._set_resolved(p, params)
-        return p
+    def _p_as_params(self):
+        return self.get_params(None)
 
     # --- accessors --------------------------------------------------------------
     @property
@@ -228,13 +255,19 @@ class SlidingModeControllerBase(LeafSystem):
         return self._n
 
     @property
+    def num_centers(self):
+        """Number of RBF nodes b (fixed when the controller is built)."""
+        return self._b
+
+    @property
     def control_period(self):
         """Control period T (s)."""
         return self._T
 
     @property
     def params(self):
-        """The resolved parameters (gains broadcast to n joints)."""
+        """The default parameters (those of new contexts), resolved: gains broadcast to
+        n joints. A context's own are :meth:`get_params`."""
         return self._p
 
     @property
@@ -244,268 +277,361 @@ class SlidingModeControllerBase(LeafSystem):
 
     @property
     def centers(self):
-        """The (b, 5n) array of RBF centres."""
-        return self._centers
+        """The (b, 5n) array of RBF centres of the default parameters."""
+        return rbf_centers(self._b, self._p.c_span, 5 * self._n)
 
-    # --- the math of one sample ---------------------------------------------------
-    def surface(self, e, edot):
-        """The controller's sliding surface s(e, edot)."""
-        p = self._p
-        if self.SURFACE == "fast":
-            return fast_surface(e, edot, p.phi1, p.phi2, p.r)
-        return linear_surface(e, edot, p.lam)
+    def param_slice(self, name):
+        """Where the field ``name`` sits in the parameter vector (a slice for per-joint
+        fields, an int for the others): for reading or seeding single entries, e.g. an
+        AutoDiffXd derivative of K1.
 
-    def _read_input(self, port, context):
-        value = port.Eval(context)
-        if not np.all(np.isfinite(value)):
-            bad = int(np.flatnonzero(~np.isfinite(value))[0])
+        Args:
+            name: a field of :data:`~afsnc_drake.params.PARAM_VECTOR_FIELDS`.
+        """
+        if name not in self._slices:
+            raise ConfigError("name", f"not a field of the parameter vector: {name!r}")
+        return self._slices[name]
+
+    @property
+    def param_index(self):
+        """The index of the controller's numeric parameter in its context."""
+        return self._param_index
+
+    def _my_context(self, context):
+        try:
+            self.ValidateContext(context)
+            return context
+        except (RuntimeError, ValueError):
+            return self.GetMyContextFromRoot(context)
+
+    # --- parameters in the Context (THEORY.md section 12) ------------------------------
+    def set_params(self, params, context=None):
+        """Sets the gains of ``context`` (the controller's own or the root context of a
+        diagram that contains it).
+
+        Drake fixes a system's default parameters when it is built (they are the
+        ``params`` given to the constructor); a context's parameters can change at any
+        time, so two contexts of one diagram can hold different gains. The fields that
+        shape the controller (``num_centers``, ``delay_compensation``,
+        ``initial_weights``) must stay as built. The state (weights, xi) is not touched:
+        ``reset_learned_state`` gives xi the context's ``xi0`` and W the initial weights.
+
+        Args:
+            params: a :class:`~afsnc_drake.params.ControllerParams`.
+            context: the context to change (required).
+
+        Returns:
+            The resolved parameters.
+
+        Raises:
+            ConfigError: bad parameters, a structure field that differs, or no context.
+        """
+        if context is None:
             raise ConfigError(
-                port.get_name(),
-                f"input is not finite at t = "
-                f"{context.get_time():.6g} s (element {bad}: {value[bad]})",
+                "context",
+                "set_params needs the context whose gains change: Drake fixes a system's "
+                "default parameters when it is built (build a new controller for other "
+                "defaults)",
             )
-        return value
+        p = resolve_params(params, self._n, self._path)
+        for field in STRUCTURE_FIELDS:
+            old, new = getattr(self._p, field), getattr(p, field)
+            if old != new:
+                raise ConfigError(
+                    f"{self._path}.{field}",
+                    f"cannot change on a built controller ({old!r} -> {new!r}): build a new one",
+                )
+        ctx = self._my_context(context)
+        ctx.get_mutable_numeric_parameter(self._param_index).SetFromVector(pack_params(p, self._n))
+        return p
 
+    def get_params(self, context):
+        """The gains of ``context`` (None: the defaults), as a
+        :class:`~afsnc_drake.params.ControllerParams` with per-joint arrays (the values of
+        AutoDiffXd entries).
+
+        Args:
+            context: the controller's context, a root context containing it, or None.
+        """
+        if context is None:
+            vec = self._default_vector
+        else:
+            vec = _values(
+                self._my_context(context).get_numeric_parameter(self._param_index).value()
+            )
+        g = unpack_params(vec, self._n)
+        fields = {f: getattr(g, f) for f in g.__dataclass_fields__}
+        fields.update({f: getattr(self._p, f) for f in STRUCTURE_FIELDS})
+        for name in (
+            "width",
+            "c_span",
+            "xi0",
+            "gamma_xi",
+            "sigma_xi",
+            "xi_max",
+            "boundary",
+            "sigma_w",
+        ):
+            fields[name] = float(fields[name])
+        for name in ("torque_limit", "w_max"):
+            if fields[name] is not None:
+                fields[name] = np.array(fields[name], dtype=float)
+        return ControllerParams(**fields)
+
+    # --- learned state ------------------------------------------------------------------
+    def get_weights(self, context):
+        """The weights W the next sample uses, a (b, n) copy.
+
+        Args:
+            context: the controller's context or a root context containing it.
+        """
+        learned = self._my_context(context).get_discrete_state(self._learned_group).value()
+        return np.array(_values(learned[:-1])).reshape(self._b, self._n)
+
+    def set_weights(self, context, W):
+        """Sets the weights W the next sample uses (a warm start).
+
+        Args:
+            context: the controller's context or a root context containing it.
+            W: a (b, n) array of finite values.
+        """
+        W = np.asarray(W, dtype=float)
+        if W.shape != (self._b, self._n) or not np.all(np.isfinite(W)):
+            raise ConfigError(
+                "W", f"must be a finite ({self._b}, {self._n}) array, got shape {W.shape}"
+            )
+        ctx = self._my_context(context)
+        learned = _values(ctx.get_discrete_state(self._learned_group).value()).copy()
+        learned[:-1] = W.ravel()
+        ctx.SetDiscreteState(int(self._learned_group), learned)
+
+    def get_adaptive_gain(self, context):
+        """The adaptive gain xi the next sample uses.
+
+        Args:
+            context: the controller's context or a root context containing it.
+        """
+        learned = self._my_context(context).get_discrete_state(self._learned_group).value()
+        return float(_values(learned[-1:])[0])
+
+    def set_adaptive_gain(self, context, xi):
+        """Sets the adaptive gain xi the next sample uses (adaptive kinds only).
+
+        Args:
+            context: the controller's context or a root context containing it.
+            xi: a value in [0, xi_max] of the context's parameters.
+        """
+        if not self.USES_ADAPTIVE_GAIN:
+            raise ConfigError("xi", f"{self.KIND} has no adaptive gain")
+        ctx = self._my_context(context)
+        xi_max = self.get_params(ctx).xi_max
+        if not (np.isfinite(xi) and 0.0 <= xi <= xi_max):
+            raise ConfigError("xi", f"must be in [0, xi_max = {xi_max:g}], got {xi!r}")
+        learned = _values(ctx.get_discrete_state(self._learned_group).value()).copy()
+        learned[-1] = float(xi)
+        ctx.SetDiscreteState(int(self._learned_group), learned)
+
+    def reset_learned_state(self, context):
+        """Puts the state of ``context`` where a run starts: zero torque, the initial
+        weights (zeros, or the ``initial_weights`` the controller was built with) and
+        xi = the context's ``xi0`` (adaptive kinds).
+
+        Args:
+            context: the controller's context or a root context containing it.
+        """
+        ctx = self._my_context(context)
+        n = self._n
+        xi0 = self.get_params(ctx).xi0 if self.USES_ADAPTIVE_GAIN else 0.0
+        ctx.SetDiscreteState(int(self._tau_group), np.zeros(n))
+        ctx.SetDiscreteState(
+            int(self._diag_group), np.concatenate([np.zeros(2 * n), [xi0], column_norms(self._W0)])
+        )
+        ctx.SetDiscreteState(int(self._learned_group), np.concatenate([self._W0.ravel(), [xi0]]))
+
+    # --- the sample ---------------------------------------------------------------------
     def _accel(self, context):
-        """desired_acceleration, zero when the port is not connected."""
-        if self._accel_port.HasValue(context):
-            return self._accel_port.Eval(context)
-        return self._zeros_accel
+        """desired_acceleration, or None (zero) when the port is not connected."""
+        port = self._accel_port
+        return port.Eval(context) if port.HasValue(context) else None
 
     def _disabled(self, context):
         """True when the ``enabled`` input is connected and below 0.5."""
-        return self._enabled_port.HasValue(context) and self._enabled_port.Eval(context)[0] < 0.5
+        port = self._enabled_port
+        return port.HasValue(context) and port.Eval(context)[0] < 0.5
 
-    def _check_inputs(self, context):
-        for port in (self._state_port, self._desired_port, self._accel_port):
-            if port.HasValue(context):
-                self._read_input(port, context)
+    def _hold_zero(self, discrete_state):
+        """A sample while disabled: zero torque, weights and xi unchanged."""
+        discrete_state.set_value(int(self._tau_group), np.zeros(self._n))
+        return _SUCCEEDED
 
     def _stop(self, context, found):
-        """Records the divergence ``found`` = (joint, message) at this sample and
-        returns the status that ends the simulation."""
-        joint, message = found
-        self.divergence = SimulationDiverged(context.get_time(), joint, message)
-        return EventStatus.ReachedTermination(self, str(self.divergence))
+        """The status that ends the run for the divergence ``found`` = (joint, message)."""
+        return EventStatus.ReachedTermination(self, divergence_message(*found))
 
-    def _check_sample(self, context, x_state, xx):
-        """The slow path of the input checks (``||x||^2`` is large or not finite).
+    def _check_state(self, context, x_state):
+        """The exact state check (the fast path found ||x||^2 large or not finite).
 
-        The measured state is checked against the divergence limits of
-        :mod:`~afsnc_drake.monitor`; finite values beyond them end the run. Non-finite
-        inputs raise ConfigError naming the port, as before (``run_loop`` turns a
-        non-finite ``estimated_state`` into SimulationDiverged).
+        Finite values beyond the divergence limits end the run; a non-finite input raises
+        ConfigError naming the port (``run_loop`` turns a non-finite plant state into
+        SimulationDiverged).
 
         Returns:
             None to go on, or the EventStatus that ends the run.
         """
         n = self._n
+        for port in (self._state_port, self._desired_port, self._accel_port):
+            if port.HasValue(context):
+                value = _values(port.Eval(context))
+                if not np.all(np.isfinite(value)):
+                    bad = int(np.flatnonzero(~np.isfinite(value))[0])
+                    raise ConfigError(
+                        port.get_name(),
+                        f"input is not finite at t = {context.get_time():.6g} s "
+                        f"(element {bad}: {value[bad]})",
+                    )
         found = first_violation(x_state[:n], x_state[n:], np.zeros(n))
-        if found is not None:
-            if np.all(np.isfinite(x_state)):
-                return self._stop(context, found)
-            joint, message = found
-            self.divergence = SimulationDiverged(context.get_time(), joint, message)
-        if not math.isfinite(xx):
-            self._check_inputs(context)
-        return None
+        return None if found is None else self._stop(context, found)
 
-    # --- state views --------------------------------------------------------------
-    def _set_view_cache(self, enabled):
-        """Lets the update keep the numpy views of the state groups of the
-        ``DiscreteValues`` it is handed, instead of asking Drake for six views at every
-        sample (about 1 us each inside the loop).
-
-        Only safe while the ``DiscreteValues`` the views point into stays alive: a
-        Simulator hands the same object (its ``discrete_updates_``, verified by identity)
-        to every update, so ``run_loop`` enables the cache for the span of one
-        ``Initialize`` + ``AdvanceTo`` of a Simulator it holds, and disables it (dropping
-        the views) afterwards. While enabled, an update handed another object builds
-        fresh views for it (and caches those). Disabled (the default), every update asks
-        Drake for its views.
-
-        Args:
-            enabled: True to keep views (until the next call), False to drop them.
-        """
-        self._cache_views = bool(enabled)
-        self._views = None
-        if self._kernel is not None:
-            self._kernel.unbind()
-
-    def _state_views(self, discrete_state):
-        """The mutable numpy views (discrete_state, internal [xi, t_last], s, W as
-        (b, n), f_hat, xi used, tau) of one ``DiscreteValues``."""
-        get = discrete_state.get_mutable_value
-        views = (
-            discrete_state,
-            get(self._xi_group),
-            get(self._s_group),
-            get(self._w_group).reshape(self._b, self._n),
-            get(self._fhat_group),
-            get(self._xi_used_group),
-            get(self._tau_group),
-        )
-        if self._cache_views:
-            self._views = views
-        if self._kernel is not None:
-            self._kernel.bind(*views[1:])
-        return views
+    def _check_torque(self, context, tau):
+        """The exact torque check (the fast path found ||tau||^2 large or not finite)."""
+        found = first_violation(np.zeros(self._n), np.zeros(self._n), tau)
+        return _SUCCEEDED if found is None else self._stop(context, found)
 
     def _update_compiled(self, context, discrete_state):
-        # The compiled step (afsnc_drake.kernel): the same sample as _update_numpy
-        # below, in one C call; its return code says when the slow paths of the
-        # divergence check must run here.
-        views = self._views
-        if views is None or views[0] is not discrete_state:
-            views = self._state_views(discrete_state)
+        # The compiled step: the whole sample in one C call, on this context's parameter
+        # vector and this call's views of the three state groups.
         if self._disabled(context):
-            return self._hold_zero(context, views)
-        code = self._kernel.step(
-            context.get_time(),
+            return self._hold_zero(discrete_state)
+        args = (
+            context.get_numeric_parameter(self._param_index).value(),
             self._state_port.Eval(context),
             self._desired_port.Eval(context),
             self._accel(context),
+            discrete_state.get_mutable_value(self._tau_group),
+            discrete_state.get_mutable_value(self._diag_group),
+            discrete_state.get_mutable_value(self._learned_group),
         )
+        code = _kernel.step(self._flags, self._T, *args)
         if code == _kernel.DONE:
             return _SUCCEEDED
-        if code == _kernel.DUPLICATE:
-            return _DID_NOTHING
         if code == _kernel.CHECK_STATE:
-            # ||x||^2 is large or not finite: nothing is done yet. The exact checks
-            # decide; then the sample is taken without the state check.
-            x_state = self._state_port.Eval(context)
-            x = np.concatenate(
-                [x_state, self._desired_port.Eval(context), self._accel(context)]
-            )
-            stop = self._check_sample(context, x_state, float(np.dot(x, x)))
+            stop = self._check_state(context, args[1])
             if stop is not None:
                 return stop
-            code = self._kernel.step(
-                context.get_time(),
-                x_state,
-                self._desired_port.Eval(context),
-                self._accel(context),
-                False,
-            )
+            code = _kernel.step(self._flags | _kernel.FLAG_NO_STATE_CHECK, self._T, *args)
             if code == _kernel.DONE:
                 return _SUCCEEDED
-        return self._check_torque(context, views[6])
-
-    def _hold_zero(self, context, views):
-        """A sample while disabled: zero torque, weights and xi unchanged."""
-        internal, tau = views[1], views[6]
-        t = context.get_time()
-        if internal[1] == t:
-            return _DID_NOTHING
-        internal[1] = t
-        tau[...] = 0.0
-        return _SUCCEEDED
-
-    def _check_torque(self, context, tau):
-        """The slow path of the torque check (``||tau||^2`` is large or not finite)."""
-        found = first_violation(self._zeros_n, self._zeros_n, tau)
-        if found is not None:
-            return self._stop(context, found)
-        return _SUCCEEDED
+        return self._check_torque(context, args[4])
 
     def _update_numpy(self, context, discrete_state):
-        # The numpy step, the hot path without the compiled one: every array below is
-        # preallocated, the state is written through mutable views of ``discrete_state``
-        # (which Drake fills with the current state before calling this; the views are
-        # kept across updates while ``run_loop`` allows it, see _set_view_cache), and the
-        # math is the precomputed matrix forms (SurfaceMap, RbfFeatureMap, TorqueMap) and
-        # in-place variants of the functions in surfaces.py, rbf.py and laws.py, tested
-        # against the plain functions.
-        views = self._views
-        if views is None or views[0] is not discrete_state:
-            views = self._state_views(discrete_state)
+        # The numpy step (also the one of AutoDiffXd controllers): the plain functions.
         if self._disabled(context):
-            return self._hold_zero(context, views)
-        _, internal, s, W, f_hat, xi_used, tau = views
-        t = context.get_time()
-        if internal[1] == t:
-            return _DID_NOTHING
-        internal[1] = t
-        p = self._p
-        x = self._x
+            return self._hold_zero(discrete_state)
+        n = self._n
         x_state = self._state_port.Eval(context)
         x_desired = self._desired_port.Eval(context)
-        x_s, x_d, x_a = self._x_parts  # x = [q, v, qd, vd, ad]
-        x_s[...] = x_state
-        x_d[...] = x_desired
-        x_a[...] = self._accel(context)
-        # Divergence check of the measured state, and the input check: ||x||^2 <= the
-        # square of the smallest state limit bounds every |q_i|, |v_i| by the limits
-        # (and is finite); otherwise (large, infinite or NaN) the exact checks decide.
-        xx = np.dot(x, x)
-        if not xx <= _STATE_SAFE_SQ:
-            stop = self._check_sample(context, x_state, xx)
+        accel = self._accel(context)
+        if accel is None:
+            accel = np.zeros(n)
+        values = np.concatenate([_values(x_state), _values(x_desired), _values(accel)])
+        if not values @ values <= _STATE_SAFE_SQ:
+            stop = self._check_state(context, _values(x_state))
             if stop is not None:
                 return stop
-        surface, torque = self._surface_map, self._torque_map
-        s_k = torque.s
-        np.subtract(x_desired, x_state, out=surface.err)  # [e, edot]
-        surface.evaluate(s_k)
-        switching_into(s_k, p.switching, p.boundary, torque.sw)
-        s[...] = s_k
-
-        if self._network:
-            phi = self._features.evaluate(xx)
-            f_k = torque.f_hat
-            np.dot(phi, W, out=f_k)  # W_k^T phi
-            f_hat[...] = f_k
-            weight_update_into(
-                W, self._features.phi_col, s_k, self._q_period, self._work_row, self._work_bn
-            )
-        if self._adaptive:
-            xi = float(internal[0])
-            xi_used[0] = xi
-            if not (self._xi_constant and 0.0 <= xi <= p.xi_max):
-                internal[0] = xi_update(xi, s_k, p.gamma_xi, p.sigma_xi, p.xi0, p.xi_max, self._T)
-        else:
-            xi = 0.0
-        torque.evaluate(xi, tau)
-        # Divergence check of the torque (the sum of squares bounds every |tau_i|).
-        if not np.dot(tau, tau) <= _TORQUE_SAFE_SQ:
+        gains = unpack_params(context.get_numeric_parameter(self._param_index).value(), n)
+        learned = discrete_state.get_vector(int(self._learned_group)).value()
+        sample = control_update(
+            gains,
+            x_state,
+            x_desired,
+            accel,
+            np.asarray(learned[:-1]).reshape(self._b, n),
+            learned[-1],
+            self._T,
+            fast=self.SURFACE == "fast",
+            network=self.USES_NETWORK,
+            adaptive=self.USES_ADAPTIVE_GAIN,
+        )
+        discrete_state.set_value(int(self._tau_group), sample.tau)
+        diag = np.concatenate([sample.s, sample.f_hat, [sample.xi_used], sample.w_norm])
+        discrete_state.set_value(int(self._diag_group), diag)
+        learned_next = np.concatenate([np.asarray(sample.W).ravel(), [sample.xi]])
+        discrete_state.set_value(int(self._learned_group), learned_next)
+        tau = _values(sample.tau)
+        if not tau @ tau <= _TORQUE_SAFE_SQ:
             return self._check_torque(context, tau)
         return _SUCCEEDED
 
 
-class SmcController(SlidingModeControllerBase):
-    """Sliding-mode control: ``tau = K1 s + K2 sw(s)`` on the linear surface."""
-
-    KIND = "smc"
-
-
-class NnsmcController(SlidingModeControllerBase):
-    """Neural-network SMC: ``tau = f_hat + K1 s + K2 sw(s)`` on the linear surface."""
-
-    KIND = "nnsmc"
-    USES_NETWORK = True
-
-
-class NnsmacController(SlidingModeControllerBase):
-    """Neural-network sliding-mode adaptive control:
-    ``tau = f_hat + (K1 + xi) s + K2 sw(s)`` on the linear surface."""
-
-    KIND = "nnsmac"
-    USES_NETWORK = True
-    USES_ADAPTIVE_GAIN = True
+_KIND_ATTRIBUTES = {
+    "smc": dict(SURFACE="linear", USES_NETWORK=False, USES_ADAPTIVE_GAIN=False),
+    "nnsmc": dict(SURFACE="linear", USES_NETWORK=True, USES_ADAPTIVE_GAIN=False),
+    "nnsmac": dict(SURFACE="linear", USES_NETWORK=True, USES_ADAPTIVE_GAIN=True),
+    "afsnc": dict(SURFACE="fast", USES_NETWORK=True, USES_ADAPTIVE_GAIN=True),
+}
+_DOCS = {
+    "smc": "Sliding-mode control: ``tau = K1 s + K2 sw(s)`` on the linear surface.",
+    "nnsmc": "Neural-network SMC: ``tau = f_hat + K1 s + K2 sw(s)`` on the linear surface.",
+    "nnsmac": "Neural-network sliding-mode adaptive control: "
+    "``tau = f_hat + (K1 + xi) s + K2 sw(s)`` on the linear surface.",
+    "afsnc": "Adaptive fast sliding neural control (the paper's method): "
+    "``tau = f_hat + (K1 + xi) s + K2 sw(s)`` on the fast surface of eq. (6).",
+}
 
 
-class AfsncController(SlidingModeControllerBase):
-    """Adaptive fast sliding neural control (the paper's method):
-    ``tau = f_hat + (K1 + xi) s + K2 sw(s)`` on the fast surface of eq. (6)."""
+def _template(kind, template_name):
+    attributes = dict(_KIND_ATTRIBUTES[kind], KIND=kind)
 
-    KIND = "afsnc"
-    SURFACE = "fast"
-    USES_NETWORK = True
-    USES_ADAPTIVE_GAIN = True
+    def instantiate(T):
+        def _construct(
+            self,
+            num_joints,
+            params=None,
+            control_period=0.005,
+            step="auto",
+            initial_weights=None,
+            converter=None,
+        ):
+            LeafSystem_[T].__init__(self, converter)
+            self._build(T, num_joints, params, control_period, step, initial_weights)
 
+        def _construct_copy(self, other, converter=None):
+            _construct(self, *other._copy_args(), converter=converter)
+
+        doc = _DOCS[kind] + "\n\n" + SlidingModeControllerBase.__doc__.split("\n\n", 1)[1]
+        return type(
+            template_name.rstrip("_"),
+            (LeafSystem_[T], SlidingModeControllerBase),
+            dict(attributes, _construct=_construct, _construct_copy=_construct_copy, __doc__=doc),
+        )
+
+    return TemplateSystem.define(template_name, T_list=[float, _autodiff()])(instantiate)
+
+
+def _autodiff():
+    from pydrake.autodiffutils import AutoDiffXd
+
+    return AutoDiffXd
+
+
+#: The controller templates (``SmcController_[AutoDiffXd]`` is the AutoDiffXd one).
+SmcController_ = _template("smc", "SmcController_")
+NnsmcController_ = _template("nnsmc", "NnsmcController_")
+NnsmacController_ = _template("nnsmac", "NnsmacController_")
+AfsncController_ = _template("afsnc", "AfsncController_")
+
+SmcController = SmcController_[None]
+NnsmcController = NnsmcController_[None]
+NnsmacController = NnsmacController_[None]
+AfsncController = AfsncController_[None]
 
 CONTROLLER_CLASSES = {
-    cls.KIND: cls for cls in (SmcController, NnsmcController, NnsmacController, AfsncController)
+    "smc": SmcController,
+    "nnsmc": NnsmcController,
+    "nnsmac": NnsmacController,
+    "afsnc": AfsncController,
 }
+assert tuple(CONTROLLER_CLASSES) == CONTROLLER_KINDS
 
 
 def make_controller(kind, num_joints, params=None, control_period=0.005, step="auto"):

@@ -17,12 +17,12 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, MatrixGain
 
-from .controllers import _check_period, make_controller
-from .errors import ConfigError
+from .controllers import _check_period, make_controller, parse_divergence
+from .errors import ConfigError, SimulationDiverged
 from .faults import add_actuator_faults, add_sensor_noise
 from .kernel import resolve_step
-from .metrics import compute_metrics
-from .monitor import MINIMUM_STEP, DivergenceMonitor
+from .metrics import compute_metrics, weight_norm_metrics
+from .monitor import MINIMUM_STEP, DivergenceMonitor, first_violation
 from .params import check_kind, per_joint, with_actuator_limit
 from .plant import add_arm, add_external_force, apply_masses
 from .scenario import Scenario
@@ -30,7 +30,7 @@ from .sources import make_disturbance, make_reference, seed_random_sources
 from .validation import validate_scenario
 
 #: Names of the logged signals and the arrays of log.npz (THEORY.md section 5).
-LOG_KEYS = ("t", "q", "v", "qd", "vd", "tau", "s", "f_hat", "f", "xi")
+LOG_KEYS = ("t", "q", "v", "qd", "vd", "tau", "s", "f_hat", "f", "xi", "w_norm")
 
 
 @dataclasses.dataclass
@@ -45,8 +45,9 @@ class ClosedLoop:
         reference: the reference Diagram (``desired_state``, ``desired_acceleration``).
         disturbance: the disturbance Diagram (``disturbance``).
         loggers: VectorLogSinks by signal name (``state``, ``desired_state``, ``tau``,
-            ``s``, ``f_hat``, ``xi``, ``desired_acceleration``); f is computed after
-            the run from these (:func:`compute_true_f`).
+            ``diagnostics`` (the controller's [s, f_hat, xi, weight norms]),
+            ``desired_acceleration``); f is computed after the run from these
+            (:func:`compute_true_f`).
         random_sources: (RandomSource, seed) pairs to seed in each new context.
         scenario: the Scenario it was built from.
         kind: the controller kind.
@@ -97,6 +98,10 @@ def add_closed_loop(builder, scenario, controller="afsnc", step="auto"):
     T = _check_period(scenario.control_period, "control_period")
     plant, scene_graph = add_arm(builder, scenario.plant, scenario.plant.time_step)
     n = plant.num_velocities()
+    # q(0) as the plant's default positions: SetDefaultContext and SetRandomContext keep it.
+    plant.SetDefaultPositions(
+        per_joint(scenario.initial_state.q, n, "initial_state.q", low=-np.inf)
+    )
 
     reference = builder.AddSystem(make_reference(scenario.reference, n))
     dist_diagram, random_sources = make_disturbance(scenario.disturbance, n)
@@ -129,9 +134,8 @@ def add_closed_loop(builder, scenario, controller="afsnc", step="auto"):
         "state": LogVectorOutput(plant.get_state_output_port(), builder, T),
         "desired_state": LogVectorOutput(reference.GetOutputPort("desired_state"), builder, T),
         "tau": LogVectorOutput(ctrl.GetOutputPort("generalized_force"), builder, T),
-        "s": LogVectorOutput(ctrl.GetOutputPort("sliding_surface"), builder, T),
-        "f_hat": LogVectorOutput(ctrl.GetOutputPort("nn_estimate"), builder, T),
-        "xi": LogVectorOutput(ctrl.GetOutputPort("adaptive_gain"), builder, T),
+        # [s, f_hat, xi, weight norms] in one state port (no Python at the logger).
+        "diagnostics": LogVectorOutput(ctrl.GetOutputPort("diagnostics"), builder, T),
         # f(x) of eq. (15) is computed after the run from these logs (compute_true_f):
         # as a Python system in the loop it cost more than the controller.
         "desired_acceleration": LogVectorOutput(
@@ -154,7 +158,7 @@ def add_closed_loop(builder, scenario, controller="afsnc", step="auto"):
     )
 
 
-def compute_true_f(loop, result, ad):
+def compute_true_f(loop, result, ad, params=None):
     """f(x) of eq. (15) at every logged sample, from the loop's own model of the plant
     (same URDF, gravity, masses and friction) and the controller's current surface.
 
@@ -162,16 +166,21 @@ def compute_true_f(loop, result, ad):
         loop: the built ClosedLoop that produced ``result``.
         result: its SimulationResult (q, v, qd, vd are read).
         ad: (N+1, n) logged desired accelerations.
+        params: the controller's parameters of the run (its context's,
+            ``controller.get_params(context)``); None: its defaults.
 
     Returns:
         The (N+1, n) array f.
     """
     from .true_dynamics import make_model, surface_coefficients, true_f_samples
 
+    if params is None:
+        params = loop.controller.params
+
     if loop.f_model is None:
         loop.f_model = make_model(loop.scenario.plant)
     plant, context, fv, fc = loop.f_model
-    a, b, r = surface_coefficients(loop.kind, loop.controller.params)
+    a, b, r = surface_coefficients(loop.kind, params)
     return true_f_samples(
         plant, context, result.q, result.v, result.qd, result.vd, ad, a, b, r, fv, fc
     )
@@ -230,9 +239,13 @@ class SimulationResult:
 
     Attributes:
         t: (N+1,) times; q, v, qd, vd, tau, s, f_hat: (N+1, n); xi: (N+1,).
+        w_norm: (N+1, n) the norm of each joint's weights after the sample,
+            ||W_(k+1),:,i||_2 (THEORY.md section 10).
         f: (N+1, n) true f(x) of eq. (15) where computed, else None.
         metrics: dict of THEORY.md section 5 (per-joint lists).
         controller: kind; scenario: scenario name.
+        weights: the (b, n) weights at the end of the run (``weights.npz``).
+        adaptive_gain: xi at the end of the run.
     """
 
     t: np.ndarray
@@ -246,18 +259,34 @@ class SimulationResult:
     xi: np.ndarray
     controller: str
     scenario: str
+    w_norm: np.ndarray = None
     f: np.ndarray = None
     metrics: dict = dataclasses.field(default_factory=dict)
+    weights: np.ndarray = None
+    adaptive_gain: float = None
 
     def arrays(self):
         """The arrays of log.npz, by name."""
         return {k: getattr(self, k) for k in LOG_KEYS if getattr(self, k) is not None}
 
+    def weights_file(self):
+        """The arrays of ``weights.npz`` (a warm start for ``initial_weights``): ``W``
+        (b, n), ``xi``, ``kind``; None without weights."""
+        if self.weights is None:
+            return None
+        return {
+            "W": self.weights,
+            "xi": np.array(self.adaptive_gain if self.adaptive_gain is not None else 0.0),
+            "kind": np.array(self.controller),
+        }
+
     def save(self, out_dir):
-        """Writes ``out_dir/log.npz`` and ``out_dir/metrics.json`` (atomically)."""
+        """Writes ``out_dir/log.npz``, ``out_dir/metrics.json`` and, for the network
+        controllers, ``out_dir/weights.npz`` (all or none)."""
         from .outputs import write_run
 
-        write_run(out_dir, self.arrays(), self.metrics)
+        weights = self.weights_file() if self.metrics.get("controller") != "smc" else None
+        write_run(out_dir, self.arrays(), self.metrics, weights)
 
 
 def num_samples(scenario):
@@ -295,10 +324,36 @@ def _monitor_mode(monitor):
     return monitor
 
 
+def reset_context(loop, context):
+    """Puts the root ``context`` where a run of ``loop`` starts, keeping its parameters
+    (a caller's gains, set with ``controller.set_params(params, context)``): time 0, the
+    diagram's default state, the scenario's initial conditions, mass overrides and seeds,
+    the controller's learned state from its parameters (its ``reset_learned_state``), and
+    empty logs.
+
+    Args:
+        loop: a built :class:`ClosedLoop`.
+        context: a root context of ``loop.diagram``.
+    """
+    saved = context.get_parameters().Clone()
+    context.SetTime(0.0)
+    loop.diagram.SetDefaultContext(context)  # state (and parameters) to the defaults
+    context.get_mutable_parameters().SetFrom(saved)
+    set_initial_conditions(loop, context)
+    loop.controller.reset_learned_state(context)
+    for logger in loop.loggers.values():
+        logger.FindMutableLog(context).Clear()
+
+
 def run_loop(loop, simulator=None, monitor="sample", true_f=True):
     """Simulates a built :class:`ClosedLoop` over its scenario and returns the
     :class:`SimulationResult` (metrics: all of THEORY.md section 5, see
     :func:`~afsnc_drake.metrics.compute_metrics`, and the wall time).
+
+    The run starts from :func:`reset_context`: the simulator's context keeps its
+    parameters (so a sweep can reuse one diagram and change the gains of the context
+    with ``controller.set_params(params, simulator.get_mutable_context())``), and
+    everything else starts afresh.
 
     Divergence (see :mod:`afsnc_drake.monitor` and docs/ROBUSTNESS.md): the controller
     checks the measured state and its torque against the divergence limits at every
@@ -308,7 +363,7 @@ def run_loop(loop, simulator=None, monitor="sample", true_f=True):
     Args:
         loop: a built ClosedLoop.
         simulator: optionally a Simulator of ``loop.diagram`` to reuse (its context is
-            reset to the initial conditions, its monitor replaced or cleared).
+            reset as above, its monitor replaced or cleared).
         monitor: ``"sample"`` (the default; True means the same): the per-sample check
             and, between samples, the integrator's minimum step
             (:data:`~afsnc_drake.monitor.MINIMUM_STEP`, the integrator throws below it,
@@ -321,8 +376,8 @@ def run_loop(loop, simulator=None, monitor="sample", true_f=True):
             measure the guards' cost).
         true_f: compute the true f(x) of eq. (15) after the run (``result.f`` and the
             ``f_error_rms`` metric). False skips it (``result.f`` is None,
-            ``f_error_rms`` a list of None): it costs about a third of a paper run's
-            wall time, so sweeps that record only tracking metrics skip it.
+            ``f_error_rms`` a list of None), for sweeps that record only tracking
+            metrics.
 
     Raises:
         SimulationDiverged: the state or torque became non-finite or absurd (see
@@ -336,13 +391,7 @@ def run_loop(loop, simulator=None, monitor="sample", true_f=True):
     if simulator is None:
         simulator = Simulator(loop.diagram)
     context = simulator.get_mutable_context()
-    context.SetTime(0.0)
-    loop.diagram.SetDefaultContext(context)
-    set_initial_conditions(loop, context)
-    for logger in loop.loggers.values():
-        logger.FindMutableLog(context).Clear()
-    controller = loop.controller
-    controller.divergence = None
+    reset_context(loop, context)
     guard = DivergenceMonitor(loop)  # its raise_integrator_failure is used in any mode
     if mode == "step":
         guard.attach(simulator)
@@ -356,37 +405,31 @@ def run_loop(loop, simulator=None, monitor="sample", true_f=True):
     integrator.set_requested_minimum_step_size(MINIMUM_STEP if mode == "sample" else 0.0)
     integrator.set_throw_on_minimum_step_size_violation(True)
     wall0 = time.perf_counter()
-    # One period past the end, so that the controller's values at t_N are logged too
-    # (a logger at t_k records the held values from before the update at t_k).
-    # The controller may keep its numpy views of the simulator's DiscreteValues for this
-    # run only (the simulator, which owns them, is alive until the run ends).
-    controller._set_view_cache(True)
     try:
         simulator.Initialize()
-        # Initialize does not stop on the initialization update's ReachedTermination.
-        if controller.divergence is None:
-            simulator.AdvanceTo((N + 1.5) * T)
-    except ConfigError:
+        # One period past the end, so that the controller's values at t_N are logged too
+        # (a logger at t_k records the held values from before the update at t_k).
+        status = simulator.AdvanceTo((N + 1.5) * T)
+    except ConfigError as exc:
         # A non-finite measured state: the plant's state blew up within one period.
-        if controller.divergence is not None:
-            raise controller.divergence from None
+        _raise_if_state_not_finite(loop, context, exc)
         raise
     except RuntimeError as exc:  # the integrator gave up before a check saw it
-        if controller.divergence is not None:
-            raise controller.divergence from None
+        _raise_if_state_not_finite(loop, context, exc)
         if mode == "off":
             raise
         guard.raise_integrator_failure(exc, context)
-    finally:
-        controller._set_view_cache(False)
     guard.raise_if_diverged()
-    if controller.divergence is not None:
-        raise controller.divergence
+    if status.reason() == status.ReturnReason.kReachedTerminationCondition:
+        found = parse_divergence(status.return_time(), status.message())
+        if found is not None:
+            raise found
     wall = time.perf_counter() - wall0
     result = _collect(loop, context, N)
+    params = loop.controller.get_params(context)
     if true_f:
         ad = loop.loggers["desired_acceleration"].FindLog(context).data().T[: N + 1]
-        result.f = compute_true_f(loop, result, ad)
+        result.f = compute_true_f(loop, result, ad, params)
     result.metrics = compute_metrics(
         result.t,
         result.q,
@@ -395,14 +438,27 @@ def run_loop(loop, simulator=None, monitor="sample", true_f=True):
         f=result.f,
         f_hat=result.f_hat if loop.controller.USES_NETWORK else None,
     )
+    result.metrics.update(weight_norm_metrics(result.w_norm))
     result.metrics.update(
         controller=loop.kind,
         scenario=scenario.name,
         wall_time_s=wall,
         realtime_factor=N * T / wall,
-        control_step=controller.step,
+        control_step=loop.controller.step,
     )
+    result.weights = loop.controller.get_weights(context)
+    result.adaptive_gain = loop.controller.get_adaptive_gain(context)
     return result
+
+
+def _raise_if_state_not_finite(loop, context, error):
+    """Raises SimulationDiverged when the plant's state in ``context`` is not finite (the
+    cause of ``error``, a non-finite controller input or an integrator failure)."""
+    state = loop.plant.get_state_output_port().Eval(loop.plant.GetMyContextFromRoot(context))
+    n = loop.num_joints
+    found = first_violation(state[:n], state[n:], np.zeros(n))
+    if found is not None and not np.all(np.isfinite(state)):
+        raise SimulationDiverged(context.get_time(), *found) from None
 
 
 def _collect(loop, context, N):
@@ -411,17 +467,20 @@ def _collect(loop, context, N):
     data = {k: log.data().T for k, log in logs.items()}
     state = data["state"][: N + 1]
     desired = data["desired_state"][: N + 1]
-    ctrl = {k: data[k][1 : N + 2] for k in ("tau", "s", "f_hat", "xi")}
+    # A logger at t_(k+1) holds what the controller computed at t_k: rows 1..N+1.
+    tau = data["tau"][1 : N + 2]
+    diag = data["diagnostics"][1 : N + 2]
     return SimulationResult(
         t=logs["state"].sample_times()[: N + 1].copy(),
         q=state[:, :n].copy(),
         v=state[:, n:].copy(),
         qd=desired[:, :n].copy(),
         vd=desired[:, n:].copy(),
-        tau=ctrl["tau"].copy(),
-        s=ctrl["s"].copy(),
-        f_hat=ctrl["f_hat"].copy(),
-        xi=ctrl["xi"][:, 0].copy(),
+        tau=tau.copy(),
+        s=diag[:, :n].copy(),
+        f_hat=diag[:, n : 2 * n].copy(),
+        xi=diag[:, 2 * n].copy(),
+        w_norm=diag[:, 2 * n + 1 :].copy(),
         f=None,
         controller=loop.kind,
         scenario=loop.scenario.name,

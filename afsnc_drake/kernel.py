@@ -1,18 +1,17 @@
 """Which control step the controllers run: the compiled one (C) or the numpy one.
 
-Both do the same operations, in the same order, on the same precomputed matrices
-(``SurfaceMap``, ``RbfFeatureMap``, ``TorqueMap``); the math is defined once, by the plain
-functions of surfaces.py, rbf.py and laws.py, and both steps are tested against them and
-against each other (tests/test_compiled_step.py: equal to 1e-12 in every mode). The
-compiled step exists for speed only: one C call instead of about 25 numpy calls on
-2- to 24-element arrays, which brings the paper run close to an all-C++ Drake diagram
-(docs/PERFORMANCE.md).
+Both compute one sample of THEORY.md sections 4 and 10. The numpy step is
+:func:`afsnc_drake.update.control_update`, composed of the plain functions of surfaces.py,
+rbf.py and laws.py: the reference. The compiled step is the C function ``step`` of the
+extension module ``afsnc_drake._step`` (afsnc_drake/csrc/step.c): the same operations in
+one call, on the same parameter vector (the layout of
+:data:`afsnc_drake.params.PARAM_VECTOR_FIELDS`), tested against the numpy step in every
+mode (tests/test_compiled_step.py, 1e-12). It exists for speed only (docs/PERFORMANCE.md).
 
-The compiled step is the extension module ``afsnc_drake._step``, built from
-``afsnc_drake/csrc/step.c`` by ``pip install`` when a C compiler is present (it is
-optional: without one the install succeeds and the numpy step runs). It carries the hash
-of the source it was built from; when that source is at hand (a source checkout) and
-differs, the build is stale and is not used.
+The extension is built by ``pip install`` when a C compiler is present (it is optional:
+without one the install succeeds and the numpy step runs). It carries the hash of the
+source it was built from; when that source is at hand (a source checkout) and differs,
+the build is stale and is not used.
 
 Choosing (the ``step`` argument of the controllers, or the environment variable
 ``AFSNC_DRAKE_STEP`` for ``"auto"``):
@@ -20,6 +19,9 @@ Choosing (the ``step`` argument of the controllers, or the environment variable
 - ``"auto"`` (default): compiled when available and current, else numpy;
 - ``"compiled"``: compiled, or a ConfigError saying why it is not available;
 - ``"numpy"``: the numpy step.
+
+The compiled step runs for float controllers only; scalar-converted ones (AutoDiffXd)
+run the numpy step.
 """
 
 import functools
@@ -27,8 +29,6 @@ import hashlib
 import os
 import pathlib
 import warnings
-
-import numpy as np
 
 from .errors import ConfigError
 
@@ -48,8 +48,18 @@ ENV_VAR = "AFSNC_DRAKE_STEP"
 SOURCE = pathlib.Path(__file__).with_name("csrc") / "step.c"
 
 if _ext is not None:
-    DONE, DUPLICATE = _ext.DONE, _ext.DUPLICATE
-    CHECK_STATE, CHECK_TORQUE = _ext.CHECK_STATE, _ext.CHECK_TORQUE
+    #: Return codes and flags of :func:`step` (see csrc/step.c).
+    DONE, CHECK_STATE, CHECK_TORQUE = _ext.DONE, _ext.CHECK_STATE, _ext.CHECK_TORQUE
+    FLAG_FAST, FLAG_NETWORK, FLAG_ADAPTIVE = _ext.FLAG_FAST, _ext.FLAG_NETWORK, _ext.FLAG_ADAPTIVE
+    FLAG_NO_STATE_CHECK = _ext.FLAG_NO_STATE_CHECK
+    #: ``step(flags, period, params, x_state, x_desired, x_accel, tau, diag, learned)``:
+    #: one sample, writing tau (n), diag = [s, f_hat, xi_used, w_norm] (3n + 1) and
+    #: learned = [W (b n), xi] in place; x_accel may be None (zero).
+    step = _ext.step
+else:
+    DONE, CHECK_STATE, CHECK_TORQUE = 0, 2, 3
+    FLAG_FAST, FLAG_NETWORK, FLAG_ADAPTIVE, FLAG_NO_STATE_CHECK = 1, 2, 4, 8
+    step = None
 
 
 def source_hash():
@@ -65,7 +75,7 @@ def source_hash():
         return None
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def unavailable_reason():
     """Why the compiled step cannot run, or None when it can."""
     if _ext is None:
@@ -88,7 +98,7 @@ def available():
     return unavailable_reason() is None
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _warn_stale_once():
     warnings.warn(
         f"afsnc_drake: not using the compiled control step: "
@@ -127,73 +137,3 @@ def resolve_step(step="auto", field="step"):
     if _ext is not None:  # installed but stale: say so (a missing build is silent)
         _warn_stale_once()
     return "numpy"
-
-
-def make_kernel(
-    n,
-    b,
-    p,
-    surface_map,
-    features,
-    torque_map,
-    q_period,
-    period,
-    *,
-    fast,
-    network,
-    adaptive,
-    xi_constant,
-    state_safe_sq,
-    torque_safe_sq,
-):
-    """The compiled step of one controller, from its resolved parameters and maps.
-
-    Args:
-        n: joints.
-        b: RBF centres.
-        p: the controller's :class:`~afsnc_drake.params.ResolvedParams`.
-        surface_map: its :class:`~afsnc_drake.surfaces.SurfaceMap`.
-        features: its :class:`~afsnc_drake.rbf.RbfFeatureMap`.
-        torque_map: its :class:`~afsnc_drake.laws.TorqueMap`.
-        q_period: ``Q T`` per joint (n).
-        period: T.
-        fast: the fast surface (with sig(e)^r) rather than the linear one.
-        network: whether the controller has the RBF network.
-        adaptive: whether it adapts xi.
-        xi_constant: gamma_xi = sigma_xi = 0 (xi is only clipped into [0, xi_max]).
-        state_safe_sq: the bound on ||x||^2 below which the state check passes.
-        torque_safe_sq: the bound on ||tau||^2 below which the torque check passes.
-
-    Returns:
-        A ``afsnc_drake._step.Kernel``: ``bind(internal, s, W, f_hat, xi_used, tau)``
-        takes the state views, ``step(t, x_state, x_desired, x_accel[, check_state])``
-        takes one sample and returns DONE, DUPLICATE, CHECK_STATE (nothing done: check
-        the state, then step again with check_state False) or CHECK_TORQUE.
-    """
-
-    def vec(value):
-        return np.ascontiguousarray(np.broadcast_to(np.asarray(value, float), n))
-
-    return _ext.Kernel(
-        n=n,
-        b=b,
-        fast=fast,
-        network=network,
-        adaptive=adaptive,
-        switching=p.switching == "saturation",
-        boundary=float(p.boundary),
-        A=np.ascontiguousarray(surface_map.A),
-        r=vec(p.r),
-        G=np.ascontiguousarray(features.G),
-        K=np.ascontiguousarray(torque_map.K),
-        k1=vec(p.k1),
-        q_period=vec(q_period),
-        gamma_xi=p.gamma_xi,
-        sigma_xi=p.sigma_xi,
-        xi0=p.xi0,
-        xi_max=p.xi_max,
-        period=period,
-        xi_constant=xi_constant,
-        state_safe_sq=state_safe_sq,
-        torque_safe_sq=torque_safe_sq,
-    )

@@ -1,5 +1,12 @@
-"""Control laws of THEORY.md section 4: the switching function, the torque shared by the
-four controllers, and the bounded update of the adaptive gain xi."""
+"""Control laws of THEORY.md sections 4 and 10: the switching function, the torque
+shared by the four controllers, the bounded update of the adaptive gain xi, and the
+actuator-limit and robust-adaptation rules (torque clipping, anti-windup, leakage, dead
+zone).
+
+Plain numpy functions: the reference form of the math, which the numpy control step runs
+and the compiled step (csrc/step.c) is tested against. They also work on numpy object
+arrays of pydrake's AutoDiffXd (scalar conversion, THEORY.md section 12).
+"""
 
 import numpy as np
 
@@ -23,26 +30,6 @@ def switching(s, mode="sign", boundary=0.05):
     raise ValueError(f"switching must be one of {SWITCHING_MODES}, got {mode!r}")
 
 
-def switching_into(s, mode, boundary, out):
-    """:func:`switching` written into ``out`` (no allocation; the same values).
-
-    Args:
-        s: sliding surface (n).
-        mode: ``"sign"`` or ``"saturation"``.
-        boundary: boundary-layer width Phi (> 0), used with ``"saturation"``.
-        out: length-n float array that receives sw(s).
-
-    Returns:
-        ``out``.
-    """
-    if mode == "sign":
-        return np.sign(s, out=out)
-    if mode == "saturation":
-        np.divide(s, boundary, out=out)
-        return np.clip(out, -1.0, 1.0, out=out)
-    raise ValueError(f"switching must be one of {SWITCHING_MODES}, got {mode!r}")
-
-
 def sliding_torque(s, f_hat, k1, k2, xi, sw):
     """The torque all four controllers share: ``f_hat + (K1 + xi) s + K2 sw(s)``.
 
@@ -59,81 +46,87 @@ def sliding_torque(s, f_hat, k1, k2, xi, sw):
     return f_hat + (k1 + xi) * s + k2 * sw
 
 
-def sliding_torque_into(s, f_hat, k1, k2, xi, sw, out, work):
-    """:func:`sliding_torque` written into ``out`` (no allocation; the same operations,
-    so the same values bit for bit).
-
-    Args:
-        s: sliding surface (n).
-        f_hat: network estimate (n), or None for none (SMC).
-        k1: proportional gain K1 (scalar or n).
-        k2: switching gain K2 (scalar or n).
-        xi: adaptive gain (scalar).
-        sw: switching function value sw(s) (n).
-        out: length-n float array that receives tau (not aliasing the inputs).
-        work: length-n float scratch array.
-
-    Returns:
-        ``out``.
-    """
-    np.add(k1, xi, out=work)
-    np.multiply(work, s, out=out)
-    if f_hat is not None:
-        out += f_hat
-    np.multiply(k2, sw, out=work)
-    out += work
-    return out
-
-
 def xi_update(xi, s, gamma_xi, sigma_xi, xi0, xi_max, period):
     """One sampled step of the bounded adaptive gain:
     ``clip(xi + T (gamma ||s||^2 - sigma (xi - xi0)), 0, xi_max)``.
 
     With gamma_xi = sigma_xi = 0 (the default) xi stays constant.
+
+    Args:
+        xi: the adaptive gain xi_k.
+        s: sliding surface s_k (n).
+        gamma_xi: adaptation rate (>= 0).
+        sigma_xi: leakage towards xi0 (>= 0).
+        xi0: rest value.
+        xi_max: upper bound.
+        period: control period T.
     """
-    xi_next = xi + period * (gamma_xi * float(s @ s) - sigma_xi * (xi - xi0))
+    xi_next = xi + period * (gamma_xi * (s @ s) - sigma_xi * (xi - xi0))
     return min(max(xi_next, 0.0), xi_max)
 
 
-class TorqueMap:
-    """:func:`sliding_torque` as one matrix-vector product, for a cheap evaluation at
-    every sample: ``tau = K [s, sw, f_hat]`` with ``K = [diag(K1 + xi), diag(K2), I]``
-    (the diagonal of the first block is refreshed when xi changes). Equal to
-    :func:`sliding_torque` up to the rounding of the sum (relative ~1e-16).
-
-    Write s, sw(s) and f_hat into :attr:`s`, :attr:`sw` and :attr:`f_hat` (views into
-    one buffer; f_hat stays 0 for a controller without a network), then call
-    :meth:`evaluate`.
+def clip_torque(tau_raw, limit):
+    """The torque the controller outputs under its own limit (THEORY.md section 10, step
+    1): ``clip(tau_raw, -limit, limit)``.
 
     Args:
-        n: number of joints.
-        k1: proportional gain K1 (scalar or n).
-        k2: switching gain K2 (scalar or n).
+        tau_raw: the unclipped torque (n).
+        limit: per-joint limit (n values > 0; inf for none), or None for none.
     """
+    if limit is None:
+        return tau_raw
+    return np.clip(tau_raw, -np.asarray(limit), np.asarray(limit))
 
-    def __init__(self, n, k1, k2):
-        self._u = np.zeros(3 * n)
-        self.s, self.sw, self.f_hat = self._u[:n], self._u[n : 2 * n], self._u[2 * n :]
-        self.K = np.zeros((n, 3 * n))
-        idx = np.arange(n)
-        self.K[idx, n + idx] = np.broadcast_to(np.asarray(k2, dtype=float), n)
-        self.K[idx, 2 * n + idx] = 1.0
-        # The diagonal of the first block, a strided view into K.
-        self._gain = self.K.reshape(-1)[:: 3 * n + 1]
-        self._k1 = np.broadcast_to(np.asarray(k1, dtype=float), n).copy()
-        self._xi = None
 
-    def evaluate(self, xi, out):
-        """tau for the adaptive gain ``xi`` (0 without adaptation), into ``out``.
+def windup_frozen(tau_raw, s, limit, anti_windup):
+    """The joints whose adaptation anti-windup freezes (THEORY.md section 10, step 2):
+    those saturated in the direction of s, ``|tau_raw_i| > limit_i`` and
+    ``s_i tau_raw_i > 0``.
 
-        Args:
-            xi: adaptive gain (scalar).
-            out: length-n float array that receives tau.
+    Args:
+        tau_raw: the unclipped torque (n).
+        s: sliding surface (n).
+        limit: per-joint limit (n values; inf for none), or None for none.
+        anti_windup: whether anti-windup is on.
 
-        Returns:
-            ``out``.
-        """
-        if xi != self._xi:
-            np.add(self._k1, xi, out=self._gain)
-            self._xi = xi
-        return np.dot(self.K, self._u, out=out)
+    Returns:
+        A length-n boolean array (all False when off or without a limit).
+    """
+    n = np.shape(s)[0]
+    if not anti_windup or limit is None:
+        return np.zeros(n, dtype=bool)
+    return np.asarray((np.abs(tau_raw) > limit) & (s * tau_raw > 0), dtype=bool)
+
+
+def leakage_rate(leakage, sigma_w, s):
+    """The leakage rate rho of the weight update (THEORY.md section 10, step 3): 0
+    (``none``), ``sigma_w`` (``sigma``, sigma-modification) or ``sigma_w ||s||_2``
+    (``e``, e-modification).
+
+    Args:
+        leakage: ``none``, ``sigma`` or ``e``.
+        sigma_w: the leakage coefficient (>= 0).
+        s: sliding surface (n).
+    """
+    if leakage == "none":
+        return 0.0
+    if leakage == "sigma":
+        return sigma_w
+    if leakage == "e":
+        return sigma_w * np.sqrt(s @ s)
+    raise ValueError(f"leakage must be one of {LEAKAGE_MODES}, got {leakage!r}")
+
+
+def adapting_joints(s, dead_zone, frozen):
+    """The joints whose weights adapt at this sample (THEORY.md section 10, step 3): not
+    frozen by anti-windup and outside the dead zone, ``|s_i| > dead_zone_i``.
+
+    Args:
+        s: sliding surface (n).
+        dead_zone: per-joint width (>= 0).
+        frozen: length-n booleans from :func:`windup_frozen`.
+
+    Returns:
+        A length-n boolean array.
+    """
+    return np.asarray((np.abs(s) > dead_zone) & ~np.asarray(frozen, dtype=bool), dtype=bool)

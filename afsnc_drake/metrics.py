@@ -178,3 +178,20 @@ def compute_metrics(t, q, qd, tau, f=None, f_hat=None):
     else:
         out["f_error_rms"] = [None] * e.shape[1]
     return out
+
+
+def weight_norm_metrics(w_norm):
+    """``w_norm_final`` and ``w_norm_peak`` per joint (THEORY.md section 10): the norm of
+    each joint's weights ||W_:,i||_2 at the last sample and its maximum over the run, so
+    that drift and windup are visible.
+
+    Args:
+        w_norm: (N, n) logged weight norms, or None (no network: both lists of None).
+
+    Returns:
+        A dict of two per-joint lists.
+    """
+    if w_norm is None:
+        return {"w_norm_final": None, "w_norm_peak": None}
+    w = np.asarray(w_norm, dtype=float)
+    return {"w_norm_final": w[-1].tolist(), "w_norm_peak": w.max(axis=0).tolist()}

@@ -104,11 +104,21 @@ def staged_folder(out_dir):
         shutil.rmtree(stage, ignore_errors=True)
 
 
-def write_run(out_dir, arrays, metrics):
-    """Writes ``out_dir/log.npz`` and ``out_dir/metrics.json`` (both or neither)."""
+def write_run(out_dir, arrays, metrics, weights=None):
+    """Writes ``out_dir/log.npz``, ``out_dir/metrics.json`` and, if given,
+    ``out_dir/weights.npz`` (all or none).
+
+    Args:
+        out_dir: the run's folder.
+        arrays: the arrays of log.npz.
+        metrics: the metrics.json dict.
+        weights: the arrays of weights.npz, or None.
+    """
     with staged_folder(out_dir) as stage:
         write_npz(stage / "log.npz", arrays)
         write_json(stage / "metrics.json", metrics)
+        if weights is not None:
+            write_npz(stage / "weights.npz", weights)
 
 
 def read_log(path):

@@ -293,3 +293,141 @@ def _resolve_robust(params, n, path):
         raise ConfigError(f"{path}.initial_weights", f"must be a file path, got {w0!r}")
     out["initial_weights"] = w0
     return out
+
+
+# --- the parameter vector of a controller's Context (THEORY.md section 12) -------------------
+#: The fields of the numeric parameter vector, in order: (name, per_joint). Per-joint
+#: fields take n entries, the others one. Modes are numbers: ``switching`` 0 sign /
+#: 1 saturation, ``leakage`` 0 none / 1 sigma / 2 e, ``anti_windup`` 0 / 1; a missing
+#: ``torque_limit`` or ``w_max`` is inf. The compiled step (csrc/step.c) reads the same
+#: layout; tests/test_compiled_step.py checks that the two agree.
+PARAM_VECTOR_FIELDS = (
+    ("k1", True),
+    ("k2", True),
+    ("lam", True),
+    ("phi1", True),
+    ("phi2", True),
+    ("r", True),
+    ("q_gain", True),
+    ("dead_zone", True),
+    ("torque_limit", True),
+    ("w_max", True),
+    ("width", False),
+    ("c_span", False),
+    ("xi0", False),
+    ("gamma_xi", False),
+    ("sigma_xi", False),
+    ("xi_max", False),
+    ("switching", False),
+    ("boundary", False),
+    ("anti_windup", False),
+    ("leakage", False),
+    ("sigma_w", False),
+)
+#: Fields of :class:`ControllerParams` that shape a controller's state (or its file
+#: input) and so are fixed when it is built: they are not in the parameter vector.
+STRUCTURE_FIELDS = ("num_centers", "delay_compensation", "initial_weights")
+
+
+def param_slices(n):
+    """Where each field of :data:`PARAM_VECTOR_FIELDS` sits in the vector for n joints.
+
+    Args:
+        n: number of joints.
+
+    Returns:
+        A dict name -> slice (per-joint fields) or int index (the others), and the size.
+    """
+    out, i = {}, 0
+    for name, per_joint_field in PARAM_VECTOR_FIELDS:
+        if per_joint_field:
+            out[name] = slice(i, i + n)
+            i += n
+        else:
+            out[name] = i
+            i += 1
+    return out, i
+
+
+def pack_params(resolved, n):
+    """The parameter vector of :class:`ResolvedParams` (see :data:`PARAM_VECTOR_FIELDS`).
+
+    Args:
+        resolved: ResolvedParams for n joints.
+        n: number of joints.
+
+    Returns:
+        A float array.
+    """
+    slices, size = param_slices(n)
+    vec = np.empty(size)
+    for name, where in slices.items():
+        value = getattr(resolved, name)
+        if name == "switching":
+            value = float(SWITCHING_MODES.index(value))
+        elif name == "leakage":
+            value = float(LEAKAGE_MODES.index(value))
+        elif name in ("torque_limit", "w_max") and value is None:
+            value = np.inf
+        vec[where] = value
+    return vec
+
+
+@dataclasses.dataclass(frozen=True)
+class GainView:
+    """The parameter vector read back by name (float or AutoDiffXd entries): the
+    per-joint fields as length-n arrays, the others as scalars; ``switching`` and
+    ``leakage`` as their names, ``anti_windup`` as a bool, a ``torque_limit`` or
+    ``w_max`` of all inf as None. See :func:`unpack_params`.
+    """
+
+    k1: object
+    k2: object
+    lam: object
+    phi1: object
+    phi2: object
+    r: object
+    q_gain: object
+    dead_zone: object
+    torque_limit: object
+    w_max: object
+    width: object
+    c_span: object
+    xi0: object
+    gamma_xi: object
+    sigma_xi: object
+    xi_max: object
+    switching: str
+    boundary: object
+    anti_windup: bool
+    leakage: str
+    sigma_w: object
+
+
+def _value(x):
+    """The float value of a float or an AutoDiffXd."""
+    return float(x.value()) if hasattr(x, "value") else float(x)
+
+
+def unpack_params(vec, n):
+    """Reads a parameter vector (floats or AutoDiffXd) by field.
+
+    Args:
+        vec: the vector (numpy array, float or object dtype).
+        n: number of joints.
+
+    Returns:
+        A :class:`GainView`.
+    """
+    slices, size = param_slices(n)
+    vec = np.asarray(vec)
+    if vec.shape != (size,):
+        raise ConfigError("parameters", f"must hold {size} values for {n} joints, got {vec.size}")
+    out = {name: vec[where] for name, where in slices.items()}
+    out["switching"] = SWITCHING_MODES[int(round(_value(out["switching"])))]
+    out["leakage"] = LEAKAGE_MODES[int(round(_value(out["leakage"])))]
+    out["anti_windup"] = _value(out["anti_windup"]) != 0.0
+    for name in ("torque_limit", "w_max"):
+        if all(np.isinf(_value(v)) for v in out[name]):
+            out[name] = None
+    return GainView(**out)

@@ -1,11 +1,17 @@
-"""Gaussian RBF network of eq. (16)-(17) and its weight update of eq. (24)."""
+"""Gaussian RBF network of eq. (16)-(17) and its weight update: eq. (24) and the robust
+modifications of THEORY.md section 10 (leakage, dead zone, anti-windup, projection).
+
+Plain numpy functions: the reference form of the math, which the numpy control step runs
+and the compiled step (csrc/step.c) is tested against. They also work on numpy object
+arrays of pydrake's AutoDiffXd (scalar conversion, THEORY.md section 12).
+"""
 
 import numpy as np
 
 
 def rbf_centers(num_centers, c_span, input_size):
-    """Centres of THEORY.md section 4: centre j has all ``input_size`` coordinates equal to
-    ``linspace(-c_span, c_span, num_centers)[j]``.
+    """Centres of THEORY.md section 4: centre j has all ``input_size`` coordinates equal
+    to ``linspace(-c_span, c_span, num_centers)[j]``.
 
     Args:
         num_centers: number of nodes b (>= 1); one node sits at 0.
@@ -15,8 +21,27 @@ def rbf_centers(num_centers, c_span, input_size):
     Returns:
         A (b, input_size) array.
     """
-    levels = np.linspace(-c_span, c_span, num_centers) if num_centers > 1 else np.zeros(1)
-    return np.repeat(levels[:, None], input_size, axis=1)
+    return np.repeat(np.asarray(center_levels(num_centers, c_span))[:, None], input_size, axis=1)
+
+
+def center_levels(num_centers, c_span):
+    """The levels ``linspace(-c_span, c_span, num_centers)`` (0 for one centre), computed
+    as numpy's linspace does (``j * step - c_span``, the last one exactly ``c_span``) so
+    that they are the same for a float and work for an AutoDiffXd ``c_span``.
+
+    Args:
+        num_centers: number of nodes b (>= 1).
+        c_span: half-width of the spread.
+
+    Returns:
+        A length-b array (object dtype for an AutoDiffXd ``c_span``).
+    """
+    if num_centers == 1:
+        return np.zeros(1)
+    step = (c_span - (-c_span)) / (num_centers - 1)
+    levels = np.arange(num_centers) * step + (-c_span)
+    levels[-1] = c_span
+    return levels
 
 
 def rbf_features(x, centers, width):
@@ -31,7 +56,7 @@ def rbf_features(x, centers, width):
         A length-b array.
     """
     d = x[None, :] - centers
-    return np.exp(-np.einsum("ij,ij->i", d, d) / (2.0 * width * width))
+    return np.exp(-np.sum(d * d, axis=1) / (2.0 * width * width))
 
 
 def network_input(q, v, qd, vd, ad):
@@ -52,81 +77,67 @@ def weight_update(W, phi, s, q_gain, period):
     return W + period * np.outer(phi, s * q_gain)
 
 
-def weight_update_into(W, phi, s, q_period, work_row, work_bn):
-    """:func:`weight_update` done in place: ``W += phi (s Q T)^T`` (no allocation).
+def adapt_weights(W, phi, s, q_gain, period, rho=0.0, adapting=None, w_max=None):
+    """One sampled step of the robust weight update of THEORY.md section 10:
 
-    The product T Q is folded into ``q_period``, so the result differs from
-    :func:`weight_update` only by rounding (at most one unit in the last place of each
-    increment).
+    ``W_:,i + T q_i (phi s_i - rho W_:,i)`` for each joint i that adapts, ``W_:,i``
+    unchanged for the others, then each column whose norm exceeds ``w_max_i`` scaled
+    back to that norm (projection onto the ball).
+
+    With ``rho = 0``, every joint adapting and no bound, this is :func:`weight_update`
+    (eq. (24)).
 
     Args:
-        W: (b, n) float weights, updated in place.
-        phi: length-b features at this sample, or the same as a (b, 1) column (which
-            saves making the column view at each call).
+        W: (b, n) weights.
+        phi: length-b features at this sample.
         s: length-n sliding surface at this sample.
-        q_period: ``q_gain * period``, the learning rate per joint times T (scalar or n).
-        work_row: (1, n) float scratch array.
-        work_bn: (b, n) float scratch array.
+        q_gain: learning rate per joint (scalar or length n).
+        period: control period T.
+        rho: the leakage rate (:func:`~afsnc_drake.laws.leakage_rate`; 0: none).
+        adapting: length-n booleans, the joints that adapt at this sample
+            (:func:`~afsnc_drake.laws.adapting_joints`); None: all.
+        w_max: length-n column-norm bounds (inf: none), or None for none.
 
     Returns:
-        ``W``.
+        The new (b, n) weights.
     """
-    np.multiply(s, q_period, out=work_row[0])
-    # A (b, 1) x (1, n) product is the outer product (one multiplication per entry).
-    np.dot(phi if phi.ndim == 2 else phi[:, None], work_row, out=work_bn)
-    W += work_bn
-    return W
+    W = np.asarray(W)
+    q = np.broadcast_to(q_gain, np.shape(s))
+    new = W + period * ((phi[:, None] * s[None, :] - rho * W) * q[None, :])
+    if adapting is not None:
+        new = np.where(np.asarray(adapting, dtype=bool)[None, :], new, W)
+    if w_max is not None:
+        new = project_columns(new, w_max)
+    return new
 
 
-class RbfFeatureMap:
-    """:func:`rbf_features` for fixed centres and width, precomputed for a cheap
-    evaluation at every sample.
-
-    It uses ``||x - mu_j||^2 = ||x||^2 - 2 mu_j . x + ||mu_j||^2``: with the augmented
-    input ``z = [x, 1, ||x||^2]`` the exponents are one matrix-vector product
-    ``G z`` with ``G = [mu / sigma^2, -||mu||^2 / (2 sigma^2), -1 / (2 sigma^2)]``.
-    The result equals :func:`rbf_features` up to rounding in the exponent (about
-    1e-16 (||x||^2 + ||mu||^2) / (2 sigma^2) absolute, so a relative error of ~1e-15
-    on phi for inputs of order one).
-
-    Write the network input into :attr:`x` (a view into the augmented buffer), then
-    call :meth:`evaluate`. The buffers belong to the map: one map per controller.
+def column_norms(W):
+    """The Euclidean norm of each column of W, ``||W_:,i||_2`` (n values): the size of
+    joint i's weights (``w_norm`` in the logs, THEORY.md section 10).
 
     Args:
-        centers: (b, m) array of centres mu_j.
-        width: sigma (> 0).
+        W: (b, n) weights.
     """
+    W = np.asarray(W)
+    return np.sqrt(np.sum(W * W, axis=0))
 
-    def __init__(self, centers, width):
-        centers = np.asarray(centers, dtype=float)
-        b, m = centers.shape
-        inv = 1.0 / (2.0 * width * width)
-        self.G = np.empty((b, m + 2))
-        self.G[:, :m] = 2.0 * inv * centers
-        self.G[:, m] = -inv * np.einsum("ij,ij->i", centers, centers)
-        self.G[:, m + 1] = -inv
-        self._z = np.zeros(m + 2)
-        self._z[m] = 1.0
-        self._m = m
-        #: The network input (length m), a view: write x here before :meth:`evaluate`.
-        self.x = self._z[:m]
-        #: The features of the last :meth:`evaluate` (length b).
-        self.phi = np.empty(b)
-        #: :attr:`phi` as a (b, 1) column (a view).
-        self.phi_col = self.phi[:, None]
 
-    def evaluate(self, xx=None):
-        """The features at the input held in :attr:`x`.
+def project_columns(W, w_max):
+    """Scales each column of W whose norm exceeds ``w_max_i`` down to norm ``w_max_i``
+    (the projection onto the ball of radius w_max_i); other columns are unchanged.
 
-        Args:
-            xx: ``||x||^2`` if the caller has already computed it, else None.
+    Args:
+        W: (b, n) weights.
+        w_max: length-n bounds (> 0; inf for no bound).
 
-        Returns:
-            :attr:`phi` (length b), overwritten at each call.
-        """
-        if xx is None:
-            xx = np.dot(self.x, self.x)
-        self._z[self._m + 1] = xx
-        np.dot(self.G, self._z, out=self.phi)
-        np.exp(self.phi, out=self.phi)
-        return self.phi
+    Returns:
+        The projected (b, n) weights.
+    """
+    W = np.asarray(W)
+    norms = column_norms(W)
+    bound = np.broadcast_to(w_max, norms.shape)
+    over = norms > bound
+    if not np.any(over):
+        return W
+    scale = np.where(over, bound / np.where(over, norms, 1.0), 1.0)
+    return W * scale[None, :]

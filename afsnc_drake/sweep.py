@@ -33,9 +33,9 @@ perturbation of q(0) when ``initial_q_std > 0``.
 Reuse of diagrams. Drake does not free Python systems when a diagram is dropped, so each
 worker process builds one diagram per *structure* and reuses it (``run_loop`` resets the
 context): the structure is everything but the controller gains. Gains change through
-:meth:`SlidingModeControllerBase.set_params` (system-level parameters, no rebuild);
-``num_centers``, ``xi0``, ``switching``, the disturbance parameters and the duration
-are structure (a new diagram, cached per worker).
+:meth:`SlidingModeControllerBase.set_params` (the parameters of each run's context);
+``num_centers`` (and ``delay_compensation``, ``initial_weights``), the disturbance
+parameters and the duration are structure (a new diagram, cached per worker).
 """
 
 import dataclasses
@@ -57,6 +57,7 @@ import numpy as np
 
 from .errors import ConfigError, SimulationDiverged
 from .params import CONTROLLER_KINDS, ControllerParams, check_kind
+from .params import STRUCTURE_FIELDS as PARAMS_STRUCTURE_FIELDS
 
 RESULTS = "results.jsonl"
 MANIFEST = "sweep.json"
@@ -79,7 +80,7 @@ NUMERIC_CONTROLLER_FIELDS = (
     "xi_max",
     "boundary",
 )
-STRUCTURE_FIELDS = ("num_centers", "xi0", "switching")
+STRUCTURE_FIELDS = PARAMS_STRUCTURE_FIELDS
 
 
 @dataclasses.dataclass
@@ -347,8 +348,6 @@ def _get_loop(sc, kind, params):
     if hit is None:
         loop = build_closed_loop(sc, kind)
         hit = (loop, [seed for _, seed in loop.random_sources])
-    else:
-        hit[0].controller.set_params(params)
     _CACHE[key] = hit  # most recently used last
     while len(_CACHE) > _CACHE_SIZE:  # (an evicted diagram is leaked by Drake)
         _CACHE.pop(next(iter(_CACHE)))
@@ -378,6 +377,8 @@ def run_one(cfg_json, run):
         from pydrake.systems.analysis import Simulator
 
         simulator = Simulator(loop.diagram)
+        # The run's gains go into this simulator's context (run_loop keeps them).
+        loop.controller.set_params(params, simulator.get_mutable_context())
         seed = int(run["seed"])
         n = loop.num_joints
         q0 = np.broadcast_to(np.asarray(sc.initial_state.q, dtype=float), (n,)).copy()

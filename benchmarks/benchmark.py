@@ -231,12 +231,8 @@ def replay_case(scenario):
 
     class ReplayController(C.AfsncController):
         def _update_numpy(self, context, discrete_state):
-            internal = discrete_state.get_mutable_value(self._xi_group)
-            t = context.get_time()
-            if internal[1] == t:
-                return C._DID_NOTHING
-            internal[1] = t
-            discrete_state.get_mutable_value(self._tau_group)[:] = table[int(round(t / T))]
+            k = int(round(context.get_time() / T))
+            discrete_state.get_mutable_value(self._tau_group)[:] = table[k]
             return C._SUCCEEDED
 
     make = D.make_controller

@@ -10,7 +10,7 @@ It prints the first-call compile time of a numba stub with the compiled step's
 arguments, the dispatch cost of that (empty) numba function with the 10 arguments one
 sample would need (the time, the 3 inputs and the 6 state views: numba cannot keep the
 views between calls as the C ``Kernel`` does) and with only the 4 per-sample ones, and
-the cost of a whole AFSNC sample in ``Kernel.step`` at the paper's sizes. Each figure is
+the cost of a whole AFSNC sample in ``step()`` at the paper's sizes. Each figure is
 the best of 5 loops of 200000 calls. Whatever is not installed is skipped.
 """
 
@@ -68,19 +68,16 @@ def numba_costs():
 
 
 def kernel_cost():
-    from afsnc_drake.controllers import make_controller
+    from afsnc_drake import kernel
+    from afsnc_drake.params import default_params, pack_params, resolve_params
 
-    kernel = make_controller("afsnc", 2, step="compiled")._kernel
-    kernel.bind(
-        np.full(2, -np.inf), np.zeros(2), np.zeros(24), np.zeros(2), np.zeros(1), np.zeros(2)
-    )
-    clock = iter(range(10**9))  # a new sample time at every call (no duplicate)
+    params = pack_params(resolve_params(default_params("afsnc"), 2), 2)
+    flags = kernel.FLAG_FAST | kernel.FLAG_NETWORK | kernel.FLAG_ADAPTIVE
+    tau, diag, learned = np.zeros(2), np.zeros(7), np.concatenate([np.zeros(24), [10.0]])
     xs, xd, xa = np.full(4, 0.1), np.zeros(4), np.zeros(2)
-    us = best_us(lambda: kernel.step(float(next(clock)), xs, xd, xa), ())
-    print(
-        f"afsnc_drake Kernel.step, a whole AFSNC sample (n = 2, b = 12), including this "
-        f"loop's lambda and clock: {us:.2f} us"
-    )
+    args = (flags, 0.005, params, xs, xd, xa, tau, diag, learned)
+    us = best_us(kernel.step, args)
+    print(f"afsnc_drake step(), a whole AFSNC sample (n = 2, b = 12), 9 arguments: {us:.2f} us")
 
 
 if __name__ == "__main__":

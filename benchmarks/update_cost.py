@@ -52,13 +52,14 @@ class TimedAfsnc(C.AfsncController):
 
 
 class TimerOnly(C.AfsncController):
-    """An update that only reads the clock twice (the timer's own cost)."""
+    """An update that only reads the clock twice (the timer's own cost) and writes
+    nothing (the arm falls: the run ends early, which does not matter here)."""
 
     def _update_numpy(self, context, discrete_state):
         t0 = _clock()
         _Acc.total += _clock() - t0
         _Acc.count += 1
-        return C._DID_NOTHING
+        return C._SUCCEEDED
 
 
 def build(cls, step):

@@ -70,4 +70,4 @@ def test_numba_dispatch_times_the_kernel(capsys, monkeypatch):
     module = _load("numba_dispatch")
     monkeypatch.setattr(module, "CALLS", 100)
     module.kernel_cost()
-    assert "Kernel.step, a whole AFSNC sample" in capsys.readouterr().out
+    assert "step(), a whole AFSNC sample" in capsys.readouterr().out

@@ -50,9 +50,15 @@ def test_torque_is_held_between_updates(kind):
 
 
 @pytest.mark.parametrize("kind", ["smc", "nnsmc", "nnsmac", "afsnc"])
-def test_torque_is_not_zero_at_t0(kind):
+def test_the_sample_at_t0_acts_from_t0(kind):
+    # The update at t = 0 is processed at the start of the first step (Drake's
+    # ZeroOrderHold pattern), so the plant sees tau_0 over (0, T): a logger exactly at
+    # t = 0 records the held value from before it (zero), every later time inside the
+    # first period the sample's torque.
     t, tau = fine_torque_log(kind, duration=0.01)
-    assert t[0] == 0.0 and np.all(tau[0] != 0.0)
+    first = (t > 0) & (t < T - 1e-9)
+    assert t[0] == 0.0 and np.all(tau[0] == 0.0)
+    assert np.all(tau[first] != 0.0) and np.all(tau[first] == tau[first][0])
 
 
 def test_result_rows_are_aligned_with_control_instants():

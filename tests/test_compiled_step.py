@@ -1,11 +1,14 @@
 """The compiled control step (afsnc_drake.kernel, C) against the numpy step.
 
-The numpy step is itself held to the plain formulas of surfaces.py, rbf.py and laws.py
-(test_controller_replay.py, test_matrix_forms.py, test_inplace_math.py); here two
-controllers built alike, one with each step, are driven with the same input sequences
-and must agree at every sample, in every mode of the math (both surfaces, both switching
-functions, the network or not, xi fixed, adapting and clipped, per-joint gains, 1 to 7
-joints, 1 to 48 centres), on the divergence checks' slow paths, and in the closed loop.
+The numpy step, :func:`afsnc_drake.update.control_update`, is the plain functions of
+surfaces.py, rbf.py and laws.py composed (test_update.py holds it to hand computations and
+test_controller_replay.py to closed-loop logs). Here the C function is called with the
+same parameter vector and inputs as the numpy step and must agree with it in every mode
+of the math (both surfaces, both switching functions, the network or not, xi fixed,
+adapting and clipped, per-joint gains, 1 to 7 joints, 1 to 48 centres, and the robust
+modifications of THEORY.md section 10: the torque limit, anti-windup, both leakages, the
+dead zone and the projection), over sequences of samples, on the divergence checks' slow
+paths, and in the closed loop.
 """
 
 import dataclasses
@@ -18,14 +21,29 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from afsnc_drake import kernel
-from afsnc_drake.controllers import make_controller
+from afsnc_drake.controllers import make_controller, parse_divergence
 from afsnc_drake.diagram import build_closed_loop, run_loop
 from afsnc_drake.errors import ConfigError
-from afsnc_drake.params import default_params
+from afsnc_drake.monitor import ANGLE_LIMIT, TORQUE_LIMIT, VELOCITY_LIMIT
+from afsnc_drake.params import (
+    PARAM_VECTOR_FIELDS,
+    default_params,
+    pack_params,
+    resolve_params,
+    unpack_params,
+)
 from afsnc_drake.scenario import load_scenario
+from afsnc_drake.update import control_update
 
 T = 0.005
 OUTPUTS = ("generalized_force", "sliding_surface", "nn_estimate", "adaptive_gain", "rbf_weights")
+FLAGS = {
+    "smc": 0,
+    "nnsmc": kernel.FLAG_NETWORK,
+    "nnsmac": kernel.FLAG_NETWORK | kernel.FLAG_ADAPTIVE,
+    "afsnc": kernel.FLAG_FAST | kernel.FLAG_NETWORK | kernel.FLAG_ADAPTIVE,
+}
+needs_compiled = pytest.mark.skipif(not kernel.available(), reason="no compiled step")
 
 
 def test_the_compiled_step_is_built_from_this_source():
@@ -36,7 +54,20 @@ def test_the_compiled_step_is_built_from_this_source():
     assert kernel.unavailable_reason() is None, kernel.unavailable_reason()
     with open(kernel.SOURCE, "rb") as f:
         assert kernel._ext.SOURCE_HASH == hashlib.sha256(f.read()).hexdigest()[:16]
-    assert make_controller("afsnc", 2).step == "compiled"
+    assert make_controller("afsnc", 2, step="compiled").step == "compiled"
+
+
+@needs_compiled
+def test_the_c_parameter_layout_is_the_python_one():
+    assert kernel._ext.PARAM_FIELDS == tuple(name for name, _ in PARAM_VECTOR_FIELDS)
+    per_joint = [name for name, pj in PARAM_VECTOR_FIELDS if pj]
+    assert per_joint == list(kernel._ext.PARAM_FIELDS[: kernel._ext.NUM_PER_JOINT])
+
+
+@needs_compiled
+def test_the_c_safe_bounds_are_the_monitor_limits():
+    assert kernel._ext.STATE_SAFE_SQ == min(ANGLE_LIMIT, VELOCITY_LIMIT) ** 2
+    assert kernel._ext.TORQUE_SAFE_SQ == TORQUE_LIMIT**2
 
 
 def _params(kind, **changes):
@@ -57,37 +88,6 @@ def _inputs(n, steps, seed, scale=1.0, zero_error_every=5):
         xd[k, : n // 2 + 1] = x[k, : n // 2 + 1]
         xd[k, n : n + n // 2 + 1] = x[k, n : n + n // 2 + 1]
     return x, xd, ad
-
-
-def drive(ctrl, x, xd, ad):
-    """Feeds sample k's inputs to the update at t = kT; returns every output after each
-    sample (rows) and the controller's divergence, if any."""
-    sim = Simulator(ctrl)
-    ctx = sim.get_mutable_context()
-    ports = [
-        ctrl.GetInputPort(name)
-        for name in ("estimated_state", "desired_state", "desired_acceleration")
-    ]
-    rows = {name: [] for name in OUTPUTS}
-    for k in range(len(x)):
-        for port, value in zip(ports, (x[k], xd[k], ad[k])):
-            port.FixValue(ctx, value)
-        if k == 0:
-            sim.Initialize()
-        else:
-            status = sim.AdvanceTo((k + 0.5) * T)
-            if status.reason() == status.reason().kReachedTerminationCondition:
-                break
-        for name in OUTPUTS:
-            rows[name].append(ctrl.GetOutputPort(name).Eval(ctx).copy())
-    return {k: np.array(v) for k, v in rows.items()}, ctrl.divergence
-
-
-def assert_same(a, b, rtol=1e-12):
-    for name in OUTPUTS:
-        assert a[name].shape == b[name].shape, name
-        scale = max(1.0, float(np.abs(a[name]).max()))
-        np.testing.assert_allclose(b[name], a[name], rtol=0, atol=rtol * scale, err_msg=name)
 
 
 CASES = {
@@ -117,36 +117,193 @@ CASES = {
     "afsnc-7-joints": ("afsnc", 7, {}),
     "afsnc-1-centre": ("afsnc", 2, {"num_centers": 1}),
     "afsnc-48-centres": ("afsnc", 2, {"num_centers": 48, "width": 0.7}),
+    # THEORY.md section 10.
+    "smc-torque-limit": ("smc", 2, {"torque_limit": [20.0, 30.0]}),
+    "nnsmc-anti-windup": ("nnsmc", 2, {"torque_limit": [4.0, 6.0], "anti_windup": True}),
+    "afsnc-anti-windup-adaptive-xi": (
+        "afsnc",
+        2,
+        {"torque_limit": [8.0, 30.0], "anti_windup": True, "gamma_xi": 5.0},
+    ),
+    "nnsmc-sigma-leakage": ("nnsmc", 2, {"leakage": "sigma", "sigma_w": 3.0}),
+    "afsnc-e-leakage": ("afsnc", 3, {"leakage": "e", "sigma_w": 0.02, "k1": [5.0, 6.0, 7.0]}),
+    "nnsmac-dead-zone": ("nnsmac", 2, {"dead_zone": [0.5, 2.0]}),
+    "afsnc-projection": ("afsnc", 2, {"w_max": [0.05, 0.2], "q_gain": 200.0}),
+    "afsnc-everything": (
+        "afsnc",
+        3,
+        {
+            "torque_limit": [10.0, 12.0, 14.0],
+            "anti_windup": True,
+            "leakage": "e",
+            "sigma_w": 0.5,
+            "dead_zone": [0.1, 0.2, 0.3],
+            "w_max": [0.1, 0.1, 0.3],
+            "q_gain": 100.0,
+            "gamma_xi": 2.0,
+        },
+    ),
 }
 
 
+def _step_numpy(kind, p, n, x, xd, ad, tau, diag, learned):
+    """control_update on the state arrays the C step writes (the reference)."""
+    b = (learned.size - 1) // n
+    sample = control_update(
+        unpack_params(p, n),
+        x,
+        xd,
+        ad if ad is not None else np.zeros(n),
+        learned[:-1].reshape(b, n),
+        learned[-1],
+        T,
+        fast=kind == "afsnc",
+        network=kind != "smc",
+        adaptive=kind in ("nnsmac", "afsnc"),
+    )
+    tau[:] = sample.tau
+    diag[:] = np.concatenate([sample.s, sample.f_hat, [sample.xi_used], sample.w_norm])
+    learned[:] = np.concatenate([np.asarray(sample.W).ravel(), [sample.xi]])
+    return sample
+
+
+@needs_compiled
 @pytest.mark.parametrize("case", list(CASES))
 def test_compiled_step_equals_numpy_step(case):
     kind, n, changes = CASES[case]
-    x, xd, ad = _inputs(n, 40, seed=len(case))
-    results = {}
+    p = resolve_params(_params(kind, **changes), n)
+    vec = pack_params(p, n)
+    b = p.num_centers
+    x, xd, ad = _inputs(n, 40, seed=len(case), scale=2.0)
+    xi0 = p.xi0 if kind in ("nnsmac", "afsnc") else 0.0
+    states = {
+        s: (np.zeros(n), np.zeros(3 * n + 1), np.concatenate([np.zeros(b * n), [xi0]]))
+        for s in ("numpy", "c")
+    }
+    frozen_seen, taus = 0, []
+    for k in range(len(x)):
+        sample = _step_numpy(kind, vec, n, x[k], xd[k], ad[k], *states["numpy"])
+        code = kernel.step(FLAGS[kind], T, vec, x[k], xd[k], ad[k], *states["c"])
+        assert code == kernel.DONE
+        for a, c in zip(states["numpy"], states["c"]):
+            np.testing.assert_allclose(c, a, rtol=1e-12, atol=1e-12 * max(1, np.abs(a).max()))
+        frozen_seen += int(np.any(sample.frozen))
+        taus.append(states["numpy"][0].copy())
+    taus = np.array(taus)
+    # The sequence really exercised the mode (not a constant trajectory).
+    assert np.ptp(taus, axis=0).min() > 0
+    xi = states["numpy"][1]  # the last sample's diagnostics
+    if changes.get("torque_limit") is not None:
+        assert np.all(np.abs(taus) <= np.asarray(changes["torque_limit"]))
+        assert np.any(np.isin(np.abs(taus), changes["torque_limit"]))  # it did clip
+    if changes.get("anti_windup"):
+        assert frozen_seen > 0
+    if changes.get("w_max") is not None:
+        assert np.all(xi[2 * n + 1 :] <= np.asarray(changes["w_max"]) * (1 + 1e-12))
+
+
+@needs_compiled
+def test_compiled_step_takes_no_acceleration_as_zero():
+    p = pack_params(resolve_params(default_params("afsnc"), 2), 2)
+    x, xd, _ = _inputs(2, 1, seed=1)
+    a = (np.zeros(2), np.zeros(7), np.concatenate([np.zeros(24), [10.0]]))
+    c = tuple(np.copy(v) for v in a)
+    kernel.step(FLAGS["afsnc"], T, p, x[0], xd[0], None, *a)
+    kernel.step(FLAGS["afsnc"], T, p, x[0], xd[0], np.zeros(2), *c)
+    for u, v in zip(a, c):
+        np.testing.assert_array_equal(u, v)
+
+
+@needs_compiled
+@pytest.mark.parametrize(
+    "which, bad, message",
+    [
+        ("params", np.zeros(5), "params must hold 31 values"),
+        ("x_state", np.zeros(3), "estimated_state must hold 4 values"),
+        ("x_desired", np.zeros(5), "desired_state must hold 4"),
+        ("x_accel", np.zeros(3), "desired_acceleration must hold 2"),
+        ("diag", np.zeros(6), "diag must hold 7"),
+        ("learned", np.zeros(24), "learned must hold"),
+        ("tau", np.zeros(2, dtype=np.int64), "tau must hold float64"),
+    ],
+)
+def test_the_c_step_names_the_bad_array(which, bad, message):
+    args = dict(
+        params=pack_params(resolve_params(default_params("afsnc"), 2), 2),
+        x_state=np.zeros(4),
+        x_desired=np.zeros(4),
+        x_accel=np.zeros(2),
+        tau=np.zeros(2),
+        diag=np.zeros(7),
+        learned=np.zeros(25),
+    )
+    args[which] = bad
+    with pytest.raises(ValueError, match=message):
+        kernel.step(FLAGS["afsnc"], T, *args.values())
+
+
+@needs_compiled
+def test_the_c_step_refuses_read_only_state():
+    tau = np.zeros(2)
+    tau.flags.writeable = False
+    p = pack_params(resolve_params(default_params("afsnc"), 2), 2)
+    with pytest.raises(ValueError, match="tau must be a writable"):
+        kernel.step(
+            FLAGS["afsnc"], T, p, np.zeros(4), np.zeros(4), None, tau, np.zeros(7), np.zeros(25)
+        )
+
+
+def drive(ctrl, x, xd, ad):
+    """Feeds sample k's inputs to the update at t = kT; returns every output after each
+    sample (rows) and the divergence that stopped the run, if any."""
+    sim = Simulator(ctrl)
+    ctx = sim.get_mutable_context()
+    ports = [
+        ctrl.GetInputPort(name)
+        for name in ("estimated_state", "desired_state", "desired_acceleration")
+    ]
+    rows = {name: [] for name in OUTPUTS}
+    sim.Initialize()
+    divergence = None
+    for k in range(len(x)):
+        for port, value in zip(ports, (x[k], xd[k], ad[k])):
+            port.FixValue(ctx, value)
+        status = sim.AdvanceTo((k + 0.5) * T)
+        if status.reason() == status.reason().kReachedTerminationCondition:
+            divergence = parse_divergence(status.return_time(), status.message())
+            break
+        for name in OUTPUTS:
+            rows[name].append(ctrl.GetOutputPort(name).Eval(ctx).copy())
+    return {k: np.array(v) for k, v in rows.items()}, divergence
+
+
+def assert_same(a, b, rtol=1e-12):
+    for name in OUTPUTS:
+        assert a[name].shape == b[name].shape, name
+        scale = max(1.0, float(np.abs(a[name]).max()))
+        np.testing.assert_allclose(b[name], a[name], rtol=0, atol=rtol * scale, err_msg=name)
+
+
+@needs_compiled
+@pytest.mark.parametrize("case", ["afsnc", "nnsmac-saturation", "afsnc-everything", "smc"])
+def test_controllers_with_either_step_agree(case):
+    kind, n, changes = CASES[case]
+    x, xd, ad = _inputs(n, 30, seed=len(case))
+    rows = {}
     for step in ("numpy", "compiled"):
         ctrl = make_controller(kind, n, _params(kind, **changes), T, step)
         assert ctrl.step == step
-        results[step], divergence = drive(ctrl, x, xd, ad)
+        rows[step], divergence = drive(ctrl, x, xd, ad)
         assert divergence is None
-    assert_same(results["numpy"], results["compiled"])
-    # The sequence really exercised the mode (not a constant trajectory).
-    assert np.ptp(results["numpy"]["generalized_force"], axis=0).min() > 0
-    xi = results["numpy"]["adaptive_gain"][:, 0]
-    if "clipped-at-max" in case:
-        assert xi.max() == 12.0
-    if "clipped-at-0" in case:
-        assert xi.min() == 0.0 and xi[0] == 0.0
-    if "adaptive-xi" in case:
-        # (sample 0 has all errors 0, so xi_1 = xi_0; from there on it moves)
-        assert np.unique(xi[1:]).size == len(xi) - 1 and xi.max() < 100.0
+    assert_same(rows["numpy"], rows["compiled"])
 
 
 @pytest.mark.parametrize("step", ["numpy", "compiled"])
 def test_state_beyond_the_safe_sum_but_within_the_limits_goes_on(step):
+    if step == "compiled" and not kernel.available():
+        pytest.skip("no compiled step")
     # |q_i| = 900 rad < 1e3 on each joint, but ||x||^2 > 1e6: the slow path checks the
-    # elements and goes on, with the same values as a state on the fast path would give.
+    # elements and goes on, with the same values as the numpy step gives.
     x, xd, ad = _inputs(2, 6, seed=3)
     x[2:4, :2] = [900.0, -900.0]
     ref, _ = drive(make_controller("afsnc", 2, None, T, "numpy"), x, xd, ad)
@@ -169,18 +326,21 @@ def test_both_steps_stop_at_the_same_sample_and_joint(q, v, joint, word):
     x, xd, ad = _inputs(2, 8, seed=5)
     x[4] = np.concatenate([q, v])
     found = {}
-    for step in ("numpy", "compiled"):
+    steps = ("numpy", "compiled") if kernel.available() else ("numpy",)
+    for step in steps:
         rows, divergence = drive(make_controller("nnsmac", 2, None, T, step), x, xd, ad)
         assert divergence is not None, step
         found[step] = (divergence.time, divergence.joint, divergence.message, rows)
-    assert found["numpy"][:3] == found["compiled"][:3]
-    time, j, message, rows = found["compiled"]
+    assert found["numpy"][:3] == found[steps[-1]][:3]
+    time, j, message, rows = found[steps[-1]]
     assert time == pytest.approx(4 * T) and j == joint and word in message
     assert_same(found["numpy"][3], rows)
 
 
 @pytest.mark.parametrize("step", ["numpy", "compiled"])
 def test_both_steps_stop_at_an_absurd_torque(step):
+    if step == "compiled" and not kernel.available():
+        pytest.skip("no compiled step")
     # s = 20 * 5e4 on joint 2 gives |tau| > 1e6 N m while q and v are within the limits.
     x, xd, ad = _inputs(2, 5, seed=6)
     xd[3] = [0.0, 5e4, 0.0, 0.0]
@@ -200,6 +360,8 @@ def test_both_steps_stop_at_an_absurd_torque(step):
     ],
 )
 def test_a_non_finite_input_is_refused_naming_the_port(step, port, row, value):
+    if step == "compiled" and not kernel.available():
+        pytest.skip("no compiled step")
     # (run_loop turns a non-finite estimated_state into SimulationDiverged.)
     inputs = dict(
         zip(("estimated_state", "desired_state", "desired_acceleration"), _inputs(2, 3, seed=7))
@@ -211,11 +373,12 @@ def test_a_non_finite_input_is_refused_naming_the_port(step, port, row, value):
         drive(make_controller("afsnc", 2, None, T, step), *inputs.values())
 
 
+@needs_compiled
 @pytest.mark.parametrize("kind", ["smc", "nnsmc", "nnsmac", "afsnc"])
 def test_closed_loop_runs_agree(kind):
     # Over the closed loop, rounding differences of ~1e-16 per sample (numpy's and the C
-    # library's exp and pow) are carried by the dynamics; the logs stay within 1e-6 of
-    # each other and the metrics agree to many digits.
+    # library's exp and pow, the order of sums) are carried by the dynamics; the logs
+    # stay within 1e-9 rad of each other and the metrics agree to many digits.
     sc = load_scenario("paper")
     sc.duration = 3.0
     runs = {step: run_loop(build_closed_loop(sc, kind, step)) for step in ("numpy", "compiled")}
@@ -225,47 +388,29 @@ def test_closed_loop_runs_agree(kind):
     np.testing.assert_allclose(b.metrics["rms"], a.metrics["rms"], rtol=1e-6)
 
 
-def test_set_params_rebuilds_the_compiled_step():
+@needs_compiled
+def test_per_context_gains_reach_the_compiled_step():
     ctrl_c = make_controller("afsnc", 2, None, T, "compiled")
     ctrl_n = make_controller("afsnc", 2, None, T, "numpy")
     new = _params("afsnc", k1=[30.0, 5.0], switching="saturation", gamma_xi=20.0)
-    ctrl_c.set_params(new)
-    ctrl_n.set_params(new)
     x, xd, ad = _inputs(2, 20, seed=9)
-    assert_same(drive(ctrl_n, x, xd, ad)[0], drive(ctrl_c, x, xd, ad)[0])
-    fresh = make_controller("afsnc", 2, new, T, "compiled")
-    assert_same(drive(fresh, x, xd, ad)[0], drive(ctrl_c, x, xd, ad)[0], rtol=0)
-
-
-def test_run_loop_releases_the_state_views():
-    """The compiled step holds buffers into the simulator's state only during a run."""
-    sc = load_scenario("paper")
-    sc.duration = 0.05
-    loop = build_closed_loop(sc, "afsnc", "compiled")
-    run_loop(loop)
-    with pytest.raises(RuntimeError, match="bind"):
-        loop.controller._kernel.step(0.0, np.zeros(4), np.zeros(4), np.zeros(2))
-
-
-def test_bind_names_the_bad_array():
-    ctrl = make_controller("nnsmc", 2, None, T, "compiled")
-    good = [np.zeros(2), np.zeros(2), np.zeros(24), np.zeros(2), np.zeros(1), np.zeros(2)]
-    bad = list(good)
-    bad[2] = np.zeros(23)
-    with pytest.raises(ValueError, match="W must be .* 24 values"):
-        ctrl._kernel.bind(*bad)
-    frozen = list(good)
-    frozen[5] = np.zeros(2)
-    frozen[5].flags.writeable = False
-    with pytest.raises(ValueError, match="tau must be a writable"):
-        ctrl._kernel.bind(*frozen)
-    ints = list(good)
-    ints[0] = np.zeros(2, dtype=np.int64)
-    with pytest.raises(ValueError, match="internal"):
-        ctrl._kernel.bind(*ints)
-    ctrl._kernel.bind(*good)
-    with pytest.raises(ValueError, match="desired_state must hold 4"):
-        ctrl._kernel.step(1.0, np.zeros(4), np.zeros(3), np.zeros(2))
+    rows = {}
+    for name, ctrl in (("c", ctrl_c), ("n", ctrl_n)):
+        sim = Simulator(ctrl)
+        ctx = sim.get_mutable_context()
+        ctrl.set_params(new, ctx)
+        outs = []
+        for k in range(len(x)):
+            for port, value in zip(
+                ("estimated_state", "desired_state", "desired_acceleration"), (x[k], xd[k], ad[k])
+            ):
+                ctrl.GetInputPort(port).FixValue(ctx, value)
+            sim.AdvanceTo((k + 0.5) * T)
+            outs.append(ctrl.GetOutputPort("generalized_force").Eval(ctx).copy())
+        rows[name] = np.array(outs)
+    np.testing.assert_allclose(rows["c"], rows["n"], rtol=1e-12)
+    fresh, _ = drive(make_controller("afsnc", 2, new, T, "compiled"), x, xd, ad)
+    np.testing.assert_allclose(fresh["generalized_force"], rows["c"], rtol=0, atol=0)
 
 
 def test_unknown_step_is_refused():
@@ -276,13 +421,15 @@ def test_unknown_step_is_refused():
 def test_environment_variable_chooses_for_auto(monkeypatch):
     monkeypatch.setenv(kernel.ENV_VAR, "numpy")
     assert make_controller("afsnc", 2).step == "numpy"
-    assert make_controller("afsnc", 2, step="compiled").step == "compiled"
+    if kernel.available():
+        assert make_controller("afsnc", 2, step="compiled").step == "compiled"
     monkeypatch.setenv(kernel.ENV_VAR, "cuda")
     with pytest.raises(ConfigError, match="AFSNC_DRAKE_STEP: must be compiled or numpy"):
         make_controller("afsnc", 2)
 
 
 def test_compiled_refused_with_the_reason_when_missing(monkeypatch):
+    monkeypatch.delenv(kernel.ENV_VAR, raising=False)
     monkeypatch.setattr(
         kernel, "unavailable_reason", lambda: "the extension afsnc_drake._step is not installed"
     )
@@ -298,6 +445,8 @@ def test_compiled_refused_with_the_reason_when_missing(monkeypatch):
 
 
 def test_a_stale_build_is_not_used(monkeypatch):
+    monkeypatch.delenv(kernel.ENV_VAR, raising=False)  # "auto" must mean the default
+
     class Stale:
         SOURCE_HASH = "0000000000000000"
 

@@ -17,22 +17,37 @@ from pydrake.systems.analysis import Simulator
 from afsnc_drake import make_controller
 from afsnc_drake.diagram import build_closed_loop, run_loop
 from afsnc_drake.errors import ConfigError
-from afsnc_drake.laws import sliding_torque, switching, xi_update
-from afsnc_drake.params import resolve_params
-from afsnc_drake.rbf import network_input, rbf_centers, rbf_features, weight_update
+from afsnc_drake.laws import (
+    adapting_joints,
+    clip_torque,
+    leakage_rate,
+    sliding_torque,
+    switching,
+    windup_frozen,
+    xi_update,
+)
+from afsnc_drake.params import resolve_params, with_actuator_limit
+from afsnc_drake.rbf import (
+    adapt_weights,
+    network_input,
+    rbf_centers,
+    rbf_features,
+    weight_update,
+)
 from afsnc_drake.scenario import load_scenario
 from afsnc_drake.surfaces import fast_surface, linear_surface
 
 
 def replay(kind, params, n, T, t, q, v, qd, vd, ad):
-    """Expected (tau, s, f_hat, xi) of every row from the plain formulas."""
+    """Expected (tau, s, f_hat, xi, w_norm) of every row from the plain formulas, in the
+    order of THEORY.md sections 4 and 10."""
     p = resolve_params(params, n)
     network = kind != "smc"
     adaptive = kind in ("nnsmac", "afsnc")
     centers = rbf_centers(p.num_centers, p.c_span, 5 * n)
     W = np.zeros((p.num_centers, n))
     xi = p.xi0 if adaptive else 0.0
-    out = {k: [] for k in ("tau", "s", "f_hat", "xi")}
+    out = {k: [] for k in ("tau", "s", "f_hat", "xi", "w_norm")}
     for k in range(len(t)):
         e, edot = qd[k] - q[k], vd[k] - v[k]
         s = (
@@ -45,11 +60,18 @@ def replay(kind, params, n, T, t, q, v, qd, vd, ad):
         if network:
             phi = rbf_features(network_input(q[k], v[k], qd[k], vd[k], ad[k]), centers, p.width)
             f_hat = phi @ W
-            W = weight_update(W, phi, s, p.q_gain, T)
-        tau = sliding_torque(s, f_hat, p.k1, p.k2, xi if adaptive else 0.0, sw)
+        tau_raw = sliding_torque(s, f_hat, p.k1, p.k2, xi if adaptive else 0.0, sw)
+        tau = clip_torque(tau_raw, p.torque_limit)
+        frozen = windup_frozen(tau_raw, s, p.torque_limit, p.anti_windup)
+        if network:
+            rho = leakage_rate(p.leakage, p.sigma_w, s)
+            W = adapt_weights(
+                W, phi, s, p.q_gain, T, rho, adapting_joints(s, p.dead_zone, frozen), p.w_max
+            )
         for key, val in (("tau", tau), ("s", s), ("f_hat", f_hat), ("xi", xi)):
             out[key].append(val)
-        if adaptive:
+        out["w_norm"].append(np.linalg.norm(W, axis=0))
+        if adaptive and not frozen.any():
             xi = xi_update(xi, s, p.gamma_xi, p.sigma_xi, p.xi0, p.xi_max, T)
     return {k: np.array(v) for k, v in out.items()}
 
@@ -72,20 +94,33 @@ def _scenario(variant):
             p.switching = "saturation"
             p.k1 = np.array([15.0, 12.0])
             p.num_centers = 7
+    if variant == "robust":
+        # THEORY.md section 10: the actuator limit given to the controllers, anti-windup,
+        # both leakages, a dead zone and a projection that binds.
+        sc.faults.torque_limit = np.array([25.0, 8.0])
+        for kind, leakage in (("nnsmc", "sigma"), ("nnsmac", "e"), ("afsnc", "sigma")):
+            p = getattr(sc.controllers, kind)
+            p.anti_windup, p.leakage, p.sigma_w = True, leakage, 0.5
+            p.dead_zone = np.array([1e-3, 2e-3])
+            p.w_max = np.array([0.3, 0.05])
+            p.gamma_xi = 5.0
     return sc
 
 
 @pytest.mark.parametrize("step", ["compiled", "numpy"])
 @pytest.mark.parametrize("kind", ["smc", "nnsmc", "nnsmac", "afsnc"])
-@pytest.mark.parametrize("variant", ["paper", "adaptive-saturation"])
+@pytest.mark.parametrize("variant", ["paper", "adaptive-saturation", "robust"])
 def test_logs_equal_plain_formulas(kind, variant, step):
     sc = _scenario(variant)
     r = run_loop(build_closed_loop(sc, kind, step))
     ad = desired_acceleration(sc.reference, r.t)
-    expected = replay(
-        kind, getattr(sc.controllers, kind), 2, sc.control_period, r.t, r.q, r.v, r.qd, r.vd, ad
-    )
-    for key in ("s", "f_hat", "tau", "xi"):
+    params = with_actuator_limit(getattr(sc.controllers, kind), sc.faults.torque_limit)
+    expected = replay(kind, params, 2, sc.control_period, r.t, r.q, r.v, r.qd, r.vd, ad)
+    if variant == "robust" and kind != "smc":
+        # The modifications were really at work in this run.
+        assert np.any(np.abs(expected["tau"]) == sc.faults.torque_limit)
+        assert np.any(np.isclose(expected["w_norm"], params.w_max).any(axis=1))
+    for key in ("s", "f_hat", "tau", "xi", "w_norm"):
         scale = max(1.0, float(np.abs(expected[key]).max()))
         np.testing.assert_allclose(
             getattr(r, key), expected[key], rtol=0, atol=1e-12 * scale, err_msg=key
@@ -115,29 +150,40 @@ def test_one_update_at_the_start():
 
 @pytest.mark.parametrize("step", ["compiled", "numpy"])
 def test_set_params_reuses_the_diagram(step):
-    """A loop whose controller got new gains by set_params runs like a loop built with
-    them."""
+    """A loop whose controller got new gains in its simulator's context runs like a loop
+    built with them; run_loop keeps the context's parameters."""
     sc = load_scenario("paper")
     sc.duration = 0.5
     loop = build_closed_loop(sc, "afsnc", step)
-    run_loop(loop)
-    new = dataclasses.replace(sc.controllers.afsnc, k1=np.array(25.0), q_gain=np.array(5.0))
-    loop.controller.set_params(new)
-    reused = run_loop(loop)
+    simulator = Simulator(loop.diagram)
+    run_loop(loop, simulator)
+    new = dataclasses.replace(
+        sc.controllers.afsnc, k1=np.array(25.0), q_gain=np.array(5.0), xi0=4.0
+    )
+    loop.controller.set_params(new, simulator.get_mutable_context())
+    reused = run_loop(loop, simulator)
     fresh_sc = load_scenario("paper")
     fresh_sc.duration = 0.5
     fresh_sc.controllers.afsnc = new
     fresh = run_loop(build_closed_loop(fresh_sc, "afsnc", step))
     np.testing.assert_array_equal(reused.tau, fresh.tau)
     np.testing.assert_array_equal(reused.q, fresh.q)
+    np.testing.assert_array_equal(reused.xi, fresh.xi)
+    assert reused.xi[0] == 4.0  # xi starts from the context's xi0
 
 
-@pytest.mark.parametrize("field,value", [("num_centers", 20), ("xi0", 5.0)])
+@pytest.mark.parametrize("field,value", [("num_centers", 20), ("initial_weights", "w.npz")])
 def test_set_params_rejects_a_new_state_layout(field, value):
     ctrl = make_controller("afsnc", 2)
-    new = dataclasses.replace(ctrl._params, **{field: value})
+    new = dataclasses.replace(ctrl.get_params(None), **{field: value})
     with pytest.raises(ConfigError, match=field):
-        ctrl.set_params(new)
+        ctrl.set_params(new, ctrl.CreateDefaultContext())
+
+
+def test_set_params_needs_a_context():
+    ctrl = make_controller("afsnc", 2)
+    with pytest.raises(ConfigError, match="context: set_params needs the context"):
+        ctrl.set_params(ctrl.get_params(None))
 
 
 def test_run_without_the_monitor_gives_the_same_run():

@@ -35,15 +35,17 @@ X0 = np.concatenate([Q0, V0, QD0, VD0, AD0])
 
 
 def run_alone(controller, t_end, q=Q0, v=V0, qd=QD0, vd=VD0, ad=AD0):
-    """Runs the controller by itself with fixed inputs; returns (simulator, context)."""
+    """Runs the controller by itself with fixed inputs up to ``t_end`` (samples at 0, T,
+    ... before it); returns (simulator, context)."""
     sim = Simulator(controller)
     ctx = sim.get_mutable_context()
     controller.GetInputPort("estimated_state").FixValue(ctx, np.concatenate([q, v]))
     controller.GetInputPort("desired_state").FixValue(ctx, np.concatenate([qd, vd]))
     controller.GetInputPort("desired_acceleration").FixValue(ctx, ad)
     sim.Initialize()
-    if t_end > 0:
-        sim.AdvanceTo(t_end)
+    # The sample at t = 0 is processed at the start of the first step: t_end = 0 runs to
+    # T / 2, after that one sample only.
+    sim.AdvanceTo(t_end if t_end > 0 else 0.5 * T)
     return sim, ctx
 
 
@@ -151,6 +153,8 @@ def test_port_sizes_follow_num_joints(n):
         "nn_estimate": n,
         "adaptive_gain": 1,
         "rbf_weights": 5 * n,
+        "weight_norms": n,
+        "diagnostics": 3 * n + 1,
     }
 
 

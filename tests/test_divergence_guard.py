@@ -1,6 +1,6 @@
 """run_loop's divergence guards: the controller's per-sample check, the integrator's
-minimum step between samples, and the optional per-step monitor; and the controller's
-cached state views across simulators."""
+minimum step between samples, and the optional per-step monitor; and runs of one loop
+on several simulators."""
 
 import time
 
@@ -47,9 +47,10 @@ def test_minimum_step_alone_stops_a_blow_up_between_samples(monkeypatch):
     # With the per-sample check switched off, the state blows up within a period and
     # the integrator's minimum step ends the run (without it the run crawls: >1e6 steps
     # for 5 ms of simulated time).
+    # (The numpy step reads these bounds; the compiled one has them built in.)
     monkeypatch.setattr(controllers, "_STATE_SAFE_SQ", np.inf)
     monkeypatch.setattr(controllers, "_TORQUE_SAFE_SQ", np.inf)
-    loop = build_closed_loop(_printed_at_5ms(), "afsnc")
+    loop = build_closed_loop(_printed_at_5ms(), "afsnc", "numpy")
     wall = time.perf_counter()
     with pytest.raises(SimulationDiverged, match="integrator failed") as info:
         run_loop(loop)
@@ -70,39 +71,51 @@ def test_unknown_monitor_mode_is_refused():
         ([0.0, 0.0], [-1.5e3, 0.0], 0, "|v|"),
     ],
 )
-def test_controller_alone_stops_at_a_state_beyond_the_limits(q, v, joint, word):
-    ctrl = AfsncController(2)
+def _stopped(ctrl, x, xd):
+    """Runs the controller alone with fixed inputs; returns the divergence it reports."""
     sim = Simulator(ctrl)
     ctx = sim.get_mutable_context()
-    ctrl.GetInputPort("estimated_state").FixValue(ctx, np.concatenate([q, v]))
-    ctrl.GetInputPort("desired_state").FixValue(ctx, np.zeros(4))
+    ctrl.GetInputPort("estimated_state").FixValue(ctx, x)
+    ctrl.GetInputPort("desired_state").FixValue(ctx, xd)
     ctrl.GetInputPort("desired_acceleration").FixValue(ctx, np.zeros(2))
-    sim.Initialize()  # the initialization update finds it at t = 0
-    assert ctrl.divergence.time == 0.0
-    assert ctrl.divergence.joint == joint and word in ctrl.divergence.message
-    # Drake's Initialize does not end on it; the next sample ends AdvanceTo.
+    sim.Initialize()
     status = sim.AdvanceTo(0.1)
     assert status.reason() == status.reason().kReachedTerminationCondition
-    assert ctx.get_time() == T
+    assert ctx.get_time() == 0.0  # the first sample found it
+    return controllers.parse_divergence(status.return_time(), status.message())
 
 
-def test_controller_alone_stops_at_an_absurd_torque():
+@pytest.mark.parametrize("step", ["numpy", "compiled"])
+@pytest.mark.parametrize(
+    "q, v, joint, word",
+    [
+        ([0.0, 2e3], [0.0, 0.0], 1, "|q|"),
+        ([0.0, 0.0], [-1.5e3, 0.0], 0, "|v|"),
+    ],
+)
+def test_controller_alone_stops_at_a_state_beyond_the_limits(q, v, joint, word, step):
+    if step == "compiled" and not controllers._kernel.available():
+        pytest.skip("no compiled step")
+    found = _stopped(AfsncController(2, step=step), np.concatenate([q, v]), np.zeros(4))
+    assert found.time == 0.0
+    assert found.joint == joint and word in found.message
+
+
+@pytest.mark.parametrize("step", ["numpy", "compiled"])
+def test_controller_alone_stops_at_an_absurd_torque(step):
     # tau = (K1 + xi0) s + K2 sgn(s) with s = 20 e for e = 5e4 rad on joint 2 only is
     # (15 + 10) * 20 * 5e4 + 1 > 1e6 N m, while q, v stay within the limits (qd is the
     # reference, not checked).
-    ctrl = controllers.NnsmacController(2)
-    sim = Simulator(ctrl)
-    ctx = sim.get_mutable_context()
-    ctrl.GetInputPort("estimated_state").FixValue(ctx, np.zeros(4))
-    ctrl.GetInputPort("desired_state").FixValue(ctx, [0.0, 5e4, 0.0, 0.0])
-    ctrl.GetInputPort("desired_acceleration").FixValue(ctx, np.zeros(2))
-    sim.Initialize()
-    assert ctrl.divergence.joint == 1 and "|tau|" in ctrl.divergence.message
+    if step == "compiled" and not controllers._kernel.available():
+        pytest.skip("no compiled step")
+    ctrl = controllers.NnsmacController(2, step=step)
+    found = _stopped(ctrl, np.zeros(4), [0.0, 5e4, 0.0, 0.0])
+    assert found.joint == 1 and "|tau|" in found.message
 
 
 def test_alternating_simulators_give_identical_runs():
-    """The views the controller keeps during a run belong to that run's simulator: runs
-    with two simulators of one loop, alternating, are bit-identical."""
+    """Nothing of a run is kept on the systems: runs with two simulators of one loop,
+    alternating, are bit-identical."""
     sc = load_scenario("paper")
     sc.duration = 0.5
     loop = build_closed_loop(sc, "afsnc")
@@ -111,4 +124,3 @@ def test_alternating_simulators_give_identical_runs():
     for other in runs[1:]:
         np.testing.assert_array_equal(other.tau, runs[0].tau)
         np.testing.assert_array_equal(other.q, runs[0].q)
-    assert loop.controller._views is None  # dropped after the run
