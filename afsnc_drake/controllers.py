@@ -14,8 +14,9 @@ Everything mutable lives in the Context (THEORY.md section 12):
   :data:`afsnc_drake.params.PARAM_VECTOR_FIELDS`), so two contexts of one diagram can hold
   different gains (:meth:`~SlidingModeControllerBase.set_params`,
   :meth:`~SlidingModeControllerBase.get_params`);
-- three discrete state groups: the held torque tau_k (n); the diagnostics
-  [s_k, f_hat_k, xi_k, ||W_(k+1),:,i||] (3n + 1) of the last sample; the learned state
+- one discrete state group (so that the controller is a difference-equation system, which
+  Drake's ``Linearize`` needs): the held torque tau_k (n), the diagnostics of the last
+  sample [s_k, f_hat_k, xi_k, ||W_(k+1),:,i||] (3n + 1), and the learned state
   [W_(k+1) (b x n, row-major), xi_(k+1)] for the next sample
   (:meth:`~SlidingModeControllerBase.get_weights`, ``set_weights``,
   ``get_adaptive_gain``, ``set_adaptive_gain``).
@@ -31,7 +32,8 @@ Ports:
         ``nn_estimate`` f_hat_k (n); ``adaptive_gain`` xi_k (1), the gain used in tau_k;
         ``rbf_weights`` W_(k+1) (b n, row-major (b, n)), the weights the next sample uses;
         ``weight_norms`` ||W_(k+1),:,i||_2 (n); ``diagnostics`` [s, f_hat, xi, weight
-        norms] (3n + 1) in one vector (what the closed loop logs).
+        norms] (3n + 1) in one vector; ``controller_state``, the whole state (what the
+        closed loop reads, through a Demultiplexer: :func:`split_controller_state`).
 
 The sample has two implementations: the compiled one (C, :mod:`afsnc_drake.kernel`), the
 default for float controllers when it is installed, and the numpy one
@@ -46,6 +48,7 @@ from pydrake.systems.framework import (
     EventStatus,
     LeafSystem_,
 )
+from pydrake.systems.primitives import Demultiplexer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from . import kernel as _kernel
@@ -216,30 +219,42 @@ class SlidingModeControllerBase:
             BasicVector_[T_scalar](self._default_vector)
         )
 
-        xi0 = p.xi0 if self.USES_ADAPTIVE_GAIN else 0.0
-        diag0 = np.concatenate([np.zeros(2 * n), [xi0], column_norms(W0)])
-        self._tau_group = self.DeclareDiscreteState(n)
-        self._diag_group = self.DeclareDiscreteState(BasicVector_[T_scalar](diag0))
-        self._learned_group = self.DeclareDiscreteState(
-            BasicVector_[T_scalar](np.concatenate([W0.ravel(), [xi0]]))
-        )
-        self.DeclareStateOutputPort("generalized_force", self._tau_group)
-        self._declare_slice_port("sliding_surface", self._diag_group, 0, n)
-        self._declare_slice_port("nn_estimate", self._diag_group, n, 2 * n)
-        self._declare_slice_port("adaptive_gain", self._diag_group, 2 * n, 2 * n + 1)
-        self._declare_slice_port("rbf_weights", self._learned_group, 0, b * n)
-        self._declare_slice_port("weight_norms", self._diag_group, 2 * n + 1, 3 * n + 1)
-        self.DeclareStateOutputPort("diagnostics", self._diag_group)
+        self._group = self.DeclareDiscreteState(BasicVector_[T_scalar](self._initial_state(p.xi0)))
+        # Where each part sits in the state vector.
+        self._layout = layout = state_layout(n, b)
+        for name in ("generalized_force", "sliding_surface", "nn_estimate", "adaptive_gain"):
+            self._declare_slice_port(name, layout[name])
+        self._declare_slice_port("rbf_weights", layout["rbf_weights"])
+        self._declare_slice_port("weight_norms", layout["weight_norms"])
+        self._declare_slice_port("diagnostics", layout["diagnostics"])
+        self.DeclareStateOutputPort("controller_state", self._group)
         update = self._update_compiled if self._step == "compiled" else self._update_numpy
         self.DeclarePeriodicDiscreteUpdateEvent(self._T, 0.0, update)
         self.set_name(self.KIND)
 
-    def _declare_slice_port(self, name, group, start, stop):
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        """No continuous state: nothing to compute. Defined so that the integrator's
+        derivative evaluations (three per step) find a Python override: without one,
+        pydrake on drake >= 1.55 (nanobind) throws and catches a C++ exception inside
+        each of them, which cost more than the controller's whole sample (profiled,
+        docs/PERFORMANCE.md)."""
+
+    def _declare_slice_port(self, name, where):
+        start, stop = where.start, where.stop
+        group = self._group
+
         def calc(context, output):
             output.SetFromVector(context.get_discrete_state(group).value()[start:stop])
 
         ticket = self.discrete_state_ticket(DiscreteStateIndex(int(group)))
         self.DeclareVectorOutputPort(name, stop - start, calc, prerequisites_of_calc={ticket})
+
+    def _initial_state(self, xi0):
+        """The state where a run starts: zero torque and diagnostics but xi and the
+        weight norms, the initial weights and xi0 (adaptive kinds)."""
+        n, W0 = self._n, self._W0
+        xi = xi0 if self.USES_ADAPTIVE_GAIN else 0.0
+        return np.concatenate([np.zeros(3 * n), [xi], column_norms(W0), W0.ravel(), [xi]])
 
     def _copy_args(self):
         """The constructor arguments that rebuild this controller (scalar conversion)."""
@@ -379,14 +394,16 @@ class SlidingModeControllerBase:
         return ControllerParams(**fields)
 
     # --- learned state ------------------------------------------------------------------
+    def _state(self, context):
+        return _values(self._my_context(context).get_discrete_state(self._group).value())
+
     def get_weights(self, context):
         """The weights W the next sample uses, a (b, n) copy.
 
         Args:
             context: the controller's context or a root context containing it.
         """
-        learned = self._my_context(context).get_discrete_state(self._learned_group).value()
-        return np.array(_values(learned[:-1])).reshape(self._b, self._n)
+        return self._state(context)[self._layout["rbf_weights"]].reshape(self._b, self._n)
 
     def set_weights(self, context, W):
         """Sets the weights W the next sample uses (a warm start).
@@ -400,10 +417,9 @@ class SlidingModeControllerBase:
             raise ConfigError(
                 "W", f"must be a finite ({self._b}, {self._n}) array, got shape {W.shape}"
             )
-        ctx = self._my_context(context)
-        learned = _values(ctx.get_discrete_state(self._learned_group).value()).copy()
-        learned[:-1] = W.ravel()
-        ctx.SetDiscreteState(int(self._learned_group), learned)
+        state = self._state(context).copy()
+        state[self._layout["rbf_weights"]] = W.ravel()
+        self._my_context(context).SetDiscreteState(int(self._group), state)
 
     def get_adaptive_gain(self, context):
         """The adaptive gain xi the next sample uses.
@@ -411,8 +427,7 @@ class SlidingModeControllerBase:
         Args:
             context: the controller's context or a root context containing it.
         """
-        learned = self._my_context(context).get_discrete_state(self._learned_group).value()
-        return float(_values(learned[-1:])[0])
+        return float(self._state(context)[self._layout["xi"]])
 
     def set_adaptive_gain(self, context, xi):
         """Sets the adaptive gain xi the next sample uses (adaptive kinds only).
@@ -423,13 +438,12 @@ class SlidingModeControllerBase:
         """
         if not self.USES_ADAPTIVE_GAIN:
             raise ConfigError("xi", f"{self.KIND} has no adaptive gain")
-        ctx = self._my_context(context)
-        xi_max = self.get_params(ctx).xi_max
+        xi_max = self.get_params(context).xi_max
         if not (np.isfinite(xi) and 0.0 <= xi <= xi_max):
             raise ConfigError("xi", f"must be in [0, xi_max = {xi_max:g}], got {xi!r}")
-        learned = _values(ctx.get_discrete_state(self._learned_group).value()).copy()
-        learned[-1] = float(xi)
-        ctx.SetDiscreteState(int(self._learned_group), learned)
+        state = self._state(context).copy()
+        state[self._layout["xi"]] = float(xi)
+        self._my_context(context).SetDiscreteState(int(self._group), state)
 
     def reset_learned_state(self, context):
         """Puts the state of ``context`` where a run starts: zero torque, the initial
@@ -439,14 +453,8 @@ class SlidingModeControllerBase:
         Args:
             context: the controller's context or a root context containing it.
         """
-        ctx = self._my_context(context)
-        n = self._n
-        xi0 = self.get_params(ctx).xi0 if self.USES_ADAPTIVE_GAIN else 0.0
-        ctx.SetDiscreteState(int(self._tau_group), np.zeros(n))
-        ctx.SetDiscreteState(
-            int(self._diag_group), np.concatenate([np.zeros(2 * n), [xi0], column_norms(self._W0)])
-        )
-        ctx.SetDiscreteState(int(self._learned_group), np.concatenate([self._W0.ravel(), [xi0]]))
+        xi0 = self.get_params(context).xi0
+        self._my_context(context).SetDiscreteState(int(self._group), self._initial_state(xi0))
 
     # --- the sample ---------------------------------------------------------------------
     def _accel(self, context):
@@ -461,7 +469,9 @@ class SlidingModeControllerBase:
 
     def _hold_zero(self, discrete_state):
         """A sample while disabled: zero torque, weights and xi unchanged."""
-        discrete_state.set_value(int(self._tau_group), np.zeros(self._n))
+        state = discrete_state.get_vector(int(self._group)).value().copy()
+        state[: self._n] = 0.0
+        discrete_state.set_value(int(self._group), state)
         return _SUCCEEDED
 
     def _stop(self, context, found):
@@ -507,9 +517,7 @@ class SlidingModeControllerBase:
             self._state_port.Eval(context),
             self._desired_port.Eval(context),
             self._accel(context),
-            discrete_state.get_mutable_value(self._tau_group),
-            discrete_state.get_mutable_value(self._diag_group),
-            discrete_state.get_mutable_value(self._learned_group),
+            discrete_state.get_mutable_value(self._group),
         )
         code = _kernel.step(self._flags, self._T, *args)
         if code == _kernel.DONE:
@@ -521,7 +529,7 @@ class SlidingModeControllerBase:
             code = _kernel.step(self._flags | _kernel.FLAG_NO_STATE_CHECK, self._T, *args)
             if code == _kernel.DONE:
                 return _SUCCEEDED
-        return self._check_torque(context, args[4])
+        return self._check_torque(context, args[4][: self._n])
 
     def _update_numpy(self, context, discrete_state):
         # The numpy step (also the one of AutoDiffXd controllers): the plain functions.
@@ -539,7 +547,8 @@ class SlidingModeControllerBase:
             if stop is not None:
                 return stop
         gains = unpack_params(context.get_numeric_parameter(self._param_index).value(), n)
-        learned = discrete_state.get_vector(int(self._learned_group)).value()
+        state = discrete_state.get_vector(int(self._group)).value()
+        learned = state[self._layout["learned"]]
         sample = control_update(
             gains,
             x_state,
@@ -552,15 +561,71 @@ class SlidingModeControllerBase:
             network=self.USES_NETWORK,
             adaptive=self.USES_ADAPTIVE_GAIN,
         )
-        discrete_state.set_value(int(self._tau_group), sample.tau)
-        diag = np.concatenate([sample.s, sample.f_hat, [sample.xi_used], sample.w_norm])
-        discrete_state.set_value(int(self._diag_group), diag)
-        learned_next = np.concatenate([np.asarray(sample.W).ravel(), [sample.xi]])
-        discrete_state.set_value(int(self._learned_group), learned_next)
+        discrete_state.set_value(
+            int(self._group),
+            np.concatenate(
+                [
+                    sample.tau,
+                    sample.s,
+                    sample.f_hat,
+                    [sample.xi_used],
+                    sample.w_norm,
+                    np.asarray(sample.W).ravel(),
+                    [sample.xi],
+                ]
+            ),
+        )
         tau = _values(sample.tau)
         if not tau @ tau <= _TORQUE_SAFE_SQ:
             return self._check_torque(context, tau)
         return _SUCCEEDED
+
+
+def state_layout(n, b):
+    """Where each part of a controller's state vector sits (n joints, b centres): a dict
+    name -> slice of ``generalized_force`` (tau), ``sliding_surface``, ``nn_estimate``,
+    ``adaptive_gain`` (the xi used), ``weight_norms``, ``diagnostics`` (s, f_hat, xi,
+    weight norms), ``rbf_weights`` (W), ``learned`` (W and xi) and ``xi`` (the next
+    sample's xi; an int).
+
+    Args:
+        n: number of joints.
+        b: number of RBF centres.
+    """
+    w0 = 4 * n + 1
+    return {
+        "generalized_force": slice(0, n),
+        "sliding_surface": slice(n, 2 * n),
+        "nn_estimate": slice(2 * n, 3 * n),
+        "adaptive_gain": slice(3 * n, 3 * n + 1),
+        "weight_norms": slice(3 * n + 1, 4 * n + 1),
+        "diagnostics": slice(n, 4 * n + 1),
+        "rbf_weights": slice(w0, w0 + b * n),
+        "learned": slice(w0, w0 + b * n + 1),
+        "xi": w0 + b * n,
+    }
+
+
+def split_controller_state(builder, controller):
+    """Adds a Demultiplexer (C++) that splits the controller's ``controller_state`` into
+    [torque (n), diagnostics (3n + 1), learned (b n + 1)]: the closed loop takes the
+    torque and the logged diagnostics from it with no Python at each evaluation (the
+    controller's own ``generalized_force`` and ``diagnostics`` ports compute the same
+    slices in Python).
+
+    Args:
+        builder: the DiagramBuilder holding ``controller``.
+        controller: a controller.
+
+    Returns:
+        The Demultiplexer (outputs 0, 1, 2).
+    """
+    n, b = controller.num_joints, controller.num_centers
+    demux = builder.AddNamedSystem(
+        f"{controller.get_name()}_state", Demultiplexer([n, 3 * n + 1, b * n + 1])
+    )
+    builder.Connect(controller.GetOutputPort("controller_state"), demux.get_input_port())
+    return demux
 
 
 _KIND_ATTRIBUTES = {

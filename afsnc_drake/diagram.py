@@ -17,7 +17,12 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, MatrixGain
 
-from .controllers import _check_period, make_controller, parse_divergence
+from .controllers import (
+    _check_period,
+    make_controller,
+    parse_divergence,
+    split_controller_state,
+)
 from .errors import ConfigError, SimulationDiverged
 from .faults import add_actuator_faults, add_sensor_noise
 from .kernel import resolve_step
@@ -122,20 +127,20 @@ def add_closed_loop(builder, scenario, controller="afsnc", step="auto"):
     builder.Connect(
         reference.GetOutputPort("desired_acceleration"), ctrl.GetInputPort("desired_acceleration")
     )
+    # The torque and the logged diagnostics through a C++ Demultiplexer of the
+    # controller's state (the controller's own ports compute the same in Python).
+    ctrl_state = split_controller_state(builder, ctrl)
+    torque_port = ctrl_state.get_output_port(0)
     _connect_actuation(
-        builder,
-        plant,
-        add_actuator_faults(
-            builder, ctrl.GetOutputPort("generalized_force"), scenario.faults, n, T
-        ),
+        builder, plant, add_actuator_faults(builder, torque_port, scenario.faults, n, T)
     )
 
     loggers = {
         "state": LogVectorOutput(plant.get_state_output_port(), builder, T),
         "desired_state": LogVectorOutput(reference.GetOutputPort("desired_state"), builder, T),
-        "tau": LogVectorOutput(ctrl.GetOutputPort("generalized_force"), builder, T),
-        # [s, f_hat, xi, weight norms] in one state port (no Python at the logger).
-        "diagnostics": LogVectorOutput(ctrl.GetOutputPort("diagnostics"), builder, T),
+        "tau": LogVectorOutput(torque_port, builder, T),
+        # [s, f_hat, xi, weight norms]
+        "diagnostics": LogVectorOutput(ctrl_state.get_output_port(1), builder, T),
         # f(x) of eq. (15) is computed after the run from these logs (compute_true_f):
         # as a Python system in the loop it cost more than the controller.
         "desired_acceleration": LogVectorOutput(

@@ -52,9 +52,9 @@ if _ext is not None:
     DONE, CHECK_STATE, CHECK_TORQUE = _ext.DONE, _ext.CHECK_STATE, _ext.CHECK_TORQUE
     FLAG_FAST, FLAG_NETWORK, FLAG_ADAPTIVE = _ext.FLAG_FAST, _ext.FLAG_NETWORK, _ext.FLAG_ADAPTIVE
     FLAG_NO_STATE_CHECK = _ext.FLAG_NO_STATE_CHECK
-    #: ``step(flags, period, params, x_state, x_desired, x_accel, tau, diag, learned)``:
-    #: one sample, writing tau (n), diag = [s, f_hat, xi_used, w_norm] (3n + 1) and
-    #: learned = [W (b n), xi] in place; x_accel may be None (zero).
+    #: ``step(flags, period, params, x_state, x_desired, x_accel, state)``: one sample,
+    #: updating in place the controller's state [tau (n), s (n), f_hat (n), xi_used,
+    #: w_norm (n), W (b n, row-major), xi]; x_accel may be None (zero).
     step = _ext.step
 else:
     DONE, CHECK_STATE, CHECK_TORQUE = 0, 2, 3

@@ -232,7 +232,7 @@ def replay_case(scenario):
     class ReplayController(C.AfsncController):
         def _update_numpy(self, context, discrete_state):
             k = int(round(context.get_time() / T))
-            discrete_state.get_mutable_value(self._tau_group)[:] = table[k]
+            discrete_state.get_mutable_value(self._group)[: self._n] = table[k]
             return C._SUCCEEDED
 
     make = D.make_controller

@@ -73,11 +73,11 @@ def kernel_cost():
 
     params = pack_params(resolve_params(default_params("afsnc"), 2), 2)
     flags = kernel.FLAG_FAST | kernel.FLAG_NETWORK | kernel.FLAG_ADAPTIVE
-    tau, diag, learned = np.zeros(2), np.zeros(7), np.concatenate([np.zeros(24), [10.0]])
+    state = np.concatenate([np.zeros(9 + 24), [10.0]])
     xs, xd, xa = np.full(4, 0.1), np.zeros(4), np.zeros(2)
-    args = (flags, 0.005, params, xs, xd, xa, tau, diag, learned)
+    args = (flags, 0.005, params, xs, xd, xa, state)
     us = best_us(kernel.step, args)
-    print(f"afsnc_drake step(), a whole AFSNC sample (n = 2, b = 12), 9 arguments: {us:.2f} us")
+    print(f"afsnc_drake step(), a whole AFSNC sample (n = 2, b = 12), 7 arguments: {us:.2f} us")
 
 
 if __name__ == "__main__":

@@ -146,25 +146,37 @@ CASES = {
 }
 
 
-def _step_numpy(kind, p, n, x, xd, ad, tau, diag, learned):
-    """control_update on the state arrays the C step writes (the reference)."""
-    b = (learned.size - 1) // n
+def _step_numpy(kind, p, n, x, xd, ad, state):
+    """control_update on the state vector the C step updates (the reference)."""
+    b = (state.size - 4 * n - 2) // n
     sample = control_update(
         unpack_params(p, n),
         x,
         xd,
         ad if ad is not None else np.zeros(n),
-        learned[:-1].reshape(b, n),
-        learned[-1],
+        state[4 * n + 1 : -1].reshape(b, n),
+        state[-1],
         T,
         fast=kind == "afsnc",
         network=kind != "smc",
         adaptive=kind in ("nnsmac", "afsnc"),
     )
-    tau[:] = sample.tau
-    diag[:] = np.concatenate([sample.s, sample.f_hat, [sample.xi_used], sample.w_norm])
-    learned[:] = np.concatenate([np.asarray(sample.W).ravel(), [sample.xi]])
+    state[:] = np.concatenate(
+        [
+            sample.tau,
+            sample.s,
+            sample.f_hat,
+            [sample.xi_used],
+            sample.w_norm,
+            np.asarray(sample.W).ravel(),
+            [sample.xi],
+        ]
+    )
     return sample
+
+
+def _state(n, b, xi0):
+    return np.concatenate([np.zeros(4 * n + 1 + b * n), [xi0]])
 
 
 @needs_compiled
@@ -176,42 +188,37 @@ def test_compiled_step_equals_numpy_step(case):
     b = p.num_centers
     x, xd, ad = _inputs(n, 40, seed=len(case), scale=2.0)
     xi0 = p.xi0 if kind in ("nnsmac", "afsnc") else 0.0
-    states = {
-        s: (np.zeros(n), np.zeros(3 * n + 1), np.concatenate([np.zeros(b * n), [xi0]]))
-        for s in ("numpy", "c")
-    }
+    states = {s: _state(n, b, xi0) for s in ("numpy", "c")}
     frozen_seen, taus = 0, []
     for k in range(len(x)):
-        sample = _step_numpy(kind, vec, n, x[k], xd[k], ad[k], *states["numpy"])
-        code = kernel.step(FLAGS[kind], T, vec, x[k], xd[k], ad[k], *states["c"])
+        sample = _step_numpy(kind, vec, n, x[k], xd[k], ad[k], states["numpy"])
+        code = kernel.step(FLAGS[kind], T, vec, x[k], xd[k], ad[k], states["c"])
         assert code == kernel.DONE
-        for a, c in zip(states["numpy"], states["c"]):
-            np.testing.assert_allclose(c, a, rtol=1e-12, atol=1e-12 * max(1, np.abs(a).max()))
+        a, c = states["numpy"], states["c"]
+        np.testing.assert_allclose(c, a, rtol=1e-12, atol=1e-12 * max(1, np.abs(a).max()))
         frozen_seen += int(np.any(sample.frozen))
-        taus.append(states["numpy"][0].copy())
+        taus.append(a[:n].copy())
     taus = np.array(taus)
     # The sequence really exercised the mode (not a constant trajectory).
     assert np.ptp(taus, axis=0).min() > 0
-    xi = states["numpy"][1]  # the last sample's diagnostics
+    w_norm = states["numpy"][3 * n + 1 : 4 * n + 1]
     if changes.get("torque_limit") is not None:
         assert np.all(np.abs(taus) <= np.asarray(changes["torque_limit"]))
         assert np.any(np.isin(np.abs(taus), changes["torque_limit"]))  # it did clip
     if changes.get("anti_windup"):
         assert frozen_seen > 0
     if changes.get("w_max") is not None:
-        assert np.all(xi[2 * n + 1 :] <= np.asarray(changes["w_max"]) * (1 + 1e-12))
+        assert np.all(w_norm <= np.asarray(changes["w_max"]) * (1 + 1e-12))
 
 
 @needs_compiled
 def test_compiled_step_takes_no_acceleration_as_zero():
     p = pack_params(resolve_params(default_params("afsnc"), 2), 2)
     x, xd, _ = _inputs(2, 1, seed=1)
-    a = (np.zeros(2), np.zeros(7), np.concatenate([np.zeros(24), [10.0]]))
-    c = tuple(np.copy(v) for v in a)
-    kernel.step(FLAGS["afsnc"], T, p, x[0], xd[0], None, *a)
-    kernel.step(FLAGS["afsnc"], T, p, x[0], xd[0], np.zeros(2), *c)
-    for u, v in zip(a, c):
-        np.testing.assert_array_equal(u, v)
+    a, c = _state(2, 12, 10.0), _state(2, 12, 10.0)
+    kernel.step(FLAGS["afsnc"], T, p, x[0], xd[0], None, a)
+    kernel.step(FLAGS["afsnc"], T, p, x[0], xd[0], np.zeros(2), c)
+    np.testing.assert_array_equal(a, c)
 
 
 @needs_compiled
@@ -222,9 +229,8 @@ def test_compiled_step_takes_no_acceleration_as_zero():
         ("x_state", np.zeros(3), "estimated_state must hold 4 values"),
         ("x_desired", np.zeros(5), "desired_state must hold 4"),
         ("x_accel", np.zeros(3), "desired_acceleration must hold 2"),
-        ("diag", np.zeros(6), "diag must hold 7"),
-        ("learned", np.zeros(24), "learned must hold"),
-        ("tau", np.zeros(2, dtype=np.int64), "tau must hold float64"),
+        ("state", np.zeros(10), "state must hold"),
+        ("state", np.zeros(34, dtype=np.int64), "state must hold float64"),
     ],
 )
 def test_the_c_step_names_the_bad_array(which, bad, message):
@@ -233,9 +239,7 @@ def test_the_c_step_names_the_bad_array(which, bad, message):
         x_state=np.zeros(4),
         x_desired=np.zeros(4),
         x_accel=np.zeros(2),
-        tau=np.zeros(2),
-        diag=np.zeros(7),
-        learned=np.zeros(25),
+        state=_state(2, 12, 10.0),
     )
     args[which] = bad
     with pytest.raises(ValueError, match=message):
@@ -244,13 +248,11 @@ def test_the_c_step_names_the_bad_array(which, bad, message):
 
 @needs_compiled
 def test_the_c_step_refuses_read_only_state():
-    tau = np.zeros(2)
-    tau.flags.writeable = False
+    state = _state(2, 12, 10.0)
+    state.flags.writeable = False
     p = pack_params(resolve_params(default_params("afsnc"), 2), 2)
-    with pytest.raises(ValueError, match="tau must be a writable"):
-        kernel.step(
-            FLAGS["afsnc"], T, p, np.zeros(4), np.zeros(4), None, tau, np.zeros(7), np.zeros(25)
-        )
+    with pytest.raises(ValueError, match="state must be a writable"):
+        kernel.step(FLAGS["afsnc"], T, p, np.zeros(4), np.zeros(4), None, state)
 
 
 def drive(ctrl, x, xd, ad):

@@ -8,8 +8,8 @@
  *
  * Nothing is kept between calls: every call is handed the controller's parameter vector
  * (its Context's numeric parameter, in the layout of params.PARAM_VECTOR_FIELDS, mirrored
- * by PARAM_FIELDS below), its three inputs and the numpy views of the three state groups
- * it writes. The scratch memory is this module's own.
+ * by PARAM_FIELDS below), its three inputs and the numpy view of its discrete state,
+ * which it updates in place. The scratch memory is this module's own.
  *
  * Only the CPython C API and the buffer protocol are used (no numpy headers), so it
  * builds with any C compiler that builds Python extensions.
@@ -215,83 +215,86 @@ static int sample(int flags, double T, const double *p, int n, int b, const doub
     return tt <= TORQUE_SAFE_SQ ? STEP_DONE : STEP_CHECK_TORQUE;
 }
 
-/* step(flags, period, params, x_state, x_desired, x_accel, tau, diag, learned) -> code
+/* step(flags, period, params, x_state, x_desired, x_accel, state) -> code
  *
- * x_accel may be None (zero). diag = [s (n), f_hat (n), xi_used, w_norm (n)];
- * learned = [W (b x n, row-major), xi]. */
+ * x_accel may be None (zero). state = [tau (n), s (n), f_hat (n), xi_used, w_norm (n),
+ * W (b x n, row-major), xi]: the controller's one discrete state group. */
 static PyObject *step(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t nargs) {
     static const char *names[] = {"params", "estimated_state", "desired_state",
-                                  "desired_acceleration", "tau", "diag", "learned"};
-    if (nargs != 9) {
+                                  "desired_acceleration", "state"};
+    enum { NUM_BUFFERS = 5 };
+    if (nargs != 2 + NUM_BUFFERS) {
         PyErr_SetString(PyExc_TypeError, "step(flags, period, params, x_state, x_desired, "
-                                         "x_accel, tau, diag, learned)");
+                                         "x_accel, state)");
         return NULL;
     }
     long flags = PyLong_AsLong(args[0]);
     if (flags == -1 && PyErr_Occurred()) return NULL;
     double T = PyFloat_AsDouble(args[1]);
     if (T == -1.0 && PyErr_Occurred()) return NULL;
-    Py_buffer views[7];
-    Py_ssize_t counts[7];
-    int got = 0, status = -1;
+    Py_buffer views[NUM_BUFFERS];
+    Py_ssize_t counts[NUM_BUFFERS];
+    int acquired[NUM_BUFFERS] = {0};
     PyObject *result = NULL;
-    for (int i = 0; i < 7; i++) {
+    for (int i = 0; i < NUM_BUFFERS; i++) {
         PyObject *obj = args[2 + i];
         if (i == 3 && obj == Py_None) {
             counts[i] = -1;
-            views[i].buf = NULL;
-            got++;
             continue;
         }
-        if (get_doubles(obj, names[i], i >= 4, &views[i], &counts[i]) < 0) goto done;
-        got++;
+        if (get_doubles(obj, names[i], i == 4, &views[i], &counts[i]) < 0) goto done;
+        acquired[i] = 1;
     }
     {
-        const Py_ssize_t n = counts[4];
-        if (n < 1) { size_error("tau", n, 1); goto done; }
+        const Py_ssize_t n = counts[2] / 2;
+        if (n < 1 || counts[2] != 2 * n) {
+            size_error("desired_state", counts[2], 2 * (n < 1 ? 1 : n));
+            goto done;
+        }
         if (counts[0] != NUM_PER_JOINT * n + NUM_SCALAR) {
             size_error("params", counts[0], NUM_PER_JOINT * n + NUM_SCALAR);
             goto done;
         }
         if (counts[1] != 2 * n) { size_error("estimated_state", counts[1], 2 * n); goto done; }
-        if (counts[2] != 2 * n) { size_error("desired_state", counts[2], 2 * n); goto done; }
         if (counts[3] != -1 && counts[3] != n) {
             size_error("desired_acceleration", counts[3], n);
             goto done;
         }
-        if (counts[5] != 3 * n + 1) { size_error("diag", counts[5], 3 * n + 1); goto done; }
-        if (counts[6] < n + 1 || (counts[6] - 1) % n != 0) {
-            size_error("learned", counts[6], n + 1);
+        /* state = [tau, diag (3n + 1), learned (b n + 1)] */
+        const Py_ssize_t learned = counts[4] - 4 * n - 1;
+        if (learned < n + 1 || (learned - 1) % n != 0) {
+            size_error("state", counts[4], 5 * n + 2);
             goto done;
         }
-        const Py_ssize_t b = (counts[6] - 1) / n, m = 5 * n;
+        const Py_ssize_t b = (learned - 1) / n, m = 5 * n;
         double *x = get_scratch((size_t)(m + 3 * n + b));
         if (!x) goto done;
         memcpy(x, views[1].buf, (size_t)(2 * n) * sizeof(double));
         memcpy(x + 2 * n, views[2].buf, (size_t)(2 * n) * sizeof(double));
-        if (views[3].buf) memcpy(x + 4 * n, views[3].buf, (size_t)n * sizeof(double));
+        if (acquired[3]) memcpy(x + 4 * n, views[3].buf, (size_t)n * sizeof(double));
         else memset(x + 4 * n, 0, (size_t)n * sizeof(double));
         double xx = 0.0;
         for (Py_ssize_t i = 0; i < m; i++) xx += x[i] * x[i];
+        int status;
         if (!(flags & FLAG_NO_STATE_CHECK) && !(xx <= STATE_SAFE_SQ)) {
             status = STEP_CHECK_STATE;
         } else {
+            double *state = (double *)views[4].buf;
             status = sample((int)flags, T, (const double *)views[0].buf, (int)n, (int)b, x,
-                            (double *)views[4].buf, (double *)views[5].buf,
-                            (double *)views[6].buf, x + m);
+                            state, state + n, state + 4 * n + 1, x + m);
         }
         result = PyLong_FromLong(status);
     }
 done:
-    for (int i = 0; i < got; i++)
-        if (views[i].buf || i != 3) PyBuffer_Release(&views[i]);
+    for (int i = 0; i < NUM_BUFFERS; i++)
+        if (acquired[i]) PyBuffer_Release(&views[i]);
     return result;
 }
 
 static PyMethodDef step_methods[] = {
     {"step", (PyCFunction)(void (*)(void))step, METH_FASTCALL,
-     "step(flags, period, params, x_state, x_desired, x_accel, tau, diag, learned) -> "
-     "code: one controller sample (see afsnc_drake/kernel.py)."},
+     "step(flags, period, params, x_state, x_desired, x_accel, state) -> code: one "
+     "controller sample (see afsnc_drake/kernel.py)."},
     {NULL, NULL, 0, NULL}};
 
 static struct PyModuleDef step_module = {
