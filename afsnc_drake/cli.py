@@ -264,7 +264,8 @@ def cmd_run(args):
         f"{m['wall_time_s']:.2f} s wall ({m['realtime_factor']:.0f}x real time, "
         f"{m['control_step']} step)"
     )
-    print(f"wrote {args.out}/log.npz and {args.out}/metrics.json")
+    weights = " and weights.npz" if args.controller != "smc" else ""
+    print(f"wrote {args.out}/log.npz, metrics.json{weights}")
     return 0
 
 

@@ -244,7 +244,7 @@ class SlidingModeControllerBase:
         group = self._group
 
         def calc(context, output):
-            output.SetFromVector(context.get_discrete_state(group).value()[start:stop])
+            output.SetFromVector(context.get_discrete_state(group).CopyToVector()[start:stop])
 
         ticket = self.discrete_state_ticket(DiscreteStateIndex(int(group)))
         self.DeclareVectorOutputPort(name, stop - start, calc, prerequisites_of_calc={ticket})
@@ -372,7 +372,7 @@ class SlidingModeControllerBase:
             vec = self._default_vector
         else:
             vec = _values(
-                self._my_context(context).get_numeric_parameter(self._param_index).value()
+                self._my_context(context).get_numeric_parameter(self._param_index).CopyToVector()
             )
         g = unpack_params(vec, self._n)
         fields = {f: getattr(g, f) for f in g.__dataclass_fields__}
@@ -395,7 +395,7 @@ class SlidingModeControllerBase:
 
     # --- learned state ------------------------------------------------------------------
     def _state(self, context):
-        return _values(self._my_context(context).get_discrete_state(self._group).value())
+        return _values(self._my_context(context).get_discrete_state(self._group).CopyToVector())
 
     def get_weights(self, context):
         """The weights W the next sample uses, a (b, n) copy.
@@ -469,7 +469,7 @@ class SlidingModeControllerBase:
 
     def _hold_zero(self, discrete_state):
         """A sample while disabled: zero torque, weights and xi unchanged."""
-        state = discrete_state.get_vector(int(self._group)).value().copy()
+        state = discrete_state.get_vector(int(self._group)).CopyToVector()
         state[: self._n] = 0.0
         discrete_state.set_value(int(self._group), state)
         return _SUCCEEDED
@@ -546,8 +546,8 @@ class SlidingModeControllerBase:
             stop = self._check_state(context, _values(x_state))
             if stop is not None:
                 return stop
-        gains = unpack_params(context.get_numeric_parameter(self._param_index).value(), n)
-        state = discrete_state.get_vector(int(self._group)).value()
+        gains = unpack_params(context.get_numeric_parameter(self._param_index).CopyToVector(), n)
+        state = discrete_state.get_vector(int(self._group)).CopyToVector()
         learned = state[self._layout["learned"]]
         sample = control_update(
             gains,

@@ -508,3 +508,38 @@ def simulate(scenario=None, controller="afsnc", step="auto"):
         scenario = load_scenario(scenario or "paper")
     loop = build_closed_loop(scenario, controller, step)
     return run_loop(loop)
+
+
+def linearize(system, context, **kwargs):
+    """Drake's ``Linearize`` (pydrake.systems.primitives), after checking what would end
+    the process inside Drake: it linearizes a system whose context is stateless, has only
+    continuous state, or is a difference-equation system (one discrete state group and
+    one periodic update, as each controller is). A sampled-data loop (a continuous plant
+    with a discrete controller) is none of these: linearize its parts.
+
+    Args:
+        system: the System (e.g. a controller, or a plant).
+        context: its context at the operating point (inputs fixed).
+        **kwargs: passed to ``Linearize`` (``input_port_index``, ``output_port_index``,
+            ``equilibrium_check_tolerance``).
+
+    Returns:
+        The LinearSystem.
+
+    Raises:
+        ConfigError: the system is of a kind ``Linearize`` cannot take.
+    """
+    from pydrake.systems.primitives import Linearize
+
+    if not (
+        context.is_stateless()
+        or context.has_only_continuous_state()
+        or system.IsDifferenceEquationSystem()[0]
+    ):
+        raise ConfigError(
+            "system",
+            f"{system.get_name() or type(system).__name__} has continuous and discrete state "
+            "(or several discrete groups or events): Drake's Linearize takes a continuous or a "
+            "difference-equation system; linearize the plant and the controller separately",
+        )
+    return Linearize(system, context, **kwargs)

@@ -119,7 +119,11 @@ def column_norms(W):
         W: (b, n) weights.
     """
     W = np.asarray(W)
-    return np.sqrt(np.sum(W * W, axis=0))
+    squares = np.sum(W * W, axis=0)
+    if W.dtype != object:
+        return np.sqrt(squares)
+    # AutoDiffXd: sqrt has no derivative at 0; the norm of a zero column is 0.
+    return np.array([np.sqrt(x) if x > 0 else 0.0 * x for x in squares], dtype=object)
 
 
 def project_columns(W, w_max):

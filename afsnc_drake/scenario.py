@@ -308,6 +308,12 @@ def load_scenario(name_or_path="paper"):
     except Exception as exc:  # yaml syntax, unknown key, wrong type
         raise ConfigError("scenario", f"{path}: {_yaml_message(exc)}") from None
     scenario.plant.model = resolve_model_path(scenario.plant.model, path.parent)
+    for f in dataclasses.fields(scenario.controllers):
+        params = getattr(scenario.controllers, f.name)
+        w0 = getattr(params, "initial_weights", None)
+        if isinstance(w0, str) and not os.path.isabs(w0):
+            # A warm start's weights file, relative to the scenario file.
+            params.initial_weights = str((path.parent / w0).resolve())
     return scenario
 
 

@@ -13,6 +13,40 @@ import numpy as np
 ABS_FLOOR = 1e-6
 
 
+def power(base, exponent):
+    """``base ** exponent`` elementwise, for floats and for AutoDiffXd entries in either
+    (pydrake has no AutoDiffXd ** AutoDiffXd): with an AutoDiffXd exponent the derivative
+    ``base^r ln(base) dr`` is added (0 where base = 0, the limit for r > 0).
+
+    Args:
+        base: array of values >= 0.
+        exponent: scalar or per-element array.
+    """
+    base, exponent = np.asarray(base), np.asarray(exponent)
+    if base.dtype != object and exponent.dtype != object:
+        return base**exponent
+    base, exponent = np.broadcast_arrays(base, exponent)
+    return np.array(
+        [_power_ad(b, r) for b, r in zip(base.ravel(), exponent.ravel())], dtype=object
+    ).reshape(base.shape)
+
+
+def _power_ad(b, r):
+    if not hasattr(r, "derivatives"):
+        return b ** float(r)
+    from pydrake.autodiffutils import AutoDiffXd
+
+    value = b ** r.value()  # AutoDiffXd ** float carries the base's derivative
+    rd = r.derivatives()
+    bv = b.value() if hasattr(b, "value") else float(b)
+    if bv <= 0.0 or not np.any(rd):
+        return value
+    vv = value.value() if hasattr(value, "value") else float(value)
+    d = value.derivatives() if hasattr(value, "derivatives") else np.zeros(0)
+    extra = vv * np.log(bv) * rd
+    return AutoDiffXd(vv, extra if d.size == 0 else d + extra)
+
+
 def sig(e, r):
     """Signed power ``sig(e)^r = |e|^r * sgn(e)``, elementwise (``sig(0) = 0``).
 
@@ -20,7 +54,7 @@ def sig(e, r):
         e: array of errors.
         r: positive exponent (scalar or per-element array).
     """
-    return np.abs(e) ** r * np.sign(e)
+    return power(np.abs(e), r) * np.sign(e)
 
 
 def sig_rate(e, edot, r):
@@ -33,10 +67,9 @@ def sig_rate(e, edot, r):
         edot: array of error rates.
         r: positive exponent.
     """
-    r = np.asarray(r, dtype=float)
     mag = np.abs(e)
-    mag = np.where(r < 1.0, np.maximum(mag, ABS_FLOOR), mag)
-    return r * mag ** (r - 1.0) * edot
+    mag = np.where(np.asarray(r) < 1.0, np.maximum(mag, ABS_FLOOR), mag)
+    return r * power(mag, r - 1.0) * edot
 
 
 def linear_surface(e, edot, lam):
