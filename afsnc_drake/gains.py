@@ -4,8 +4,8 @@
 With the torque held over each control period T, a joint of inertia I under the
 velocity-like feedback ``tau = K s`` (K = K1 + xi for the adaptive controllers) is the
 sampled double integrator with ZOH. Its characteristic polynomial (with s = edot + Lambda e)
-has the Jury conditions ``a = K T / I < 2`` and ``a (1 - Lambda T / 2) < 2``, so for
-``Lambda T < 2`` the loop is stable iff ``K T / I < 2``. For n coupled joints the same
+is stable iff (Jury) ``a = K T / I < 2`` and ``Lambda T < 2`` (THEORY.md section 4): with the
+paper's Lambda T = 0.1 the gain limit is ``K T / I < 2``. For n coupled joints the same
 bound holds for the spectral radius of ``T M(q)^-1 K``: the paper's gains (K1 + xi = 25 at
 T = 5 ms) need a smallest mass-matrix eigenvalue well above 0.0625 kg m^2, which a
 7-DOF arm's wrist (about 3e-4 kg m^2 for the iiwa's flange) is far from.
@@ -23,6 +23,9 @@ def mass_matrix(plant_config, q):
     Args:
         plant_config: :class:`~afsnc_drake.scenario.PlantConfig`.
         q: joint positions (n).
+
+    Returns:
+        The (n, n) mass matrix (kg m^2 for revolute joints).
     """
     plant = make_plant(plant_config)
     context = plant.CreateDefaultContext()
