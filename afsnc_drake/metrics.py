@@ -5,7 +5,7 @@ Every per-joint metric returns a list of n floats (or None entries where undefin
 
 import numpy as np
 
-#: Metrics ignore the first LATE_START seconds where the spec says "over t >= 2 s".
+#: Start (s) of the "late" window of the metrics that THEORY.md section 5 takes over t >= 2 s.
 LATE_START = 2.0
 
 

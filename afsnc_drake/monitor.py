@@ -42,8 +42,9 @@ TORQUE_LIMIT = 1e6
 #: (:meth:`DivergenceMonitor.raise_integrator_failure`). Every scenario in scenarios/
 #: keeps its error-controlled steps >= 5.9e-6 s (the smallest, in the diverging
 #: paper-printed run; 1e-4 s in the others), so this is 590 times below any step a
-#: converging run takes; steps that events truncate (colliding periods, DRAKE_NOTES)
-#: are not error control and are not limited by it.
+#: converging run takes; steps that events truncate (colliding periods, such as a 1/32 s
+#: visualizer beside the 5 ms controller, Drake issue #15021) are not error control and
+#: are not limited by it.
 MINIMUM_STEP = 1e-8
 
 
@@ -127,6 +128,16 @@ class DivergenceMonitor:
         simulator.set_monitor(self)
 
     def __call__(self, root_context):
+        """Checks the plant's state and the commanded torque at the end of one integrator
+        step (the Simulator calls this).
+
+        Args:
+            root_context: the simulator's root context.
+
+        Returns:
+            ``EventStatus.DidNothing()``, or ``ReachedTermination`` when a limit is
+            exceeded (the finding is kept in :attr:`diverged`).
+        """
         # Called at every integrator step: the subsystem contexts are looked up once per
         # root context (the simulator's, for the whole run) instead of at every step.
         if root_context is not self._root:

@@ -183,7 +183,14 @@ class TipPaths(LeafSystem):
         self.DeclareForcedPublishEvent(self._append)
 
     def tip_position(self, q):
-        """World position (3,) of the traced tip point at joint positions ``q``."""
+        """World position of the traced tip point at joint positions ``q``.
+
+        Args:
+            q: joint positions (n).
+
+        Returns:
+            The (3,) position in the world frame (m).
+        """
         self._plant.SetPositions(self._context, q)
         return self._plant.CalcPointsPositions(
             self._context,
@@ -525,11 +532,22 @@ class Layout:
     hi_all: np.ndarray
 
     def label_position(self, i):
-        """Lower-left corner of arm ``i``'s label, above its box."""
+        """Lower-left corner of arm ``i``'s label, above its box.
+
+        Args:
+            i: index of the arm (0-based, in the order of :attr:`offsets`).
+
+        Returns:
+            The (3,) world position (m).
+        """
         return self.offsets[i] + np.array([self.lo[0], -0.2, self.hi[2] + 0.5 * self.label_height])
 
     def legend_position(self):
-        """Lower-left corner of the legend, above everything."""
+        """Lower-left corner of the legend, above everything.
+
+        Returns:
+            The (3,) world position (m).
+        """
         return np.array([self.lo_all[0], -0.2, self.hi_all[2] - 1.2 * self.label_height])
 
 
