@@ -525,8 +525,8 @@ def render(paper, runs, printed, printed_5ms, probe, wall):
             "at T = 0.5 ms, not at 5 ms (next section) |",
             "| b | phi2 = 3000 | phi2 = 3 | as (a) |",
             "| c | e = qd - q with the torque sign -k1 s - k2 sgn(s) | tau = +K1 s + K2 sw(s) "
-            "| the spec reports that the printed sign diverges in 0.03 s; not rerun here (no "
-            "option flips the sign) |",
+            "| not rerun here (no option flips the sign); THEORY.md section 8 c measures "
+            "every controller diverging with the printed sign |",
             "| d | RBF centres with 'zero mean' | centres spread over [-1.5, 1.5] | - |",
             "| e | an unbounded xi law, yet 'xi is selected as 10' | constant xi = 10; "
             "optional bounded adaptation | `adaptive_xi` below |",
