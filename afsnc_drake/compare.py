@@ -165,7 +165,7 @@ def write_comparison(comparison, out_dir, figures=True):
     """
     out_dir = Path(out_dir)
     # Everything is written into a staging folder first and moved into out_dir only when
-    # all of it succeeded (io.staged_folder): no half-written folder.
+    # all of it succeeded (outputs.staged_folder): no half-written folder.
     with staged_folder(out_dir) as stage:
         written = []
         for kind, result in comparison.results.items():
