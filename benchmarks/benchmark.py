@@ -31,6 +31,10 @@ context, exactly as ``run_loop`` does):
   arms written by ``models_gen.write_point_mass_arm`` into a temporary folder (1 m links
   with 1 kg tip masses, so n = 2 is the paper's arm), same reference and disturbance on every joint.
 - ``centres=<b>/afsnc`` for b = 12, 48, 192 RBF centres on the paper scenario.
+- ``simulate/afsnc``: ``simulate`` as a whole (build with the true f(x) of eq. (15), run,
+  metrics; a new diagram each time) against ``simulate/cpp``, the all-C++ diagram built
+  and run. Every other library case is the loop alone: built once, without f, its
+  Simulator reused (``run_loop(..., true_f=False)``), against the C++ diagram's run.
 
 All cases run interleaved: each repeat runs every case once, in a freshly shuffled order,
 so that a change of machine load hits all cases alike. The ratio of a case is the median
@@ -175,15 +179,52 @@ def n_link_scenario(n, folder, duration):
 
 # --- cases ----------------------------------------------------------------------------------
 class PyCase:
-    """A closed loop with one of the library's controllers."""
+    """A closed loop with one of the library's controllers, without the true f(x) of
+    eq. (15) (the C++ diagram does not compute it either): the loop alone."""
 
     def __init__(self, scenario, kind, step="auto"):
-        self.loop = build_closed_loop(scenario, kind, step)
+        self.loop = build_closed_loop(scenario, kind, step, true_f=False)
         self.simulator = Simulator(self.loop.diagram)
 
     def run(self):
-        r = run_loop(self.loop, self.simulator)
+        r = run_loop(self.loop, self.simulator, true_f=False)
         return r.metrics["wall_time_s"], r.metrics["rms"]
+
+
+class SimulateCase:
+    """``simulate(scenario, kind)`` as a whole: validation, building the diagram, the
+    run, the true f(x) of eq. (15) and the metrics; a new diagram every time."""
+
+    def __init__(self, scenario, kind):
+        self.scenario, self.kind = scenario, kind
+        self.loop = None
+        self.simulator = None
+
+    def run(self):
+        wall0 = time.perf_counter()
+        loop = build_closed_loop(self.scenario, self.kind)
+        simulator = Simulator(loop.diagram)
+        r = run_loop(loop, simulator)
+        wall = time.perf_counter() - wall0
+        self.loop, self.simulator = loop, simulator
+        return wall, r.metrics["rms"]
+
+
+class CppBuildCase:
+    """The all-C++ diagram built and run: the reference of :class:`SimulateCase`."""
+
+    def __init__(self, scenario):
+        self.scenario = scenario
+        self.loop = None
+        self.simulator = None
+
+    def run(self):
+        wall0 = time.perf_counter()
+        loop = CppLoop(self.scenario)
+        simulator = Simulator(loop.diagram)
+        _, rms = loop.run(simulator)
+        self.loop, self.simulator = loop, simulator
+        return time.perf_counter() - wall0, rms
 
 
 class CppCase:
@@ -204,7 +245,7 @@ class NoMonitorCase(PyCase):
     controller's update)."""
 
     def run(self):
-        r = run_loop(self.loop, self.simulator, monitor="off")
+        r = run_loop(self.loop, self.simulator, monitor="off", true_f=False)
         return r.metrics["wall_time_s"], r.metrics["rms"]
 
 
@@ -214,7 +255,7 @@ class StepMonitorCase(PyCase):
     check)."""
 
     def run(self):
-        r = run_loop(self.loop, self.simulator, monitor="step")
+        r = run_loop(self.loop, self.simulator, monitor="step", true_f=False)
         return r.metrics["wall_time_s"], r.metrics["rms"]
 
 
@@ -266,6 +307,8 @@ def make_cases(duration, folder, joints=JOINTS, centres=CENTRES):
     cases["paper/afsnc-no-monitor"] = (NoMonitorCase(paper, "afsnc"), "paper")
     cases["paper/afsnc-numpy-step"] = (PyCase(paper, "afsnc", "numpy"), "paper")
     cases["paper/replay-no-monitor"] = (replay_case(paper), "paper")
+    cases["simulate/afsnc"] = (SimulateCase(paper, "afsnc"), "simulate")
+    cases["simulate/cpp"] = (CppBuildCase(paper), "simulate")
     for n in joints:
         sc = n_link_scenario(n, folder, duration)
         cases[f"joints={n}/afsnc"] = (PyCase(sc, "afsnc"), f"joints={n}")

@@ -71,3 +71,14 @@ def test_numba_dispatch_times_the_kernel(capsys, monkeypatch):
     monkeypatch.setattr(module, "CALLS", 100)
     module.kernel_cost()
     assert "step(), a whole AFSNC sample" in capsys.readouterr().out
+
+
+def test_benchmark_times_simulate_against_building_the_cpp_diagram(tmp_path):
+    out = tmp_path / "s.json"
+    _load("benchmark").main(
+        ["--repeats", "1", "--duration", "0.3", "--only", "simulate", "--out", str(out)]
+    )
+    cases = json.loads(out.read_text())["cases"]
+    assert set(cases) == {"simulate/afsnc", "simulate/cpp"}
+    assert cases["simulate/cpp"]["ratio_to_cpp"]["median"] == 1.0
+    assert cases["simulate/afsnc"]["wall_s"]["median"] > 0
