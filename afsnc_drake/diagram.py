@@ -18,6 +18,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, MatrixGain
 
 from .controllers import _check_period, make_controller
+from .delay import add_compensation
 from .errors import ConfigError
 from .faults import add_actuator_faults, add_sensor_noise
 from .kernel import resolve_step
@@ -125,6 +126,7 @@ def add_closed_loop(builder, scenario, controller="afsnc", step="auto"):
         ),
     )
 
+    add_compensation(builder, ctrl, scenario)  # delay_compensation > 0 (THEORY.md section 11)
     loggers = {
         "state": LogVectorOutput(plant.get_state_output_port(), builder, T),
         "desired_state": LogVectorOutput(reference.GetOutputPort("desired_state"), builder, T),
