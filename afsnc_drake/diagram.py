@@ -95,6 +95,10 @@ def add_closed_loop(builder, scenario, controller="afsnc", step="auto"):
     check_kind(controller)
     resolve_step(step)
     validate_scenario(scenario)
+    if scenario.interface.kind == "lcm":  # through LCM messages only (THEORY.md section 11)
+        from .iiwa_lcm import add_lcm_closed_loop
+
+        return add_lcm_closed_loop(builder, scenario, controller, step)
     T = _check_period(scenario.control_period, "control_period")
     plant, scene_graph = add_arm(builder, scenario.plant, scenario.plant.time_step)
     n = plant.num_velocities()
