@@ -10,6 +10,12 @@ Subcommands:
         by side in one view.
     sweep SWEEP.yaml --out DIR [--resume] [--workers N] [--backend local|dask]: a
         parallel, resumable Monte Carlo / parameter sweep (see :mod:`afsnc_drake.sweep`).
+    drive SCENARIO --lcm-url URL [--controller KIND] [--out DIR]: the controller alone,
+        in real time, against a robot on an LCM bus (drake-iiwa-driver in torque-only
+        mode, or ``sim-robot``); writes DIR/log.npz, timing.npz and metrics.json
+        (:mod:`afsnc_drake.hardware`, docs/HARDWARE.md).
+    sim-robot SCENARIO --lcm-url URL [--out DIR]: the simulated iiwa alone, in real time
+        (Drake's hardware_sim pattern); writes DIR/log.npz and metrics.json.
 
 Bad input prints one line ``afsnc-drake: error: <field>: <message>`` and exits with 2.
 """
@@ -104,7 +110,78 @@ def build_parser():
     )
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
     sweep.set_defaults(func=cmd_sweep)
+    add_real_robot_commands(sub)
     return parser
+
+
+def add_real_robot_commands(sub):
+    """Adds the ``drive`` and ``sim-robot`` subcommands (docs/HARDWARE.md) to the
+    subparsers ``sub``."""
+    drive = sub.add_parser(
+        "drive",
+        help="the controller alone, in real time, against a robot on an LCM bus "
+        "(drake-iiwa-driver in torque-only mode, or sim-robot)",
+    )
+    _add_scenario_arg(drive)
+    _add_lcm_url_arg(drive)
+    drive.add_argument(
+        "--controller",
+        default="afsnc",
+        choices=CONTROLLER_KINDS,
+        help="controller kind (default: afsnc)",
+    )
+    drive.add_argument("--out", default="out/drive", help="output folder (default: out/drive)")
+    drive.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="S",
+        help="seconds to control after the first status (default: the scenario's "
+        "duration; inf: until Ctrl-C)",
+    )
+    drive.add_argument(
+        "--start-guard",
+        type=float,
+        default=0.3,
+        metavar="S",
+        help="seconds of valid status before the first command (default 0.3; "
+        "drake-iiwa-driver aborts on a command within 0.25 s of its first status)",
+    )
+    drive.set_defaults(func=cmd_drive)
+
+    robot = sub.add_parser(
+        "sim-robot",
+        help="the simulated iiwa alone, in real time, on an LCM bus (Drake's hardware_sim)",
+    )
+    _add_scenario_arg(robot)
+    _add_lcm_url_arg(robot)
+    robot.add_argument(
+        "--out", default="out/sim_robot", help="output folder (default: out/sim_robot)"
+    )
+    robot.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="S",
+        help="simulated seconds (default: the scenario's duration; inf: until Ctrl-C)",
+    )
+    robot.add_argument(
+        "--no-gravity-compensation",
+        action="store_true",
+        help="apply the commanded torque alone (default: add gravity compensation, as a "
+        "real iiwa in torque mode does)",
+    )
+    robot.set_defaults(func=cmd_sim_robot)
+
+
+def _add_lcm_url_arg(parser):
+    parser.add_argument(
+        "--lcm-url",
+        default=None,
+        metavar="URL",
+        help="the LCM URL, e.g. udpm://239.255.76.67:7667?ttl=0 (default: the scenario's "
+        "interface.lcm_url; memq:// reaches only this process)",
+    )
 
 
 def add_meshcat_args(parser):
@@ -365,6 +442,65 @@ def cmd_sweep(args):
         )
     print(f"wrote {args.out}/results.jsonl, summary.md, summary.json, rms_distribution.png")
     return 0
+
+
+def _real_robot_setup(args):
+    """The scenario, LCM URL and checked options of ``drive`` / ``sim-robot``."""
+    import math
+
+    from .scenario import load_scenario
+    from .validation import validate_output_folder, validate_scenario
+
+    scenario = load_scenario(args.scenario)
+    validate_scenario(scenario)
+    validate_output_folder(args.out)
+    if args.duration is not None and not (args.duration > 0 and not math.isnan(args.duration)):
+        raise ConfigError("--duration", f"must be > 0 s (or inf), got {args.duration}")
+    guard = getattr(args, "start_guard", 0.0)
+    if not (guard >= 0 and math.isfinite(guard)):
+        raise ConfigError("--start-guard", f"must be >= 0 s, got {guard}")
+    url = args.lcm_url if args.lcm_url is not None else scenario.interface.lcm_url
+    if not url:
+        raise ConfigError("--lcm-url", "must be an LCM URL, e.g. udpm://239.255.76.67:7667?ttl=0")
+    if url.startswith("memq"):
+        print(
+            f"afsnc-drake: note: {url} is in-process: nothing outside this process can answer "
+            "(give --lcm-url udpm://...)",
+            file=sys.stderr,
+        )
+    return scenario, url
+
+
+def cmd_drive(args):
+    """``afsnc-drake drive``: the controller alone against a robot on an LCM bus."""
+    from .hardware import drive
+
+    scenario, url = _real_robot_setup(args)
+    result = drive(
+        scenario, args.controller, url, duration=args.duration, start_guard=args.start_guard
+    )
+    result.save(args.out)
+    print(f"wrote {args.out}/log.npz, timing.npz and metrics.json")
+    if "diverged" in result.metrics:
+        print(f"afsnc-drake: error: {result.metrics['diverged']}", file=sys.stderr)
+        return 3
+    return 130 if result.metrics["stopped_by_signal"] else 0
+
+
+def cmd_sim_robot(args):
+    """``afsnc-drake sim-robot``: the simulated iiwa alone on an LCM bus."""
+    from .hardware import sim_robot
+
+    scenario, url = _real_robot_setup(args)
+    result = sim_robot(
+        scenario,
+        url,
+        duration=args.duration,
+        gravity_compensation=not args.no_gravity_compensation,
+    )
+    result.save(args.out)
+    print(f"wrote {args.out}/log.npz and metrics.json")
+    return 130 if result.metrics["stopped_by_signal"] else 0
 
 
 def main(argv=None):

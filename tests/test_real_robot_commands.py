@@ -1,0 +1,112 @@
+"""The real-time programs of the real-robot path (afsnc_drake.hardware, the ``drive``
+and ``sim-robot`` commands; docs/HARDWARE.md), on memq:// only: drive against a simulated
+robot on the same in-process bus, the timing summary, the options, a clean stop."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pydrake.lcm import DrakeLcm
+
+from afsnc_drake.cli import main
+from afsnc_drake.hardware import LoopbackRobot, drive, timing_summary, zero_torque_command
+from afsnc_drake.iiwa_lcm import SimRobotNode
+from afsnc_drake.scenario import load_scenario
+
+REPO = Path(__file__).resolve().parents[1]
+IIWA_LCM = str(REPO / "scenarios" / "iiwa14_lcm.yaml")
+
+
+# --- drive() itself, against a simulated robot on the same in-process bus --------------------
+def test_drive_against_a_loopback_robot_writes_what_it_saw(tmp_path):
+    scenario = load_scenario(IIWA_LCM)
+    lcm = DrakeLcm("memq://")
+    robot = SimRobotNode(scenario, lcm)
+    lines = []
+    result = drive(
+        scenario,
+        "afsnc",
+        None,
+        duration=0.2,
+        start_guard=0.02,
+        lcm=lcm,
+        pump=LoopbackRobot(robot, lcm),
+        log=lines.append,
+    )
+    result.save(tmp_path)
+    assert {"log.npz", "timing.npz", "metrics.json"} <= {p.name for p in tmp_path.iterdir()}
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["timing"]["samples"] >= 1
+    assert set(metrics["timing"]["compute_ms"]) == {"p50", "p99", "max"}
+    assert metrics["watchdog"]["messages"] >= 1 and not metrics["watchdog"]["tripped"]
+    assert lines[0].startswith("drive: afsnc") and "waiting for IIWA_STATUS" in lines[0]
+    with np.load(tmp_path / "log.npz") as log:
+        # nothing is commanded during the start guard
+        assert np.all(log["tau"][log["t"] < 0.02 - 1e-9] == 0.0)
+
+
+def test_timing_summary_by_hand():
+    start = np.array([0.0, 0.005, 0.0101, 0.015])
+    command = start + np.array([0.001, 0.002, 0.006, 0.001])
+    s = timing_summary(start, command, 0.005)
+    assert s["missed_deadlines"] == 1
+    assert s["compute_ms"]["max"] == pytest.approx(6.0)
+    # commands at 1.0, 7.0, 16.1, 16.0 ms: intervals 6.0, 9.1, -0.1 -> |. - 5| up to 5.1
+    assert s["jitter_ms"]["max"] == pytest.approx(5.1)
+
+
+def test_zero_torque_command_is_torque_only():
+    msg = zero_torque_command(7)
+    assert msg.num_joints == 0 and msg.num_torques == 7 and msg.joint_torque == [0.0] * 7
+
+
+# --- the commands ---------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "args, field",
+    [
+        (["drive", "--duration", "-1"], "--duration"),
+        (["drive", "--start-guard", "nan"], "--start-guard"),
+        (["sim-robot", "--duration", "0"], "--duration"),
+    ],
+)
+def test_bad_real_robot_options_are_one_line_errors(tmp_path, capsys, args, field):
+    argv = [args[0], IIWA_LCM, "--out", str(tmp_path / "o"), *args[1:]]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"afsnc-drake: error: {field}")
+
+
+def test_sim_robot_stops_cleanly_on_sigterm_and_writes_its_logs(tmp_path):
+    out = tmp_path / "robot"
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "afsnc_drake",
+            "sim-robot",
+            IIWA_LCM,
+            "--lcm-url",
+            "memq://",
+            "--duration",
+            "inf",
+            "--out",
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    first = proc.stdout.readline()  # what it waits for: printed before it starts
+    assert "waiting for IIWA_COMMAND" in first
+    time.sleep(0.3)
+    proc.send_signal(signal.SIGTERM)
+    stdout, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["stopped_by_signal"] == "SIGTERM" and metrics["commands_received"] == 0
+    assert (out / "log.npz").is_file()
