@@ -178,18 +178,19 @@ def timing_summary(start, command, period):
 
     Returns:
         A dict: ``compute_ms`` (command - start) and ``jitter_ms`` (|interval between
-        consecutive commands - T|) as p50 / p99 / max, ``missed_deadlines`` (samples
-        whose command went out more than T after their start), ``samples``.
+        consecutive commands - T|) as p50 / p99 / max, ``status_jitter_ms`` (the same of
+        the starts: the robot's share of the command jitter), ``missed_deadlines``
+        (samples whose command went out more than T after their start), ``samples``.
     """
     start = np.asarray(start, dtype=float)
     command = np.asarray(command, dtype=float)
     compute = command - start
-    jitter = np.abs(np.diff(command) - period)
     return {
         "samples": int(command.size),
         "period_ms": period * 1e3,
         "compute_ms": _quantiles_ms(compute),
-        "jitter_ms": _quantiles_ms(jitter),
+        "jitter_ms": _quantiles_ms(np.abs(np.diff(command) - period)),
+        "status_jitter_ms": _quantiles_ms(np.abs(np.diff(start) - period)),
         "missed_deadlines": int(np.sum(compute > period)),
     }
 
@@ -271,8 +272,8 @@ def drive(
             simulated robot on the same bus in the same process).
         disable_gc: turn Python's cyclic garbage collector off while controlling (after
             a collection and ``gc.freeze``; reference counting still frees everything
-            the loop makes): a collection in the loop costs milliseconds
-            (docs/HARDWARE.md).
+            the loop makes): a full collection of what ``drive`` holds took 20 ms here,
+            four periods (docs/HARDWARE.md).
 
     Returns:
         A :class:`DriveResult` (also when stopped early).

@@ -533,6 +533,7 @@ def add_lcm_closed_loop(
     lcm=None,
     gravity_compensation=True,
     gate=True,
+    status_lead=STATUS_LEAD,
 ):
     """Adds the closed loop of ``scenario`` with the controller and a simulated iiwa on the
     two sides of one LCM bus (``scenario.interface.lcm_url``, in one process for
@@ -557,6 +558,9 @@ def add_lcm_closed_loop(
         gravity_compensation: the simulated robot compensates gravity, as a real iiwa
             in torque mode does (see :func:`add_sim_iiwa`).
         gate: see :func:`add_controller_io` (False only for demonstrations).
+        status_lead: how long before each control instant the robot publishes its status
+            (s, in [0, T)); 0 publishes at the instant itself, so the controller gets it
+            one period late (the round trip then costs two samples, docs/HARDWARE.md).
 
     Returns:
         An :class:`LcmClosedLoop` whose ``diagram`` is None until built.
@@ -586,7 +590,7 @@ def add_lcm_closed_loop(
         faults=scenario.faults,
         gravity_compensation=gravity_compensation,
         status_period=T,
-        status_offset=T - STATUS_LEAD,
+        status_offset=(T - status_lead) if status_lead > 0 else 0.0,
     )
     # The controller side.
     reference = builder.AddSystem(make_reference(scenario.reference, n))
