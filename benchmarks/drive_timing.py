@@ -46,11 +46,11 @@ def one(duration, disable_gc):
     return result.metrics["timing"]
 
 
-def main():
+def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--out", default=None)
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     runs = {}
     for label, disable_gc in (("gc off (default)", True), ("gc on", False)):
         load = os.getloadavg()

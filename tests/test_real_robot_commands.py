@@ -110,3 +110,13 @@ def test_sim_robot_stops_cleanly_on_sigterm_and_writes_its_logs(tmp_path):
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["stopped_by_signal"] == "SIGTERM" and metrics["commands_received"] == 0
     assert (out / "log.npz").is_file()
+
+
+def test_drive_timing_benchmark_runs(tmp_path):
+    from repo_scripts import load_script
+
+    out = tmp_path / "t.json"
+    load_script("benchmarks/drive_timing.py").main(["--duration", "0.05", "--out", str(out)])
+    runs = json.loads(out.read_text())
+    assert set(runs) == {"gc off (default)", "gc on"}
+    assert all(r["samples"] >= 1 and "load_average_1_5_15" in r for r in runs.values())
