@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from drake import lcmt_iiwa_command, lcmt_iiwa_status
 from pydrake.lcm import DrakeLcm
 
 from afsnc_drake.cli import main
@@ -62,7 +63,7 @@ def test_timing_summary_by_hand():
 
 def test_zero_torque_command_is_torque_only():
     msg = zero_torque_command(7)
-    assert msg.num_joints == 0 and msg.num_torques == 7 and msg.joint_torque == [0.0] * 7
+    assert msg.num_joints == 0 and msg.num_torques == 7 and list(msg.joint_torque) == [0.0] * 7
 
 
 # --- the commands ---------------------------------------------------------------------------
@@ -120,3 +121,48 @@ def test_drive_timing_benchmark_runs(tmp_path):
     runs = json.loads(out.read_text())
     assert set(runs) == {"gc off (default)", "gc on"}
     assert all(r["samples"] >= 1 and "load_average_1_5_15" in r for r in runs.values())
+
+
+class _FastStatus:
+    """A pump that publishes one status per call, 1 ms apart on the robot's clock (a
+    drake-iiwa-driver with --torque_only runs the FRI at 1 kHz), the arm at rest."""
+
+    def __init__(self, lcm, q):
+        self.lcm, self.q, self.utime = lcm, list(q), 0
+
+    def __call__(self, timeout_millis):
+        msg = lcmt_iiwa_status()
+        msg.utime, msg.num_joints = self.utime, len(self.q)
+        msg.joint_position_measured = self.q
+        for name in (
+            "joint_velocity_estimated",
+            "joint_position_commanded",
+            "joint_position_ipo",
+            "joint_torque_measured",
+            "joint_torque_commanded",
+            "joint_torque_external",
+        ):
+            setattr(msg, name, [0.0] * len(self.q))
+        self.lcm.Publish("IIWA_STATUS", msg.encode())
+        self.utime += 1000
+        return self.lcm.HandleSubscriptions(0)
+
+
+def test_drive_subsamples_a_faster_status_stream_to_its_period():
+    scenario = load_scenario(IIWA_LCM)
+    lcm = DrakeLcm("memq://")
+    commands = []
+    lcm.Subscribe("IIWA_COMMAND", lambda data: commands.append(data))
+    pump = _FastStatus(lcm, scenario.initial_state.q)
+    result = drive(
+        scenario, "afsnc", None, duration=0.05, start_guard=0.0, lcm=lcm, pump=pump, log=None
+    )
+    # one sample per 5 statuses (utime 0, 5000, ..., 50000 us), each answered at once
+    np.testing.assert_array_equal(result.timing["sample"], np.arange(11))
+    assert result.metrics["status_messages"] == 51
+    lcm.HandleSubscriptions(0)
+    sent = [lcmt_iiwa_command.decode(c) for c in commands]
+    assert len(sent) == 11 + 3  # the samples' commands, then three zero-torque ones
+    assert all(m.num_torques == 7 for m in sent)
+    assert any(any(m.joint_torque) for m in sent[:11])
+    assert all(list(m.joint_torque) == [0.0] * 7 for m in sent[11:])
