@@ -55,7 +55,13 @@ from pydrake.systems.framework import (
     TriggerType,
 )
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
-from pydrake.systems.primitives import Demultiplexer, Gain, LogVectorOutput, Multiplexer
+from pydrake.systems.primitives import (
+    Demultiplexer,
+    Gain,
+    LogVectorOutput,
+    Multiplexer,
+    Saturation,
+)
 
 from .controllers import _check_period, make_controller
 from .delay import add_compensation
@@ -266,6 +272,7 @@ def add_controller_io(
     start_delay=0.0,
     on_trip=None,
     gate=True,
+    command_limit=None,
 ):
     """Adds the controller side of the iiwa LCM interface around ``controller``: status in
     (``estimated_state``), the start-up gate and watchdog (``enabled``), torque-only
@@ -287,6 +294,9 @@ def add_controller_io(
         gate: False leaves the controller's ``enabled`` input unconnected (the watchdog
             is still added, as a monitor): the unguarded set-up of docs/HARDWARE.md,
             whose first sample sees the receiver's zeros. Only for demonstrations.
+        command_limit: optional per-joint |tau| limit (n values, N m): a Saturation
+            between the controller and the command sender, so that no command beyond it
+            leaves (the controller's logs keep its own torque).
 
     Returns:
         A :class:`ControllerIo`.
@@ -320,7 +330,13 @@ def add_controller_io(
     sender = builder.AddNamedSystem(
         "iiwa_command_sender", IiwaCommandSender(n, IiwaControlMode.kTorqueOnly)
     )
-    builder.Connect(controller.GetOutputPort("generalized_force"), sender.get_torque_input_port())
+    torque = controller.GetOutputPort("generalized_force")
+    if command_limit is not None:
+        limit = np.broadcast_to(np.asarray(command_limit, dtype=float), (n,)).copy()
+        sat = builder.AddNamedSystem("command_limit", Saturation(-limit, limit))
+        builder.Connect(torque, sat.get_input_port())
+        torque = sat.get_output_port()
+    builder.Connect(torque, sender.get_torque_input_port())
     publisher = builder.AddNamedSystem(
         "iiwa_command_publisher",
         _publisher(COMMAND_CHANNEL, lcmt_iiwa_command, lcm, command_period),
@@ -599,7 +615,13 @@ def add_lcm_closed_loop(
     )
     ctrl = builder.AddNamedSystem(controller, make_controller(controller, n, params, T, step))
     io = add_controller_io(
-        builder, lcm_system, ctrl, interface.watchdog, command_period=T, gate=gate
+        builder,
+        lcm_system,
+        ctrl,
+        interface.watchdog,
+        command_period=T,
+        gate=gate,
+        command_limit=ctrl.params.torque_limit,
     )
     builder.Connect(reference.GetOutputPort("desired_state"), ctrl.GetInputPort("desired_state"))
     builder.Connect(
@@ -671,6 +693,8 @@ class ControllerNode:
     Each :meth:`sample` takes one control sample at t_k = k T with the status handled so
     far and then publishes the command (``ForcedPublish``): the command answers the
     status at once, so a robot that applies it at its next tick sees one sample of delay.
+    Every command is clipped to the controller's ``torque_limit`` (or
+    ``faults.torque_limit``), else to the URDF's effort limits.
     Nothing is published until the gate has opened once (so a drake-iiwa-driver, which
     aborts on a command in the first 0.25 s after its first status, gets none before it
     sends valid status); from then on every sample publishes, zero torque while the gate
@@ -702,6 +726,14 @@ class ControllerNode:
         )
         ctrl = builder.AddNamedSystem(controller, make_controller(controller, n, params, T, step))
         self.controller = ctrl
+        limit = ctrl.params.torque_limit
+        if limit is None:  # never command more than the model's effort limits
+            model = make_plant(dataclasses.replace(scenario.plant, masses=None))
+            limit = [
+                model.get_joint_actuator(i).effort_limit() for i in model.GetJointActuatorIndices()
+            ]
+        #: The per-joint limit of every command sent.
+        self.command_limit = np.asarray(limit, dtype=float)
         self.io = add_controller_io(
             builder,
             lcm,
@@ -710,6 +742,7 @@ class ControllerNode:
             command_period=None,
             start_delay=start_delay,
             on_trip=on_trip,
+            command_limit=self.command_limit,
         )
         builder.Connect(
             reference.GetOutputPort("desired_state"), ctrl.GetInputPort("desired_state")

@@ -16,7 +16,7 @@ from pydrake.lcm import DrakeLcm
 
 from afsnc_drake.cli import main
 from afsnc_drake.hardware import LoopbackRobot, drive, timing_summary, zero_torque_command
-from afsnc_drake.iiwa_lcm import SimRobotNode
+from afsnc_drake.iiwa_lcm import ControllerNode, SimRobotNode
 from afsnc_drake.scenario import load_scenario
 
 REPO = Path(__file__).resolve().parents[1]
@@ -166,3 +166,29 @@ def test_drive_subsamples_a_faster_status_stream_to_its_period():
     assert all(m.num_torques == 7 for m in sent)
     assert any(any(m.joint_torque) for m in sent[:11])
     assert all(list(m.joint_torque) == [0.0] * 7 for m in sent[11:])
+
+
+def test_drive_never_sends_more_than_the_torque_limit():
+    scenario = load_scenario(IIWA_LCM)
+    scenario.faults.torque_limit = np.array(2.0)
+    lcm = DrakeLcm("memq://")
+    commands = []
+    lcm.Subscribe("IIWA_COMMAND", lambda data: commands.append(lcmt_iiwa_command.decode(data)))
+    result = drive(
+        scenario,
+        "afsnc",
+        None,
+        duration=0.05,
+        start_guard=0.0,
+        lcm=lcm,
+        pump=_FastStatus(lcm, scenario.initial_state.q),
+        log=None,
+    )
+    lcm.HandleSubscriptions(0)
+    assert np.abs(result.arrays["tau"]).max() > 2.0  # the controller asked for more
+    assert max(np.abs(m.joint_torque).max() for m in commands) == 2.0
+
+
+def test_without_a_limit_drive_clips_to_the_urdf_effort_limits():
+    node = ControllerNode(load_scenario(IIWA_LCM), "afsnc", DrakeLcm("memq://"))
+    np.testing.assert_array_equal(node.command_limit, [320, 320, 176, 176, 110, 40, 40])
