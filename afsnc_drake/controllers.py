@@ -186,11 +186,6 @@ class SlidingModeControllerBase:
             params = default_params(self.KIND)
         self._path = f"controllers.{self.KIND}"
         p = resolve_params(params, n, self._path)
-        if p.delay_compensation:
-            raise ConfigError(
-                f"{self._path}.delay_compensation",
-                "is not available in this version (0 only)",
-            )
         self._p = p
         self._b = b = p.num_centers
         if initial_weights is None and p.initial_weights is not None and self.USES_NETWORK:

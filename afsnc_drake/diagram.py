@@ -23,6 +23,7 @@ from .controllers import (
     parse_divergence,
     split_controller_state,
 )
+from .delay import add_compensation
 from .errors import ConfigError, SimulationDiverged
 from .faults import add_actuator_faults, add_sensor_noise
 from .kernel import resolve_step
@@ -104,6 +105,10 @@ def add_closed_loop(builder, scenario, controller="afsnc", step="auto", true_f=T
     check_kind(controller)
     resolve_step(step)
     validate_scenario(scenario)
+    if scenario.interface.kind == "lcm":  # through LCM messages only (THEORY.md section 11)
+        from .iiwa_lcm import add_lcm_closed_loop
+
+        return add_lcm_closed_loop(builder, scenario, controller, step)
     T = _check_period(scenario.control_period, "control_period")
     plant, scene_graph = add_arm(builder, scenario.plant, scenario.plant.time_step)
     n = plant.num_velocities()
@@ -139,6 +144,7 @@ def add_closed_loop(builder, scenario, controller="afsnc", step="auto", true_f=T
         builder, plant, add_actuator_faults(builder, torque_port, scenario.faults, n, T)
     )
 
+    add_compensation(builder, ctrl, scenario)  # delay_compensation > 0 (THEORY.md section 11)
     loggers = {
         "state": LogVectorOutput(plant.get_state_output_port(), builder, T),
         "desired_state": LogVectorOutput(reference.GetOutputPort("desired_state"), builder, T),
