@@ -230,13 +230,6 @@ class SlidingModeControllerBase:
         self.DeclarePeriodicDiscreteUpdateEvent(self._T, 0.0, update)
         self.set_name(self.KIND)
 
-    def DoCalcTimeDerivatives(self, context, derivatives):
-        """No continuous state: nothing to compute. Defined so that the integrator's
-        derivative evaluations (three per step) find a Python override: without one,
-        pydrake on drake >= 1.55 (nanobind) throws and catches a C++ exception inside
-        each of them, which cost more than the controller's whole sample (profiled,
-        docs/PERFORMANCE.md)."""
-
     def _declare_slice_port(self, name, where):
         start, stop = where.start, where.stop
         group = self._group
@@ -509,14 +502,15 @@ class SlidingModeControllerBase:
 
     def _update_compiled(self, context, discrete_state):
         # The compiled step: the whole sample in one C call, on this context's parameter
-        # vector and this call's views of the three state groups.
-        if self._disabled(context):
+        # vector and this call's view of the state (the hot path: no helper calls).
+        gate, accel = self._enabled_port, self._accel_port
+        if gate.HasValue(context) and gate.Eval(context)[0] < 0.5:
             return self._hold_zero(discrete_state)
         args = (
             context.get_numeric_parameter(self._param_index).value(),
             self._state_port.Eval(context),
             self._desired_port.Eval(context),
-            self._accel(context),
+            accel.Eval(context) if accel.HasValue(context) else None,
             discrete_state.get_mutable_value(self._group),
         )
         code = _kernel.step(self._flags, self._T, *args)
@@ -646,6 +640,18 @@ _DOCS = {
 }
 
 
+def _no_derivatives(self, context, derivatives):
+    """No continuous state: nothing to compute (see ``_NANOBIND``)."""
+
+
+#: pydrake on drake >= 1.55 binds with nanobind, whose trampoline for a Python system's
+#: DoCalcTimeDerivatives throws and catches a C++ exception when the class does not
+#: define it: three times per integrator step (the derivative evaluations), which cost
+#: more than a whole controller sample (profiled, docs/PERFORMANCE.md). The controllers
+#: define it there; with pybind11 (drake 1.51) defining it would cost a Python call each.
+_NANOBIND = type(LeafSystem_[float]).__module__ == "nanobind"
+
+
 def _template(kind, template_name):
     attributes = dict(_KIND_ATTRIBUTES[kind], KIND=kind)
 
@@ -666,11 +672,10 @@ def _template(kind, template_name):
             _construct(self, *other._copy_args(), converter=converter)
 
         doc = _DOCS[kind] + "\n\n" + SlidingModeControllerBase.__doc__.split("\n\n", 1)[1]
-        return type(
-            template_name.rstrip("_"),
-            (LeafSystem_[T], SlidingModeControllerBase),
-            dict(attributes, _construct=_construct, _construct_copy=_construct_copy, __doc__=doc),
-        )
+        body = dict(attributes, _construct=_construct, _construct_copy=_construct_copy, __doc__=doc)
+        if _NANOBIND:
+            body["DoCalcTimeDerivatives"] = _no_derivatives
+        return type(template_name.rstrip("_"), (LeafSystem_[T], SlidingModeControllerBase), body)
 
     return TemplateSystem.define(template_name, T_list=[float, _autodiff()])(instantiate)
 

@@ -391,8 +391,8 @@ def drive(
             f"drive: watchdog tripped at t = {report['trip_time']:.3f} s (last status at "
             f"t = {report['last_status_time']:.3f} s): zero torque and no adaptation from then on",
         )
-    if node.controller.divergence is not None:
-        metrics["diverged"] = str(node.controller.divergence)
+    if node.divergence is not None:
+        metrics["diverged"] = str(node.divergence)
     return DriveResult(arrays, timing, metrics)
 
 

@@ -63,7 +63,12 @@ from pydrake.systems.primitives import (
     Saturation,
 )
 
-from .controllers import _check_period, make_controller
+from .controllers import (
+    _check_period,
+    make_controller,
+    parse_divergence,
+    split_controller_state,
+)
 from .delay import add_compensation
 from .diagram import ClosedLoop
 from .errors import ConfigError
@@ -628,13 +633,12 @@ def add_lcm_closed_loop(
         reference.GetOutputPort("desired_acceleration"), ctrl.GetInputPort("desired_acceleration")
     )
     compensator = add_compensation(builder, ctrl, scenario)
+    ctrl_state = split_controller_state(builder, ctrl)
     loggers = {
         "state": LogVectorOutput(plant.get_state_output_port(), builder, T),
         "desired_state": LogVectorOutput(reference.GetOutputPort("desired_state"), builder, T),
-        "tau": LogVectorOutput(ctrl.GetOutputPort("generalized_force"), builder, T),
-        "s": LogVectorOutput(ctrl.GetOutputPort("sliding_surface"), builder, T),
-        "f_hat": LogVectorOutput(ctrl.GetOutputPort("nn_estimate"), builder, T),
-        "xi": LogVectorOutput(ctrl.GetOutputPort("adaptive_gain"), builder, T),
+        "tau": LogVectorOutput(ctrl_state.get_output_port(0), builder, T),
+        "diagnostics": LogVectorOutput(ctrl_state.get_output_port(1), builder, T),
         "desired_acceleration": LogVectorOutput(
             reference.GetOutputPort("desired_acceleration"), builder, T
         ),
@@ -678,10 +682,13 @@ def _collect(loggers, context, num_samples, num_joints):
     if "desired_state" in data:
         desired = data["desired_state"][: N + 1]
         out["qd"], out["vd"] = desired[:, :n].copy(), desired[:, n:].copy()
-    for key in ("tau", "s", "f_hat", "xi", "tau_applied"):
+    for key in ("tau", "tau_applied"):
         if key in data:
-            rows = data[key][1 : N + 2]
-            out[key] = rows[:, 0].copy() if key == "xi" else rows.copy()
+            out[key] = data[key][1 : N + 2].copy()
+    if "diagnostics" in data:  # [s, f_hat, xi, weight norms, qr_ddot]
+        diag = data["diagnostics"][1 : N + 2]
+        out["s"], out["f_hat"] = diag[:, :n].copy(), diag[:, n : 2 * n].copy()
+        out["xi"], out["w_norm"] = diag[:, 2 * n].copy(), diag[:, 2 * n + 1 : 3 * n + 1].copy()
     return out
 
 
@@ -756,9 +763,7 @@ class ControllerNode:
             "state": LogVectorOutput(self.io.measured_state, builder, T),
             "desired_state": LogVectorOutput(reference.GetOutputPort("desired_state"), builder, T),
             "tau": LogVectorOutput(ctrl.GetOutputPort("generalized_force"), builder, T),
-            "s": LogVectorOutput(ctrl.GetOutputPort("sliding_surface"), builder, T),
-            "f_hat": LogVectorOutput(ctrl.GetOutputPort("nn_estimate"), builder, T),
-            "xi": LogVectorOutput(ctrl.GetOutputPort("adaptive_gain"), builder, T),
+            "diagnostics": LogVectorOutput(ctrl.GetOutputPort("diagnostics"), builder, T),
         }
         self.diagram = builder.Build()
         self.diagram.set_name(f"drive_{controller}")
@@ -768,6 +773,8 @@ class ControllerNode:
         self._publisher_context = self.io.command_publisher.GetMyContextFromRoot(self.context)
         self.k = -1
         self.armed = False
+        #: The SimulationDiverged that ended a sample, if any.
+        self.divergence = None
 
     @property
     def time(self):
@@ -792,19 +799,20 @@ class ControllerNode:
         Raises:
             SimulationDiverged: the controller's divergence check ended the sample.
         """
+        status = None
         if self.k < 0:
             self.simulator.Initialize()
-            self.k = 0
-            if k is not None and k > 0:
-                self.k = int(k)
-                self.simulator.AdvanceTo((self.k + 1e-6) * self.T)
+            self.k = 0 if k is None else max(int(k), 0)
         else:
             self.k = self.k + 1 if k is None else max(int(k), self.k + 1)
-            # Just past t_k: the controller's update at t_k is processed at the start of
-            # the step that leaves t_k.
-            self.simulator.AdvanceTo((self.k + 1e-6) * self.T)
-        if self.controller.divergence is not None:
-            raise self.controller.divergence
+        # Just past t_k: the controller's update at t_k is processed at the start of the
+        # step that leaves t_k.
+        status = self.simulator.AdvanceTo((self.k + 1e-6) * self.T)
+        if status.reason() == status.ReturnReason.kReachedTerminationCondition:
+            found = parse_divergence(status.return_time(), status.message())
+            if found is not None:
+                self.divergence = found
+                raise found
         if not self.armed and self.enabled():
             self.armed = True
         if self.armed:

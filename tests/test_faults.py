@@ -7,7 +7,7 @@ from pydrake.systems.analysis import Simulator
 
 import afsnc_drake as ad
 from afsnc_drake.cli import main
-from afsnc_drake.diagram import build_closed_loop, run_loop, set_initial_conditions
+from afsnc_drake.diagram import build_closed_loop, reset_context, run_loop, set_initial_conditions
 from afsnc_drake.monitor import first_violation
 from afsnc_drake.scenario import FaultsConfig, Scenario, Uniform, load_scenario
 
@@ -50,6 +50,48 @@ def test_the_controller_is_given_the_actuator_limit():
     limit = np.array([20.0, 8.0])
     loop = build_closed_loop(_scenario(torque_limit=limit), "afsnc")
     np.testing.assert_array_equal(loop.controller.params.torque_limit, limit)
+
+
+def test_the_controller_clips_to_the_actuator_limit():
+    # tau(0) of the paper's AFSNC is 25 s0 + sgn(s0) = (10.73, 64.94) N m (s0 by hand):
+    # joint 2 is beyond its limit, so the controller's own output (what the logs hold)
+    # is the clipped torque.
+    limit = np.array([20.0, 8.0])
+    result = run_loop(build_closed_loop(_scenario(torque_limit=limit), "afsnc"))
+    s0 = np.array([0.0, 0.05]) + 20 * np.array([0.01, 0.09]) + 3 * np.array([0.01, 0.09]) ** 0.6
+    np.testing.assert_allclose(result.tau[0], [25 * s0[0] + 1, 8.0], rtol=1e-12)
+    assert np.all(np.abs(result.tau) <= limit)
+
+
+def test_a_controller_limit_of_its_own_is_kept():
+    scenario = _scenario(torque_limit=np.array([20.0, 8.0]))
+    scenario.controllers.afsnc.torque_limit = np.array([100.0, 100.0])
+    loop = build_closed_loop(scenario, "afsnc")
+    np.testing.assert_array_equal(loop.controller.params.torque_limit, [100.0, 100.0])
+    tau0 = run_loop(loop).tau[0]
+    assert tau0[1] > 60.0  # its own (wider) limit, not the actuator's 8 N m
+
+
+@pytest.mark.parametrize("delay", [1, 2, 3])
+def test_actuation_delay_applies_the_torque_d_samples_late(delay):
+    # Over (t_k, t_(k+1)) the plant receives the torque computed at t_(k-d), and zero
+    # before the first one arrives.
+    T = 0.005
+    loop = build_closed_loop(_scenario(duration=0.05, actuation_delay=delay), "afsnc")
+    simulator = Simulator(loop.diagram)
+    context = simulator.get_mutable_context()
+    reset_context(loop, context)
+    simulator.Initialize()
+    commanded, applied = [], []
+    for k in range(10):
+        simulator.AdvanceTo((k + 0.5) * T)
+        tau, u = _commanded_and_applied(loop, context)
+        commanded.append(tau.copy())
+        applied.append(u.copy())
+    assert np.all(np.abs(commanded) > 0)
+    for k in range(10):
+        expected = commanded[k - delay] if k >= delay else np.zeros(2)
+        np.testing.assert_array_equal(applied[k], expected)
 
 
 def test_without_faults_the_commanded_torque_is_applied():

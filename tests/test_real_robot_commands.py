@@ -185,7 +185,8 @@ def test_drive_never_sends_more_than_the_torque_limit():
         log=None,
     )
     lcm.HandleSubscriptions(0)
-    assert np.abs(result.arrays["tau"]).max() > 2.0  # the controller asked for more
+    # The controller is given the limit (THEORY.md section 10) and it binds.
+    assert np.abs(result.arrays["tau"]).max() == 2.0
     assert max(np.abs(m.joint_torque).max() for m in commands) == 2.0
 
 
