@@ -16,7 +16,7 @@ Everything mutable lives in the Context (THEORY.md section 12):
   :meth:`~SlidingModeControllerBase.get_params`);
 - one discrete state group (so that the controller is a difference-equation system, which
   Drake's ``Linearize`` needs): the held torque tau_k (n), the diagnostics of the last
-  sample [s_k, f_hat_k, xi_k, ||W_(k+1),:,i||, qr_ddot_k] (4n + 1), and the learned state
+  sample [s_k, f_hat_k, xi_k, ||W_(k+1),:,i||] (3n + 1), and the learned state
   [W_(k+1) (b x n, row-major), xi_(k+1)] for the next sample
   (:meth:`~SlidingModeControllerBase.get_weights`, ``set_weights``,
   ``get_adaptive_gain``, ``set_adaptive_gain``).
@@ -31,10 +31,8 @@ Ports:
     outputs: ``generalized_force`` tau_k (n); ``sliding_surface`` s_k (n);
         ``nn_estimate`` f_hat_k (n); ``adaptive_gain`` xi_k (1), the gain used in tau_k;
         ``rbf_weights`` W_(k+1) (b n, row-major (b, n)), the weights the next sample uses;
-        ``weight_norms`` ||W_(k+1),:,i||_2 (n); ``reference_acceleration`` the
-        surface's qr_ddot (n; with qr_dot = v + s, what eq. (15)'s f(x) is evaluated
-        with); ``diagnostics`` [s, f_hat, xi, weight norms, qr_ddot] (4n + 1) in one
-        vector; ``controller_state``, the whole state (what the
+        ``weight_norms`` ||W_(k+1),:,i||_2 (n); ``diagnostics`` [s, f_hat, xi, weight
+        norms] (3n + 1) in one vector; ``controller_state``, the whole state (what the
         closed loop reads, through a Demultiplexer: :func:`split_controller_state`).
 
 The sample has two implementations: the compiled one (C, :mod:`afsnc_drake.kernel`), the
@@ -223,7 +221,6 @@ class SlidingModeControllerBase:
             self._declare_slice_port(name, layout[name])
         self._declare_slice_port("rbf_weights", layout["rbf_weights"])
         self._declare_slice_port("weight_norms", layout["weight_norms"])
-        self._declare_slice_port("reference_acceleration", layout["reference_acceleration"])
         self._declare_slice_port("diagnostics", layout["diagnostics"])
         self.DeclareStateOutputPort("controller_state", self._group)
         update = self._update_compiled if self._step == "compiled" else self._update_numpy
@@ -245,9 +242,7 @@ class SlidingModeControllerBase:
         weight norms, the initial weights and xi0 (adaptive kinds)."""
         n, W0 = self._n, self._W0
         xi = xi0 if self.USES_ADAPTIVE_GAIN else 0.0
-        return np.concatenate(
-            [np.zeros(3 * n), [xi], column_norms(W0), np.zeros(n), W0.ravel(), [xi]]
-        )
+        return np.concatenate([np.zeros(3 * n), [xi], column_norms(W0), W0.ravel(), [xi]])
 
     def _copy_args(self):
         """The constructor arguments that rebuild this controller (scalar conversion)."""
@@ -564,7 +559,6 @@ class SlidingModeControllerBase:
                     sample.f_hat,
                     [sample.xi_used],
                     sample.w_norm,
-                    sample.qr_ddot,
                     np.asarray(sample.W).ravel(),
                     [sample.xi],
                 ]
@@ -579,23 +573,22 @@ class SlidingModeControllerBase:
 def state_layout(n, b):
     """Where each part of a controller's state vector sits (n joints, b centres): a dict
     name -> slice of ``generalized_force`` (tau), ``sliding_surface``, ``nn_estimate``,
-    ``adaptive_gain`` (the xi used), ``weight_norms``, ``reference_acceleration`` (the
-    surface's qr_ddot), ``diagnostics`` (those five), ``rbf_weights`` (W), ``learned``
-    (W and xi) and ``xi`` (the next sample's xi; an int).
+    ``adaptive_gain`` (the xi used), ``weight_norms``, ``diagnostics`` (s, f_hat, xi,
+    weight norms), ``rbf_weights`` (W), ``learned`` (W and xi) and ``xi`` (the next
+    sample's xi; an int).
 
     Args:
         n: number of joints.
         b: number of RBF centres.
     """
-    w0 = 5 * n + 1
+    w0 = 4 * n + 1
     return {
         "generalized_force": slice(0, n),
         "sliding_surface": slice(n, 2 * n),
         "nn_estimate": slice(2 * n, 3 * n),
         "adaptive_gain": slice(3 * n, 3 * n + 1),
         "weight_norms": slice(3 * n + 1, 4 * n + 1),
-        "reference_acceleration": slice(4 * n + 1, 5 * n + 1),
-        "diagnostics": slice(n, 5 * n + 1),
+        "diagnostics": slice(n, 4 * n + 1),
         "rbf_weights": slice(w0, w0 + b * n),
         "learned": slice(w0, w0 + b * n + 1),
         "xi": w0 + b * n,
@@ -604,7 +597,7 @@ def state_layout(n, b):
 
 def split_controller_state(builder, controller):
     """Adds a Demultiplexer (C++) that splits the controller's ``controller_state`` into
-    [torque (n), diagnostics (4n + 1), learned (b n + 1)]: the closed loop takes the
+    [torque (n), diagnostics (3n + 1), learned (b n + 1)]: the closed loop takes the
     torque and the logged diagnostics from it with no Python at each evaluation (the
     controller's own ``generalized_force`` and ``diagnostics`` ports compute the same
     slices in Python).
@@ -618,7 +611,7 @@ def split_controller_state(builder, controller):
     """
     n, b = controller.num_joints, controller.num_centers
     demux = builder.AddNamedSystem(
-        f"{controller.get_name()}_state", Demultiplexer([n, 4 * n + 1, b * n + 1])
+        f"{controller.get_name()}_state", Demultiplexer([n, 3 * n + 1, b * n + 1])
     )
     builder.Connect(controller.GetOutputPort("controller_state"), demux.get_input_port())
     return demux

@@ -33,7 +33,6 @@ from .params import check_kind, per_joint, with_actuator_limit
 from .plant import add_arm, add_external_force, apply_masses
 from .scenario import Scenario
 from .sources import make_disturbance, make_reference, seed_random_sources
-from .true_dynamics import add_true_dynamics
 from .validation import validate_scenario
 
 #: Names of the logged signals and the arrays of log.npz (THEORY.md section 5).
@@ -79,7 +78,7 @@ class ClosedLoop:
         return self.plant.num_velocities()
 
 
-def add_closed_loop(builder, scenario, controller="afsnc", step="auto", true_f=True):
+def add_closed_loop(builder, scenario, controller="afsnc", step="auto"):
     """Adds the arm, sources, controller and loggers of ``scenario`` to ``builder``.
 
     Use this to embed the loop in a larger diagram (e.g. add a MeshcatVisualizer on the
@@ -91,9 +90,6 @@ def add_closed_loop(builder, scenario, controller="afsnc", step="auto", true_f=T
         controller: controller kind (``smc``, ``nnsmc``, ``nnsmac``, ``afsnc``).
         step: the controller's control step, ``"auto"``, ``"compiled"`` or ``"numpy"``
             (:mod:`afsnc_drake.kernel`).
-        true_f: also compute the true f(x) of eq. (15) at each sample, by C++ systems
-            (:func:`~afsnc_drake.true_dynamics.add_true_dynamics`); False leaves them
-            out (sweeps that record only tracking metrics).
 
     Returns:
         A :class:`ClosedLoop` whose ``diagram`` is None until built.
@@ -151,19 +147,12 @@ def add_closed_loop(builder, scenario, controller="afsnc", step="auto", true_f=T
         "tau": LogVectorOutput(torque_port, builder, T),
         # [s, f_hat, xi, weight norms]
         "diagnostics": LogVectorOutput(ctrl_state.get_output_port(1), builder, T),
+        # f(x) of eq. (15) is computed after the run from these logs (compute_true_f):
+        # as a Python system in the loop it cost more than the controller.
         "desired_acceleration": LogVectorOutput(
             reference.GetOutputPort("desired_acceleration"), builder, T
         ),
     }
-    if true_f:
-        # The model terms of eq. (15) at each sample, by C++ systems (true_dynamics).
-        f_context = plant.CreateDefaultContext()
-        apply_masses(plant, f_context, scenario.plant.masses)
-        terms, sampled = add_true_dynamics(
-            builder, plant, f_context, measured, ctrl_state.get_output_port(1), T
-        )
-        loggers["true_f"] = LogVectorOutput(terms, builder, T)
-        loggers["true_f_state"] = LogVectorOutput(sampled, builder, T)
     for name, logger in loggers.items():
         logger.set_name(f"log_{name}")
     return ClosedLoop(
@@ -219,20 +208,19 @@ def _connect_actuation(builder, plant, force_port):
         builder.Connect(perm.get_output_port(), plant.get_actuation_input_port())
 
 
-def build_closed_loop(scenario, controller="afsnc", step="auto", true_f=True):
+def build_closed_loop(scenario, controller="afsnc", step="auto"):
     """Builds the closed-loop Diagram of ``scenario`` with one controller.
 
     Args:
         scenario: a :class:`~afsnc_drake.scenario.Scenario`.
         controller: controller kind.
         step: the controller's control step (see :func:`add_closed_loop`).
-        true_f: compute the true f(x) of eq. (15) (see :func:`add_closed_loop`).
 
     Returns:
         A :class:`ClosedLoop` with ``diagram`` built.
     """
     builder = DiagramBuilder()
-    loop = add_closed_loop(builder, scenario, controller, step, true_f)
+    loop = add_closed_loop(builder, scenario, controller, step)
     loop.diagram = builder.Build()
     loop.diagram.set_name(f"closed_loop_{controller}")
     return loop
@@ -397,10 +385,10 @@ def run_loop(loop, simulator=None, monitor="sample", true_f=True):
             divergence up to one period earlier, at the step it happens). ``"off"``
             (False): only the controller's per-sample check (benchmarks use this to
             measure the guards' cost).
-        true_f: report the true f(x) of eq. (15) (``result.f`` and the ``f_error_rms``
-            metric): from the loop's own C++ systems, or computed after the run for a
-            loop built without them. False skips it (``result.f`` is None,
-            ``f_error_rms`` a list of None).
+        true_f: compute the true f(x) of eq. (15) after the run (``result.f`` and the
+            ``f_error_rms`` metric). False skips it (``result.f`` is None,
+            ``f_error_rms`` a list of None), for sweeps that record only tracking
+            metrics.
 
     Raises:
         SimulationDiverged: the state or torque became non-finite or absurd (see
@@ -449,8 +437,10 @@ def run_loop(loop, simulator=None, monitor="sample", true_f=True):
             raise found
     wall = time.perf_counter() - wall0
     result = _collect(loop, context, N)
+    params = loop.controller.get_params(context)
     if true_f:
-        result.f = _true_f(loop, context, result, N)
+        ad = loop.loggers["desired_acceleration"].FindLog(context).data().T[: N + 1]
+        result.f = compute_true_f(loop, result, ad, params)
     result.metrics = compute_metrics(
         result.t,
         result.q,
@@ -470,22 +460,6 @@ def run_loop(loop, simulator=None, monitor="sample", true_f=True):
     result.weights = loop.controller.get_weights(context)
     result.adaptive_gain = loop.controller.get_adaptive_gain(context)
     return result
-
-
-def _true_f(loop, context, result, N):
-    """f(x) of eq. (15) at every sample: the logged model terms plus the friction at the
-    sampled velocity, or (a loop built without them) computed after the run by the plain
-    functions (:func:`compute_true_f`)."""
-    if "true_f" not in loop.loggers:
-        ad = loop.loggers["desired_acceleration"].FindLog(context).data().T[: N + 1]
-        return compute_true_f(loop, result, ad, loop.controller.get_params(context))
-    n = loop.num_joints
-    terms = loop.loggers["true_f"].FindLog(context).data().T[1 : N + 2]
-    v = loop.loggers["true_f_state"].FindLog(context).data().T[1 : N + 2, n:]
-    cfg = loop.scenario.plant
-    fv = per_joint(cfg.viscous_friction, n, "plant.viscous_friction", inclusive=True)
-    fc = per_joint(cfg.coulomb_friction, n, "plant.coulomb_friction", inclusive=True)
-    return terms + fv * v + fc * np.sign(v)
 
 
 def _raise_if_state_not_finite(loop, context, error):
@@ -517,7 +491,7 @@ def _collect(loop, context, N):
         s=diag[:, :n].copy(),
         f_hat=diag[:, n : 2 * n].copy(),
         xi=diag[:, 2 * n].copy(),
-        w_norm=diag[:, 2 * n + 1 : 3 * n + 1].copy(),
+        w_norm=diag[:, 2 * n + 1 :].copy(),
         f=None,
         controller=loop.kind,
         scenario=loop.scenario.name,

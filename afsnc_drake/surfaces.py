@@ -94,22 +94,3 @@ def fast_surface(e, edot, phi1, phi2, r):
         r: exponent; r < 1 gives the finite-time (terminal) surface.
     """
     return edot + phi1 * e + phi2 * sig(e, r)
-
-
-def reference_acceleration(e, edot, ad, a, b, r):
-    """The reference acceleration of a surface ``s = edot + a e + b sig(e)^r``:
-    ``qr_ddot = qd_ddot + a edot + b d/dt sig(e)^r`` (eq. (15) uses it with the reference
-    velocity ``qr_dot = qd_dot + a e + b sig(e)^r = v + s``).
-
-    Args:
-        e: position error qd - q.
-        edot: velocity error qd_dot - q_dot.
-        ad: desired acceleration qd_ddot.
-        a: the linear coefficient (Lambda or phi1; scalar or per joint).
-        b: the power-term coefficient (0 for the linear surface, phi2 for the fast one).
-        r: the exponent (scalar or per joint).
-    """
-    qr_ddot = ad + a * edot
-    if np.any(np.asarray(b) != 0):
-        qr_ddot = qr_ddot + b * sig_rate(e, edot, r)
-    return qr_ddot

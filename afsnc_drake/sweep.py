@@ -346,7 +346,7 @@ def _get_loop(sc, kind, params):
     key = _structure_key(sc, kind, params)
     hit = _CACHE.pop(key, None)
     if hit is None:
-        loop = build_closed_loop(sc, kind, true_f=False)  # sweeps keep tracking metrics
+        loop = build_closed_loop(sc, kind)
         hit = (loop, [seed for _, seed in loop.random_sources])
     _CACHE[key] = hit  # most recently used last
     while len(_CACHE) > _CACHE_SIZE:  # (an evicted diagram is leaked by Drake)

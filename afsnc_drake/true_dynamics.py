@@ -22,19 +22,11 @@ skew-symmetric, and the one printed in the paper's appendix),
 """
 
 import numpy as np
-from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import LeafSystem
-from pydrake.systems.primitives import (
-    ConstantVectorSource,
-    Demultiplexer,
-    MatrixGain,
-    Multiplexer,
-    ZeroOrderHold,
-)
 
 from .params import per_joint
 from .plant import apply_masses, make_plant
-from .surfaces import reference_acceleration, sig
+from .surfaces import sig, sig_rate
 
 
 def coriolis_times(plant, context, v, w):
@@ -126,9 +118,10 @@ def true_f_samples(
     qd, vd, ad = (np.asarray(x, dtype=float) for x in (qd, vd, ad))
     e, edot = qd - q, vd - v
     qr_dot = vd + a * e
+    qr_ddot = ad + a * edot
     if np.any(b):
         qr_dot = qr_dot + b * sig(e, r)
-    qr_ddot = reference_acceleration(e, edot, ad, a, b, r)
+        qr_ddot = qr_ddot + b * sig_rate(e, edot, r)
     out = viscous_friction * v + coulomb_friction * np.sign(v)
     for k in range(q.shape[0]):
         plant.SetPositions(context, q[k])
@@ -217,67 +210,3 @@ class TrueDynamics(LeafSystem):
                 self._fc,
             )
         )
-
-
-def add_true_dynamics(builder, plant, plant_context, state_port, diagnostics_port, period):
-    """Adds the model terms of eq. (15), ``D(q) qr_ddot + C(q, v) qr_dot + g(q)``, as
-    Drake's own C++ systems, evaluated at each control sample from the state the
-    controller sampled and its surface (no Python while the simulation runs; the plain
-    form is :func:`true_f`, which tests hold this to).
-
-    With ``qr_dot = v + s`` (the controller's s) and the polarization identity of this
-    module's docstring, the terms are three inverse dynamics of the plant:
-    ``[ID(q, 2v + s, 0) - ID(q, -s, 0)] / 4 + ID(q, 0, qr_ddot)``, where
-    ``ID(q, u, a) = D(q) a + C(q, u) u + g(q)``.
-
-    Wiring: a ZeroOrderHold samples [q, v] at t_k (what the controller reads at t_k) and
-    holds it, beside the controller's diagnostics of sample k, so that a logger at
-    t_(k+1) records the terms of sample k (as it records the controller's values).
-
-    Args:
-        builder: the DiagramBuilder of the loop.
-        plant: the finalized MultibodyPlant (its model: URDF, gravity).
-        plant_context: a context of ``plant`` holding the mass overrides (copied).
-        state_port: the [q, v] the controller samples (``estimated_state``'s source).
-        diagnostics_port: the controller's diagnostics (from
-            :func:`~afsnc_drake.controllers.split_controller_state`).
-        period: the control period T.
-
-    Returns:
-        (terms_port, sampled_state_port): the model terms of the last sample (n) and the
-        [q, v] they were evaluated at (2n), both held over a period.
-    """
-    n = plant.num_velocities()
-    zoh = builder.AddNamedSystem("true_f_state", ZeroOrderHold(period, 2 * n))
-    builder.Connect(state_port, zoh.get_input_port())
-    diag = builder.AddNamedSystem("true_f_diagnostics", Demultiplexer([n, n + 1, n, n]))
-    builder.Connect(diagnostics_port, diag.get_input_port())
-    mux = builder.AddNamedSystem("true_f_inputs", Multiplexer([2 * n, n]))
-    builder.Connect(zoh.get_output_port(), mux.get_input_port(0))
-    builder.Connect(diag.get_output_port(0), mux.get_input_port(1))  # s
-    # [q, v, s] -> [q, 2v + s | q, -s | q, 0]
-    eye, Z = np.eye(n), np.zeros((n, n))
-    select = np.block(
-        [[eye, Z, Z], [Z, 2 * eye, eye], [eye, Z, Z], [Z, Z, -eye], [eye, Z, Z], [Z, Z, Z]]
-    )
-    states = builder.AddNamedSystem("true_f_states", MatrixGain(select))
-    builder.Connect(mux.get_output_port(), states.get_input_port())
-    split = builder.AddNamedSystem("true_f_split", Demultiplexer([2 * n, 2 * n, 2 * n]))
-    builder.Connect(states.get_output_port(), split.get_input_port())
-    zero = builder.AddNamedSystem("true_f_zero", ConstantVectorSource(np.zeros(n)))
-    terms = builder.AddNamedSystem("true_f_terms", Multiplexer([n, n, n]))
-    mode = InverseDynamics.InverseDynamicsMode.kInverseDynamics
-    for i, accel in enumerate(
-        (zero.get_output_port(), zero.get_output_port(), diag.get_output_port(3))
-    ):  # qr_ddot
-        inverse = builder.AddNamedSystem(
-            f"true_f_id{i}", InverseDynamics(plant, mode, plant_context)
-        )
-        builder.Connect(split.get_output_port(i), inverse.get_input_port_estimated_state())
-        builder.Connect(accel, inverse.get_input_port_desired_acceleration())
-        builder.Connect(inverse.get_output_port_generalized_force(), terms.get_input_port(i))
-    combine = builder.AddNamedSystem(
-        "true_f", MatrixGain(np.hstack([0.25 * eye, -0.25 * eye, eye]))
-    )
-    builder.Connect(terms.get_output_port(), combine.get_input_port())
-    return combine.get_output_port(), zoh.get_output_port()

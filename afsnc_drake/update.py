@@ -29,7 +29,7 @@ from .laws import (
     xi_update,
 )
 from .rbf import adapt_weights, center_levels, column_norms, network_input, rbf_features
-from .surfaces import fast_surface, linear_surface, reference_acceleration
+from .surfaces import fast_surface, linear_surface
 
 
 @dataclasses.dataclass(frozen=True)
@@ -44,9 +44,6 @@ class Sample:
         W: the weights W_(k+1) for the next sample ((b, n)).
         xi: the gain xi_(k+1) for the next sample.
         w_norm: the column norms of W_(k+1) (n).
-        qr_ddot: the surface's reference acceleration qd_ddot + a edot + b d/dt
-            sig(e)^r (n): with qr_dot = v + s, what the true f(x) of eq. (15) is
-            evaluated with (THEORY.md section 5).
         frozen: the joints anti-windup froze at this sample (n booleans).
     """
 
@@ -57,7 +54,6 @@ class Sample:
     W: np.ndarray
     xi: object
     w_norm: np.ndarray
-    qr_ddot: np.ndarray
     frozen: np.ndarray
 
 
@@ -85,12 +81,7 @@ def control_update(gains, x_state, x_desired, accel, W, xi, period, *, fast, net
     q, v = x_state[:n], x_state[n:]
     qd, vd = x_desired[:n], x_desired[n:]
     e, edot = qd - q, vd - v
-    if fast:
-        s = fast_surface(e, edot, p.phi1, p.phi2, p.r)
-        qr_ddot = reference_acceleration(e, edot, accel, p.phi1, p.phi2, p.r)
-    else:
-        s = linear_surface(e, edot, p.lam)
-        qr_ddot = reference_acceleration(e, edot, accel, p.lam, 0.0, 1.0)
+    s = fast_surface(e, edot, p.phi1, p.phi2, p.r) if fast else linear_surface(e, edot, p.lam)
     sw = switching(s, p.switching, p.boundary)
     xi_used = xi if adaptive else 0.0
     if network:
@@ -114,5 +105,4 @@ def control_update(gains, x_state, x_desired, accel, W, xi, period, *, fast, net
         xi_next = xi_update(xi, s, p.gamma_xi, p.sigma_xi, p.xi0, p.xi_max, period)
     else:
         xi_next = xi
-    w_norm = column_norms(W_next)
-    return Sample(tau, s, f_hat, xi_used, W_next, xi_next, w_norm, qr_ddot, frozen)
+    return Sample(tau, s, f_hat, xi_used, W_next, xi_next, column_norms(W_next), frozen)

@@ -73,7 +73,7 @@ def kernel_cost():
 
     params = pack_params(resolve_params(default_params("afsnc"), 2), 2)
     flags = kernel.FLAG_FAST | kernel.FLAG_NETWORK | kernel.FLAG_ADAPTIVE
-    state = np.concatenate([np.zeros(2 + 9 + 24), [10.0]])  # tau, diagnostics, W, xi
+    state = np.concatenate([np.zeros(9 + 24), [10.0]])
     xs, xd, xa = np.full(4, 0.1), np.zeros(4), np.zeros(2)
     args = (flags, 0.005, params, xs, xd, xa, state)
     us = best_us(kernel.step, args)

@@ -148,13 +148,13 @@ CASES = {
 
 def _step_numpy(kind, p, n, x, xd, ad, state):
     """control_update on the state vector the C step updates (the reference)."""
-    b = (state.size - 5 * n - 2) // n
+    b = (state.size - 4 * n - 2) // n
     sample = control_update(
         unpack_params(p, n),
         x,
         xd,
         ad if ad is not None else np.zeros(n),
-        state[5 * n + 1 : -1].reshape(b, n),
+        state[4 * n + 1 : -1].reshape(b, n),
         state[-1],
         T,
         fast=kind == "afsnc",
@@ -168,7 +168,6 @@ def _step_numpy(kind, p, n, x, xd, ad, state):
             sample.f_hat,
             [sample.xi_used],
             sample.w_norm,
-            sample.qr_ddot,
             np.asarray(sample.W).ravel(),
             [sample.xi],
         ]
@@ -177,7 +176,7 @@ def _step_numpy(kind, p, n, x, xd, ad, state):
 
 
 def _state(n, b, xi0):
-    return np.concatenate([np.zeros(5 * n + 1 + b * n), [xi0]])
+    return np.concatenate([np.zeros(4 * n + 1 + b * n), [xi0]])
 
 
 @needs_compiled
@@ -231,7 +230,7 @@ def test_compiled_step_takes_no_acceleration_as_zero():
         ("x_desired", np.zeros(5), "desired_state must hold 4"),
         ("x_accel", np.zeros(3), "desired_acceleration must hold 2"),
         ("state", np.zeros(10), "state must hold"),
-        ("state", np.zeros(36, dtype=np.int64), "state must hold float64"),
+        ("state", np.zeros(34, dtype=np.int64), "state must hold float64"),
     ],
 )
 def test_the_c_step_names_the_bad_array(which, bad, message):

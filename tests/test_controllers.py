@@ -154,9 +154,8 @@ def test_port_sizes_follow_num_joints(n):
         "adaptive_gain": 1,
         "rbf_weights": 5 * n,
         "weight_norms": n,
-        "reference_acceleration": n,
-        "diagnostics": 4 * n + 1,
-        "controller_state": n + (4 * n + 1) + 5 * n + 1,  # tau, diagnostics, W (b = 5), xi
+        "diagnostics": 3 * n + 1,
+        "controller_state": n + (3 * n + 1) + 5 * n + 1,  # tau, diagnostics, W (b = 5), xi
     }
 
 

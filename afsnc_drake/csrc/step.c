@@ -45,8 +45,6 @@ enum {
  * element by that limit. kernel.py checks these against monitor.py. */
 #define STATE_SAFE_SQ 1e6
 #define TORQUE_SAFE_SQ 1e12
-/* The floor on |e| inside |e|^(r-1) for r < 1 (surfaces.ABS_FLOOR). */
-#define SIG_RATE_FLOOR 1e-6
 
 /* The parameter vector: ten per-joint fields (n values each), then eleven scalars. */
 enum {
@@ -118,11 +116,10 @@ static int sample(int flags, double T, const double *p, int n, int b, const doub
     const int anti_windup = ps[P_ANTI_WINDUP] != 0.0;
     const int leakage = (int)ps[P_LEAKAGE];
     double *s = diag, *f_hat = diag + n, *xi_used = diag + 2 * n, *w_norm = diag + 2 * n + 1;
-    double *qr_ddot = diag + 3 * n + 1;
     double *W = learned, *xi = learned + (size_t)b * n;
     double *sw = work, *tau_raw = work + n, *phi = work + 2 * n;
     int *frozen = (int *)(work + 2 * n + b); /* n ints fit in n doubles */
-    const double *q = x, *v = x + n, *qd = x + 2 * n, *vd = x + 3 * n, *ad = x + 4 * n;
+    const double *q = x, *v = x + n, *qd = x + 2 * n, *vd = x + 3 * n;
 
     /* 1. The surface and the switching function. */
     for (int i = 0; i < n; i++) {
@@ -130,16 +127,8 @@ static int sample(int flags, double T, const double *p, int n, int b, const doub
         if (flags & FLAG_FAST) {
             double sig = pow(fabs(e), r[i]) * (e > 0.0 ? 1.0 : e < 0.0 ? -1.0 : 0.0);
             s[i] = edot + phi1[i] * e + phi2[i] * sig;
-            /* qr_ddot = ad + phi1 edot + phi2 r |e|^(r-1) edot, |e| floored for r < 1 */
-            qr_ddot[i] = ad[i] + phi1[i] * edot;
-            if (phi2[i] != 0.0) {
-                double mag = fabs(e);
-                if (r[i] < 1.0 && mag < SIG_RATE_FLOOR) mag = SIG_RATE_FLOOR;
-                qr_ddot[i] = qr_ddot[i] + phi2[i] * (r[i] * pow(mag, r[i] - 1.0) * edot);
-            }
         } else {
             s[i] = edot + lam[i] * e;
-            qr_ddot[i] = ad[i] + lam[i] * edot;
         }
         if (saturation) {
             double u = s[i] / ps[P_BOUNDARY];
@@ -229,7 +218,7 @@ static int sample(int flags, double T, const double *p, int n, int b, const doub
 /* step(flags, period, params, x_state, x_desired, x_accel, state) -> code
  *
  * x_accel may be None (zero). state = [tau (n), s (n), f_hat (n), xi_used, w_norm (n),
- * qr_ddot (n), W (b x n, row-major), xi]: the controller's one discrete state group. */
+ * W (b x n, row-major), xi]: the controller's one discrete state group. */
 static PyObject *step(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t nargs) {
     static const char *names[] = {"params", "estimated_state", "desired_state",
                                   "desired_acceleration", "state"};
@@ -271,10 +260,10 @@ static PyObject *step(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssi
             size_error("desired_acceleration", counts[3], n);
             goto done;
         }
-        /* state = [tau, diag (4n + 1), learned (b n + 1)] */
-        const Py_ssize_t learned = counts[4] - 5 * n - 1;
+        /* state = [tau, diag (3n + 1), learned (b n + 1)] */
+        const Py_ssize_t learned = counts[4] - 4 * n - 1;
         if (learned < n + 1 || (learned - 1) % n != 0) {
-            size_error("state", counts[4], 6 * n + 2);
+            size_error("state", counts[4], 5 * n + 2);
             goto done;
         }
         const Py_ssize_t b = (learned - 1) / n, m = 5 * n;
@@ -292,7 +281,7 @@ static PyObject *step(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssi
         } else {
             double *state = (double *)views[4].buf;
             status = sample((int)flags, T, (const double *)views[0].buf, (int)n, (int)b, x,
-                            state, state + n, state + 5 * n + 1, x + m);
+                            state, state + n, state + 4 * n + 1, x + m);
         }
         result = PyLong_FromLong(status);
     }
@@ -334,8 +323,7 @@ PyMODINIT_FUNC PyInit__step(void) {
         PyModule_AddIntConstant(mod, "FLAG_ADAPTIVE", FLAG_ADAPTIVE) < 0 ||
         PyModule_AddIntConstant(mod, "FLAG_NO_STATE_CHECK", FLAG_NO_STATE_CHECK) < 0 ||
         PyModule_AddObject(mod, "STATE_SAFE_SQ", PyFloat_FromDouble(STATE_SAFE_SQ)) < 0 ||
-        PyModule_AddObject(mod, "TORQUE_SAFE_SQ", PyFloat_FromDouble(TORQUE_SAFE_SQ)) < 0 ||
-        PyModule_AddObject(mod, "SIG_RATE_FLOOR", PyFloat_FromDouble(SIG_RATE_FLOOR)) < 0)
+        PyModule_AddObject(mod, "TORQUE_SAFE_SQ", PyFloat_FromDouble(TORQUE_SAFE_SQ)) < 0)
         goto fail;
     return mod;
 fail:
