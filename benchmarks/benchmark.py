@@ -31,10 +31,10 @@ context, exactly as ``run_loop`` does):
   arms written by ``models_gen.write_point_mass_arm`` into a temporary folder (1 m links
   with 1 kg tip masses, so n = 2 is the paper's arm), same reference and disturbance on every joint.
 - ``centres=<b>/afsnc`` for b = 12, 48, 192 RBF centres on the paper scenario.
-- ``simulate/afsnc``: ``simulate`` as a whole (build with the true f(x) of eq. (15), run,
+- ``simulate/afsnc``: ``simulate`` as a whole (build, run, the true f(x) of eq. (15),
   metrics; a new diagram each time) against ``simulate/cpp``, the all-C++ diagram built
-  and run. Every other library case is the loop alone: built once, without f, its
-  Simulator reused (``run_loop(..., true_f=False)``), against the C++ diagram's run.
+  and run. Every other library case is the loop alone: built once, its Simulator reused,
+  f not computed (``run_loop(..., true_f=False)``), against the C++ diagram's run.
 
 All cases run interleaved: each repeat runs every case once, in a freshly shuffled order,
 so that a change of machine load hits all cases alike. The ratio of a case is the median
@@ -179,11 +179,11 @@ def n_link_scenario(n, folder, duration):
 
 # --- cases ----------------------------------------------------------------------------------
 class PyCase:
-    """A closed loop with one of the library's controllers, without the true f(x) of
-    eq. (15) (the C++ diagram does not compute it either): the loop alone."""
+    """A closed loop with one of the library's controllers, run without the true f(x) of
+    eq. (15) after it (the C++ diagram does not compute it either): the loop alone."""
 
     def __init__(self, scenario, kind, step="auto"):
-        self.loop = build_closed_loop(scenario, kind, step, true_f=False)
+        self.loop = build_closed_loop(scenario, kind, step)
         self.simulator = Simulator(self.loop.diagram)
 
     def run(self):
