@@ -374,9 +374,7 @@ class SlidingModeControllerBase(LeafSystem):
             # ||x||^2 is large or not finite: nothing is done yet. The exact checks
             # decide; then the sample is taken without the state check.
             x_state = self._state_port.Eval(context)
-            x = np.concatenate(
-                [x_state, self._desired_port.Eval(context), self._accel(context)]
-            )
+            x = np.concatenate([x_state, self._desired_port.Eval(context), self._accel(context)])
             stop = self._check_sample(context, x_state, float(np.dot(x, x)))
             if stop is not None:
                 return stop
