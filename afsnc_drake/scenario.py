@@ -32,6 +32,22 @@ def _all_joints(value):
 
 
 @dataclasses.dataclass
+class PayloadChange:
+    """A payload change mid-run (THEORY.md section 13): from ``time`` on, the moving bodies
+    have the masses ``masses`` (kg, one per moving body, in model order, as
+    ``plant.masses``). The run advances in segments and sets the masses in the plant's
+    context at that time; the controllers are not told.
+
+    Attributes:
+        time: when the masses change (s, >= 0).
+        masses: the new mass of each moving body (kg, > 0).
+    """
+
+    time: float = 0.0
+    masses: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+
+
+@dataclasses.dataclass
 class PlantConfig:
     """The simulated arm.
 
@@ -45,6 +61,7 @@ class PlantConfig:
         time_step: 0 (the default) for a continuous plant; > 0 for a discrete
             MultibodyPlant stepping at this period (s), as Drake's hardware station
             uses (THEORY.md section 11). The control period need not be a multiple of it.
+        payload_change: optional :class:`PayloadChange`: new masses from a time on.
     """
 
     model: str = "models/two_link_arm.urdf"
@@ -53,6 +70,7 @@ class PlantConfig:
     viscous_friction: np.ndarray = _all_joints(0.0)
     coulomb_friction: np.ndarray = _all_joints(0.0)
     time_step: float = 0.0
+    payload_change: typing.Optional[PayloadChange] = None
 
 
 @dataclasses.dataclass
@@ -71,6 +89,30 @@ class ReferenceConfig:
     frequency: np.ndarray = _all_joints(0.5)
     phase: np.ndarray = _vec(math.pi / 2, 0.0)
     offset: np.ndarray = _all_joints(0.0)
+
+
+@dataclasses.dataclass
+class MinimumJerk:
+    """A point-to-point minimum-jerk move (THEORY.md section 13): ``qd = start`` until
+    ``start_time``, then ``qd = start + (goal - start)(10 u^3 - 15 u^4 + 6 u^5)`` with
+    ``u = (t - start_time) / move_time``, then ``qd = goal``; velocity and acceleration
+    are zero at both ends (Flash & Hogan 1985). YAML: ``reference: !MinimumJerk {...}``.
+
+    Attributes:
+        start: joint positions at the start (rad), a number or one per joint.
+        goal: joint positions at the end of the move (rad), a number or one per joint.
+        start_time: when the move starts (s, >= 0).
+        move_time: how long it takes (s, > 0).
+    """
+
+    start: np.ndarray = _all_joints(0.0)
+    goal: np.ndarray = _all_joints(0.0)
+    start_time: float = 0.0
+    move_time: float = 1.0
+
+
+#: The reference kinds; untagged YAML (``reference: {amplitude: ...}``) is the sinusoid.
+Reference = typing.Union[ReferenceConfig, MinimumJerk]
 
 
 @dataclasses.dataclass
@@ -98,7 +140,23 @@ class NoDisturbance:
     """No disturbance."""
 
 
-Disturbance = typing.Union[Sinusoidal, Uniform, NoDisturbance]
+@dataclasses.dataclass
+class Step:
+    """A step disturbance (THEORY.md section 13): ``lambda_d = before`` until ``time``,
+    ``after`` from ``time`` on (N m). YAML: ``disturbance: !Step {...}``.
+
+    Attributes:
+        before: the disturbance before the step, a number or one per joint.
+        after: the disturbance from ``time`` on, a number or one per joint.
+        time: when it steps (s, >= 0).
+    """
+
+    before: np.ndarray = _all_joints(0.0)
+    after: np.ndarray = _all_joints(1.0)
+    time: float = 1.0
+
+
+Disturbance = typing.Union[Sinusoidal, Uniform, NoDisturbance, Step]
 
 
 @dataclasses.dataclass
@@ -171,8 +229,8 @@ class Scenario:
         control_period: controller sampling period T (s).
         plant: the arm.
         initial_state: q(0), v(0).
-        reference: the desired trajectory.
-        disturbance: ``!Sinusoidal``, ``!Uniform`` or ``!NoDisturbance``.
+        reference: the desired trajectory: a sinusoid (untagged) or ``!MinimumJerk``.
+        disturbance: ``!Sinusoidal``, ``!Uniform``, ``!NoDisturbance`` or ``!Step``.
         faults: actuator and sensor faults.
         controllers: parameters per controller kind.
         interface: how the controller reaches the arm (direct or through LCM).
@@ -183,7 +241,7 @@ class Scenario:
     control_period: float = 0.005
     plant: PlantConfig = dataclasses.field(default_factory=PlantConfig)
     initial_state: InitialState = dataclasses.field(default_factory=InitialState)
-    reference: ReferenceConfig = dataclasses.field(default_factory=ReferenceConfig)
+    reference: Reference = dataclasses.field(default_factory=ReferenceConfig)
     disturbance: Disturbance = dataclasses.field(default_factory=Sinusoidal)
     faults: FaultsConfig = dataclasses.field(default_factory=FaultsConfig)
     controllers: ControllersConfig = dataclasses.field(default_factory=ControllersConfig)

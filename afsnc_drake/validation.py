@@ -28,9 +28,12 @@ from .scenario import (
     FaultsConfig,
     InitialState,
     InterfaceConfig,
+    MinimumJerk,
+    PayloadChange,
     PlantConfig,
     ReferenceConfig,
     Scenario,
+    Step,
     Uniform,
     check_joint_counts,
 )
@@ -130,6 +133,8 @@ def validate_plant(plant_config, plant=None, path="plant"):
             low=0.0,
             inclusive=False,
         )
+    if plant_config.payload_change is not None:
+        validate_payload_change(plant_config.payload_change, plant, f"{path}.payload_change")
     return plant
 
 
@@ -179,6 +184,8 @@ def validate_disturbance(cfg, n, path="disturbance"):
     if isinstance(cfg, Uniform):
         _integer(cfg.seed, f"{path}.seed", low=0, high=2**32 - 1)
         _scalar(cfg.period, f"{path}.period", low=0.0, inclusive=False)
+    if isinstance(cfg, Step):
+        validate_step(cfg, n, path)
     make_disturbance(cfg, n, path)
 
 
@@ -289,21 +296,24 @@ def validate_scenario(scenario, plant=None):
                 f"must be within [-{limit:g}, {limit:g}] per joint, got {value.tolist()}",
             )
 
-    _check_type(scenario.reference, ReferenceConfig, "reference")
-    make_reference(scenario.reference, n)  # checks finiteness and frequency >= 0
-    ref = scenario.reference
-    with np.errstate(over="ignore", invalid="ignore"):
-        peaks = (
-            np.abs(np.asarray(ref.offset, float))
-            + np.abs(np.asarray(ref.amplitude, float))
-            * (1.0 + np.asarray(ref.frequency, float)) ** 2
-        )
-    if not np.all(np.isfinite(peaks)):
-        raise ConfigError(
-            "reference.frequency",
-            "amplitude * frequency^2 (the peak desired "
-            "acceleration) must be finite: lower the frequency or amplitude",
-        )
+    if isinstance(scenario.reference, MinimumJerk):
+        validate_minimum_jerk(scenario.reference, n)
+    else:
+        _check_type(scenario.reference, ReferenceConfig, "reference")
+        make_reference(scenario.reference, n)  # checks finiteness and frequency >= 0
+        ref = scenario.reference
+        with np.errstate(over="ignore", invalid="ignore"):
+            peaks = (
+                np.abs(np.asarray(ref.offset, float))
+                + np.abs(np.asarray(ref.amplitude, float))
+                * (1.0 + np.asarray(ref.frequency, float)) ** 2
+            )
+        if not np.all(np.isfinite(peaks)):
+            raise ConfigError(
+                "reference.frequency",
+                "amplitude * frequency^2 (the peak desired "
+                "acceleration) must be finite: lower the frequency or amplitude",
+            )
 
     validate_disturbance(scenario.disturbance, n)
     validate_faults(scenario.faults, n)
@@ -336,3 +346,74 @@ def validate_output_folder(out_dir, field="--out"):
         raise ConfigError(field, f"{ancestor} is a file, so {out_dir} cannot be created")
     if not os.access(ancestor, os.W_OK | os.X_OK):
         raise ConfigError(field, f"cannot write into {ancestor}")
+
+
+# --- THEORY.md section 13: the minimum-jerk reference, the step disturbance, the payload change
+def validate_minimum_jerk(cfg, n, path="reference"):
+    """Checks a ``!MinimumJerk`` reference for an n-joint arm: ``start`` and ``goal``
+    finite, one per joint, within the divergence monitor's angle limit; ``start_time``
+    >= 0; ``move_time`` > 0.
+
+    Args:
+        cfg: :class:`~afsnc_drake.scenario.MinimumJerk`.
+        n: number of joints.
+        path: field-path prefix.
+    """
+    _check_type(cfg, MinimumJerk, path)
+    _scalar(cfg.start_time, f"{path}.start_time", low=0.0)
+    _scalar(cfg.move_time, f"{path}.move_time", low=0.0, inclusive=False)
+    for name in ("start", "goal"):
+        value = per_joint(getattr(cfg, name), n, f"{path}.{name}", low=-ANGLE_LIMIT, inclusive=True)
+        if np.any(value > ANGLE_LIMIT):
+            raise ConfigError(
+                f"{path}.{name}",
+                f"must be within [-{ANGLE_LIMIT:g}, {ANGLE_LIMIT:g}] rad per joint, "
+                f"got {value.tolist()}",
+            )
+    make_reference(cfg, n, path)
+
+
+def validate_step(cfg, n, path="disturbance"):
+    """Checks a ``!Step`` disturbance for an n-joint arm: ``before`` and ``after`` finite,
+    one per joint; ``time`` >= 0.
+
+    Args:
+        cfg: :class:`~afsnc_drake.scenario.Step`.
+        n: number of joints.
+        path: field-path prefix.
+    """
+    _check_type(cfg, Step, path)
+    _scalar(cfg.time, f"{path}.time", low=0.0)
+    per_joint(cfg.before, n, f"{path}.before", low=-np.inf)
+    per_joint(cfg.after, n, f"{path}.after", low=-np.inf)
+
+
+def validate_payload_change(change, plant, path="plant.payload_change"):
+    """Checks ``plant.payload_change``: ``time`` >= 0 and ``masses`` > 0, one per moving
+    body of the finalized ``plant``.
+
+    Args:
+        change: :class:`~afsnc_drake.scenario.PayloadChange`.
+        plant: the finalized MultibodyPlant of the scenario's model.
+        path: field-path prefix.
+    """
+    from .plant import moving_bodies
+
+    _check_type(change, PayloadChange, path)
+    _scalar(change.time, f"{path}.time", low=0.0)
+    bodies = moving_bodies(plant)
+    masses = np.asarray(change.masses, dtype=object)
+    if masses.ndim != 1 or masses.shape[0] != len(bodies):
+        raise ConfigError(
+            f"{path}.masses",
+            f"must list {len(bodies)} masses (one per moving body: "
+            f"{', '.join(b.name() for b in bodies)}), got {masses.size}",
+        )
+    _per_coordinate(
+        change.masses,
+        len(bodies),
+        f"{path}.masses",
+        f"one per moving body: {', '.join(b.name() for b in bodies)}",
+        low=0.0,
+        inclusive=False,
+    )

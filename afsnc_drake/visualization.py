@@ -491,15 +491,11 @@ def _extent(plant, positions):
 
 
 def _desired_positions(scenario, n, samples=64):
-    """qd at ``samples`` times over the scenario (THEORY.md section 2), plus q(0)."""
-    ref = scenario.reference
-    t = np.linspace(0.0, float(scenario.duration), samples)[:, None]
-    qd = np.broadcast_to(np.asarray(ref.offset, float), (n,)) + np.broadcast_to(
-        np.asarray(ref.amplitude, float), (n,)
-    ) * np.sin(
-        np.broadcast_to(np.asarray(ref.frequency, float), (n,)) * t
-        + np.broadcast_to(np.asarray(ref.phase, float), (n,))
-    )
+    """qd at ``samples`` times over the scenario (any reference kind), plus q(0)."""
+    from .sources import reference_positions
+
+    t = np.linspace(0.0, float(scenario.duration), samples)
+    qd = reference_positions(scenario.reference, n, t)
     q0 = np.broadcast_to(np.asarray(scenario.initial_state.q, float), (n,))
     return np.vstack([qd, q0[None, :]])
 
