@@ -172,9 +172,25 @@ def compute_true_f(loop, result, ad):
         loop.f_model = make_model(loop.scenario.plant)
     plant, context, fv, fc = loop.f_model
     a, b, r = surface_coefficients(loop.kind, loop.controller.params)
-    return true_f_samples(
+    f = true_f_samples(
         plant, context, result.q, result.v, result.qd, result.vd, ad, a, b, r, fv, fc
     )
+    change = loop.scenario.plant.payload_change
+    if change is not None:  # from the payload change on, f is that of the new masses
+        rows = result.t >= float(change.time) - 1e-12
+        changed = plant.CreateDefaultContext()
+        apply_masses(plant, changed, change.masses)
+        f[rows] = true_f_samples(
+            plant,
+            changed,
+            *(x[rows] for x in (result.q, result.v, result.qd, result.vd, ad)),
+            a,
+            b,
+            r,
+            fv,
+            fc,
+        )
+    return f
 
 
 def _connect_actuation(builder, plant, force_port):
@@ -365,7 +381,7 @@ def run_loop(loop, simulator=None, monitor="sample", true_f=True):
         simulator.Initialize()
         # Initialize does not stop on the initialization update's ReachedTermination.
         if controller.divergence is None:
-            simulator.AdvanceTo((N + 1.5) * T)
+            advance_with_changes(loop, simulator, (N + 1.5) * T)
     except ConfigError:
         # A non-finite measured state: the plant's state blew up within one period.
         if controller.divergence is not None:
@@ -403,6 +419,29 @@ def run_loop(loop, simulator=None, monitor="sample", true_f=True):
         control_step=controller.step,
     )
     return result
+
+
+def advance_with_changes(loop, simulator, end_time):
+    """``simulator.AdvanceTo(end_time)``, in segments at the scenario's scheduled plant
+    changes: at ``plant.payload_change.time`` the moving bodies' masses are set in the
+    plant's context (THEORY.md section 13). Without a change it is one ``AdvanceTo``.
+
+    A segment that ends early (a divergence check returned ReachedTermination) ends the
+    run there; :func:`run_loop` reports it.
+
+    Args:
+        loop: the ClosedLoop being run.
+        simulator: its Simulator, initialized.
+        end_time: the time to advance to (s).
+    """
+    change = loop.scenario.plant.payload_change
+    if change is not None and float(change.time) < end_time:
+        simulator.AdvanceTo(float(change.time))
+        context = simulator.get_mutable_context()
+        if loop.controller.divergence is not None or context.get_time() < float(change.time):
+            return
+        apply_masses(loop.plant, loop.plant.GetMyMutableContextFromRoot(context), change.masses)
+    simulator.AdvanceTo(end_time)
 
 
 def _collect(loop, context, N):
