@@ -24,8 +24,15 @@ The sweep file (YAML, loaded with ``yaml_load_typed``; every field optional)::
       parameters:
         controller.k2: {low: 0.5, high: 2.0}
         disturbance.offset: {low: 0.3, high: 0.7, log: false}
+    points:                      # explicit points, each combined with the grid and sample
+      - {scale.controller.k1: 2.0}           # scale.<key>: multiply the scenario's value
+    true_f: false                # compute f(x) of eq. (15) and record f_error_rms
+    extra_metrics: null          # "module:function" called with each SimulationResult in
+                                 # the worker; the dict it returns joins the record's metrics
 
-A parameter value is one number, applied to every joint. What a seed does: it seeds the
+A parameter value is one number, applied to every joint; with the ``scale.`` prefix it
+multiplies the scenario's own value (per joint), so one point fits arms whose gains differ
+per joint (THEORY.md section 13). What a seed does: it seeds the
 scenario's random sources (the ``!Uniform`` disturbance, the sensor noise of ``faults``:
 seed 0 keeps the scenario's own seeds, seed k shifts them by 7919 k) and draws the
 perturbation of q(0) when ``initial_q_std > 0``.
@@ -113,6 +120,11 @@ class SweepConfig:
         initial_q_std: std (rad) of the per-seed Gaussian perturbation of q(0).
         grid: parameter -> list of values; the sweep takes their cartesian product.
         random: a random sample of parameter points.
+        points: explicit parameter points (parameter -> value), each combined with every
+            grid point and random sample.
+        true_f: compute the true f(x) after each run and record ``f_error_rms``.
+        extra_metrics: optional ``"module:function"``, called with each run's
+            SimulationResult in the worker; its dict is added to the record's metrics.
     """
 
     scenario: str = "paper"
@@ -125,6 +137,10 @@ class SweepConfig:
     initial_q_std: float = 0.0
     grid: typing.Dict[str, np.ndarray] = dataclasses.field(default_factory=dict)
     random: RandomSample = dataclasses.field(default_factory=RandomSample)
+    # (dict, not typing.Dict, inside a List: yaml_load_typed cannot instantiate typing.Dict)
+    points: typing.List[dict[str, float]] = dataclasses.field(default_factory=list)
+    true_f: bool = False
+    extra_metrics: typing.Optional[str] = None
 
 
 # --- loading and expanding ----------------------------------------------------------------
@@ -155,9 +171,15 @@ def load_sweep(path):
     return cfg
 
 
+#: Prefix of a parameter key whose value multiplies the scenario's own value.
+SCALE_PREFIX = "scale."
+
+
 def _parse_key(key, field="grid"):
-    """Splits a parameter key into (target, kind or None, field name)."""
-    parts = key.split(".")
+    """Splits a parameter key into (target, kind or None, field name); a ``scale.``
+    prefix is accepted (see :data:`SCALE_PREFIX`) and not part of the result."""
+    name = key[len(SCALE_PREFIX) :] if key.startswith(SCALE_PREFIX) else key
+    parts = name.split(".")
     if len(parts) == 2 and parts[0] == "controller" and parts[1] in NUMERIC_CONTROLLER_FIELDS:
         return "controller", None, parts[1]
     if (
@@ -214,6 +236,15 @@ def check_sweep(cfg):
             )
         if rng.log and rng.low <= 0:
             raise ConfigError(f"random.parameters.{key}.low", "must be > 0 with log: true")
+    for i, point in enumerate(cfg.points):
+        for key, value in point.items():
+            _parse_key(key, f"points[{i}]")
+            if key in cfg.grid or key in r.parameters:
+                raise ConfigError(f"points[{i}].{key}", "is also a grid or random parameter")
+            if not math.isfinite(float(value)):
+                raise ConfigError(f"points[{i}].{key}", f"must be a finite number, got {value}")
+    if cfg.extra_metrics is not None and ":" not in cfg.extra_metrics:
+        raise ConfigError("extra_metrics", f"must be 'module:function', got {cfg.extra_metrics!r}")
 
 
 def sweep_seeds(cfg):
@@ -228,6 +259,8 @@ def parameter_points(cfg):
         dict(zip(keys, (float(v) for v in combo)))
         for combo in itertools.product(*(np.asarray(cfg.grid[k]) for k in keys))
     ]
+    if cfg.points:
+        grid = [{**dict(p), **g} for p in cfg.points for g in grid]
     r = cfg.random
     if r.count == 0:
         return grid
@@ -304,12 +337,15 @@ def _apply_point(cfg_json, run):
         params = default_params(kind)
     for key, value in run["point"].items():
         target, only_kind, field = _parse_key(key)
+        scale = key.startswith(SCALE_PREFIX)
         if target == "controller":
             if only_kind is None or only_kind == kind:
+                if scale:
+                    value = np.asarray(getattr(params, field), dtype=float) * float(value)
                 setattr(
                     params,
                     field,
-                    int(round(value)) if field == "num_centers" else np.array(float(value)),
+                    int(round(float(value))) if field == "num_centers" else np.array(value, float),
                 )
         else:
             dist = sc.disturbance
@@ -321,7 +357,11 @@ def _apply_point(cfg_json, run):
                     f"the scenario's disturbance ({type(dist).__name__}) has no field {field!r}",
                 )
             old = getattr(dist, field)
-            new = np.full(np.shape(old), float(value)) if np.ndim(old) else type(old)(value)
+            if scale:
+                new = np.asarray(old, dtype=float) * float(value)
+                new = new if np.ndim(old) else type(old)(new)
+            else:
+                new = np.full(np.shape(old), float(value)) if np.ndim(old) else type(old)(value)
             setattr(dist, field, new)
     setattr(sc.controllers, kind, params)
     return sc, params
@@ -395,14 +435,17 @@ def run_one(cfg_json, run):
         with warnings.catch_warnings():
             # Metrics over t >= 2 s of a shorter run are NaN (written as null).
             warnings.simplefilter("ignore", RuntimeWarning)
-            result = run_loop(loop, simulator, true_f=False)  # only tracking metrics kept
+            # Without true_f only tracking metrics are kept (f costs a third of a run).
+            result = run_loop(loop, simulator, true_f=bool(cfg_json.get("true_f")))
         m = result.metrics
         finite = bool(np.all(np.isfinite(result.q)) and np.all(np.isfinite(result.tau)))
+        keys = ("rms", "rms_late", "peak_tau", "wall_time_s", "control_step")
+        metrics = {k: m[k] for k in keys + (("f_error_rms",) if cfg_json.get("true_f") else ())}
+        if cfg_json.get("extra_metrics"):
+            metrics.update(_extra_metrics(cfg_json["extra_metrics"])(result))
         record.update(
             status="ok" if finite else "diverged",
-            metrics={
-                k: m[k] for k in ("rms", "rms_late", "peak_tau", "wall_time_s", "control_step")
-            },
+            metrics=metrics,
             message=None if finite else "non-finite state or torque",
         )
     except SimulationDiverged as exc:
@@ -420,6 +463,14 @@ def run_one(cfg_json, run):
     from .outputs import _jsonable
 
     return _jsonable(record)
+
+
+def _extra_metrics(name):
+    """The function ``module:function`` of ``SweepConfig.extra_metrics``."""
+    import importlib
+
+    module, _, function = name.partition(":")
+    return getattr(importlib.import_module(module), function)
 
 
 def _run_packed(args):
