@@ -178,3 +178,50 @@ def compute_metrics(t, q, qd, tau, f=None, f_hat=None):
     else:
         out["f_error_rms"] = [None] * e.shape[1]
     return out
+
+
+#: Window (s) of the moving average of f (f of the fast surface chatters: Fig. 6).
+AVERAGE_S = 0.1
+#: Tolerance of the estimate's settling time, relative to the RMS of f over t >= 2 s.
+F_SETTLE_REL_TOL = 0.1
+
+
+def moving_average(x, t, window_s=AVERAGE_S):
+    """Centred moving average of a uniformly sampled signal over ``window_s`` seconds
+    (shorter windows at the ends).
+
+    Args:
+        x: (N,) samples.
+        t: (N,) uniformly spaced times.
+        window_s: window length (s).
+    """
+    dt = (t[-1] - t[0]) / max(len(t) - 1, 1)
+    k = max(int(round(window_s / dt)), 1)
+    kernel = np.ones(k)
+    return np.convolve(x, kernel, mode="same") / np.convolve(np.ones_like(x), kernel, mode="same")
+
+
+def estimate_settling_time(t, f, f_hat, rel_tol=F_SETTLE_REL_TOL, window_s=AVERAGE_S):
+    """When the network's estimate settles: per joint, the first time after which
+    ``|f_i - f_hat_i|`` stays within ``rel_tol`` times the RMS of f_i over t >= 2 s for
+    the rest of the run (:func:`convergence_time` with that band), f being averaged over
+    ``window_s`` (:func:`moving_average`; 0 or None: the raw f).
+
+    Args:
+        t: (N,) sample times.
+        f: (N, n) true f(x) of eq. (15).
+        f_hat: (N, n) the estimate.
+        rel_tol: the band relative to the RMS of f.
+        window_s: moving-average window (s) applied to f, or 0/None.
+
+    Returns:
+        A list of n floats or None (never settles).
+    """
+    f = np.asarray(f, dtype=float)
+    if window_s:
+        f_ref = np.column_stack([moving_average(f[:, i], t, window_s) for i in range(f.shape[1])])
+    else:
+        f_ref = f
+    tol = rel_tol * rms_after(t, f)
+    err = f_ref - np.asarray(f_hat, dtype=float)
+    return [convergence_time(t, err[:, [i]], tol[i])[0] for i in range(f.shape[1])]

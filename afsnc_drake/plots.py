@@ -13,6 +13,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+# The moving average of f drawn in Fig. 6 (f of the fast surface chatters); re-exported.
+from .metrics import AVERAGE_S, moving_average  # noqa: E402, F401
 from .outputs import write_bytes  # noqa: E402
 
 #: Line colours and labels per controller kind (AFSNC drawn last, on top).
@@ -236,25 +238,6 @@ def figure_f_estimate(logs, path):
     fig.suptitle("Fig. 6: nonlinear function f(x) and its RBF estimate", fontsize=13)
     fig.tight_layout()
     _save(fig, path)
-
-
-#: Window (s) of the moving average of f drawn in Fig. 6 (f of the fast surface chatters).
-AVERAGE_S = 0.1
-
-
-def moving_average(x, t, window_s=AVERAGE_S):
-    """Centred moving average of a uniformly sampled signal over ``window_s`` seconds
-    (shorter windows at the ends).
-
-    Args:
-        x: (N,) samples.
-        t: (N,) uniformly spaced times.
-        window_s: window length (s).
-    """
-    dt = (t[-1] - t[0]) / max(len(t) - 1, 1)
-    k = max(int(round(window_s / dt)), 1)
-    kernel = np.ones(k)
-    return np.convolve(x, kernel, mode="same") / np.convolve(np.ones_like(x), kernel, mode="same")
 
 
 def make_figures(logs, out_dir):

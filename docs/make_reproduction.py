@@ -32,7 +32,7 @@ from afsnc_drake.compare import (
     run_comparison,
     write_comparison,
 )
-from afsnc_drake.metrics import LATE_START, convergence_time, rms_after
+from afsnc_drake.metrics import LATE_START, estimate_settling_time, rms_after
 from afsnc_drake.outputs import write_text
 from afsnc_drake.params import CONTROLLER_KINDS
 from afsnc_drake.plots import AVERAGE_S, FIGURES, moving_average
@@ -247,9 +247,8 @@ def claims(paper, boundary):
         r = res[k]
         f_avg = np.column_stack([moving_average(r.f[:, i], r.t) for i in range(n)])
         rel = np.asarray(r.metrics["f_error_rms"]) / rms_after(r.t, r.f)
-        tol = F_REL_TOL * rms_after(r.t, r.f)
-        t_raw = [convergence_time(r.t, (r.f - r.f_hat)[:, [i]], tol[i])[0] for i in range(n)]
-        t_avg = [convergence_time(r.t, (f_avg - r.f_hat)[:, [i]], tol[i])[0] for i in range(n)]
+        t_raw = estimate_settling_time(r.t, r.f, r.f_hat, F_REL_TOL, window_s=None)
+        t_avg = estimate_settling_time(r.t, r.f, r.f_hat, F_REL_TOL)
         err_avg = rms_after(r.t, f_avg - r.f_hat)
         rows.append((k, r.metrics["f_error_rms"], rel, err_avg, t_raw, t_avg))
 

@@ -87,3 +87,16 @@ def test_summarize_counts_failures_and_the_worst_case():
     assert s["ci"][0] <= s["iqm"] <= s["ci"][1]
     empty = summarize([], failures=3)
     assert empty["failure_rate"] == 1.0 and math.isnan(empty["iqm"])
+
+
+def test_estimate_settling_time_of_an_exponential_approach():
+    from afsnc_drake.metrics import estimate_settling_time
+
+    t = np.arange(0.0, 6.0 + 1e-9, 0.005)
+    f = np.column_stack([np.full_like(t, 2.0), np.full_like(t, -1.0)])
+    f_hat = f * (1.0 - np.exp(-t))[:, None] * np.array([1.0, 0.0])  # joint 2 never learns
+    # |f - f_hat| = 2 exp(-t) <= 0.1 * 2 from t = ln 10 on; the first sample after it:
+    expected = t[np.argmax(t > math.log(10.0))]
+    for window in (None, 0.1):  # f is constant: its moving average is f
+        t1, t2 = estimate_settling_time(t, f, f_hat, window_s=window)
+        assert t1 == pytest.approx(expected) and t2 is None
