@@ -1,6 +1,7 @@
 """Statistics of the fair comparison (THEORY.md section 13): robust central values with
 95 % bootstrap confidence intervals, failure rates with Wilson intervals, and paired
-probabilities of improvement, for small samples (one value per seed).
+probabilities of improvement (sign tests with Wilson intervals), for small samples (one
+value per seed).
 
 The central value is the interquartile mean (IQM, the mean of the middle 50 % of the
 sorted values; Agarwal et al., "Deep reinforcement learning at the edge of the
@@ -94,23 +95,17 @@ def wilson_interval(k, n, confidence=CONFIDENCE):
     return (low, high)
 
 
-def _wins(a, b, axis=-1):
-    """Share of pairs with a < b, ties counting one half."""
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float)
-    return np.mean((a < b) + 0.5 * (a == b), axis=axis)
-
-
-def probability_of_improvement(a, b, confidence=CONFIDENCE, n_resamples=N_RESAMPLES, seed=0):
-    """P(a < b) over paired samples (the same seeds), with a bootstrap interval over the
-    pairs: the share of seeds on which ``a`` is lower (better) than ``b``, ties one half.
+def probability_of_improvement(a, b, confidence=CONFIDENCE):
+    """P(a < b) over paired samples (the same seeds): the share of seeds on which ``a`` is
+    lower (better) than ``b``, ties counting one half, with the Wilson interval of that
+    share (a paired sign test). Unlike a bootstrap over the pairs, whose interval
+    collapses to [1, 1] when every pair agrees, it stays honest for a few seeds: 10 wins
+    out of 10 give [0.72, 1], 2 out of 2 only [0.34, 1].
 
     Args:
         a: (n,) values of one controller, one per seed (a failure as ``inf``).
         b: (n,) values of the other on the same seeds.
         confidence: the interval's level.
-        n_resamples: bootstrap resamples of the pairs.
-        seed: seed of the resampling.
 
     Returns:
         (p, low, high).
@@ -121,12 +116,9 @@ def probability_of_improvement(a, b, confidence=CONFIDENCE, n_resamples=N_RESAMP
         raise ValueError(f"paired samples differ in shape: {a.shape} and {b.shape}")
     if a.size == 0:
         return (math.nan, math.nan, math.nan)
-    rng = np.random.default_rng(seed)
-    index = rng.integers(0, a.size, size=(n_resamples, a.size))
-    values = _wins(a[index], b[index])
-    alpha = (1.0 - confidence) / 2.0
-    low, high = np.quantile(values, [alpha, 1.0 - alpha], method="inverted_cdf")
-    return (float(_wins(a, b)), float(low), float(high))
+    p = float(np.mean((a < b) + 0.5 * (a == b)))
+    low, high = wilson_interval(p * a.size, a.size, confidence)
+    return (p, low, high)
 
 
 def summarize(values, failures, seed=0):

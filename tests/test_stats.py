@@ -75,8 +75,10 @@ def test_wilson_interval_published_values():
 def test_probability_of_improvement_counts_ties_half_and_failures_last():
     p, low, high = probability_of_improvement([1.0, 2.0, 3.0], [2.0, 2.0, math.inf])
     assert p == pytest.approx(2.5 / 3)
-    assert 0.0 <= low <= p <= high <= 1.0
-    assert probability_of_improvement([1.0] * 5, [2.0] * 5) == (1.0, 1.0, 1.0)
+    assert (low, high) == wilson_interval(2.5, 3)
+    # Ten wins of ten: the Wilson interval [z^2 ... ]: n / (n + z^2) = 10 / 13.84 = 0.7225.
+    p, low, high = probability_of_improvement([1.0] * 10, [2.0] * 10)
+    assert p == 1.0 and high == 1.0 and low == pytest.approx(10 / (10 + 1.959964**2), abs=1e-6)
 
 
 def test_summarize_counts_failures_and_the_worst_case():
