@@ -435,8 +435,10 @@ def run_one(cfg_json, run):
         with warnings.catch_warnings():
             # Metrics over t >= 2 s of a shorter run are NaN (written as null).
             warnings.simplefilter("ignore", RuntimeWarning)
-            # Without true_f only tracking metrics are kept (f costs a third of a run).
-            result = run_loop(loop, simulator, true_f=bool(cfg_json.get("true_f")))
+            # Without true_f only tracking metrics are kept (f costs a third of a run);
+            # f is of use only beside a network's estimate.
+            true_f = bool(cfg_json.get("true_f")) and loop.controller.USES_NETWORK
+            result = run_loop(loop, simulator, true_f=true_f)
         m = result.metrics
         finite = bool(np.all(np.isfinite(result.q)) and np.all(np.isfinite(result.tau)))
         keys = ("rms", "rms_late", "peak_tau", "wall_time_s", "control_step")
