@@ -10,6 +10,10 @@ Subcommands:
         by side in one view.
     sweep SWEEP.yaml --out DIR [--resume] [--workers N] [--backend local|dask]: a
         parallel, resumable Monte Carlo / parameter sweep (see :mod:`afsnc_drake.sweep`).
+    tune TUNE.yaml --out DIR: equal-budget tuning of every controller (Optuna); writes
+        DIR/best.yaml and DIR/trials.jsonl (see :mod:`afsnc_drake.tune`).
+    evaluate SUITE.yaml [--gains BEST.yaml] --seeds N --out DIR: held-out scenarios with
+        intervals; writes DIR/table.md, table.json and figures (:mod:`afsnc_drake.evaluate`).
 
 Bad input prints one line ``afsnc-drake: error: <field>: <message>`` and exits with 2.
 """
@@ -104,7 +108,56 @@ def build_parser():
     )
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
     sweep.set_defaults(func=cmd_sweep)
+    add_fair_parsers(sub)
     return parser
+
+
+def _add_runner_args(parser):
+    """The sweep-runner options of ``tune`` and ``evaluate``."""
+    parser.add_argument("--out", required=True, help="output folder")
+    parser.add_argument("--resume", action="store_true", help="continue the work in --out")
+    parser.add_argument(
+        "--workers", type=int, default=None, help="worker processes (default: number of CPUs)"
+    )
+    parser.add_argument(
+        "--backend",
+        choices=("local", "dask"),
+        default="local",
+        help="local process pool (default) or Dask distributed",
+    )
+    parser.add_argument(
+        "--scheduler", default=None, help="Dask scheduler address (default: start a LocalCluster)"
+    )
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def add_fair_parsers(sub):
+    """Adds ``tune`` and ``evaluate`` (the fair comparison, THEORY.md section 13)."""
+    tune = sub.add_parser(
+        "tune",
+        help="tune every controller's gains with the same budget on training scenarios "
+        "(Optuna), resumable",
+    )
+    tune.add_argument("tune_file", metavar="TUNE.yaml", help="the tune file")
+    _add_runner_args(tune)
+    tune.set_defaults(func=cmd_tune)
+
+    evaluate = sub.add_parser(
+        "evaluate",
+        help="every controller on held-out scenarios over N seeds: IQM, 95 %% bootstrap "
+        "intervals, failure rates, worst cases",
+    )
+    evaluate.add_argument("suite_file", metavar="SUITE.yaml", help="the suite file")
+    evaluate.add_argument(
+        "--gains",
+        default=None,
+        metavar="BEST.yaml",
+        help="tuned gains (tune's best.yaml), evaluated beside each scenario's own gains",
+    )
+    evaluate.add_argument("--seeds", type=int, default=10, help="seeds per scenario (default 10)")
+    evaluate.add_argument("--no-figures", action="store_true", help="skip the figures")
+    _add_runner_args(evaluate)
+    evaluate.set_defaults(func=cmd_evaluate)
 
 
 def add_meshcat_args(parser):
@@ -364,6 +417,87 @@ def cmd_sweep(args):
             f"{e['error']} errors, median rms {rms} rad"
         )
     print(f"wrote {args.out}/results.jsonl, summary.md, summary.json, rms_distribution.png")
+    return 0
+
+
+def cmd_tune(args):
+    """``afsnc-drake tune``: equal-budget tuning of every controller (THEORY.md section 13)."""
+    from .tune import BEST_YAML, kinds_of, load_tune, run_tune
+
+    cfg = load_tune(args.tune_file)
+    kinds = kinds_of(cfg)
+    print(
+        f"tune {args.tune_file}: {cfg.budget} trials per controller ({', '.join(kinds)}), "
+        f"{len(cfg.training.scenarios)} training scenarios x {len(cfg.training.seeds)} seeds "
+        f"-> {args.out}",
+        flush=True,
+    )
+    try:
+        info = run_tune(
+            cfg,
+            args.out,
+            resume=args.resume,
+            workers=args.workers,
+            backend=args.backend,
+            scheduler=args.scheduler,
+            progress=not args.no_progress,
+        )
+    except KeyboardInterrupt:
+        print(
+            f"afsnc-drake: interrupted: the finished trials are in {args.out}/trials.jsonl; "
+            f"continue with --resume",
+            file=sys.stderr,
+        )
+        return 130
+    print(f"{info['trials']} trials in {info['wall_time_s']:.1f} s")
+    for kind, b in info["best"].items():
+        mult = ", ".join(f"{g} x{m:.3g}" for g, m in b["params"].items())
+        print(
+            f"  {kind}: best objective {b['value']:.4g} (trial {b['number']}; its scenario "
+            f"gains {b['first_value']:.4g}): {mult}"
+        )
+    print(f"wrote {args.out}/{BEST_YAML}, best.json, trials.jsonl, tuning.png")
+    return 0
+
+
+def cmd_evaluate(args):
+    """``afsnc-drake evaluate``: held-out scenarios, N seeds, intervals (THEORY.md section 13)."""
+    from .evaluate import load_suite, run_evaluate, suite_kinds
+
+    suite = load_suite(args.suite_file)
+    print(
+        f"evaluate {args.suite_file}: {len(suite.scenarios)} scenarios x "
+        f"{len(suite_kinds(suite))} controllers x {args.seeds} seeds"
+        + (f", paper and tuned gains ({args.gains})" if args.gains else ", paper gains")
+        + f" -> {args.out}",
+        flush=True,
+    )
+    try:
+        table = run_evaluate(
+            suite,
+            args.out,
+            gains=args.gains,
+            num_seeds=args.seeds,
+            resume=args.resume,
+            workers=args.workers,
+            backend=args.backend,
+            scheduler=args.scheduler,
+            progress=not args.no_progress,
+            figures=not args.no_figures,
+        )
+    except KeyboardInterrupt:
+        print(
+            f"afsnc-drake: interrupted: the finished runs are in {args.out}/runs; "
+            f"continue with --resume",
+            file=sys.stderr,
+        )
+        return 130
+    meta = table["meta"]
+    print(f"{meta['runs']} runs in {meta['wall_time_s']:.1f} s")
+    print(
+        f"wrote {args.out}/table.md, table.json"
+        + ("" if args.no_figures else " and one figure per metric (<metric>.png)")
+    )
     return 0
 
 

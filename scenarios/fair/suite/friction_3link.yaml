@@ -1,0 +1,24 @@
+# Held-out: scenarios/three_link.yaml with joint friction: viscous 0.5 N m s/rad and
+# Coulomb 0.3 N m per joint.
+duration: 10.0
+plant:
+  model: models/three_link_arm.urdf
+  gravity: 9.8
+  viscous_friction: 0.5
+  coulomb_friction: 0.3
+initial_state: {q: [0.09, -0.09, 0.09], v: 0.0}
+reference:
+  amplitude: 0.1
+  frequency: 0.5
+  phase: [1.5707963267948966, 0.0, 1.5707963267948966]
+  offset: 0.0
+disturbance: !Sinusoidal
+  offset: 0.5
+  amplitude: 0.4
+  frequency: 1.0
+  phase: [0.0, 1.5707963267948966, 3.141592653589793]
+controllers:
+  smc: {k2: [68.7, 34.9, 12.3]}
+  nnsmc: {k1: [45.0, 25.0, 10.0]}
+  nnsmac: {k1: [45.0, 25.0, 10.0]}
+  afsnc: {k1: [45.0, 25.0, 10.0]}
