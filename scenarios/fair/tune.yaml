@@ -1,6 +1,6 @@
 # Equal-budget tuning of the four controllers (THEORY.md section 13, docs/FAIR_COMPARISON.md):
 # afsnc-drake tune scenarios/fair/tune.yaml --out DIR.
-budget: 64                      # trials per controller, the same for all four
+budget: 48                      # trials per controller, the same for all four
 batch: 8                        # trials per controller per round
 startup_trials: 10              # random trials before TPE
 sampler: tpe
@@ -14,7 +14,7 @@ space:                          # the gains of each law (THEORY.md section 4); s
 training:
   scenarios: [train/sine_2link.yaml, train/uniform_2link.yaml, train/sine_3link.yaml]
   seeds: [0, 1]
-  duration: 6.0
+  duration: 4.0
   initial_q_std: 0.02
 objective:                      # J = rms/0.01 + 0.1 tau_rms/10 + 0.1 tv_per_s/1000, <= 100
   rms_scale: 0.01               # rad

@@ -1,5 +1,5 @@
 # Held-out: scenarios/three_link.yaml with one sample (5 ms) of actuation delay.
-duration: 10.0
+duration: 5.0
 plant: {model: models/three_link_arm.urdf, gravity: 9.8}
 initial_state: {q: [0.09, -0.09, 0.09], v: 0.0}
 reference:

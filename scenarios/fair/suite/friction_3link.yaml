@@ -1,6 +1,6 @@
 # Held-out: scenarios/three_link.yaml with joint friction: viscous 0.5 N m s/rad and
 # Coulomb 0.3 N m per joint.
-duration: 10.0
+duration: 5.0
 plant:
   model: models/three_link_arm.urdf
   gravity: 9.8

@@ -1,6 +1,6 @@
 # Training (tune) scenario, 3-link arm (models/three_link_arm.urdf, docs/ARMS.md): a sinusoid
 # unlike scenarios/three_link.yaml's, its disturbance, its hand-set gains.
-duration: 6.0
+duration: 4.0
 plant: {model: models/three_link_arm.urdf, gravity: 9.8}
 initial_state: {q: [0.12, -0.05, 0.1], v: 0.0}
 reference:
