@@ -164,6 +164,8 @@ def claims_sections(table):
     claims = table["claims"]
     labels = list(claims)
     n = len(labels)
+    # The claims were made for the paper scenario: it is the reference when in the suite.
+    ref = "paper" if "paper" in claims else labels[0]
     kinds = table["meta"]["controllers"]
     order = " > ".join(LABELS[k] for k in PAPER_ORDER)
     lines, summary = [], []
@@ -213,7 +215,7 @@ def claims_sections(table):
         f"{best['paper']['contradicted']} and {best['tuned']['contradicted']}).",
         "",
     ]
-    on_paper = " > ".join(LABELS[k] for k in claims["paper"]["tuned"]["ranking"]["observed"])
+    on_paper = " > ".join(LABELS[k] for k in claims[ref]["tuned"]["ranking"]["observed"])
     rank_v = {
         gs: [claims[lb][gs]["ranking"]["verdict"] for lb in labels] for gs in ("paper", "tuned")
     }
@@ -227,10 +229,10 @@ def claims_sections(table):
             f"order: {tally(rank_v['tuned'])}; AFSNC best: {tally(best_v['tuned'])}",
             "full order "
             + overall(
-                rank_v["tuned"], f"{claims['paper']['tuned']['ranking']['verdict']} ({on_paper})"
+                rank_v["tuned"], f"{claims[ref]['tuned']['ranking']['verdict']} ({on_paper})", ref
             )
             + "; AFSNC lowest RMS "
-            + overall(best_v["tuned"], claims["paper"]["tuned"]["afsnc_best"]["verdict"]),
+            + overall(best_v["tuned"], claims[ref]["tuned"]["afsnc_best"]["verdict"], ref),
         )
     )
 
@@ -254,12 +256,26 @@ def claims_sections(table):
             row += [_share(conv["afsnc"]), f"{LABELS[others]} {_share(conv[others])}"]
             all_ok[gs] += conv["afsnc"][0] == 1.0
         lines.append("| " + " | ".join(row) + " |")
-    pc = claims["paper"]
+    pc = claims[ref]
+    late = [lb for lb in labels if changes_late(table["meta"]["scenarios"][lb])]
+    steady = [lb for lb in labels if lb not in late]
     lines += [
+        "",
+        f"On {len(late)} scenarios ({', '.join(late)}) the reference or the plant changes "
+        f"after {CONVERGE_BY:g} s (a minimum-jerk move that ends at 2 s, a step or a payload "
+        f"change at 5 s): where that change takes the error out of the 2 mrad band, t_c "
+        f"measures the recovery from it, not the start-up transient the claim is about. On "
+        f"the other {len(steady)} the median share of AFSNC's "
+        f"runs converged by {CONVERGE_BY:g} s is "
+        f"{_median([claims[lb]['paper']['converges']['afsnc'][0] for lb in steady]):.0%} with "
+        f"the paper's gains and "
+        f"{_median([claims[lb]['tuned']['converges']['afsnc'][0] for lb in steady]):.0%} with "
+        "tuned gains; each run starts from a q(0) perturbed by the seed, so its initial error "
+        "differs from the paper's single run.",
         "",
         f"AFSNC converges by {CONVERGE_BY:g} s in every run on {all_ok['paper']} of {n} "
         f"scenarios with the paper's gains and on {all_ok['tuned']} with tuned gains. On the "
-        f"paper scenario (q(0) perturbed per seed) the share is "
+        f"{ref} scenario (q(0) perturbed per seed) the share is "
         f"{_share(pc['paper']['converges']['afsnc'])} with the paper's gains and "
         f"{_share(pc['tuned']['converges']['afsnc'])} with tuned gains.",
         "",
@@ -271,11 +287,11 @@ def claims_sections(table):
     summary.append(
         (
             f"AFSNC converges by {CONVERGE_BY:g} s",
-            f"most runs: {tally(conv_v['paper'])}; paper scenario "
+            f"most runs: {tally(conv_v['paper'])}; {ref} scenario "
             f"{_share(pc['paper']['converges']['afsnc'])}",
-            f"most runs: {tally(conv_v['tuned'])}; paper scenario "
+            f"most runs: {tally(conv_v['tuned'])}; {ref} scenario "
             f"{_share(pc['tuned']['converges']['afsnc'])}",
-            overall(conv_v["tuned"], _share(pc["tuned"]["converges"]["afsnc"]) + " of its runs"),
+            overall(conv_v["tuned"], _share(pc["tuned"]["converges"]["afsnc"]) + " of runs", ref),
         )
     )
 
@@ -316,11 +332,11 @@ def claims_sections(table):
     summary.append(
         (
             f"f_hat converges within {F_CONVERGE_BY:g} s",
-            f"most runs: {tally(f_v['paper'])}; paper scenario "
+            f"most runs: {tally(f_v['paper'])}; {ref} scenario "
             f"{_share(pc['paper']['f_hat']['afsnc'])}",
-            f"most runs: {tally(f_v['tuned'])}; paper scenario "
+            f"most runs: {tally(f_v['tuned'])}; {ref} scenario "
             f"{_share(pc['tuned']['f_hat']['afsnc'])}",
-            overall(f_v["tuned"], _share(pc["tuned"]["f_hat"]["afsnc"]) + " of its runs"),
+            overall(f_v["tuned"], _share(pc["tuned"]["f_hat"]["afsnc"]) + " of runs", ref),
         )
     )
 
@@ -368,10 +384,27 @@ def claims_sections(table):
             "AFSNC chatters least",
             tally(chat_v["paper"]),
             tally(chat_v["tuned"]),
-            overall(chat_v["tuned"], claims["paper"]["tuned"]["chattering"]["verdict"]),
+            overall(chat_v["tuned"], claims[ref]["tuned"]["chattering"]["verdict"], ref),
         )
     )
     return lines, summary
+
+
+def changes_late(name):
+    """Whether a scenario's reference or plant changes after the start (a minimum-jerk
+    move, a step disturbance, a payload change)."""
+    sc = load_scenario(name)
+    return (
+        type(sc.reference).__name__ == "MinimumJerk"
+        or type(sc.disturbance).__name__ == "Step"
+        or sc.plant.payload_change is not None
+    )
+
+
+def _median(values):
+    import numpy as np
+
+    return float(np.median(values)) if values else math.nan
 
 
 def share_verdict(share):
@@ -390,8 +423,8 @@ def tally(verdicts):
     return f"{', '.join(p for p in parts if not p.startswith('0 '))} (of {n})"
 
 
-def overall(verdicts, on_paper):
-    """The verdict column: the paper scenario's, then the suite's tally."""
+def overall(verdicts, on_paper, ref):
+    """The verdict column: the suite's tally, then the reference scenario's verdict."""
     h = sum(v == "holds" for v in verdicts)
     c = sum(v == "contradicted" for v in verdicts)
     if h == len(verdicts):
@@ -402,7 +435,7 @@ def overall(verdicts, on_paper):
         word = "**not supported**: holds on no scenario"
     else:
         word = f"**holds on {h} of {len(verdicts)} scenarios**"
-    return f"{word}; on the paper scenario: {on_paper}"
+    return f"{word}; on {ref}: {on_paper}"
 
 
 def render(cfg, best, best_yaml, table, timing):
@@ -462,7 +495,11 @@ def render(cfg, best, best_yaml, table, timing):
         + ", ".join(f"`{rel(s)}` ({describe(s)})" for s in cfg.training.scenarios)
         + f"; seeds {cfg.training.seeds}, each perturbing q(0) by N(0, "
         f"{cfg.training.initial_q_std:g}^2) rad per joint and redrawing random sources; "
-        f"{cfg.training.duration:g} s per run.",
+        + (
+            f"{cfg.training.duration:g} s per run."
+            if cfg.training.duration is not None
+            else "each scenario's own duration."
+        ),
         f"- **Objective** (the same for all; lower is better), per run: "
         f"J = rms / {obj.rms_scale:g} rad + {obj.torque_weight:g} tau_rms / "
         f"{obj.torque_scale:g} N m + {obj.chattering_weight:g} tv_per_s / "
@@ -659,8 +696,10 @@ def main(argv=None):
         shutil.copyfile(out / "eval" / f"{metric}.png", FIGURES / f"{metric}.png")
     for name in ("best.yaml", "best.json", "trials.jsonl"):
         shutil.copyfile(out / "tune" / name, DATA / name)
-    for name in ("table.md", "table.json"):
-        shutil.copyfile(out / "eval" / name, DATA / name)
+    shutil.copyfile(out / "eval" / "table.md", DATA / "table.md")
+    # One line, no indentation: the per-seed values make the indented file 1 MB.
+    compact = json.dumps(json.loads((out / "eval" / "table.json").read_text()))
+    write_text(DATA / "table.json", compact + "\n")
     best = json.loads((out / "tune" / "best.json").read_text())
     text = render(cfg, best, out / "tune" / "best.yaml", table, timing)
     write_text(DOC, text)

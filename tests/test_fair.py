@@ -361,3 +361,26 @@ def _write(tmp_path, text, name="suite.yaml"):
     path = tmp_path / name
     path.write_text(text)
     return path
+
+
+def test_the_report_renders_from_the_smoke_study(study):
+    from repo_scripts import load_script
+
+    report = load_script("docs/make_fair_comparison.py")
+    cfg = load_tune(study / "tune.yaml")
+    best = json.loads((study / "tune" / "best.json").read_text())
+    table = json.loads((study / "eval" / "table.json").read_text())
+    timing = {"tune_s": 1.0, "eval_s": 2.0, "total_s": 3.0, "workers": 1}
+    timing.update(load_start=0.5, load_end=0.5)
+    text = report.render(cfg, best, study / "tune" / "best.yaml", table, timing)
+    for heading in (
+        "## In short",
+        "## The tuned gains",
+        "## The suite, with intervals",
+        "### 1. The RMS ranking SMC > NNSMC > NNSMAC > AFSNC",
+        "### 4. AFSNC chatters least",
+    ):
+        assert heading in text
+    short = text.split("## In short")[1].split("## The protocol")[0]
+    assert short.count("\n| ") == 2 + 4  # header, rule, one row per claim
+    assert "payload_2link" in text and "min_jerk_2link" in text
