@@ -192,9 +192,25 @@ def compute_true_f(loop, result, ad, params=None):
         loop.f_model = make_model(loop.scenario.plant)
     plant, context, fv, fc = loop.f_model
     a, b, r = surface_coefficients(loop.kind, params)
-    return true_f_samples(
+    f = true_f_samples(
         plant, context, result.q, result.v, result.qd, result.vd, ad, a, b, r, fv, fc
     )
+    change = loop.scenario.plant.payload_change
+    if change is not None:  # from the payload change on, f is that of the new masses
+        rows = result.t >= float(change.time) - 1e-12
+        changed = plant.CreateDefaultContext()
+        apply_masses(plant, changed, change.masses)
+        f[rows] = true_f_samples(
+            plant,
+            changed,
+            *(x[rows] for x in (result.q, result.v, result.qd, result.vd, ad)),
+            a,
+            b,
+            r,
+            fv,
+            fc,
+        )
+    return f
 
 
 def _connect_actuation(builder, plant, force_port):
@@ -336,20 +352,21 @@ def _monitor_mode(monitor):
 
 
 def reset_context(loop, context):
-    """Puts the root ``context`` where a run of ``loop`` starts, keeping its parameters
-    (a caller's gains, set with ``controller.set_params(params, context)``): time 0, the
-    diagram's default state, the scenario's initial conditions, mass overrides and seeds,
-    the controller's learned state from its parameters (its ``reset_learned_state``), and
-    empty logs.
+    """Puts the root ``context`` where a run of ``loop`` starts, keeping the controller's
+    parameters (a caller's gains, set with ``controller.set_params(params, context)``):
+    time 0, the diagram's default state and other parameters, the scenario's initial
+    conditions, mass overrides and seeds, the controller's learned state from its
+    parameters (its ``reset_learned_state``), and empty logs.
 
     Args:
         loop: a built :class:`ClosedLoop`.
         context: a root context of ``loop.diagram``.
     """
-    saved = context.get_parameters().Clone()
+    ctrl = loop.controller.GetMyMutableContextFromRoot(context)
+    gains = ctrl.get_parameters().Clone()
     context.SetTime(0.0)
-    loop.diagram.SetDefaultContext(context)  # state (and parameters) to the defaults
-    context.get_mutable_parameters().SetFrom(saved)
+    loop.diagram.SetDefaultContext(context)  # state and parameters to the defaults
+    ctrl.get_mutable_parameters().SetFrom(gains)  # but the controller's gains
     set_initial_conditions(loop, context)
     loop.controller.reset_learned_state(context)
     for logger in loop.loggers.values():
@@ -420,7 +437,7 @@ def run_loop(loop, simulator=None, monitor="sample", true_f=True):
         simulator.Initialize()
         # One period past the end, so that the controller's values at t_N are logged too
         # (a logger at t_k records the held values from before the update at t_k).
-        status = simulator.AdvanceTo((N + 1.5) * T)
+        status = advance_with_changes(loop, simulator, (N + 1.5) * T)
     except ConfigError as exc:
         # A non-finite measured state: the plant's state blew up within one period.
         _raise_if_state_not_finite(loop, context, exc)
@@ -470,6 +487,32 @@ def _raise_if_state_not_finite(loop, context, error):
     found = first_violation(state[:n], state[n:], np.zeros(n))
     if found is not None and not np.all(np.isfinite(state)):
         raise SimulationDiverged(context.get_time(), *found) from None
+
+
+def advance_with_changes(loop, simulator, end_time):
+    """``simulator.AdvanceTo(end_time)``, in segments at the scenario's scheduled plant
+    changes: at ``plant.payload_change.time`` the moving bodies' masses are set in the
+    plant's context (THEORY.md section 13). Without a change it is one ``AdvanceTo``.
+
+    A segment that ends early (a divergence check returned ReachedTermination) ends the
+    run there; :func:`run_loop` reports it.
+
+    Args:
+        loop: the ClosedLoop being run.
+        simulator: its Simulator, initialized.
+        end_time: the time to advance to (s).
+
+    Returns:
+        The SimulatorStatus of the last AdvanceTo.
+    """
+    change = loop.scenario.plant.payload_change
+    if change is not None and float(change.time) < end_time:
+        status = simulator.AdvanceTo(float(change.time))
+        context = simulator.get_mutable_context()
+        if context.get_time() < float(change.time):
+            return status
+        apply_masses(loop.plant, loop.plant.GetMyMutableContextFromRoot(context), change.masses)
+    return simulator.AdvanceTo(end_time)
 
 
 def _collect(loop, context, N):
