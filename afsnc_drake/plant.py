@@ -13,15 +13,24 @@ from .params import per_joint
 from .scenario import resolve_model_path
 
 
-def load_arm_into(plant, model):
+def load_arm_into(plant, model, model_name_prefix=""):
     """Parses the URDF ``model`` into an unfinalized ``plant``.
+
+    Args:
+        plant: an unfinalized MultibodyPlant (it may hold other models).
+        model: the URDF path.
+        model_name_prefix: a scope for the model's names (e.g. ``left``), so that the
+            same URDF can be loaded twice.
+
+    Returns:
+        The list of model instances added.
 
     Raises:
         ConfigError: ``plant.model`` is missing or not a URDF Drake can parse.
     """
     path = resolve_model_path(model)
     try:
-        return Parser(plant).AddModels(path)
+        return Parser(plant, model_name_prefix).AddModels(path)
     except Exception as exc:
         raise ConfigError(
             "plant.model", f"could not parse {path}: {str(exc).splitlines()[0]}"
@@ -113,6 +122,59 @@ def make_plant(plant_config, time_step=0.0):
     plant.Finalize()
     check_fully_actuated(plant)
     return plant
+
+
+def add_arm_model(plant, plant_config, model_name_prefix=""):
+    """Adds the arm of ``plant_config`` to an existing, unfinalized ``plant`` (one that
+    holds other robots or objects too) as a model instance, and sets the plant's gravity
+    from ``plant_config``. Finalize the plant yourself, then wire a controller to
+    ``plant.get_state_output_port(instance)`` and
+    ``plant.get_actuation_input_port(instance)``; :func:`check_fully_actuated_instance`
+    checks the instance once the plant is finalized.
+
+    Args:
+        plant: an unfinalized MultibodyPlant.
+        plant_config: :class:`~afsnc_drake.scenario.PlantConfig` (its model and gravity).
+        model_name_prefix: a scope for the arm's names.
+
+    Returns:
+        The arm's ModelInstanceIndex.
+
+    Raises:
+        ConfigError: the model cannot be parsed or holds more than one model.
+    """
+    instances = load_arm_into(plant, plant_config.model, model_name_prefix)
+    if len(instances) != 1:
+        raise ConfigError("plant.model", f"must hold one model, holds {len(instances)}")
+    configure_plant(plant, plant_config)
+    return instances[0]
+
+
+def check_fully_actuated_instance(plant, instance, field="plant.model"):
+    """Checks that a model instance of a finalized ``plant`` is a fully actuated arm:
+    its joints are 1-dof joints with one actuator each.
+
+    Args:
+        plant: a finalized MultibodyPlant.
+        instance: the arm's ModelInstanceIndex.
+        field: the field named in errors.
+
+    Returns:
+        n, the arm's number of joints.
+
+    Raises:
+        ConfigError: the instance is not a fully actuated arm.
+    """
+    nq, nv = plant.num_positions(instance), plant.num_velocities(instance)
+    nu = plant.num_actuated_dofs(instance)
+    if nv == 0 or nq != nv or nu != nv:
+        raise ConfigError(
+            field,
+            f"model instance {plant.GetModelInstanceName(instance)!r} must be fully actuated "
+            f"with 1-dof joints: it has {nq} positions, {nv} velocities and {nu} actuated "
+            "degrees of freedom",
+        )
+    return nv
 
 
 def add_arm(builder, plant_config, time_step=0.0):

@@ -239,23 +239,37 @@ class ArmView:
 
 def add_arm_view(
     builder,
-    loop,
-    meshcat,
+    loop=None,
+    meshcat=None,
     prefix="arm",
     offset=(0.0, 0.0, 0.0),
     color=None,
     ghost=True,
     tip_paths=True,
     publish_period=PUBLISH_PERIOD,
+    *,
+    plant=None,
+    scene_graph=None,
+    desired_state=None,
+    model=None,
+    model_instance=None,
 ):
-    """Adds the simulated arm of ``loop``, a ghost arm at qd and the tip paths to
-    ``meshcat``. Call between :func:`~afsnc_drake.diagram.add_closed_loop` and
-    ``builder.Build()``.
+    """Adds a simulated arm, a ghost arm at qd and the tip paths to ``meshcat``, for the
+    project's closed loop (``loop``) or for any diagram with a MultibodyPlant (``plant``,
+    ``scene_graph``, ``model`` and ``desired_state``). Call before ``builder.Build()``.
 
     Args:
-        builder: the DiagramBuilder holding ``loop``.
-        loop: a :class:`~afsnc_drake.diagram.ClosedLoop` not yet built.
+        builder: the DiagramBuilder holding the plant.
+        loop: a :class:`~afsnc_drake.diagram.ClosedLoop` not yet built, or None to name
+            the parts below instead.
         meshcat: a :class:`pydrake.geometry.Meshcat` (see :func:`start_meshcat`).
+        plant: (without ``loop``) the MultibodyPlant; it may hold other models too.
+        scene_graph: (without ``loop``) its SceneGraph.
+        desired_state: (without ``loop``) the output port of the arm's [qd, vd], for the
+            ghost and the desired tip path (None: neither is drawn).
+        model: (without ``loop``) the arm's URDF (the ghost is a copy of it).
+        model_instance: (without ``loop``) the arm's model instance in ``plant`` (its
+            state drives the actual tip path); None: the whole plant is the arm.
         prefix: Meshcat path under ``/drake`` for this arm (see :class:`ArmView`).
         offset: (3,) world translation of the view (m), to place several arms side by
             side; it moves the drawing only, not the simulation.
@@ -282,12 +296,29 @@ def add_arm_view(
             "meshcat.publish_period", f"must be a number of seconds > 0, got {publish_period!r}"
         )
     offset = np.asarray(offset, dtype=float).reshape(3)
-    desired_port = loop.reference.GetOutputPort("desired_state")
+    if meshcat is None:
+        raise ConfigError("meshcat", "add_arm_view needs a Meshcat (start_meshcat())")
+    if loop is not None:
+        plant, scene_graph = loop.plant, loop.scene_graph
+        desired_state = loop.reference.GetOutputPort("desired_state")
+        model, model_instance = loop.scenario.plant.model, None
+    elif plant is None or scene_graph is None or model is None:
+        raise ConfigError(
+            "add_arm_view", "needs a loop, or plant, scene_graph and model (the arm's URDF)"
+        )
+    if desired_state is None:
+        ghost = tip_paths = False
+    desired_port = desired_state
+    state_port = (
+        plant.get_state_output_port()
+        if model_instance is None
+        else plant.get_state_output_port(model_instance)
+    )
     if color is not None:
-        _recolor(loop.scene_graph, loop.plant.get_source_id(), color)
+        _recolor(scene_graph, plant.get_source_id(), color)
     visualizer = MeshcatVisualizer.AddToBuilder(
         builder,
-        loop.scene_graph,
+        scene_graph,
         meshcat,
         MeshcatVisualizerParams(
             publish_period=period, prefix=f"{prefix}/actual", role=Role.kIllustration
@@ -306,7 +337,7 @@ def add_arm_view(
                 f"{prefix.replace('/', '_')}_ghost_scene_graph", SceneGraph()
             )
             ghost_plant.RegisterAsSourceForSceneGraph(ghost_scene_graph)
-        load_arm_into(ghost_plant, loop.scenario.plant.model)
+        load_arm_into(ghost_plant, model)
         ghost_plant.Finalize()
     if ghost:
         to_pose = builder.AddNamedSystem(
@@ -342,7 +373,7 @@ def add_arm_view(
                 period,
             ),
         )
-        builder.Connect(loop.plant.get_state_output_port(), paths.get_input_port(0))
+        builder.Connect(state_port, paths.get_input_port(0))
         builder.Connect(desired_port, paths.get_input_port(1))
 
     # The offset sits on the parent of the visualizers' prefixes, which they never delete.
