@@ -3,8 +3,8 @@
 
 Not a test: run it by hand (see docs/PERFORMANCE.md)::
 
-    PYTHONPATH=$PWD python benchmarks/benchmark.py                 # full (a few minutes)
-    PYTHONPATH=$PWD python benchmarks/benchmark.py --repeats 3 --duration 5   # quick look
+    python benchmarks/benchmark.py                 # full (a few minutes)
+    python benchmarks/benchmark.py --repeats 3 --duration 5   # quick look
 
 Cases (each diagram is built once and its Simulator reused; every run resets the
 context, exactly as ``run_loop`` does):
@@ -47,7 +47,6 @@ import os
 import platform
 import random
 import statistics
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -55,7 +54,7 @@ from pathlib import Path
 import numpy as np
 
 REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
+# The installed package (pip install . or pip install -e .): it holds the compiled step.
 
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.controllers import InverseDynamicsController

@@ -5,7 +5,7 @@ iiwa through LCM.
 
 Not a test: run it by hand (about two minutes)::
 
-    PYTHONPATH=$PWD python benchmarks/delay_study.py [--out benchmarks/delay_study.json]
+    python benchmarks/delay_study.py [--out benchmarks/delay_study.json]
 
 It prints markdown tables and writes every number to the JSON file.
 """
@@ -13,7 +13,6 @@ It prints markdown tables and writes every number to the JSON file.
 import argparse
 import dataclasses
 import json
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -24,7 +23,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
+# The installed package (pip install . or pip install -e .): it holds the compiled step.
 
 import afsnc_drake as ad
 from afsnc_drake.delay import (

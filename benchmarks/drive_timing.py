@@ -7,18 +7,17 @@ no network is used.
 
 Not a test: run it by hand (about 45 s)::
 
-    PYTHONPATH=$PWD python benchmarks/drive_timing.py [--duration 20] [--out FILE.json]
+    python benchmarks/drive_timing.py [--duration 20] [--out FILE.json]
 """
 
 import argparse
 import json
 import os
-import sys
 import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
+# The installed package (pip install . or pip install -e .): it holds the compiled step.
 
 from pydrake.lcm import DrakeLcm
 

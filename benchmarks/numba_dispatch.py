@@ -4,7 +4,7 @@
 Not a test, and numba is not a dependency: run it in an environment that has numba
 (``pip install numba``) and, for the second half, afsnc_drake::
 
-    PYTHONPATH=$PWD python benchmarks/numba_dispatch.py
+    python benchmarks/numba_dispatch.py
 
 It prints the first-call compile time of a numba stub with the compiled step's
 arguments, the dispatch cost of that (empty) numba function with the 10 arguments one

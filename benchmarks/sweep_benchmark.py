@@ -3,7 +3,7 @@
 
 Not a test: run it by hand (docs/PERFORMANCE.md)::
 
-    PYTHONPATH=$PWD python benchmarks/sweep_benchmark.py [--sweep benchmarks/sweep200.yaml]
+    python benchmarks/sweep_benchmark.py [--sweep benchmarks/sweep200.yaml]
         [--repeats 3] [--kill-after 2.5] [--no-dask] [--out benchmarks/sweep_results.json]
 
 Each sweep is the ``afsnc-drake sweep`` command in its own process: ``--workers 1``

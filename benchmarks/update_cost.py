@@ -3,7 +3,7 @@
 
 Not a test: run it by hand (docs/PERFORMANCE.md)::
 
-    PYTHONPATH=$PWD python benchmarks/update_cost.py [--repeats 7] [--out FILE.json]
+    python benchmarks/update_cost.py [--repeats 7] [--out FILE.json]
 
 A subclass of AfsncController times its own update (``perf_counter`` around the base
 class's update, so the figure includes the three input ``Eval``s, the state views and the

@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+# The installed package (pip install . or pip install -e .): it holds the compiled step.
 
 from afsnc_drake.compare import LABELS
 from afsnc_drake.evaluate import (

@@ -3,7 +3,7 @@
 rendered with Graphviz ``dot`` (the SVGs are committed; rerun this after changing the
 wiring)::
 
-    PYTHONPATH=$PWD python docs/make_hardware_figures.py
+    python docs/make_hardware_figures.py
 """
 
 import subprocess

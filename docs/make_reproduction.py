@@ -1,7 +1,7 @@
 """Regenerates docs/REPRODUCTION.md and docs/figures/*.png: every number of the
 reproduction report comes from the runs this script makes.
 
-Usage (from the repository root, with the package installed or on PYTHONPATH)::
+Usage (from the repository root, with the package installed: pip install . or -e .)::
 
     python docs/make_reproduction.py [--out out/reproduction] [--timeout 120]
 
@@ -13,7 +13,6 @@ with a time limit, then writes ``docs/REPRODUCTION.md``. About two minutes on on
 """
 
 import argparse
-import os
 import shutil
 import subprocess
 import sys
@@ -23,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+# The installed package (pip install . or pip install -e .): it holds the compiled step.
 
 from afsnc_drake.compare import (
     LABELS,
@@ -129,12 +128,9 @@ def run_printed_5ms(out_dir, timeout):
         "--out",
         str(out_dir / "paper_printed_5ms"),
     ]
-    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     t0 = time.perf_counter()
     try:
-        proc = subprocess.run(
-            cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=timeout
-        )
+        proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=timeout)
         status, err = proc.returncode, (proc.stderr.strip().splitlines() or [""])[-1]
     except subprocess.TimeoutExpired:
         status, err = None, ""
