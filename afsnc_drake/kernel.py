@@ -47,19 +47,15 @@ ENV_VAR = "AFSNC_DRAKE_STEP"
 #: The C source of the compiled step.
 SOURCE = pathlib.Path(__file__).with_name("csrc") / "step.c"
 
-if _ext is not None:
-    #: Return codes and flags of :func:`step` (see csrc/step.c).
-    DONE, CHECK_STATE, CHECK_TORQUE = _ext.DONE, _ext.CHECK_STATE, _ext.CHECK_TORQUE
-    FLAG_FAST, FLAG_NETWORK, FLAG_ADAPTIVE = _ext.FLAG_FAST, _ext.FLAG_NETWORK, _ext.FLAG_ADAPTIVE
-    FLAG_NO_STATE_CHECK = _ext.FLAG_NO_STATE_CHECK
-    #: ``step(flags, period, params, x_state, x_desired, x_accel, state)``: one sample,
-    #: updating in place the controller's state [tau (n), s (n), f_hat (n), xi_used,
-    #: w_norm (n), W (b n, row-major), xi]; x_accel may be None (zero).
-    step = _ext.step
-else:
-    DONE, CHECK_STATE, CHECK_TORQUE = 0, 2, 3
-    FLAG_FAST, FLAG_NETWORK, FLAG_ADAPTIVE, FLAG_NO_STATE_CHECK = 1, 2, 4, 8
-    step = None
+#: Return codes and flags of :func:`step` (the values of csrc/step.c's enums; a test
+#: checks them against the built module).
+DONE, CHECK_STATE, CHECK_TORQUE = 0, 2, 3
+FLAG_FAST, FLAG_NETWORK, FLAG_ADAPTIVE, FLAG_NO_STATE_CHECK = 1, 2, 4, 8
+#: ``step(flags, period, params, x_state, x_desired, x_accel, state)``: one sample,
+#: updating in place the controller's state [tau (n), s (n), f_hat (n), xi_used,
+#: w_norm (n), W (b n, row-major), xi]; x_accel may be None (zero). None without the
+#: extension; only called when :func:`available` (a stale build may lack it).
+step = getattr(_ext, "step", None)
 
 
 def source_hash():

@@ -65,6 +65,38 @@ def test_the_c_parameter_layout_is_the_python_one():
 
 
 @needs_compiled
+def test_the_python_codes_and_flags_are_the_c_ones():
+    for name in (
+        "DONE",
+        "CHECK_STATE",
+        "CHECK_TORQUE",
+        "FLAG_FAST",
+        "FLAG_NETWORK",
+        "FLAG_ADAPTIVE",
+        "FLAG_NO_STATE_CHECK",
+    ):
+        assert getattr(kernel, name) == getattr(kernel._ext, name), name
+
+
+def test_a_stale_build_without_the_new_names_is_not_used(monkeypatch):
+    monkeypatch.delenv(kernel.ENV_VAR, raising=False)
+
+    class Old:  # an extension built from an older source: other hash, other names
+        SOURCE_HASH = "0123456789abcdef"
+
+    monkeypatch.setattr(kernel, "_ext", Old)
+    kernel.unavailable_reason.cache_clear()
+    kernel._warn_stale_once.cache_clear()
+    try:
+        with pytest.warns(UserWarning, match="reinstall"):
+            assert make_controller("afsnc", 2).step == "numpy"
+    finally:
+        monkeypatch.undo()
+        kernel.unavailable_reason.cache_clear()
+        kernel._warn_stale_once.cache_clear()
+
+
+@needs_compiled
 def test_the_c_safe_bounds_are_the_monitor_limits():
     assert kernel._ext.STATE_SAFE_SQ == min(ANGLE_LIMIT, VELOCITY_LIMIT) ** 2
     assert kernel._ext.TORQUE_SAFE_SQ == TORQUE_LIMIT**2
