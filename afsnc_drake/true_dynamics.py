@@ -26,6 +26,7 @@ from pydrake.systems.framework import LeafSystem
 
 from .params import per_joint
 from .plant import apply_masses, make_plant
+from .rnea import inverse_dynamics, tree_model
 from .surfaces import sig, sig_rate
 
 
@@ -123,11 +124,45 @@ def true_f_samples(
         qr_dot = qr_dot + b * sig(e, r)
         qr_ddot = qr_ddot + b * sig_rate(e, edot, r)
     out = viscous_friction * v + coulomb_friction * np.sign(v)
-    for k in range(q.shape[0]):
+    return out + model_terms(plant, context, q, v, qr_dot, qr_ddot)
+
+
+def model_terms(plant, context, q, v, w, a):
+    """``D(q) a + C(q, v) w + g(q)`` at N samples (rows): by the batch Newton-Euler pass of
+    :mod:`afsnc_drake.rnea` where the plant's tree allows (three passes, with the
+    polarization identity of this module's docstring), else by Drake row by row
+    (:func:`model_terms_drake`, the reference; tests hold the two together).
+
+    Args:
+        plant: a finalized MultibodyPlant of the arm.
+        context: its context (mass overrides applied); its state may be overwritten.
+        q, v: (N, n) positions and velocities.
+        w: (N, n) the vector C(q, v) multiplies.
+        a: (N, n) the acceleration D(q) multiplies.
+    """
+    tree = tree_model(plant, context)
+    if tree is None:
+        return model_terms_drake(plant, context, q, v, w, a)
+    zero = np.zeros_like(q)
+    coriolis = inverse_dynamics(tree, q, v + w, zero) - inverse_dynamics(tree, q, v - w, zero)
+    return coriolis / 4.0 + inverse_dynamics(tree, q, zero, a)
+
+
+def model_terms_drake(plant, context, q, v, w, a):
+    """:func:`model_terms` by Drake's mass matrix, bias term and gravity, one row at a
+    time (the reference; any plant).
+
+    Args:
+        plant: a finalized MultibodyPlant of the arm.
+        context: its context (mass overrides applied); its state is overwritten.
+        q, v, w, a: (N, n) arrays as in :func:`model_terms`.
+    """
+    out = np.empty_like(np.asarray(q, dtype=float))
+    for k in range(out.shape[0]):
         plant.SetPositions(context, q[k])
-        out[k] += (
-            plant.CalcMassMatrix(context) @ qr_ddot[k]
-            + coriolis_times(plant, context, v[k], qr_dot[k])
+        out[k] = (
+            plant.CalcMassMatrix(context) @ a[k]
+            + coriolis_times(plant, context, v[k], w[k])
             - plant.CalcGravityGeneralizedForces(context)
         )
     return out
