@@ -7,6 +7,7 @@ import typing
 
 import numpy as np
 
+from . import checks
 from .errors import ConfigError
 from .laws import LEAKAGE_MODES, SWITCHING_MODES
 
@@ -103,58 +104,37 @@ def default_params(kind):
 
 def check_kind(kind, field="controller"):
     """Raises ConfigError unless ``kind`` is one of :data:`CONTROLLER_KINDS`."""
-    if kind not in CONTROLLER_KINDS:
+    if not isinstance(kind, str) or kind not in CONTROLLER_KINDS:
         raise ConfigError(
-            field, f"unknown controller kind {kind!r}; accepted: {', '.join(CONTROLLER_KINDS)}"
+            field,
+            f"unknown controller kind {checks.describe(kind)}; accepted: "
+            f"{', '.join(CONTROLLER_KINDS)}",
         )
 
 
 def _finite_scalar(value, path, low, inclusive=False):
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ConfigError(path, f"must be a number, got {value!r}") from None
-    if not math.isfinite(x):
-        raise ConfigError(path, f"must be finite, got {x}")
-    if (x < low) if inclusive else (x <= low):
-        raise ConfigError(path, f"must be {'>=' if inclusive else '>'} {low:g}, got {x:g}")
-    return x
+    """A finite number > ``low`` (>= with ``inclusive``): :func:`afsnc_drake.checks.number`."""
+    return checks.number(value, path, low=low, low_open=not inclusive)
 
 
 def per_joint(value, n, path, low=0.0, inclusive=False):
-    """Broadcasts a scalar or n-list to a float array of length n, checking it.
+    """Broadcasts a scalar or n-list to a read-only float array of length n, checking it
+    (:func:`afsnc_drake.checks.per_joint`, with this module's historical defaults).
 
     Args:
         value: scalar, list or array.
         n: number of joints.
         path: field path for the error message.
-        low: lower bound; values must be > low (>= low with ``inclusive``).
+        low: lower bound; values must be > low (>= low with ``inclusive``); -inf for none.
         inclusive: whether ``low`` itself is accepted.
 
     Raises:
         ConfigError: wrong length, non-finite or out of range.
     """
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ConfigError(
-            path, f"must be a number or a list of {n} numbers, got {value!r}"
-        ) from None
-    if arr.ndim == 0:
-        arr = np.full(n, float(arr))
-    elif arr.shape != (n,):
-        raise ConfigError(
-            path,
-            f"must be a number or a list of {n} numbers (one per joint), got {arr.size} values",
-        )
-    if not np.all(np.isfinite(arr)):
-        raise ConfigError(path, f"must be finite, got {arr.tolist()}")
-    bad = arr < low if inclusive else arr <= low
-    if np.any(bad):
-        raise ConfigError(
-            path, f"must be {'>=' if inclusive else '>'} {low:g} (per joint), got {arr.tolist()}"
-        )
-    return arr
+    bounded = low is not None and np.isfinite(low)
+    return checks.per_joint(
+        value, n, path, low=low if bounded else None, low_open=bounded and not inclusive
+    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -205,91 +185,137 @@ def with_actuator_limit(params, limit):
 
 #: Upper bound on ``delay_compensation`` (samples).
 MAX_DELAY_SAMPLES = 1000
+#: Upper bound on the number of RBF nodes b (the features are b x 5n per sample).
+MAX_CENTERS = 10_000
 
 
 def resolve_params(params, n, path="params"):
     """Validates ``params`` for an n-joint arm and broadcasts the per-joint gains.
 
+    Accepted (THEORY.md sections 4, 10, 11): ``k1 k2 lam phi1 phi2 r q_gain`` finite
+    and > 0, a number or one per joint; ``num_centers`` an integer in [1,
+    :data:`MAX_CENTERS`]; ``width``, ``boundary`` > 0; ``c_span``, ``xi0``,
+    ``gamma_xi``, ``sigma_xi`` >= 0; ``xi_max`` >= ``xi0``; ``switching`` sign or
+    saturation; ``torque_limit`` null or > 0 per joint; ``anti_windup`` a bool that needs
+    a limit; ``leakage`` none, sigma or e with ``sigma_w`` >= 0 (> 0 unless none);
+    ``w_max`` null or > 0 per joint; ``dead_zone`` >= 0 per joint;
+    ``delay_compensation`` an integer in [0, :data:`MAX_DELAY_SAMPLES`];
+    ``initial_weights`` null or an existing .npz whose arrays fit (see
+    :func:`check_initial_weights`).
+
     Args:
-        params: a :class:`ControllerParams`.
+        params: a :class:`ControllerParams` (or a :class:`ResolvedParams`, which is checked
+            again the same way).
         n: number of joints (>= 1).
         path: prefix of field paths in error messages, e.g. ``controllers.afsnc``.
 
     Raises:
         ConfigError: naming the first bad field and what is accepted.
     """
-    if not isinstance(params, ControllerParams):
-        raise ConfigError(path, f"must be a ControllerParams, got {type(params).__name__}")
-    out = {f: per_joint(getattr(params, f), n, f"{path}.{f}") for f in PER_JOINT_FIELDS}
-    b = params.num_centers
-    if isinstance(b, bool) or not isinstance(b, (int, np.integer)) or b < 1:
-        raise ConfigError(f"{path}.num_centers", f"must be an integer >= 1, got {b!r}")
-    out["num_centers"] = int(b)
-    out["width"] = _finite_scalar(params.width, f"{path}.width", 0.0)
-    out["c_span"] = _finite_scalar(params.c_span, f"{path}.c_span", 0.0, inclusive=True)
-    out["xi0"] = _finite_scalar(params.xi0, f"{path}.xi0", 0.0, inclusive=True)
-    out["gamma_xi"] = _finite_scalar(params.gamma_xi, f"{path}.gamma_xi", 0.0, inclusive=True)
-    out["sigma_xi"] = _finite_scalar(params.sigma_xi, f"{path}.sigma_xi", 0.0, inclusive=True)
-    out["xi_max"] = _finite_scalar(params.xi_max, f"{path}.xi_max", 0.0, inclusive=True)
+    if not isinstance(params, (ControllerParams, ResolvedParams)):
+        raise ConfigError(path, f"must be a ControllerParams, got {checks.describe(params)}")
+    out = {
+        f: checks.per_joint(getattr(params, f), n, f"{path}.{f}", low=0.0, low_open=True)
+        for f in PER_JOINT_FIELDS
+    }
+    out["num_centers"] = checks.integer(
+        params.num_centers, f"{path}.num_centers", low=1, high=MAX_CENTERS
+    )
+    out["width"] = checks.number(params.width, f"{path}.width", low=0.0, low_open=True)
+    for name in ("c_span", "xi0", "gamma_xi", "sigma_xi", "xi_max"):
+        out[name] = checks.number(getattr(params, name), f"{path}.{name}", low=0.0)
     if out["xi_max"] < out["xi0"]:
         raise ConfigError(
             f"{path}.xi_max", f"must be >= xi0 = {out['xi0']:g}, got {out['xi_max']:g}"
         )
-    if params.switching not in SWITCHING_MODES:
-        raise ConfigError(
-            f"{path}.switching",
-            f"must be one of {', '.join(SWITCHING_MODES)}, got {params.switching!r}",
-        )
-    out["switching"] = params.switching
-    out["boundary"] = _finite_scalar(params.boundary, f"{path}.boundary", 0.0)
+    out["switching"] = checks.choice(params.switching, f"{path}.switching", SWITCHING_MODES)
+    out["boundary"] = checks.number(params.boundary, f"{path}.boundary", low=0.0, low_open=True)
     out.update(_resolve_robust(params, n, path))
+    if out["initial_weights"] is not None:
+        check_initial_weights(
+            out["initial_weights"], n, out["num_centers"], f"{path}.initial_weights"
+        )
     return ResolvedParams(**out)
+
+
+def _optional_per_joint(value, n, path):
+    return None if value is None else checks.per_joint(value, n, path, low=0.0, low_open=True)
 
 
 def _resolve_robust(params, n, path):
     """The fields of THEORY.md sections 10 and 11, checked."""
-    out = {}
-    out["torque_limit"] = (
-        None
-        if params.torque_limit is None
-        else per_joint(params.torque_limit, n, f"{path}.torque_limit")
-    )
-    if not isinstance(params.anti_windup, (bool, np.bool_)):
-        raise ConfigError(
-            f"{path}.anti_windup", f"must be true or false, got {params.anti_windup!r}"
-        )
-    out["anti_windup"] = bool(params.anti_windup)
+    out = {"torque_limit": _optional_per_joint(params.torque_limit, n, f"{path}.torque_limit")}
+    out["anti_windup"] = checks.boolean(params.anti_windup, f"{path}.anti_windup")
     if out["anti_windup"] and out["torque_limit"] is None:
         raise ConfigError(
             f"{path}.anti_windup",
             "needs a torque limit: set torque_limit (or faults.torque_limit in a scenario)",
         )
-    if params.leakage not in LEAKAGE_MODES:
-        raise ConfigError(
-            f"{path}.leakage",
-            f"must be one of {', '.join(LEAKAGE_MODES)}, got {params.leakage!r}",
-        )
-    out["leakage"] = params.leakage
-    out["sigma_w"] = _finite_scalar(params.sigma_w, f"{path}.sigma_w", 0.0, inclusive=True)
+    out["leakage"] = checks.choice(params.leakage, f"{path}.leakage", LEAKAGE_MODES)
+    out["sigma_w"] = checks.number(params.sigma_w, f"{path}.sigma_w", low=0.0)
     if out["leakage"] != "none" and out["sigma_w"] == 0.0:
         raise ConfigError(
             f"{path}.sigma_w", f"must be > 0 with leakage: {out['leakage']} (0 leaks nothing)"
         )
-    out["w_max"] = None if params.w_max is None else per_joint(params.w_max, n, f"{path}.w_max")
-    out["dead_zone"] = per_joint(params.dead_zone, n, f"{path}.dead_zone", inclusive=True)
-    d = params.delay_compensation
-    if (
-        isinstance(d, bool)
-        or not isinstance(d, (int, np.integer))
-        or not (0 <= d <= MAX_DELAY_SAMPLES)
-    ):
-        raise ConfigError(
-            f"{path}.delay_compensation",
-            f"must be an integer number of samples in [0, {MAX_DELAY_SAMPLES}], got {d!r}",
-        )
-    out["delay_compensation"] = int(d)
+    out["w_max"] = _optional_per_joint(params.w_max, n, f"{path}.w_max")
+    out["dead_zone"] = checks.per_joint(params.dead_zone, n, f"{path}.dead_zone", low=0.0)
+    out["delay_compensation"] = checks.integer(
+        params.delay_compensation, f"{path}.delay_compensation", low=0, high=MAX_DELAY_SAMPLES
+    )
     w0 = params.initial_weights
-    if w0 is not None and not isinstance(w0, str):
-        raise ConfigError(f"{path}.initial_weights", f"must be a file path, got {w0!r}")
+    if w0 is not None:
+        checks.text(w0, f"{path}.initial_weights", "a file path (a .npz)", allow_empty=False)
     out["initial_weights"] = w0
     return out
+
+
+def check_initial_weights(path_text, n, b, field):
+    """Checks a warm-start file (THEORY.md section 12): an existing ``.npz`` that numpy can
+    read without pickles; if it holds ``W``, a finite (b, n) array; if it holds
+    ``centers``, a finite (b, 5n) array (the run that wrote it had the same network).
+
+    Args:
+        path_text: the file's path.
+        n: number of joints.
+        b: the controller's ``num_centers``.
+        field: the field path named in errors.
+
+    Raises:
+        ConfigError: missing, not a .npz, unreadable, or arrays that do not fit.
+    """
+    import os
+    import zipfile
+
+    if not path_text.lower().endswith(".npz"):
+        raise ConfigError(
+            field,
+            "must name a .npz file (a weights.npz written by run), got "
+            f"{checks.describe(path_text)}",
+        )
+    if not os.path.isfile(path_text):
+        raise ConfigError(field, f"no file {checks.describe(path_text)}")
+    expected = {"W": (b, n), "centers": (b, 5 * n)}
+    try:
+        with np.load(path_text, allow_pickle=False) as data:
+            if not hasattr(data, "files"):
+                raise ValueError("it holds one array, not an .npz archive")
+            for name, shape in expected.items():
+                if name not in data.files:
+                    continue
+                arr = data[name]
+                if arr.shape != shape:
+                    raise ConfigError(
+                        field,
+                        f"{name} in {os.path.basename(path_text)} has shape {arr.shape}; this "
+                        f"controller needs {shape} (num_centers = {b}, {n} joints)",
+                    )
+                if arr.dtype.kind not in "iuf" or not np.all(np.isfinite(arr)):
+                    raise ConfigError(
+                        field, f"{name} in {os.path.basename(path_text)} is not all finite numbers"
+                    )
+    except ConfigError:
+        raise
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        raise ConfigError(
+            field, f"cannot read {os.path.basename(path_text)} as .npz: {str(exc)[:100]}"
+        ) from None

@@ -1,19 +1,22 @@
-"""Checks a YAML document against the scenario dataclasses before
-``yaml_load_typed`` reads it, so that an unknown key or a value of the wrong type is
-reported with its full field path (``controllers.afsnc.num_centers``) instead of the
-loader's bare message.
+"""Checks a YAML document against the scenario (or sweep) dataclasses before
+``yaml_load_typed`` reads it, so that an unknown key, a value of the wrong type or a section
+given as ``null`` is reported with its full field path (``controllers.afsnc.num_centers``,
+``grid.controller.k1``) instead of the loader's bare message.
 
-It knows the field types the schema uses: nested dataclasses, tagged unions
+It knows the field types the schemas use: nested dataclasses, tagged unions
 (``!Sinusoidal {...}``), ``Optional``, ``float``, ``int``, ``str``, ``bool``,
-``numpy.ndarray`` (a number or a flat list of numbers) and ``list[float]``.
+``numpy.ndarray`` (a number or a flat list of numbers), ``list[float]``, ``list[int]``,
+``list[str]`` and ``dict[str, T]``. Values are only looked at as far as their type
+needs (a nested list is refused at its first level), and described with
+:func:`~afsnc_drake.checks.describe`, so an alias bomb costs nothing.
 """
 
 import dataclasses
-import numbers
 import typing
 
 import numpy as np
 
+from .checks import describe, is_number
 from .errors import ConfigError
 
 
@@ -25,30 +28,32 @@ def _is_number(x):
     """A YAML number. Untyped YAML 1.1 reads ``1e-3`` and ``1.0e4`` (no dot or no sign in
     the exponent) as strings, while ``yaml_load_typed`` reads them as floats: accept them."""
     if isinstance(x, str):
+        if len(x) > 40:
+            return False
         try:
             float(x)
         except ValueError:
             return False
         return True
-    return isinstance(x, numbers.Real) and not isinstance(x, bool)
+    return is_number(x)
 
 
-def _describe(value):
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
-
-
-def _check_number_list(value, path, allow_scalar):
-    if _is_number(value) and allow_scalar:
+def _check_list(value, path, item, what, allow_scalar=False):
+    """A list whose items pass ``item`` (a predicate); a scalar too with ``allow_scalar``."""
+    if allow_scalar and item(value):
         return
-    what = "a number or a list of numbers" if allow_scalar else "a list of numbers"
-    if not isinstance(value, list) or not all(_is_number(v) for v in value):
-        raise ConfigError(path, f"must be {what}, got {_describe(value)}")
+    accepted = f"{what[0]} or a list of {what[1]}" if allow_scalar else f"a list of {what[1]}"
+    if not isinstance(value, list) or not all(item(v) for v in value):
+        raise ConfigError(path, f"must be {accepted}, got {describe(value)}")
+
+
+def _is_int(x):
+    return isinstance(x, int) and not isinstance(x, bool)
 
 
 def check_document(data, schema, path=""):
-    """Checks untyped YAML ``data`` (from ``pydrake.common.yaml.yaml_load``) against
-    ``schema``.
+    """Checks untyped YAML ``data`` (from :func:`~afsnc_drake.scenario.read_document`)
+    against ``schema``.
 
     Args:
         data: the parsed value (dicts, lists, scalars; tagged mappings carry ``_tag``).
@@ -66,37 +71,56 @@ def check_document(data, schema, path=""):
             return
         if options == [np.ndarray]:
             # yaml_load_typed reads Optional[ndarray] only from a list, not a scalar.
-            return _check_number_list(data, path, allow_scalar=False)
+            return _check_list(data, path, _is_number, ("", "numbers"))
         if len(options) == 1:
             return check_document(data, options[0], path)
         return _check_tagged(data, options, path)
     if dataclasses.is_dataclass(schema):
         return _check_dataclass(data, schema, path)
+    where = path or "scenario"
     if schema is float:
         if not _is_number(data):
-            raise ConfigError(path or "scenario", f"must be a number, got {_describe(data)}")
+            raise ConfigError(where, f"must be a number, got {describe(data)}")
     elif schema is int:
-        if not isinstance(data, int) or isinstance(data, bool):
-            raise ConfigError(path, f"must be an integer, got {_describe(data)}")
+        if not _is_int(data):
+            raise ConfigError(where, f"must be an integer, got {describe(data)}")
     elif schema is str:
         if not isinstance(data, str):
-            raise ConfigError(path, f"must be a string, got {_describe(data)}")
+            raise ConfigError(where, f"must be a string, got {describe(data)}")
     elif schema is bool:
         if not isinstance(data, bool):
-            raise ConfigError(path, f"must be true or false, got {_describe(data)}")
+            raise ConfigError(where, f"must be true or false, got {describe(data)}")
     elif schema is np.ndarray:
-        _check_number_list(data, path, allow_scalar=True)
+        _check_list(data, where, _is_number, ("a number", "numbers"), allow_scalar=True)
     elif origin in (list, typing.List):
-        _check_number_list(data, path, allow_scalar=False)
+        (item,) = args or (float,)
+        if item is str:
+            _check_list(data, where, lambda v: isinstance(v, str), ("", "strings"))
+        elif item is int:
+            _check_list(data, where, _is_int, ("", "integers"))
+        else:
+            _check_list(data, where, _is_number, ("", "numbers"))
+    elif origin in (dict, typing.Dict):
+        _, value_type = args
+        if not isinstance(data, dict):
+            raise ConfigError(where, f"must be a mapping, got {describe(data)}")
+        for key, value in data.items():
+            if not isinstance(key, str):
+                raise ConfigError(where, f"keys must be strings, got {describe(key)}")
+            check_document(value, value_type, _join(path, key))
 
 
 def _check_dataclass(data, schema, path):
     if data is None:
-        return
+        raise ConfigError(
+            path or "scenario",
+            f"is null: give its fields (a mapping of {schema.__name__} fields) or leave "
+            f"it out for the defaults",
+        )
     if not isinstance(data, dict):
         raise ConfigError(
             path or "scenario",
-            f"must be a mapping of {schema.__name__} fields, got {_describe(data)}",
+            f"must be a mapping of {schema.__name__} fields, got {describe(data)}",
         )
     hints = typing.get_type_hints(schema)
     names = [f.name for f in dataclasses.fields(schema)]
@@ -104,7 +128,10 @@ def _check_dataclass(data, schema, path):
         if key == "_tag":
             continue
         if key not in names:
-            raise ConfigError(_join(path, key), f"unknown key; accepted here: {', '.join(names)}")
+            raise ConfigError(
+                _join(path, describe(key, 40) if not isinstance(key, str) else key[:80]),
+                f"unknown key; accepted here: {', '.join(names)}",
+            )
         check_document(value, hints[key], _join(path, key))
 
 
@@ -115,5 +142,6 @@ def _check_tagged(data, options, path):
         # Untagged: the loader takes the first option.
         return check_document(data, options[0], path)
     if tag not in by_tag:
-        raise ConfigError(path, f"unknown kind {tag}; accepted: {', '.join(by_tag)}")
+        shown = tag if isinstance(tag, str) and len(tag) <= 40 else describe(tag, 40)
+        raise ConfigError(path, f"unknown kind {shown}; accepted: {', '.join(by_tag)}")
     return check_document(data, by_tag[tag], path)
