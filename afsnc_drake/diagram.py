@@ -17,17 +17,23 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, MatrixGain
 
-from .controllers import _check_period, make_controller
+from . import checks
+from .controllers import make_controller
 from .errors import ConfigError
 from .faults import add_actuator_faults, add_sensor_noise
 from .kernel import resolve_step
 from .metrics import compute_metrics
 from .monitor import MINIMUM_STEP, DivergenceMonitor
-from .params import check_kind, per_joint, with_actuator_limit
+from .params import check_kind, with_actuator_limit
 from .plant import add_arm, add_external_force, apply_masses
 from .scenario import Scenario
 from .sources import make_disturbance, make_reference, seed_random_sources
-from .validation import validate_scenario
+from .validation import (
+    ResolvedScenario,
+    check_unmodelled,
+    map_run_error,
+    resolve_against,
+)
 
 #: Names of the logged signals and the arrays of log.npz (THEORY.md section 5).
 LOG_KEYS = ("t", "q", "v", "qd", "vd", "tau", "s", "f_hat", "f", "xi")
@@ -50,8 +56,12 @@ class ClosedLoop:
         random_sources: (RandomSource, seed) pairs to seed in each new context.
         scenario: the Scenario it was built from.
         kind: the controller kind.
-        f_model: the model f(x) is computed from after a run, built on first use
+        f_model: the model f(x) is computed from after a run: the loop's own ``plant``
+            in a context of its own, built on first use
             (:func:`~afsnc_drake.true_dynamics.make_model`).
+        resolved: the :class:`~afsnc_drake.validation.ResolvedScenario` the loop was
+            built from (q(0), v(0) and the mass overrides of
+            :func:`set_initial_conditions` come from it).
     """
 
     diagram: object
@@ -65,6 +75,7 @@ class ClosedLoop:
     scenario: Scenario
     kind: str
     f_model: object = None
+    resolved: ResolvedScenario = None
 
     @property
     def num_joints(self):
@@ -77,9 +88,17 @@ def add_closed_loop(builder, scenario, controller="afsnc", step="auto"):
     Use this to embed the loop in a larger diagram (e.g. add a MeshcatVisualizer on the
     returned scene graph before building).
 
+    The scenario is resolved once (:func:`~afsnc_drake.validation.resolve_against`): the
+    fields that need no model are checked first, then the model is parsed into the
+    diagram's own plant (the only parse of a run) and every other field is checked against
+    that plant before anything else is added. The sources, faults and friction are built
+    from the resolved values.
+
     Args:
         builder: a DiagramBuilder.
-        scenario: a :class:`~afsnc_drake.scenario.Scenario`.
+        scenario: a :class:`~afsnc_drake.scenario.Scenario`, or a
+            :class:`~afsnc_drake.validation.ResolvedScenario` (resolved again against
+            the new plant: that costs no parse, and the file may have changed since).
         controller: controller kind (``smc``, ``nnsmc``, ``nnsmac``, ``afsnc``).
         step: the controller's control step, ``"auto"``, ``"compiled"`` or ``"numpy"``
             (:mod:`afsnc_drake.kernel`).
@@ -88,28 +107,31 @@ def add_closed_loop(builder, scenario, controller="afsnc", step="auto"):
         A :class:`ClosedLoop` whose ``diagram`` is None until built.
 
     Raises:
-        ConfigError: any bad field of ``scenario`` (checked up front by
-            :func:`~afsnc_drake.validation.validate_scenario`, before anything is added).
+        ConfigError: any bad field of ``scenario``, naming it. Only the plant (and its
+            SceneGraph) has been added to ``builder`` then.
     """
     check_kind(controller)
     resolve_step(step)
-    validate_scenario(scenario)
-    T = _check_period(scenario.control_period, "control_period")
-    plant, scene_graph = add_arm(builder, scenario.plant, scenario.plant.time_step)
-    n = plant.num_velocities()
+    source = scenario.source if isinstance(scenario, ResolvedScenario) else scenario
+    check_unmodelled(source)  # before anything is added to the builder
+    plant, scene_graph = add_arm(builder, source.plant, float(source.plant.time_step))
+    resolved = resolve_against(source, plant)
+    T = resolved.control_period
+    n = resolved.num_joints
 
-    reference = builder.AddSystem(make_reference(scenario.reference, n))
-    dist_diagram, random_sources = make_disturbance(scenario.disturbance, n)
+    reference = builder.AddSystem(make_reference(resolved.reference, n))
+    dist_diagram, random_sources = make_disturbance(resolved.disturbance, n)
     disturbance = builder.AddSystem(dist_diagram)
-    add_external_force(builder, plant, disturbance.get_output_port(), scenario.plant)
+    add_external_force(builder, plant, disturbance.get_output_port(), resolved.plant)
 
-    # A controller without a torque limit of its own respects the actuator's.
+    # A controller without a torque limit of its own respects the actuator's. (The
+    # controller resolves its parameters itself; resolved.controllers holds the same.)
     params = with_actuator_limit(
-        getattr(scenario.controllers, controller), scenario.faults.torque_limit
+        getattr(source.controllers, controller), resolved.faults.torque_limit
     )
     ctrl = builder.AddNamedSystem(controller, make_controller(controller, n, params, T, step))
     measured, noise_sources = add_sensor_noise(
-        builder, plant.get_state_output_port(), scenario.faults, n, T
+        builder, plant.get_state_output_port(), resolved.faults, n, T
     )
     random_sources = random_sources + noise_sources
     builder.Connect(measured, ctrl.GetInputPort("estimated_state"))
@@ -121,7 +143,7 @@ def add_closed_loop(builder, scenario, controller="afsnc", step="auto"):
         builder,
         plant,
         add_actuator_faults(
-            builder, ctrl.GetOutputPort("generalized_force"), scenario.faults, n, T
+            builder, ctrl.GetOutputPort("generalized_force"), resolved.faults, n, T
         ),
     )
 
@@ -149,14 +171,16 @@ def add_closed_loop(builder, scenario, controller="afsnc", step="auto"):
         disturbance,
         loggers,
         random_sources,
-        scenario,
+        source,
         controller,
+        resolved=resolved,
     )
 
 
 def compute_true_f(loop, result, ad):
-    """f(x) of eq. (15) at every logged sample, from the loop's own model of the plant
-    (same URDF, gravity, masses and friction) and the controller's current surface.
+    """f(x) of eq. (15) at every logged sample, from the loop's own plant (evaluated in a
+    context of its own, with the scenario's masses and friction) and the controller's
+    current surface.
 
     Args:
         loop: the built ClosedLoop that produced ``result``.
@@ -169,7 +193,8 @@ def compute_true_f(loop, result, ad):
     from .true_dynamics import make_model, surface_coefficients, true_f_samples
 
     if loop.f_model is None:
-        loop.f_model = make_model(loop.scenario.plant)
+        section = loop.resolved.plant if loop.resolved is not None else loop.scenario.plant
+        loop.f_model = make_model(section, loop.plant)
     plant, context, fv, fc = loop.f_model
     a, b, r = surface_coefficients(loop.kind, loop.controller.params)
     return true_f_samples(
@@ -192,7 +217,8 @@ def build_closed_loop(scenario, controller="afsnc", step="auto"):
     """Builds the closed-loop Diagram of ``scenario`` with one controller.
 
     Args:
-        scenario: a :class:`~afsnc_drake.scenario.Scenario`.
+        scenario: a :class:`~afsnc_drake.scenario.Scenario` (or a
+            :class:`~afsnc_drake.validation.ResolvedScenario`).
         controller: controller kind.
         step: the controller's control step (see :func:`add_closed_loop`).
 
@@ -208,15 +234,27 @@ def build_closed_loop(scenario, controller="afsnc", step="auto"):
 
 def set_initial_conditions(loop, context):
     """Writes q(0), v(0), the plant's mass overrides and the random seeds into the
-    root ``context``."""
-    n = loop.num_joints
-    init = loop.scenario.initial_state
-    q0 = per_joint(init.q, n, "initial_state.q", low=-np.inf)
-    v0 = per_joint(init.v, n, "initial_state.v", low=-np.inf)
+    root ``context``.
+
+    Args:
+        loop: a ClosedLoop (its ``resolved`` values are used; an object without them,
+            such as a benchmark's own loop, has its ``scenario`` resolved here).
+        context: the root context of ``loop.diagram``.
+    """
+    resolved = getattr(loop, "resolved", None)
+    if resolved is not None:
+        q0, v0 = resolved.initial_state.q, resolved.initial_state.v
+        masses = resolved.plant.masses
+    else:
+        n = loop.num_joints
+        init = loop.scenario.initial_state
+        q0 = checks.per_joint(init.q, n, "initial_state.q")
+        v0 = checks.per_joint(init.v, n, "initial_state.v")
+        masses = loop.scenario.plant.masses
     plant_context = loop.plant.GetMyMutableContextFromRoot(context)
     loop.plant.SetPositions(plant_context, q0)
     loop.plant.SetVelocities(plant_context, v0)
-    apply_masses(loop.plant, plant_context, loop.scenario.plant.masses)
+    apply_masses(loop.plant, plant_context, masses)
     seed_random_sources(loop.diagram, context, loop.random_sources)
 
 
@@ -261,21 +299,15 @@ class SimulationResult:
 
 
 def num_samples(scenario):
-    """Number of control intervals N = duration / T (rounded), validated."""
-    T = _check_period(scenario.control_period, "control_period")
-    try:
-        duration = float(scenario.duration)
-    except (TypeError, ValueError):
-        raise ConfigError(
-            "duration", f"must be a number of seconds > 0, got {scenario.duration!r}"
-        ) from None
-    if not np.isfinite(duration) or duration <= 0:
-        raise ConfigError(
-            "duration", f"must be a finite number of seconds > 0, got {scenario.duration!r}"
-        )
+    """Number of control intervals N = duration / T, validated (the duration must be a
+    whole number of periods: :func:`~afsnc_drake.validation.check_unmodelled`)."""
+    if isinstance(scenario, ResolvedScenario):
+        return scenario.num_samples
+    T = checks.period(scenario.control_period, "control_period")
+    duration = checks.period(scenario.duration, "duration")
     N = int(round(duration / T))
-    if N < 1:
-        raise ConfigError("duration", f"must be at least one control period ({T} s)")
+    if N < 1 or abs(duration / T - N) > 1e-9 * max(1.0, duration / T):
+        check_unmodelled(scenario)  # raises the full message
     return N
 
 
@@ -428,13 +460,33 @@ def _collect(loop, context, N):
     )
 
 
+def run_checked(loop, simulator=None, **kwargs):
+    """:func:`run_loop`, with a Drake error that a scenario field causes (one the checks up
+    front did not foresee) raised as a ConfigError naming that field
+    (:func:`~afsnc_drake.validation.map_run_error`) instead of a traceback.
+
+    Args:
+        loop: a built ClosedLoop.
+        simulator: optionally a Simulator of ``loop.diagram`` to reuse.
+        **kwargs: as for :func:`run_loop`.
+    """
+    try:
+        return run_loop(loop, simulator, **kwargs)
+    except RuntimeError as exc:
+        mapped = map_run_error(exc, loop)
+        if mapped is None:
+            raise
+        raise mapped from None
+
+
 def simulate(scenario=None, controller="afsnc", step="auto"):
     """Builds the closed loop of ``scenario`` with one controller, runs it and returns
     the :class:`SimulationResult`.
 
     Args:
-        scenario: a :class:`~afsnc_drake.scenario.Scenario`, a preset name or a YAML path
-            (None: the paper scenario).
+        scenario: a :class:`~afsnc_drake.scenario.Scenario` (or a
+            :class:`~afsnc_drake.validation.ResolvedScenario`), a preset name or a YAML
+            path (None: the paper scenario).
         controller: ``smc``, ``nnsmc``, ``nnsmac`` or ``afsnc``.
         step: the controller's control step (see :func:`add_closed_loop`).
     """
@@ -443,4 +495,4 @@ def simulate(scenario=None, controller="afsnc", step="auto"):
     if scenario is None or isinstance(scenario, str):
         scenario = load_scenario(scenario or "paper")
     loop = build_closed_loop(scenario, controller, step)
-    return run_loop(loop)
+    return run_checked(loop)

@@ -30,7 +30,7 @@ from pydrake.systems.primitives import (
     ZeroOrderHold,
 )
 
-from .params import per_joint
+from .validation import ResolvedFaults, resolve_faults
 
 
 class EffectivenessFault(LeafSystem):
@@ -117,7 +117,8 @@ def add_actuator_faults(builder, force_port, faults, num_joints, period):
     Args:
         builder: a DiagramBuilder.
         force_port: the commanded generalized force (n).
-        faults: :class:`~afsnc_drake.scenario.FaultsConfig` (already validated).
+        faults: the resolved section (:class:`~afsnc_drake.validation.ResolvedFaults`),
+            or a :class:`~afsnc_drake.scenario.FaultsConfig` (resolved here).
         num_joints: n.
         period: the control period T (s), the delay's sample period.
 
@@ -125,15 +126,17 @@ def add_actuator_faults(builder, force_port, faults, num_joints, period):
         The output port of the applied torque (``force_port`` itself without faults).
     """
     n = num_joints
+    if not isinstance(faults, ResolvedFaults):
+        faults = resolve_faults(faults, n)
     port = force_port
     if faults.actuation_delay > 0:
-        port = add_actuation_delay(builder, port, int(faults.actuation_delay), n, period)
+        port = add_actuation_delay(builder, port, faults.actuation_delay, n, period)
     if faults.torque_limit is not None:
-        limit = per_joint(faults.torque_limit, n, "faults.torque_limit")
+        limit = faults.torque_limit
         sat = builder.AddNamedSystem("torque_saturation", Saturation(-limit, limit))
         builder.Connect(port, sat.get_input_port())
         port = sat.get_output_port()
-    eff = per_joint(faults.effectiveness, n, "faults.effectiveness", inclusive=True)
+    eff = faults.effectiveness
     if np.any(eff != 1.0):
         loe = builder.AddNamedSystem(
             "loss_of_effectiveness", EffectivenessFault(eff, faults.fault_time)
@@ -149,7 +152,8 @@ def add_sensor_noise(builder, state_port, faults, num_joints, period):
     Args:
         builder: a DiagramBuilder.
         state_port: the true plant state [q, v] (2n).
-        faults: :class:`~afsnc_drake.scenario.FaultsConfig` (already validated).
+        faults: the resolved section (:class:`~afsnc_drake.validation.ResolvedFaults`),
+            or a :class:`~afsnc_drake.scenario.FaultsConfig` (resolved here).
         num_joints: n.
         period: how often the noise is redrawn (s): the control period.
 
@@ -157,10 +161,12 @@ def add_sensor_noise(builder, state_port, faults, num_joints, period):
         (port, random_sources): the measured state port (``state_port`` itself without
         noise) and the (RandomSource, seed) pairs to seed in each context.
     """
+    if not isinstance(faults, ResolvedFaults):
+        faults = resolve_faults(faults, num_joints)
     if faults.sensor_noise_std is None:
         return state_port, []
     m = 2 * num_joints
-    std = per_joint(faults.sensor_noise_std, m, "faults.sensor_noise_std", inclusive=True)
+    std = faults.sensor_noise_std
     if not np.any(std):
         return state_port, []
     rand = builder.AddNamedSystem(
@@ -171,4 +177,4 @@ def add_sensor_noise(builder, state_port, faults, num_joints, period):
     builder.Connect(rand.get_output_port(), scale.get_input_port())
     builder.Connect(state_port, add.get_input_port(0))
     builder.Connect(scale.get_output_port(), add.get_input_port(1))
-    return add.get_output_port(), [(rand, int(faults.seed))]
+    return add.get_output_port(), [(rand, faults.seed)]

@@ -9,10 +9,12 @@ import typing
 from pathlib import Path
 
 import numpy as np
-from pydrake.common.yaml import yaml_load, yaml_load_typed
+import yaml
+from pydrake.common.yaml import yaml_load_typed
 
+from .checks import describe
 from .errors import ConfigError
-from .params import ControllerParams, default_params
+from .params import CONTROLLER_KINDS, ControllerParams, default_params
 from .schema_check import check_document
 
 PACKAGE_DIR = Path(__file__).resolve().parent
@@ -218,21 +220,39 @@ def check_joint_counts(scenario, num_joints):
         for f in dataclasses.fields(obj):
             if f.type is not np.ndarray:
                 continue
-            arr = np.asarray(getattr(obj, f.name))
-            if arr.ndim == 0 or arr.shape == (n,):
-                continue
+            value = getattr(obj, f.name)
+            size = _list_size(value)
+            if size is None or size == n:
+                continue  # a number, or not a list (the resolve pass reports it)
             path = f"{section}.{f.name}"
             message = (
                 f"must be a number or a list of {n} numbers (one per joint of "
-                f"{Path(scenario.plant.model).name}), got {arr.size} values"
+                f"{Path(str(scenario.plant.model)).name}), got {size} values"
             )
             default = np.asarray(getattr(defaults, f.name))
-            if arr.shape == default.shape and np.array_equal(arr, default):
+            if size == default.size and default.ndim == 1 and _equal(value, default):
                 message += (
                     f"; {default.tolist()} is the default for the 2-joint paper "
                     f"arm: set {path} in the scenario"
                 )
             raise ConfigError(path, message)
+
+
+def _list_size(value):
+    """The length of a flat list or 1-d array, None for anything else (looked at without
+    converting, so a nested list of any size costs nothing)."""
+    if isinstance(value, np.ndarray):
+        return value.shape[0] if value.ndim == 1 else None
+    if isinstance(value, (list, tuple)):
+        return len(value)
+    return None
+
+
+def _equal(value, default):
+    try:
+        return bool(np.array_equal(np.asarray(value, dtype=float), default))
+    except (TypeError, ValueError):
+        return False
 
 
 def resolve_model_path(model, base_dir=None):
@@ -242,6 +262,9 @@ def resolve_model_path(model, base_dir=None):
     Raises:
         ConfigError: ``plant.model`` names no existing file.
     """
+    if not isinstance(model, (str, os.PathLike)) or not str(model):
+        raise ConfigError("plant.model", f"must be a URDF file path, got {describe(model)}")
+    model = str(model)
     candidates = (
         [Path(model)]
         if os.path.isabs(model)
@@ -256,25 +279,159 @@ def resolve_model_path(model, base_dir=None):
             return str(path.resolve())
     raise ConfigError(
         "plant.model",
-        f"no model file {model!r} (looked in: "
-        f"{', '.join(str(c) for c in candidates)}); give a URDF path",
+        f"no model file {describe(str(model))} (looked in: "
+        f"{', '.join(describe(str(c), 120) for c in candidates)}); give a URDF path",
     )
+
+
+#: Largest scenario or sweep file read (bytes): a scenario is a few hundred bytes, a sweep
+#: with a long grid a few kilobytes.
+MAX_DOCUMENT_BYTES = 1 << 20
+#: Deepest nesting of mappings and lists accepted in a document (a scenario nests 3 deep).
+MAX_DOCUMENT_DEPTH = 20
+
+
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader with the tagged mappings of ``pydrake.common.yaml``
+    (``!Uniform {...}`` -> a dict with ``_tag``)."""
+
+
+def _tagged(loader, tag, node):
+    result = loader.construct_mapping(node)
+    result["_tag"] = tag
+    return result
+
+
+_Loader.add_multi_constructor("", _tagged)
+_MERGE = "tag:yaml.org,2002:merge"
+
+
+def _check_nodes(node, what):
+    """Refuses duplicate keys (PyYAML keeps the last silently) and nesting deeper than
+    :data:`MAX_DOCUMENT_DEPTH`, naming the key's field path. Each node is visited once,
+    so aliases that share nodes cost nothing extra."""
+    seen = set()
+    stack = [(node, "", 0)]
+    while stack:
+        node, path, depth = stack.pop()
+        if id(node) in seen:
+            continue
+        seen.add(id(node))
+        if depth > MAX_DOCUMENT_DEPTH:
+            raise ConfigError(
+                path or what,
+                f"nested more than {MAX_DOCUMENT_DEPTH} levels deep (line "
+                f"{node.start_mark.line + 1}); a {what} file nests a few levels",
+            )
+        if isinstance(node, yaml.MappingNode):
+            keys = {}
+            for key_node, value_node in node.value:
+                if key_node.tag == _MERGE:
+                    stack.append((value_node, path, depth + 1))
+                    continue
+                key = key_node.value if isinstance(key_node, yaml.ScalarNode) else None
+                child = f"{path}.{key}" if path else str(key)
+                if key is not None and key in keys:
+                    raise ConfigError(
+                        child,
+                        f"appears twice in the same mapping (lines {keys[key]} and "
+                        f"{key_node.start_mark.line + 1}); give each key once",
+                    )
+                keys[key] = key_node.start_mark.line + 1
+                stack.append((value_node, child, depth + 1))
+        elif isinstance(node, yaml.SequenceNode):
+            for i, item in enumerate(node.value):
+                stack.append((item, f"{path}[{i}]", depth + 1))
+
+
+def read_document(path, what="scenario"):
+    """Reads a YAML scenario or sweep file untyped, refusing what PyYAML would accept
+    silently: duplicate keys, a file that holds nothing (empty or only comments), more than
+    one document, nesting deeper than a scenario needs, and files larger than
+    :data:`MAX_DOCUMENT_BYTES`. Private root keys (``_name``, for anchors) are dropped, as
+    ``pydrake.common.yaml.yaml_load`` does.
+
+    Args:
+        path: the file.
+        what: ``scenario`` or ``sweep``: the field named in errors about the whole file.
+
+    Returns:
+        (text, data): the file's text and the parsed value (dicts, lists, scalars; a tagged
+        mapping carries ``_tag``).
+
+    Raises:
+        ConfigError: any of the above, or a file that cannot be read or is not YAML.
+    """
+    path = Path(path)
+    try:
+        size = path.stat().st_size
+        if size > MAX_DOCUMENT_BYTES:
+            raise ConfigError(
+                what,
+                f"{path} holds {size} bytes; a {what} file is at most {MAX_DOCUMENT_BYTES} bytes",
+            )
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError:
+        raise ConfigError(what, f"{path} is not UTF-8 text") from None
+    except OSError as exc:
+        raise ConfigError(what, f"cannot read {path}: {exc.strerror or exc}") from None
+    loader = _Loader(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            raise ConfigError(
+                what,
+                f"{path} is empty (only comments or blank lines); write the fields to "
+                f"change, or {{}} for all the defaults",
+            )
+        _check_nodes(node, what)
+        data = loader.construct_document(node)
+    except ConfigError:
+        raise
+    except RecursionError:
+        raise ConfigError(what, f"{path} is nested too deeply to parse") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(what, f"{path} is not valid YAML: {_yaml_syntax_message(exc)}") from None
+    finally:
+        loader.dispose()
+    if isinstance(data, dict):
+        data = {k: v for k, v in data.items() if not (isinstance(k, str) and k.startswith("_"))}
+    return text, data
+
+
+def _resolve_relative(value, base_dir):
+    """An existing file named relative to ``base_dir`` (or the working folder), as an
+    absolute path; ``value`` unchanged if there is none (validation reports it)."""
+    if not isinstance(value, str) or not value or os.path.isabs(value):
+        return value
+    for candidate in (Path(base_dir) / value, Path.cwd() / value):
+        if candidate.is_file():
+            return str(candidate.resolve())
+    return value
 
 
 def load_scenario(name_or_path="paper"):
     """Loads a built-in preset (``paper``, ``paper-printed``) or a YAML scenario file.
 
+    Only the file's structure is checked here (unknown keys, types, duplicate keys, an
+    empty file): values are checked by :func:`~afsnc_drake.validation.resolve_scenario`.
+
     Args:
         name_or_path: a preset name or a path to a YAML file.
 
     Returns:
-        A :class:`Scenario` whose ``plant.model`` is an absolute path.
+        A :class:`Scenario` whose ``plant.model`` (and any controller's
+        ``initial_weights``) is an absolute path when the file exists.
 
     Raises:
         ConfigError: unknown preset, missing file, bad YAML or unknown key.
     """
     if name_or_path is None:
         name_or_path = "paper"
+    if not isinstance(name_or_path, (str, os.PathLike)):
+        raise ConfigError(
+            "scenario", f"must be a preset name or a file path, got {describe(name_or_path)}"
+        )
     name_or_path = str(name_or_path)
     if name_or_path in PRESETS:
         path = PRESET_DIR / f"{name_or_path}.yaml"
@@ -283,37 +440,29 @@ def load_scenario(name_or_path="paper"):
         if not path.is_file():
             raise ConfigError(
                 "scenario",
-                f"{name_or_path!r} is neither a preset "
+                f"{describe(name_or_path)} is neither a preset "
                 f"({', '.join(PRESETS)}) nor an existing YAML file",
             )
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError("scenario", f"cannot read {path}: {exc}") from None
-    try:
-        raw = yaml_load(data=text or "{}")
-    except Exception as exc:  # YAML syntax
-        raise ConfigError(
-            "scenario", f"{path} is not valid YAML: {_yaml_syntax_message(exc)}"
-        ) from None
+    text, raw = read_document(path, "scenario")
     check_document(raw, Scenario)  # unknown keys and wrong types, with field paths
     try:
-        scenario = yaml_load_typed(
-            schema=Scenario,
-            data=text if raw is not None else "{}",
-            defaults=Scenario(name=path.stem),
-        )
+        scenario = yaml_load_typed(schema=Scenario, data=text, defaults=Scenario(name=path.stem))
     except ConfigError:
         raise
-    except Exception as exc:  # yaml syntax, unknown key, wrong type
+    except Exception as exc:  # what the structure check does not know about
         raise ConfigError("scenario", f"{path}: {_yaml_message(exc)}") from None
-    scenario.plant.model = resolve_model_path(scenario.plant.model, path.parent)
+    model = scenario.plant.model
+    if isinstance(model, str) and model:
+        scenario.plant.model = resolve_model_path(model, path.parent)
+    for kind in CONTROLLER_KINDS:
+        params = getattr(scenario.controllers, kind)
+        params.initial_weights = _resolve_relative(params.initial_weights, path.parent)
     return scenario
 
 
 def _yaml_message(exc):
-    text = str(exc).strip().splitlines()
-    return " ".join(line.strip() for line in text)[:500] or type(exc).__name__
+    text = str(exc).strip()[:2000].splitlines()
+    return " ".join(line.strip() for line in text)[:300] or type(exc).__name__
 
 
 def _yaml_syntax_message(exc):

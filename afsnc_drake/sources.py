@@ -13,9 +13,14 @@ from pydrake.systems.primitives import (
     Sine,
 )
 
-from .errors import ConfigError
-from .params import per_joint
-from .scenario import NoDisturbance, Sinusoidal, Uniform
+from .validation import (
+    ResolvedNoDisturbance,
+    ResolvedReference,
+    ResolvedSinusoidal,
+    ResolvedUniform,
+    resolve_disturbance,
+    resolve_reference,
+)
 
 
 def _sine_plus_offset(builder, amplitude, frequency, phase, offset):
@@ -36,7 +41,9 @@ def make_reference(reference_config, num_joints, field="reference"):
     analytic derivatives.
 
     Args:
-        reference_config: :class:`~afsnc_drake.scenario.ReferenceConfig`.
+        reference_config: the resolved reference
+            (:class:`~afsnc_drake.validation.ResolvedReference`), or a
+            :class:`~afsnc_drake.scenario.ReferenceConfig` (resolved here).
         num_joints: n.
         field: path for error messages.
 
@@ -45,14 +52,11 @@ def make_reference(reference_config, num_joints, field="reference"):
         ``desired_acceleration`` (n).
     """
     n = num_joints
-    amp = per_joint(
-        reference_config.amplitude, n, f"{field}.amplitude", inclusive=True, low=-np.inf
-    )
-    freq = per_joint(reference_config.frequency, n, f"{field}.frequency", inclusive=True)
-    phase = per_joint(reference_config.phase, n, f"{field}.phase", low=-np.inf)
-    offset = per_joint(reference_config.offset, n, f"{field}.offset", low=-np.inf)
+    ref = reference_config
+    if not isinstance(ref, ResolvedReference):
+        ref = resolve_reference(ref, n, path=field)
     builder = DiagramBuilder()
-    sine, qd = _sine_plus_offset(builder, amp, freq, phase, offset)
+    sine, qd = _sine_plus_offset(builder, ref.amplitude, ref.frequency, ref.phase, ref.offset)
     mux = builder.AddNamedSystem("mux", Multiplexer([n, n]))
     builder.Connect(qd, mux.get_input_port(0))
     builder.Connect(sine.get_output_port(1), mux.get_input_port(1))
@@ -67,9 +71,10 @@ def make_disturbance(disturbance_config, num_joints, field="disturbance"):
     """The disturbance lambda_d of THEORY.md section 3.
 
     Args:
-        disturbance_config: :class:`~afsnc_drake.scenario.Sinusoidal`,
-            :class:`~afsnc_drake.scenario.Uniform` or
-            :class:`~afsnc_drake.scenario.NoDisturbance`.
+        disturbance_config: the resolved disturbance
+            (:class:`~afsnc_drake.validation.ResolvedSinusoidal`, ``ResolvedUniform`` or
+            ``ResolvedNoDisturbance``), or the scenario's ``Sinusoidal``, ``Uniform`` or
+            ``NoDisturbance`` (resolved here).
         num_joints: n.
         field: path for error messages.
 
@@ -79,38 +84,21 @@ def make_disturbance(disturbance_config, num_joints, field="disturbance"):
         :func:`seed_random_sources`).
     """
     n = num_joints
+    cfg = disturbance_config
+    if not isinstance(cfg, (ResolvedSinusoidal, ResolvedUniform, ResolvedNoDisturbance)):
+        cfg = resolve_disturbance(cfg, n, path=field)
     builder = DiagramBuilder()
     random_sources = []
-    cfg = disturbance_config
-    if isinstance(cfg, Sinusoidal):
-        _, out = _sine_plus_offset(
-            builder,
-            per_joint(cfg.amplitude, n, f"{field}.amplitude", low=-np.inf),
-            per_joint(cfg.frequency, n, f"{field}.frequency", inclusive=True),
-            per_joint(cfg.phase, n, f"{field}.phase", low=-np.inf),
-            per_joint(cfg.offset, n, f"{field}.offset", low=-np.inf),
-        )
-    elif isinstance(cfg, Uniform):
-        low = per_joint(cfg.low, n, f"{field}.low", low=-np.inf)
-        high = per_joint(cfg.high, n, f"{field}.high", low=-np.inf)
-        if np.any(high <= low):
-            raise ConfigError(
-                f"{field}.high",
-                f"must be > low per joint, got low = {low.tolist()}, high = {high.tolist()}",
-            )
-        period = per_joint(cfg.period, 1, f"{field}.period")[0]
-        seed = _seed(cfg.seed, f"{field}.seed")
+    if isinstance(cfg, ResolvedSinusoidal):
+        _, out = _sine_plus_offset(builder, cfg.amplitude, cfg.frequency, cfg.phase, cfg.offset)
+    elif isinstance(cfg, ResolvedUniform):
         rand = builder.AddNamedSystem(
-            "uniform", RandomSource(RandomDistribution.kUniform, n, period)
+            "uniform", RandomSource(RandomDistribution.kUniform, n, cfg.period)
         )
-        random_sources.append((rand, seed))
-        out = _affine(builder, rand.get_output_port(), high - low, low)
-    elif isinstance(cfg, NoDisturbance):
-        out = builder.AddNamedSystem("zero", ConstantVectorSource(np.zeros(n))).get_output_port()
+        random_sources.append((rand, cfg.seed))
+        out = _affine(builder, rand.get_output_port(), cfg.high - cfg.low, cfg.low)
     else:
-        raise ConfigError(
-            field, f"must be !Sinusoidal, !Uniform or !NoDisturbance, got {type(cfg).__name__}"
-        )
+        out = builder.AddNamedSystem("zero", ConstantVectorSource(np.zeros(n))).get_output_port()
     builder.ExportOutput(out, "disturbance")
     diagram = builder.Build()
     diagram.set_name("disturbance")
@@ -127,12 +115,6 @@ def _affine(builder, port, scale, offset):
     builder.Connect(gain.get_output_port(), add.get_input_port(0))
     builder.Connect(const.get_output_port(), add.get_input_port(1))
     return add.get_output_port()
-
-
-def _seed(value, field):
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
-        raise ConfigError(field, f"must be an integer >= 0, got {value!r}")
-    return int(value)
 
 
 def seed_random_sources(diagram, context, random_sources):

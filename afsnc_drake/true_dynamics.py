@@ -24,7 +24,6 @@ skew-symmetric, and the one printed in the paper's appendix),
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from .params import per_joint
 from .plant import apply_masses, make_plant
 from .surfaces import sig, sig_rate
 
@@ -133,26 +132,29 @@ def true_f_samples(
     return out
 
 
-def make_model(plant_config):
-    """The model f(x) is computed from: a standalone plant of the arm with the scenario's
-    mass overrides in its context, and the friction per joint.
+def make_model(plant_config, plant=None):
+    """The model f(x) is computed from: a plant of the arm with the scenario's mass
+    overrides in a context of its own, and the friction per joint.
 
     Args:
-        plant_config: the scenario's :class:`~afsnc_drake.scenario.PlantConfig`.
+        plant_config: the resolved plant section
+            (:class:`~afsnc_drake.validation.ResolvedPlant`) or the scenario's
+            :class:`~afsnc_drake.scenario.PlantConfig`.
+        plant: a finalized MultibodyPlant of that model to use (the closed loop's own:
+            its dynamics are evaluated in a separate context, so the model is not parsed
+            again), or None to build a standalone one.
 
     Returns:
         (plant, context, viscous_friction, coulomb_friction), the last two of length n.
     """
-    plant = make_plant(plant_config)
+    from .validation import resolve_friction
+
+    if plant is None:
+        plant = make_plant(plant_config)
     context = plant.CreateDefaultContext()
     apply_masses(plant, context, plant_config.masses)
-    n = plant.num_velocities()
-    return (
-        plant,
-        context,
-        per_joint(plant_config.viscous_friction, n, "plant.viscous_friction", inclusive=True),
-        per_joint(plant_config.coulomb_friction, n, "plant.coulomb_friction", inclusive=True),
-    )
+    fv, fc = resolve_friction(plant_config, plant.num_velocities())
+    return plant, context, fv, fc
 
 
 class TrueDynamics(LeafSystem):

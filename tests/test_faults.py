@@ -246,11 +246,12 @@ def test_another_seed_changes_the_logs(seeds):
 
 
 @pytest.mark.parametrize(
-    "yaml", ["plant: {gravity: 1.0e300}", "controllers:\n  afsnc: {q_gain: 1.0e300}"]
+    "yaml", ["controllers:\n  afsnc: {k1: 1.0e300}", "controllers:\n  afsnc: {q_gain: 1.0e300}"]
 )
 def test_integrator_failure_from_absurd_values_is_a_divergence(tmp_path, capsys, yaml):
-    # Finite but absurd values blow the state up within one step: Drake's integrator
+    # Finite but absurd gains blow the state up within one step: Drake's integrator
     # gives up ("step smaller than minimum allowed") before the per-step monitor runs.
+    # (An absurd gravity is refused up front: the weight alone is beyond the torque limit.)
     path = tmp_path / "absurd.yaml"
     path.write_text("duration: 0.05\n" + yaml + "\n")
     assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 3

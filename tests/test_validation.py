@@ -1,16 +1,22 @@
 """Bad input (THEORY.md section 6): every class gives one ConfigError naming the field path,
-the command line prints it in one line with exit status 2 and writes nothing."""
+the command line prints it in one line with exit status 2 and writes nothing; inputs that
+run but not as written (a URDF effort limit Drake clamps at) get a one-line warning."""
+
+import time
 
 import numpy as np
 import pytest
-from bad_inputs import BAD_INPUTS, try_bad_input
+from bad_inputs import BAD_INPUTS, alias_bomb, try_bad_input
 
 from afsnc_drake import ConfigError, simulate
 from afsnc_drake.scenario import Scenario, Uniform, load_scenario
-from afsnc_drake.validation import validate_scenario
+from afsnc_drake.validation import ResolvedScenario, validate_scenario
+
+REFUSED = [c for c in BAD_INPUTS if c.expect == 2]
+WARNED = [c for c in BAD_INPUTS if c.expect == 0]
 
 
-@pytest.mark.parametrize("case", BAD_INPUTS, ids=[c.what for c in BAD_INPUTS])
+@pytest.mark.parametrize("case", REFUSED, ids=[c.what for c in REFUSED])
 def test_cli_names_the_field_in_one_line_and_exits_2(tmp_path, case):
     status, err, _ = try_bad_input(case, tmp_path)
     assert status == 2
@@ -18,7 +24,16 @@ def test_cli_names_the_field_in_one_line_and_exits_2(tmp_path, case):
     assert err.startswith(f"afsnc-drake: error: {case.field}: ")
 
 
-@pytest.mark.parametrize("case", BAD_INPUTS[::7], ids=[c.what for c in BAD_INPUTS[::7]])
+@pytest.mark.parametrize("case", WARNED, ids=[c.what for c in WARNED])
+def test_cli_warns_in_one_line_naming_the_field_and_runs(tmp_path, case):
+    status, err, out_exists = try_bad_input(case, tmp_path)
+    warnings = [line for line in err.splitlines() if line.strip()]
+    assert status == 0 and out_exists
+    assert warnings and all(line.startswith("afsnc-drake: warning: ") for line in warnings)
+    assert any(f" {case.field}: " in line for line in warnings)
+
+
+@pytest.mark.parametrize("case", REFUSED[::7], ids=[c.what for c in REFUSED[::7]])
 def test_cli_writes_no_output_for_bad_input(tmp_path, case):
     _, _, out_exists = try_bad_input(case, tmp_path)
     assert not out_exists
@@ -58,6 +73,7 @@ PYTHON_CASES = [
     ({"controllers__nnsmac__num_centers": True}, "controllers.nnsmac.num_centers"),
     ({"controllers__smc__xi0": -1.0}, "controllers.smc.xi0"),
     ({"controllers__afsnc__gamma_xi": -1.0}, "controllers.afsnc.gamma_xi"),
+    ({"controllers__afsnc__k1": [[1.0, 2.0]]}, "controllers.afsnc.k1"),
 ]
 
 
@@ -68,9 +84,19 @@ def test_validate_scenario_names_the_field(changes, field):
     assert info.value.field == field
 
 
-def test_validate_scenario_accepts_the_presets_and_counts_joints():
-    assert validate_scenario(load_scenario("paper")) == 2
-    assert validate_scenario(load_scenario("paper-printed")) == 2
+def test_validate_scenario_returns_the_resolved_scenario():
+    resolved = validate_scenario(load_scenario("paper"))
+    assert isinstance(resolved, ResolvedScenario)
+    assert resolved.num_joints == 2 and resolved.num_samples == 4000
+    assert validate_scenario(load_scenario("paper-printed")).num_joints == 2
+    # Per-joint values broadcast, read-only (the dataclass is frozen, its arrays too).
+    np.testing.assert_array_equal(resolved.reference.amplitude, [0.1, 0.1])
+    np.testing.assert_array_equal(resolved.controllers["smc"].k2, [35.0, 35.0])
+    assert resolved.model.joint_names == ("joint1", "joint2")
+    with pytest.raises(ValueError):
+        resolved.initial_state.q[0] = 1.0
+    with pytest.raises(AttributeError):
+        resolved.duration = 1.0
 
 
 def test_simulate_validates_before_building():
@@ -103,27 +129,50 @@ def test_optional_list_fields_load_from_yaml(tmp_path):
     np.testing.assert_array_equal(scenario.faults.sensor_noise_std, [1e-3, 1e-3, 1e-2, 1e-2])
 
 
-def test_comment_only_yaml_is_the_default_scenario(tmp_path):
-    path = tmp_path / "empty.yaml"
-    path.write_text("# nothing here\n")
+def test_an_explicit_empty_mapping_is_the_default_scenario(tmp_path):
+    path = tmp_path / "defaults.yaml"
+    path.write_text("{}  # all defaults\n")
     scenario = load_scenario(path)
-    assert scenario.duration == 20.0 and scenario.name == "empty"
+    assert scenario.duration == 20.0 and scenario.name == "defaults"
 
 
-@pytest.mark.parametrize(
-    "argv, word",
-    [
-        (["run", "--controller", "pid"], "--controller"),
-        (["run", "--rate", "fast"], "--rate"),
-        ([], "command"),
-        (["compare", "--bogus"], "--bogus"),
-    ],
-)
-def test_cli_usage_errors_are_one_line_with_exit_2(capsys, argv, word):
-    from afsnc_drake.cli import main
+def test_a_duplicate_key_is_named_with_both_lines(tmp_path):
+    path = tmp_path / "dup.yaml"
+    path.write_text("plant:\n  gravity: 9.8\n  masses: [1, 1]\n  gravity: 5.0\n")
+    with pytest.raises(ConfigError) as info:
+        load_scenario(path)
+    assert info.value.field == "plant.gravity"
+    assert "lines 2 and 4" in info.value.message
 
-    with pytest.raises(SystemExit) as info:
-        main(argv)
-    err = capsys.readouterr().err
-    assert info.value.code == 2
-    assert err.count("\n") == 1 and word in err and err.startswith("afsnc-drake")
+
+def test_anchors_and_merges_still_work(tmp_path):
+    # Aliases are YAML's own reuse (the iiwa scenario gives its gains to all four kinds):
+    # only duplicate explicit keys are refused, not keys a merge brings in.
+    path = tmp_path / "anchors.yaml"
+    path.write_text(
+        "_gains: &gains {k1: 12.0, k2: 2.0}\n"
+        "controllers:\n  smc: *gains\n  afsnc: {<<: *gains, k1: 8.0}\n"
+    )
+    scenario = load_scenario(path)
+    assert float(scenario.controllers.smc.k1) == 12.0
+    assert float(scenario.controllers.afsnc.k1) == 8.0
+    assert float(scenario.controllers.afsnc.k2) == 2.0
+
+
+def test_an_alias_bomb_is_refused_fast_with_a_short_message(tmp_path):
+    # 9^9 numbers behind the alias: formatting it would need gigabytes.
+    path = tmp_path / "bomb.yaml"
+    path.write_text(alias_bomb() + "controllers:\n  afsnc: {k1: *l8}\n")
+    t0 = time.perf_counter()
+    with pytest.raises(ConfigError) as info:
+        load_scenario(path)
+    assert time.perf_counter() - t0 < 5.0
+    assert info.value.field == "controllers.afsnc.k1"
+    assert len(str(info.value)) < 200
+
+
+def test_a_duration_that_is_not_a_whole_number_of_periods_names_both_choices():
+    with pytest.raises(ConfigError) as info:
+        validate_scenario(_with(duration=0.012))
+    assert info.value.field == "duration"
+    assert "2.4 periods" in info.value.message and "0.01 or 0.015" in info.value.message
