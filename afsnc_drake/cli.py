@@ -11,15 +11,31 @@ Subcommands:
     sweep SWEEP.yaml --out DIR [--resume] [--workers N] [--backend local|dask]: a
         parallel, resumable Monte Carlo / parameter sweep (see :mod:`afsnc_drake.sweep`).
 
-Bad input prints one line ``afsnc-drake: error: <field>: <message>`` and exits with 2.
+The contract, for every subcommand (the handling is in one place, :func:`run_command`, so
+that subcommands added later inherit it): exit 0 on success; bad input prints one line
+``afsnc-drake: error: <field or option>: <message>`` and exits with 2, before any output
+is written; a simulation that diverges prints one line with its time and joint and exits
+with 3; a sweep some of whose runs failed exits with 1 (one line saying how many); an
+interrupt exits with 130. Warnings are one line each (``afsnc-drake: warning: ...``).
+Anything else is a bug: one line ``afsnc-drake: internal error: ...`` and exit 1, with
+the traceback only when ``AFSNC_DRAKE_TRACEBACK=1`` is set. Nothing is half-written:
+outputs are staged and moved into place together (:mod:`afsnc_drake.outputs`).
 """
 
 import argparse
+import contextlib
+import logging
+import math
+import os
 import sys
+import warnings
 
+from .checks import InputWarning
 from .errors import ConfigError, SimulationDiverged
 from .params import CONTROLLER_KINDS
 from .scenario import PRESETS
+
+PROG = "afsnc-drake"
 
 
 def _add_scenario_arg(parser):
@@ -51,7 +67,7 @@ class OneLineErrorParser(argparse.ArgumentParser):
 def build_parser():
     """The argparse parser of ``afsnc-drake``."""
     parser = OneLineErrorParser(
-        prog="afsnc-drake", description="AFSNC and its sliding-mode baselines on a Drake arm."
+        prog=PROG, description="AFSNC and its sliding-mode baselines on a Drake arm."
     )
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -91,7 +107,7 @@ def build_parser():
         "--workers",
         type=int,
         default=None,
-        help="worker processes (default: number of CPUs; 1: no pool)",
+        help="worker processes (default: number of CPUs)",
     )
     sweep.add_argument(
         "--backend",
@@ -101,6 +117,30 @@ def build_parser():
     )
     sweep.add_argument(
         "--scheduler", default=None, help="Dask scheduler address (default: start a LocalCluster)"
+    )
+    sweep.add_argument(
+        "--run-timeout",
+        type=float,
+        default=None,
+        metavar="S",
+        help="a run still going after S seconds is stopped and recorded as an error "
+        "(default: 3600)",
+    )
+    sweep.add_argument(
+        "--worker-memory",
+        type=float,
+        default=None,
+        metavar="MB",
+        help="address-space limit of each local worker (RLIMIT_AS, MB): a run that needs "
+        "more fails as an error of its own instead of waking the OOM killer (default: none)",
+    )
+    sweep.add_argument(
+        "--worker-timeout",
+        type=float,
+        default=None,
+        metavar="S",
+        help="with Dask: give up when the scheduler or every worker has been gone for S "
+        "seconds (default: 60)",
     )
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
     sweep.set_defaults(func=cmd_sweep)
@@ -130,7 +170,7 @@ def add_meshcat_args(parser):
         default=None,
         metavar="HOST",
         help="interface Meshcat listens on (default localhost, loopback "
-        "only; '*' = every interface, exposing the viewer)",
+        "only; '*' or 0.0.0.0 = every interface, exposing the viewer: warned about)",
     )
     group.add_argument(
         "--meshcat-port",
@@ -147,8 +187,13 @@ def add_meshcat_args(parser):
     )
 
 
+#: Hosts that make Meshcat listen on every network interface.
+EVERY_INTERFACE = ("*", "0.0.0.0", "::", "[::]", "")
+
+
 def wants_meshcat(args):
-    """Checks the Meshcat options of ``args`` (see :func:`add_meshcat_args`).
+    """Checks the Meshcat options of ``args`` (see :func:`add_meshcat_args`), warning
+    when the viewer would listen on every interface.
 
     Args:
         args: parsed arguments with the Meshcat options.
@@ -157,22 +202,53 @@ def wants_meshcat(args):
         True when the run should go through Meshcat (``--meshcat`` or ``--replay``).
 
     Raises:
-        ConfigError: an option that needs ``--meshcat`` without it, or a replay file
-            name that does not end in .html.
+        ConfigError: an option that needs ``--meshcat`` without it, a rate or port out of
+            range, or a replay file that cannot be written (checked before the run).
     """
-    if args.replay is not None and not str(args.replay).lower().endswith((".html", ".htm")):
-        raise ConfigError("--replay", f"must be an .html file name, got {args.replay!r}")
+    from .validation import validate_output_file
+
+    if args.replay is not None:
+        validate_output_file(args.replay, "--replay", (".html", ".htm"))
     if not args.meshcat and (
         args.rate is not None or args.meshcat_host is not None or args.meshcat_port is not None
     ):
         raise ConfigError("--meshcat", "--rate, --meshcat-host and --meshcat-port need --meshcat")
+    if args.rate is not None and not (math.isfinite(args.rate) and args.rate >= 0):
+        raise ConfigError(
+            "--rate", f"must be a real-time rate >= 0 (0 = as fast as possible), got {args.rate:g}"
+        )
+    if args.meshcat_port is not None and not 1 <= args.meshcat_port <= 65535:
+        raise ConfigError(
+            "--meshcat-port", f"must be a TCP port in 1..65535, got {args.meshcat_port}"
+        )
+    if args.meshcat_host is not None and args.meshcat_host.strip() in EVERY_INTERFACE:
+        warnings.warn(
+            InputWarning(
+                "--meshcat-host",
+                f"{args.meshcat_host or repr('')} listens on every network interface: anyone "
+                "who can reach this machine can open the viewer; prefer localhost, and "
+                "ssh -L 7000:localhost:7000 to watch from elsewhere",
+            ),
+            stacklevel=2,
+        )
     return bool(args.meshcat or args.replay is not None)
+
+
+def _start_meshcat(args):
+    from .visualization import DEFAULT_HOST, start_meshcat
+
+    host = args.meshcat_host if args.meshcat_host is not None else DEFAULT_HOST
+    try:
+        return start_meshcat(host, args.meshcat_port)
+    except ConfigError as exc:  # named after the options, not the function's arguments
+        option = {"meshcat.host": "--meshcat-host", "meshcat.port": "--meshcat-port"}
+        raise ConfigError(option.get(exc.field, exc.field), exc.message) from None
 
 
 def run_in_meshcat(args, scenario, controllers, on_result=None, keep_going=False):
     """Runs ``controllers`` on ``scenario`` drawn in Meshcat as the Meshcat options of
-    ``args`` say (see :func:`add_meshcat_args`); writes the replay if asked, also when a
-    run diverges (the replay then shows it).
+    ``args`` say (see :func:`add_meshcat_args`; check them first with
+    :func:`wants_meshcat`).
 
     Args:
         args: parsed arguments with the Meshcat options.
@@ -183,30 +259,40 @@ def run_in_meshcat(args, scenario, controllers, on_result=None, keep_going=False
             :func:`~afsnc_drake.visualization.simulate_in_meshcat`).
 
     Returns:
-        The list of :class:`~afsnc_drake.visualization.MeshcatRun`.
+        (runs, write_replay): the list of
+        :class:`~afsnc_drake.visualization.MeshcatRun`, and a callable that writes the
+        replay if ``--replay`` asked for one (call it after saving the results: the replay
+        is optional, the results are not). A run that diverges raises SimulationDiverged
+        with the callable as its ``write_replay`` attribute.
     """
-    from .visualization import DEFAULT_HOST, simulate_in_meshcat, start_meshcat, write_replay
+    from .visualization import simulate_in_meshcat, write_replay
 
-    wants_meshcat(args)
     rate = args.rate if args.meshcat else 0.0
     if rate is None:
         rate = 1.0
-    meshcat = start_meshcat(args.meshcat_host or DEFAULT_HOST, args.meshcat_port)
+    meshcat = _start_meshcat(args)
     if args.meshcat:
         print(
             f"Meshcat: open {meshcat.web_url()} (listening on "
-            f"{args.meshcat_host or DEFAULT_HOST}:{meshcat.port()}); "
+            f"{args.meshcat_host or 'localhost'}:{meshcat.port()}); "
             f"target real-time rate {rate:g}",
             flush=True,
         )
 
     def save_replay():
-        if args.replay is not None:
+        if args.replay is None:
+            return
+        try:
             size = write_replay(meshcat, args.replay)
-            print(
-                f"wrote replay {args.replay} ({size / 1e6:.1f} MB; open it in a browser, "
-                f"no network needed)"
-            )
+        except OSError as exc:
+            raise ConfigError(
+                "--replay",
+                f"could not write {args.replay} ({exc.strerror or exc}); the results are saved",
+            ) from None
+        print(
+            f"wrote replay {args.replay} ({size / 1e6:.1f} MB; open it in a browser, "
+            f"no network needed)"
+        )
 
     try:
         runs = simulate_in_meshcat(
@@ -219,10 +305,9 @@ def run_in_meshcat(args, scenario, controllers, on_result=None, keep_going=False
             on_result=on_result,
             keep_going=keep_going,
         )
-    except SimulationDiverged:
-        save_replay()
+    except SimulationDiverged as exc:
+        exc.write_replay = save_replay
         raise
-    save_replay()
     if args.meshcat and sys.stdin is not None and sys.stdin.isatty():
         # Keep the server up for the user at a terminal (the recording is in the viewer:
         # Open Controls > Animations); scripts and pipes do not wait.
@@ -230,33 +315,53 @@ def run_in_meshcat(args, scenario, controllers, on_result=None, keep_going=False
             input(f"Meshcat is still serving {meshcat.web_url()}: press Enter to quit. ")
         except EOFError:
             pass
-    return runs
+    return runs, save_replay
 
 
 def _format_row(values):
     return " / ".join(f"{v:.4f}" if v is not None else "-" for v in values)
 
 
+def _warn_limits(resolved, result, kind):
+    """Warns (one line each) where a run went beyond the URDF's limits."""
+    from .validation import limit_warnings
+
+    for warning in limit_warnings(resolved.model, result, kind):
+        warnings.warn(warning, stacklevel=2)
+
+
 def cmd_run(args):
     """``afsnc-drake run``: one controller on one scenario."""
-    from .diagram import simulate
+    from .diagram import build_closed_loop, run_checked
+    from .outputs import RUN_FILES, save_or_rescue
     from .scenario import load_scenario
-    from .validation import validate_output_folder, validate_scenario
+    from .validation import resolve_scenario, validate_output_folder
 
     visual = wants_meshcat(args)
+    validate_output_folder(args.out, files=RUN_FILES)
     scenario = load_scenario(args.scenario)
-    validate_scenario(scenario)  # bad input: one line, exit 2, before any output
-    validate_output_folder(args.out)
+    if visual:
+        resolved = resolve_scenario(scenario)  # every field, before Meshcat starts
+    else:
+        loop = build_closed_loop(scenario, args.controller)  # parses and checks the model once
+        resolved = loop.resolved
     print(
-        f"running {args.controller} on scenario '{scenario.name}' "
-        f"({scenario.duration:g} s, T = {scenario.control_period * 1e3:g} ms)",
+        f"running {args.controller} on scenario '{resolved.name}' "
+        f"({resolved.duration:g} s, T = {resolved.control_period * 1e3:g} ms)",
         flush=True,
     )
-    if visual:
-        result = run_in_meshcat(args, scenario, [args.controller])[0].result
-    else:
-        result = simulate(scenario, args.controller)
-    result.save(args.out)
+    save_replay = None
+    try:
+        if visual:
+            runs, save_replay = run_in_meshcat(args, scenario, [args.controller])
+            result = runs[0].result
+        else:
+            result = run_checked(loop)
+    except SimulationDiverged as exc:
+        if getattr(exc, "write_replay", None) is not None:
+            exc.write_replay()  # the replay shows the divergence
+        raise
+    save_or_rescue(result.save, args.out)  # saved before anything optional can fail
     m = result.metrics
     print(
         f"{args.controller}: rms {_format_row(m['rms'])} rad, rms_late "
@@ -265,6 +370,9 @@ def cmd_run(args):
         f"{m['control_step']} step)"
     )
     print(f"wrote {args.out}/log.npz and {args.out}/metrics.json")
+    _warn_limits(resolved, result, args.controller)
+    if save_replay is not None:
+        save_replay()
     return 0
 
 
@@ -272,40 +380,55 @@ def cmd_compare(args):
     """``afsnc-drake compare``: the four controllers on one scenario, table and figures."""
     import time
 
-    from .compare import run_comparison, write_comparison
+    from .compare import comparison_files, run_comparison, write_comparison
+    from .outputs import save_or_rescue
     from .scenario import load_scenario
-    from .validation import validate_output_folder, validate_scenario
+    from .validation import resolve_scenario, validate_output_folder
 
     visual = wants_meshcat(args)
+    validate_output_folder(args.out, files=comparison_files())
     scenario = load_scenario(args.scenario)
-    validate_scenario(scenario)  # all four controllers' fields, before running any
-    validate_output_folder(args.out)
-    print(
-        f"comparing {', '.join(CONTROLLER_KINDS)} on scenario '{scenario.name}' "
-        f"({scenario.duration:g} s, T = {scenario.control_period * 1e3:g} ms)",
-        flush=True,
-    )
+    resolved = []
+
+    def started(r):
+        resolved.append(r)
+        print(
+            f"comparing {', '.join(CONTROLLER_KINDS)} on scenario '{r.name}' "
+            f"({r.duration:g} s, T = {r.control_period * 1e3:g} ms)",
+            flush=True,
+        )
+
     wall0 = time.perf_counter()
+    save_replay = None
     if visual:
-        comparison = _compare_in_meshcat(args, scenario)
+        started(resolve_scenario(scenario))  # all four controllers, before Meshcat starts
+        comparison, save_replay = _compare_in_meshcat(args, scenario)
     else:
-        comparison = run_comparison(scenario, progress=lambda line: print(line, flush=True))
+        comparison = run_comparison(
+            scenario, progress=lambda line: print(line, flush=True), started=started
+        )
     if not args.no_figures:
         print("drawing figures", flush=True)
-    write_comparison(comparison, args.out, figures=not args.no_figures)
+    save_or_rescue(
+        lambda out: write_comparison(comparison, out, figures=not args.no_figures), args.out
+    )
     print(
         f"wrote {args.out}/<kind>/log.npz, metrics.json, {args.out}/table.md"
         + ("" if args.no_figures else " and fig2_position.png ... fig6_f_estimate.png")
         + f" ({time.perf_counter() - wall0:.1f} s)"
     )
+    for kind, result in comparison.results.items():
+        _warn_limits(resolved[0], result, kind)
+    if save_replay is not None:
+        save_replay()
     for kind, exc in comparison.diverged.items():
-        print(f"afsnc-drake: error: {kind}: {exc}", file=sys.stderr)
+        print(f"{PROG}: error: {kind}: {exc}", file=sys.stderr)
     return 3 if comparison.diverged else 0
 
 
 def _compare_in_meshcat(args, scenario):
     """The four controllers of ``compare`` drawn side by side in one Meshcat view (and one
-    replay); returns the :class:`~afsnc_drake.compare.Comparison`."""
+    replay); returns (the :class:`~afsnc_drake.compare.Comparison`, the replay writer)."""
     from .compare import Comparison, _pair
 
     def progress(kind, result):
@@ -314,22 +437,33 @@ def _compare_in_meshcat(args, scenario):
         else:
             print(f"  {kind:7s} rms {_pair(result.metrics['rms'])} rad", flush=True)
 
-    runs = run_in_meshcat(args, scenario, CONTROLLER_KINDS, on_result=progress, keep_going=True)
-    return Comparison(
+    runs, save_replay = run_in_meshcat(
+        args, scenario, CONTROLLER_KINDS, on_result=progress, keep_going=True
+    )
+    comparison = Comparison(
         scenario,
         {r.kind: r.result for r in runs if r.error is None},
         {r.kind: r.error for r in runs if r.error is not None},
     )
+    return comparison, save_replay
 
 
 def cmd_sweep(args):
     """``afsnc-drake sweep``: a parallel, resumable sweep."""
-    from .sweep import expand_runs, load_sweep, run_sweep
+    from .sweep import (
+        RESULTS,
+        check_sweep_options,
+        count_runs,
+        load_sweep,
+        read_results,
+        run_sweep,
+    )
 
+    check_sweep_options(args)
     cfg = load_sweep(args.sweep_file)
     print(
-        f"sweep {args.sweep_file}: {len(expand_runs(cfg))} runs "
-        f"({', '.join(cfg.controllers)}) -> {args.out}",
+        f"sweep {args.sweep_file}: {count_runs(cfg)} runs ({', '.join(cfg.controllers)}) -> "
+        f"{args.out}",
         flush=True,
     )
     try:
@@ -341,14 +475,14 @@ def cmd_sweep(args):
             backend=args.backend,
             scheduler=args.scheduler,
             progress=not args.no_progress,
+            run_timeout=args.run_timeout,
+            worker_memory_mb=args.worker_memory,
+            worker_timeout=args.worker_timeout,
         )
     except KeyboardInterrupt:
-        from .sweep import RESULTS, read_results
-
-        done = len({r["id"] for r in read_results(f"{args.out}/{RESULTS}")})
+        done = len({r["id"] for r in read_results(f"{args.out}/{RESULTS}")[0]})
         print(
-            f"afsnc-drake: interrupted: {done} runs are in {args.out}/{RESULTS}; "
-            f"continue with --resume",
+            f"{PROG}: interrupted: {done} runs are in {args.out}/{RESULTS}; continue with --resume",
             file=sys.stderr,
         )
         return 130
@@ -364,24 +498,117 @@ def cmd_sweep(args):
             f"{e['error']} errors, median rms {rms} rad"
         )
     print(f"wrote {args.out}/results.jsonl, summary.md, summary.json, rms_distribution.png")
+    failed = info["failed"]
+    if failed:
+        first = failed[0]
+        print(
+            f"{PROG}: error: {len(failed)} of {info['total']} runs failed (status error in "
+            f"{args.out}/{RESULTS}); the first, {first['id']}: {first['message']}",
+            file=sys.stderr,
+        )
+        return 1
     return 0
 
 
-def main(argv=None):
-    """Entry point of the ``afsnc-drake`` console script."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+def _one_line(text, limit=400):
+    line = " ".join(str(text).split())
+    return line if len(line) <= limit else line[: limit - 3] + "..."
+
+
+@contextlib.contextmanager
+def _one_line_warnings():
+    """Prints warnings as one line each on stderr while a command runs: the library's own
+    (:class:`~afsnc_drake.checks.InputWarning`) and the log messages of Drake and Dask.
+    numpy's
+    RuntimeWarnings about empty or overflowing arithmetic are dropped: what they concern
+    (a metric over an empty window, a diverging state) is reported by the results."""
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, RuntimeWarning):
+            return
+        print(f"{PROG}: warning: {_one_line(message)}", file=sys.stderr)
+
+    class _OneLine(logging.Handler):
+        one_line = True  # (the Dask backend keeps only these on its logger)
+
+        def emit(self, record):
+            name = record.name.split(".")[0]
+            print(f"{PROG}: warning: {name}: {_one_line(record.getMessage())}", file=sys.stderr)
+
+    # Drake's log (WARNING and above; its INFO lines are dropped: the command says what it
+    # does) and Dask's client and local cluster (ERROR and above), one line each.
+    levels = {"drake": logging.WARNING, "distributed": logging.ERROR, "asyncio": logging.ERROR}
+    saved = {}
+    for name, level in levels.items():
+        logger = logging.getLogger(name)
+        saved[name] = logger.handlers[:], logger.propagate
+        logger.handlers[:] = [_OneLine(level=level)]
+        logger.propagate = False
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")
+        warnings.showwarning = show
+        try:
+            yield
+        finally:
+            for name, (handlers, propagate) in saved.items():
+                logger = logging.getLogger(name)
+                logger.handlers[:], logger.propagate = handlers, propagate
+
+
+def run_command(func, args):
+    """Runs one subcommand under the command line's contract (see the module docstring):
+    the one place where errors become an exit status and one line on stderr.
+
+    Args:
+        func: the subcommand, a callable of ``args`` returning the exit status.
+        args: the parsed arguments.
+
+    Returns:
+        The exit status.
+    """
+    from .sweep import SweepError
+
     try:
-        return args.func(args)
+        with _one_line_warnings():
+            return func(args)
     except ConfigError as exc:
-        print(f"afsnc-drake: error: {exc}", file=sys.stderr)
+        print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except SimulationDiverged as exc:
-        print(f"afsnc-drake: error: {exc}", file=sys.stderr)
+        print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)
         return 3
+    except SweepError as exc:
+        print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
-        print("afsnc-drake: interrupted", file=sys.stderr)
+        print(f"{PROG}: interrupted", file=sys.stderr)
         return 130
+    except MemoryError:
+        print(f"{PROG}: error: out of memory", file=sys.stderr)
+        return 1
+    except Exception as exc:  # a bug: one line, the traceback on request
+        if os.environ.get("AFSNC_DRAKE_TRACEBACK"):
+            raise
+        print(
+            f"{PROG}: internal error: {type(exc).__name__}: {_one_line(exc, 300)} (please "
+            "report it; AFSNC_DRAKE_TRACEBACK=1 shows the traceback)",
+            file=sys.stderr,
+        )
+        return 1
+
+
+def main(argv=None):
+    """Entry point of the ``afsnc-drake`` console script.
+
+    Args:
+        argv: the arguments (None: ``sys.argv[1:]``).
+
+    Returns:
+        The exit status (see the module docstring).
+    """
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    return run_command(args.func, args)
 
 
 if __name__ == "__main__":

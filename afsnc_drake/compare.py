@@ -43,32 +43,46 @@ class Comparison:
     out_dir: Path = None
 
 
-def run_comparison(scenario, kinds=CONTROLLER_KINDS, progress=None):
+def run_comparison(scenario, kinds=CONTROLLER_KINDS, progress=None, started=None):
     """Simulates each controller kind on ``scenario``.
 
-    A controller that diverges (:class:`~afsnc_drake.errors.SimulationDiverged`) is
-    recorded in ``diverged`` and the others still run.
+    The first controller's loop is built (and so the whole scenario, all four
+    controllers' fields included, checked against the model) before anything runs; each
+    run parses the model once, into its own diagram. A controller that diverges
+    (:class:`~afsnc_drake.errors.SimulationDiverged`) is recorded in ``diverged`` and the
+    others still run.
 
     Args:
         scenario: a Scenario.
         kinds: the controller kinds, in order.
         progress: optional callable receiving one line of text per controller.
+        started: optional callable receiving the
+            :class:`~afsnc_drake.validation.ResolvedScenario` once it is checked, before
+            the first run.
 
     Returns:
         A :class:`Comparison`.
     """
-    from .diagram import simulate
+    from .diagram import build_closed_loop, run_checked
 
+    kinds = list(kinds)
     results, diverged = {}, {}
+    loop = build_closed_loop(scenario, kinds[0]) if kinds else None
+    if started is not None and loop is not None:
+        started(loop.resolved)
     for kind in kinds:
         wall0 = time.perf_counter()
+        if loop is None:
+            loop = build_closed_loop(scenario, kind)
         try:
-            results[kind] = simulate(scenario, kind)
+            results[kind] = run_checked(loop)
         except SimulationDiverged as exc:
             diverged[kind] = exc
             if progress:
                 progress(f"  {kind:7s} DIVERGED: {exc} ({time.perf_counter() - wall0:.1f} s)")
             continue
+        finally:
+            loop = None
         if progress:
             m = results[kind].metrics
             progress(
@@ -152,8 +166,30 @@ def format_table(comparison):
     return "\n".join(lines)
 
 
+#: The figures ``compare`` draws (Figures 2-6 of the paper).
+FIGURES = (
+    "fig2_position.png",
+    "fig3_velocity.png",
+    "fig4_torque.png",
+    "fig5_error.png",
+    "fig6_f_estimate.png",
+)
+
+
+def comparison_files(kinds=CONTROLLER_KINDS):
+    """The paths (relative to the output folder) that ``compare`` writes."""
+    return (
+        *(f"{kind}/{name}" for kind in kinds for name in ("log.npz", "metrics.json")),
+        "table.md",
+        *FIGURES,
+    )
+
+
 def write_comparison(comparison, out_dir, figures=True):
-    """Writes the per-controller logs and metrics, ``table.md`` and the figures.
+    """Writes the per-controller logs and metrics, ``table.md`` and the figures, all or
+    nothing: the new results replace those of an earlier comparison in ``out_dir``
+    together (:func:`~afsnc_drake.outputs.staged_folder`), its figures included when
+    none are drawn this time; other files there are kept.
 
     Args:
         comparison: a :class:`Comparison`.
@@ -164,9 +200,8 @@ def write_comparison(comparison, out_dir, figures=True):
         The list of paths written.
     """
     out_dir = Path(out_dir)
-    # Everything is written into a staging folder first and moved into out_dir only when
-    # all of it succeeded (io.staged_folder): no half-written folder.
-    with staged_folder(out_dir) as stage:
+    managed = (*CONTROLLER_KINDS, "table.md", *FIGURES)
+    with staged_folder(out_dir, managed) as stage:
         written = []
         for kind, result in comparison.results.items():
             result.save(stage / kind)
@@ -189,9 +224,5 @@ def write_comparison(comparison, out_dir, figures=True):
             logs = {k: r.arrays() for k, r in comparison.results.items()}
             written += make_figures(logs, stage)
         written = [out_dir / Path(p).relative_to(stage) for p in written]
-    for kind in comparison.diverged:
-        stale = out_dir / kind / "log.npz"
-        if stale.exists():  # from an earlier run: it would not match metrics.json
-            stale.unlink()
     comparison.out_dir = out_dir
     return written

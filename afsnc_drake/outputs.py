@@ -79,34 +79,118 @@ def write_npz(path, arrays):
 
 
 @contextlib.contextmanager
-def staged_folder(out_dir):
-    """Stages the files of one output folder, so that a failure while writing them (a
-    figure that cannot be drawn, an interrupt) leaves no half-written folder.
+def staged_folder(out_dir, managed=()):
+    """Stages the files of one output folder, so that the folder holds either all of the
+    new results or all of the old ones, never a mix, and no half-written file.
 
-    Yields a fresh hidden folder beside ``out_dir``; write everything into it. On
-    success each staged file is moved into ``out_dir`` by ``os.replace`` (other files
-    already in ``out_dir`` are kept); on any exception the staging folder is deleted and
-    ``out_dir`` is untouched.
+    Yields a fresh hidden folder beside ``out_dir``; write everything into it. On success
+    the staged entries (files and folders at its top level) and the ``managed`` names (what
+    the command writes, rewritten or not this time: a figure not drawn again must not stay
+    beside a new table) replace those of ``out_dir`` together: the old ones are moved into a
+    hidden backup folder beside it, the new ones moved in, and the backup deleted. If a move
+    fails, the moves done are undone. Other entries of ``out_dir`` are kept. On any
+    exception in the block, the staging folder is deleted and ``out_dir`` is untouched.
 
     Args:
         out_dir: the destination folder (created if missing).
+        managed: names (relative to ``out_dir``, at its top level) that belong to the
+            command: removed when the new results do not include them.
     """
     out_dir = Path(out_dir)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(dir=out_dir.parent, prefix=f".{out_dir.name}.staging-"))
     try:
         yield stage
-        for path in sorted(p for p in stage.rglob("*") if p.is_file()):
-            target = out_dir / path.relative_to(stage)
-            target.parent.mkdir(parents=True, exist_ok=True)
-            os.replace(path, target)
+        commit_folder(stage, out_dir, managed)
     finally:
         shutil.rmtree(stage, ignore_errors=True)
 
 
+def commit_folder(stage, out_dir, managed=()):
+    """Moves the entries of ``stage`` into ``out_dir``, replacing them (and the
+    ``managed`` names) together or not at all (see :func:`staged_folder`).
+
+    Args:
+        stage: the staging folder (same file system as ``out_dir``).
+        out_dir: the destination folder.
+        managed: names of ``out_dir`` that belong to the command.
+    """
+    stage, out_dir = Path(stage), Path(out_dir)
+    os.chmod(stage, 0o777 & ~_umask())  # mkdtemp makes 0700
+    if not out_dir.exists() and not out_dir.is_symlink():
+        os.rename(stage, out_dir)  # one atomic step
+        return
+    new = sorted(p.name for p in stage.iterdir())
+    old = sorted(
+        name
+        for name in {*new, *managed}
+        if (out_dir / name).exists() or (out_dir / name).is_symlink()
+    )
+    backup = Path(tempfile.mkdtemp(dir=out_dir.parent, prefix=f".{out_dir.name}.old-"))
+    moved_out, moved_in = [], []
+    try:
+        for name in old:
+            os.rename(out_dir / name, backup / name)
+            moved_out.append(name)
+        for name in new:
+            os.rename(stage / name, out_dir / name)
+            moved_in.append(name)
+    except BaseException:
+        for name in reversed(moved_in):
+            os.rename(out_dir / name, stage / name)
+        for name in reversed(moved_out):
+            os.rename(backup / name, out_dir / name)
+        shutil.rmtree(backup, ignore_errors=True)
+        raise
+    shutil.rmtree(backup, ignore_errors=True)
+
+
+#: The files ``run`` writes into its folder (weights.npz: a warm start, THEORY.md 12).
+RUN_FILES = ("log.npz", "metrics.json", "weights.npz")
+
+
+def save_or_rescue(save, out_dir, field="--out"):
+    """Calls ``save(folder)`` for ``out_dir``; if that fails with an OSError (the folder
+    became unwritable, the disk is full), saves into a new folder in the temporary
+    directory instead and raises a ConfigError that says where the results are, so that a
+    finished run is never lost.
+
+    Args:
+        save: a callable writing the results into the folder it is given.
+        out_dir: the output folder asked for.
+        field: the option named in the error.
+
+    Raises:
+        ConfigError: ``out_dir`` could not be written (the message names the rescue
+            folder, or says that it could not be written either).
+    """
+    from .errors import ConfigError
+
+    try:
+        save(out_dir)
+        return
+    except OSError as exc:
+        reason = exc.strerror or str(exc)
+    rescue = Path(tempfile.mkdtemp(prefix="afsnc-drake-rescue-"))
+    try:
+        save(rescue / "results")
+    except OSError as exc:
+        raise ConfigError(
+            field,
+            f"cannot write into {out_dir} ({reason}), nor into {rescue} "
+            f"({exc.strerror or exc}): the results are lost",
+        ) from None
+    raise ConfigError(
+        field,
+        f"cannot write into {out_dir} ({reason}); the results were saved in "
+        f"{rescue / 'results'} instead",
+    )
+
+
 def write_run(out_dir, arrays, metrics):
-    """Writes ``out_dir/log.npz`` and ``out_dir/metrics.json`` (both or neither)."""
-    with staged_folder(out_dir) as stage:
+    """Writes ``out_dir/log.npz`` and ``out_dir/metrics.json`` (both or neither; an older
+    run's files of :data:`RUN_FILES` are replaced or removed with them)."""
+    with staged_folder(out_dir, RUN_FILES) as stage:
         write_npz(stage / "log.npz", arrays)
         write_json(stage / "metrics.json", metrics)
 

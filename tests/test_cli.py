@@ -42,3 +42,59 @@ def test_unknown_yaml_key_exits_2(tmp_path, capsys):
     path.write_text("duration: 1.0\ncontrol_periodd: 0.005\n")
     assert main(["run", str(path), "--out", str(tmp_path / "o")]) == 2
     assert "control_periodd" in capsys.readouterr().err
+
+
+def test_every_interface_for_meshcat_is_warned_about_in_one_line(tmp_path, capsys, monkeypatch):
+    from afsnc_drake import visualization
+
+    bound = []
+
+    def fake_start(host, port):  # no server: the warning comes before it starts
+        bound.append(host)
+        raise visualization.ConfigError("meshcat.host", "not started in this test")
+
+    monkeypatch.setattr(visualization, "start_meshcat", fake_start)
+    path = tmp_path / "s.yaml"
+    path.write_text("duration: 0.05\n")
+    argv = ["run", str(path), "--out", str(tmp_path / "o"), "--meshcat", "--meshcat-host"]
+    assert main(argv + ["0.0.0.0"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert bound == ["0.0.0.0"]
+    assert err[0].startswith("afsnc-drake: warning: --meshcat-host: 0.0.0.0 listens on every")
+    assert err[1].startswith("afsnc-drake: error: --meshcat-host: ")
+    assert main(argv + ["127.0.0.1"]) == 2
+    assert not capsys.readouterr().err.startswith("afsnc-drake: warning")
+
+
+def test_an_unexpected_error_is_one_line_with_exit_1(tmp_path, capsys, monkeypatch):
+    from afsnc_drake import diagram
+
+    def broken(*args, **kwargs):
+        raise KeyError("a bug")
+
+    monkeypatch.setattr(diagram, "run_loop", broken)
+    path = tmp_path / "s.yaml"
+    path.write_text("duration: 0.05\n")
+    assert main(["run", str(path), "--out", str(tmp_path / "o")]) == 1
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("afsnc-drake: internal error: KeyError")
+    monkeypatch.setenv("AFSNC_DRAKE_TRACEBACK", "1")
+    with pytest.raises(KeyError):
+        main(["run", str(path), "--out", str(tmp_path / "o")])
+
+
+def test_a_drake_error_during_a_run_is_mapped_to_its_field(tmp_path, capsys, monkeypatch):
+    from afsnc_drake import diagram
+
+    def fails_like_drake(*args, **kwargs):
+        raise RuntimeError(
+            "An internal mass matrix associated with the joint that connects body link1 "
+            "to body link2 is not positive-definite."
+        )
+
+    monkeypatch.setattr(diagram, "run_loop", fails_like_drake)
+    path = tmp_path / "s.yaml"
+    path.write_text("duration: 0.05\n")
+    assert main(["run", str(path), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("afsnc-drake: error: plant.model: ")

@@ -255,8 +255,8 @@ def test_cli_live_prints_a_loopback_url(short_yaml, tmp_path, capsys):
         (["--rate", "2"], "--meshcat"),
         (["--meshcat-port", "7001"], "--meshcat"),
         (["--replay", "replay.txt"], "--replay"),
-        (["--meshcat", "--rate", "-1"], "rate"),
-        (["--meshcat", "--meshcat-port", "70000"], "meshcat.port"),
+        (["--meshcat", "--rate", "-1"], "--rate"),
+        (["--meshcat", "--meshcat-port", "70000"], "--meshcat-port"),
     ],
 )
 def test_cli_bad_meshcat_options_exit_2(short_yaml, tmp_path, capsys, args, field):
