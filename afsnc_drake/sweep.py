@@ -1,13 +1,13 @@
 """Monte Carlo and parameter sweeps: ``afsnc-drake sweep SWEEP.yaml --out DIR``.
 
 A sweep runs every controller of the sweep file at every parameter point (a grid and/or a
-random sample) and every seed, in parallel over local cores (a process pool) or on a Dask
+random sample) and every seed, in parallel over local worker processes or on a Dask
 cluster, and appends each finished run to ``DIR/results.jsonl`` at once (one JSON object a
 line, flushed), so that an interrupted sweep loses no finished run and ``--resume`` skips
 them. At the end it writes ``DIR/summary.md``, ``DIR/summary.json`` and
-``DIR/rms_distribution.png``.
+``DIR/rms_distribution.png`` (together: all or none).
 
-The sweep file (YAML, loaded with ``yaml_load_typed``; every field optional)::
+The sweep file (YAML; every field optional)::
 
     scenario: paper              # preset or YAML path (relative to the sweep file)
     duration: 2.0                # overrides the scenario's duration (s)
@@ -25,26 +25,61 @@ The sweep file (YAML, loaded with ``yaml_load_typed``; every field optional)::
         controller.k2: {low: 0.5, high: 2.0}
         disturbance.offset: {low: 0.3, high: 0.7, log: false}
 
-A parameter value is one number, applied to every joint. What a seed does: it seeds the
-scenario's random sources (the ``!Uniform`` disturbance, the sensor noise of ``faults``:
-seed 0 keeps the scenario's own seeds, seed k shifts them by 7919 k) and draws the
-perturbation of q(0) when ``initial_q_std > 0``.
+A parameter value is one number, applied to every joint (``num_centers`` takes integers
+in a grid; a random one is rounded). What a seed does: it seeds the scenario's random
+sources (the ``!Uniform`` disturbance, the sensor noise of ``faults``: seed 0 keeps the
+scenario's own seeds, seed k shifts them by 7919 k) and draws the perturbation of q(0)
+when ``initial_q_std > 0``.
 
-Reuse of diagrams. Drake does not free Python systems when a diagram is dropped, so each
-worker process builds one diagram per *structure* and reuses it (``run_loop`` resets the
-context): the structure is everything but the controller gains. Gains change through
-:meth:`SlidingModeControllerBase.set_params` (system-level parameters, no rebuild);
-``num_centers``, ``xi0``, ``switching``, the disturbance parameters and the duration
-are structure (a new diagram, cached per worker).
+Checked before anything runs (bad input: one line naming the field, exit 2): the file's
+keys and types (with paths such as ``grid.controller.k1``), duplicate keys, sizes (at
+most :data:`MAX_RUNS` runs in all, each list and count included), the scenario with the
+duration applied (against its model, parsed once here), every grid value and both ends of
+every random range in the field it sets, and every parameter point when there are at
+most :data:`MAX_CHECKED_POINTS` of them.
+
+Runs never hang the sweep and never mix studies:
+
+- a local worker process that dies while it runs (killed, out of memory) is replaced;
+  its run is tried once more on a fresh worker and then recorded as an error; a run
+  still going after ``run_timeout`` is stopped and recorded as an error;
+- workers are recycled: each exits after building :data:`MAX_DIAGRAMS_PER_WORKER`
+  diagrams (Drake keeps the Python systems of a dropped diagram alive, about 1.4 MB each)
+  and a fresh one takes over, so the memory of a worker stays bounded over any sweep;
+  ``worker_memory_mb`` also sets each worker's address-space limit, so that a run that
+  needs more fails alone (MemoryError) instead of waking the OOM killer;
+- on Dask each worker runs the sweep's runs in a child process of its own (the same
+  recycling and retry as locally, so a run that kills its process does not kill the Dask
+  worker); a Dask worker that dies anyway (Dask's ``KilledWorker``) makes its run an
+  error, not the sweep's end; with no scheduler, or no worker, for ``worker_timeout``
+  seconds the sweep stops with an error (the finished runs are on disk: ``--resume``);
+- ``DIR/sweep.json`` holds the sweep's configuration and the SHA-256 of every file the
+  study reads (the scenario, the model, warm-start weights), and each record the study's
+  id: ``--resume`` refuses a folder of another study, or one whose files changed;
+- a garbled line of results.jsonl is reported by its line number, moved to
+  ``results.skipped.txt`` and its run done again; a damaged sweep.json is rewritten when
+  every record belongs to this study;
+- the command exits with 1 when any run ended as an error.
+
+Reuse of diagrams. Each worker builds one diagram per *structure* and reuses it
+(``run_loop`` resets the context and the integrator): the structure is everything but
+the controller gains. Gains change through
+:meth:`~afsnc_drake.controllers.SlidingModeControllerBase.set_params`; ``num_centers``,
+``xi0``, ``switching``, the disturbance parameters and the duration are structure (a new
+diagram, cached per worker).
 """
 
+import collections
+import copy
 import dataclasses
+import hashlib
 import itertools
 import json
 import math
-import multiprocessing
+import multiprocessing.connection
 import os
 import random as _random
+import re
 import signal
 import sys
 import threading
@@ -55,11 +90,33 @@ from pathlib import Path
 
 import numpy as np
 
+from . import checks
 from .errors import ConfigError, SimulationDiverged
 from .params import CONTROLLER_KINDS, ControllerParams, check_kind
 
 RESULTS = "results.jsonl"
 MANIFEST = "sweep.json"
+SKIPPED = "results.skipped.txt"
+#: What the local worker processes print (their stderr and stdout), appended.
+WORKER_LOG = "workers.log"
+SUMMARY_FILES = ("summary.json", "summary.md", "rms_distribution.png")
+#: Version of the manifest's layout.
+MANIFEST_VERSION = 2
+
+#: Most runs in one sweep (a study beyond this is several sweeps); also the bound of each
+#: list and count of the sweep file.
+MAX_RUNS = 100_000
+#: Parameter points checked one by one before the sweep starts (beyond this, each value
+#: of each parameter is checked, and a point whose combination is invalid is a run error).
+MAX_CHECKED_POINTS = 2000
+#: Diagrams a worker builds before it is replaced by a fresh process.
+MAX_DIAGRAMS_PER_WORKER = 200
+#: Default seconds after which a run is stopped (and recorded as an error).
+RUN_TIMEOUT = 3600.0
+#: Default seconds without a Dask scheduler or worker before the sweep gives up.
+WORKER_TIMEOUT = 60.0
+#: Tries of a run whose worker process died (the first and one more).
+ATTEMPTS = 2
 
 #: Controller fields a sweep may vary; those in STRUCTURE_FIELDS need a new diagram.
 NUMERIC_CONTROLLER_FIELDS = (
@@ -80,6 +137,11 @@ NUMERIC_CONTROLLER_FIELDS = (
     "boundary",
 )
 STRUCTURE_FIELDS = ("num_centers", "xi0", "switching")
+
+
+class SweepError(RuntimeError):
+    """A sweep that could not finish (the scheduler or every worker gone, workers that
+    cannot start): the finished runs are on disk; the command line exits with 1."""
 
 
 @dataclasses.dataclass
@@ -127,37 +189,41 @@ class SweepConfig:
     random: RandomSample = dataclasses.field(default_factory=RandomSample)
 
 
-# --- loading and expanding ----------------------------------------------------------------
+# --- loading and checking ---------------------------------------------------------------------
 def load_sweep(path):
-    """Loads and checks a sweep file; the scenario path becomes absolute.
+    """Loads and checks a sweep file (see the module docstring for what is checked); the
+    scenario path becomes absolute.
 
     Raises:
-        ConfigError: bad YAML, unknown keys or values out of range, naming the field.
+        ConfigError: bad YAML, unknown keys, values out of range or a scenario that does
+            not resolve, naming the field.
     """
     from pydrake.common.yaml import yaml_load_typed
 
-    from .scenario import PRESETS, _yaml_message
+    from .scenario import PRESETS, _yaml_message, read_document
+    from .schema_check import check_document
 
     path = Path(path)
     if not path.is_file():
-        raise ConfigError("sweep", f"no sweep file {str(path)!r}")
+        raise ConfigError("sweep", f"no sweep file {checks.describe(str(path))}")
+    text, raw = read_document(path, "sweep")
+    check_document(raw, SweepConfig)
     try:
-        cfg = yaml_load_typed(
-            schema=SweepConfig, data=path.read_text() or "{}", defaults=SweepConfig()
-        )
-    except Exception as exc:
-        raise ConfigError(f"sweep {path}", _yaml_message(exc)) from None
+        cfg = yaml_load_typed(schema=SweepConfig, data=text, defaults=SweepConfig())
+    except Exception as exc:  # what the structure check does not know about
+        raise ConfigError("sweep", f"{path}: {_yaml_message(exc)}") from None
     if cfg.scenario not in PRESETS and not os.path.isabs(cfg.scenario):
         candidate = path.parent / cfg.scenario
         if candidate.is_file():
             cfg.scenario = str(candidate.resolve())
     check_sweep(cfg)
+    _study(cfg)  # the scenario and every value, against the model
     return cfg
 
 
 def _parse_key(key, field="grid"):
     """Splits a parameter key into (target, kind or None, field name)."""
-    parts = key.split(".")
+    parts = key.split(".") if isinstance(key, str) else []
     if len(parts) == 2 and parts[0] == "controller" and parts[1] in NUMERIC_CONTROLLER_FIELDS:
         return "controller", None, parts[1]
     if (
@@ -170,7 +236,7 @@ def _parse_key(key, field="grid"):
     if len(parts) == 2 and parts[0] == "disturbance":
         return "disturbance", None, parts[1]
     raise ConfigError(
-        f"{field}.{key}",
+        f"{field}.{str(key)[:80]}",
         "unknown parameter; accepted: controller.<field>, "
         "controllers.<kind>.<field> (fields: "
         f"{', '.join(NUMERIC_CONTROLLER_FIELDS)}) or disturbance.<field>",
@@ -178,42 +244,138 @@ def _parse_key(key, field="grid"):
 
 
 def check_sweep(cfg):
-    """Checks a :class:`SweepConfig` (raises ConfigError naming the field)."""
-    if not cfg.controllers:
+    """Checks the values and sizes of a :class:`SweepConfig` (raises ConfigError naming the
+    field); the scenario and the parameters' values are checked by :func:`load_sweep`."""
+    checks.instance(cfg, SweepConfig, "sweep")
+    checks.text(cfg.scenario, "scenario", "a preset name or a scenario file", allow_empty=False)
+    if not isinstance(cfg.controllers, list) or not cfg.controllers:
         raise ConfigError("controllers", "must list at least one controller kind")
     for i, kind in enumerate(cfg.controllers):
         check_kind(kind, f"controllers[{i}]")
     if len(set(cfg.controllers)) != len(cfg.controllers):
         raise ConfigError("controllers", "lists a kind twice")
-    if cfg.num_seeds < 0:
-        raise ConfigError("num_seeds", f"must be >= 0, got {cfg.num_seeds}")
-    seeds = sweep_seeds(cfg)
-    if not seeds or any(s < 0 for s in seeds) or len(set(seeds)) != len(seeds):
-        raise ConfigError("seeds", "must be distinct integers >= 0 (at least one)")
-    if cfg.duration is not None and not (math.isfinite(cfg.duration) and cfg.duration > 0):
-        raise ConfigError("duration", f"must be a number of seconds > 0, got {cfg.duration}")
-    if not (math.isfinite(cfg.initial_q_std) and cfg.initial_q_std >= 0):
-        raise ConfigError("initial_q_std", f"must be >= 0, got {cfg.initial_q_std}")
-    for key, values in cfg.grid.items():
-        _parse_key(key)
-        values = np.asarray(values)
-        if values.ndim != 1 or values.size == 0 or not np.all(np.isfinite(values)):
-            raise ConfigError(f"grid.{key}", "must be a non-empty list of finite numbers")
+    checks.integer(cfg.num_seeds, "num_seeds", low=0, high=MAX_RUNS)
+    if cfg.num_seeds == 0:
+        if not isinstance(cfg.seeds, list) or not cfg.seeds or len(cfg.seeds) > MAX_RUNS:
+            raise ConfigError("seeds", f"must list 1 to {MAX_RUNS} seeds")
+        for i, seed in enumerate(cfg.seeds):
+            checks.integer(seed, f"seeds[{i}]", low=0, high=2**31 - 1)
+        if len(set(cfg.seeds)) != len(cfg.seeds):
+            raise ConfigError("seeds", "must be distinct integers >= 0 (at least one)")
+    if cfg.duration is not None:
+        checks.period(cfg.duration, "duration")
+    checks.number(cfg.initial_q_std, "initial_q_std", low=0.0, high=1.0)
+    if not isinstance(cfg.grid, dict):
+        raise ConfigError("grid", f"must be a mapping, got {checks.describe(cfg.grid)}")
+    for key, values in list(cfg.grid.items()):
+        _, _, field = _parse_key(key)
+        path = f"grid.{key}"
+        if isinstance(values, (list, tuple)) or (
+            isinstance(values, np.ndarray) and values.ndim == 1
+        ):
+            if len(values) == 0:
+                raise ConfigError(path, "must be a non-empty list of finite numbers")
+            if len(values) > MAX_RUNS:
+                raise ConfigError(path, f"must list at most {MAX_RUNS} values, got {len(values)}")
+            cfg.grid[key] = values = checks.vector(values, len(values), path, "each")
+        else:
+            raise ConfigError(
+                path, f"must be a non-empty list of finite numbers, got {checks.describe(values)}"
+            )
+        if field == "num_centers" and np.any(values != np.round(values)):
+            raise ConfigError(path, f"must list integers, got {checks.describe(values.tolist())}")
     r = cfg.random
-    if r.count < 0:
-        raise ConfigError("random.count", f"must be >= 0, got {r.count}")
+    checks.instance(r, RandomSample, "random")
+    checks.integer(r.count, "random.count", low=0, high=MAX_RUNS)
+    checks.integer(r.seed, "random.seed", low=0)
     if r.count > 0 and not r.parameters:
         raise ConfigError("random.parameters", "must name at least one parameter")
     for key, rng in r.parameters.items():
         _parse_key(key, "random.parameters")
+        path = f"random.parameters.{key}"
         if key in cfg.grid:
-            raise ConfigError(f"random.parameters.{key}", "is also a grid parameter")
-        if not (math.isfinite(rng.low) and math.isfinite(rng.high) and rng.low <= rng.high):
+            raise ConfigError(path, "is also a grid parameter")
+        low = checks.number(rng.low, f"{path}.low")
+        high = checks.number(rng.high, f"{path}.high")
+        if low > high:
+            raise ConfigError(path, f"needs finite low <= high, got [{low:g}, {high:g}]")
+        if checks.boolean(rng.log, f"{path}.log") and low <= 0:
+            raise ConfigError(f"{path}.low", "must be > 0 with log: true")
+    count_runs(cfg)  # the sizes
+
+
+def count_runs(cfg):
+    """The number of runs of a sweep, computed without expanding it.
+
+    Raises:
+        ConfigError: more than :data:`MAX_RUNS` runs, naming the field that multiplies
+            them beyond it.
+    """
+    total = 1
+    for key, values in cfg.grid.items():
+        total *= len(values)
+        if total > MAX_RUNS:
             raise ConfigError(
-                f"random.parameters.{key}", f"needs finite low <= high, got [{rng.low}, {rng.high}]"
+                "grid", f"has more than {MAX_RUNS} points (at grid.{key}); split the study"
             )
-        if rng.log and rng.low <= 0:
-            raise ConfigError(f"random.parameters.{key}.low", "must be > 0 with log: true")
+    if cfg.random.count > 0:
+        total *= cfg.random.count
+    if total > MAX_RUNS:
+        raise ConfigError("random.count", f"makes {total} points, more than {MAX_RUNS} runs")
+    total *= len(cfg.controllers)
+    seeds = cfg.num_seeds if cfg.num_seeds > 0 else len(cfg.seeds)
+    total *= seeds
+    if total > MAX_RUNS:
+        field = "num_seeds" if cfg.num_seeds > 0 else "seeds"
+        raise ConfigError(
+            field, f"makes {total} runs, more than {MAX_RUNS}; split the study into sweeps"
+        )
+    return total
+
+
+def check_scheduler_address(address):
+    """Checks a Dask scheduler address: ``[scheme://]host[:port]`` with a scheme of tcp,
+    tls, ws, wss, ucx or inproc, a host without spaces and a port in 1..65535.
+
+    Raises:
+        ConfigError: naming ``--scheduler``.
+    """
+    pattern = r"(?:(tcp|tls|ws|wss|ucx|inproc)://)?(\[[0-9a-fA-F:.]+\]|[A-Za-z0-9_.\-]+)(?::(\d+))?"
+    match = re.fullmatch(pattern, address or "")
+    port = match.group(3) if match else None
+    if match is None or (port is not None and not 1 <= int(port) <= 65535):
+        raise ConfigError(
+            "--scheduler",
+            "must be a Dask scheduler address such as tcp://127.0.0.1:8786, got "
+            f"{checks.describe(address)}",
+        )
+    return address
+
+
+def check_sweep_options(args):
+    """Checks the command-line options of ``sweep`` (before the sweep file is read).
+
+    Args:
+        args: the parsed arguments (``out``, ``workers``, ``backend``, ``scheduler``,
+            ``run_timeout``, ``worker_memory``, ``worker_timeout``).
+    """
+    from .validation import validate_output_folder
+
+    validate_output_folder(args.out)
+    if args.workers is not None:
+        checks.integer(args.workers, "--workers", low=1, high=1024)
+    if args.scheduler is not None:
+        if args.backend != "dask":
+            raise ConfigError("--scheduler", "needs --backend dask")
+        check_scheduler_address(args.scheduler)
+    for option, value in (
+        ("--run-timeout", args.run_timeout),
+        ("--worker-timeout", args.worker_timeout),
+    ):
+        if value is not None:
+            checks.number(value, option, low=0.0, low_open=True)
+    if args.worker_memory is not None:
+        checks.number(args.worker_memory, "--worker-memory", low=256.0)
 
 
 def sweep_seeds(cfg):
@@ -246,6 +408,7 @@ def parameter_points(cfg):
 
 def expand_runs(cfg):
     """Every run of the sweep as a plain dict (picklable; ids stable across resumes)."""
+    count_runs(cfg)
     runs = []
     for p_index, point in enumerate(parameter_points(cfg)):
         for kind in cfg.controllers:
@@ -275,55 +438,182 @@ def _config_json(cfg):
     return conv(cfg)
 
 
+# --- the study: the scenario, its files and the values, checked once ---------------------------
+@dataclasses.dataclass
+class Study:
+    """A checked sweep: its configuration, the resolved base scenario and the files it
+    reads, with their hashes.
+
+    Attributes:
+        config: the configuration as plain data (what workers get).
+        resolved: the :class:`~afsnc_drake.validation.ResolvedScenario` of the scenario
+            with the sweep's duration.
+        files: role -> {"path", "sha256"} of every file the study reads.
+        study_id: a hash of the configuration and the files' hashes.
+    """
+
+    config: dict
+    resolved: object
+    files: dict
+    study_id: str
+
+
+def _sha256(path):
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _study(cfg):
+    """Checks the sweep's scenario (with its duration) against the model, and every value
+    of every parameter in the field it sets; returns the :class:`Study` (cached on
+    ``cfg`` while its configuration is unchanged)."""
+    config = _config_json(cfg)
+    cached = getattr(cfg, "_checked_study", None)
+    if cached is not None and cached.config == config:
+        return cached
+    from .scenario import PRESET_DIR, PRESETS
+    from .validation import resolve_scenario
+
+    scenario = _load_base(config)
+    resolved = resolve_scenario(scenario)
+    _check_values(cfg, scenario, resolved)
+    scenario_file = (
+        PRESET_DIR / f"{cfg.scenario}.yaml" if cfg.scenario in PRESETS else Path(cfg.scenario)
+    )
+    files = {"scenario": scenario_file, "model": Path(resolved.plant.model)}
+    for kind, params in resolved.controllers.items():
+        if params.initial_weights is not None:
+            files[f"controllers.{kind}.initial_weights"] = Path(params.initial_weights)
+    files = {role: {"path": str(p), "sha256": _sha256(p)} for role, p in files.items()}
+    digest = hashlib.sha256(
+        json.dumps(
+            {"config": config, "files": {r: f["sha256"] for r, f in files.items()}}, sort_keys=True
+        ).encode()
+    ).hexdigest()[:16]
+    study = Study(config, resolved, files, digest)
+    cfg._checked_study = study
+    return study
+
+
+def _load_base(config):
+    from .scenario import load_scenario
+
+    try:
+        scenario = load_scenario(config["scenario"])
+    except ConfigError as exc:
+        if exc.field == "scenario":
+            raise ConfigError("scenario", exc.message) from None
+        raise ConfigError(exc.field, f"{exc.message} (in the sweep's scenario)") from None
+    if config["duration"] is not None:
+        scenario.duration = float(config["duration"])
+    return scenario
+
+
+def _with_value(scenario, kind, key, value):
+    """``scenario`` (a copy) with the parameter ``key`` set to ``value`` for a ``kind`` run
+    (None when the key does not apply to that kind)."""
+    target, only_kind, field = _parse_key(key)
+    sc = copy.deepcopy(scenario)
+    if target == "controller":
+        if only_kind is not None and only_kind != kind:
+            return None
+        params = getattr(sc.controllers, kind)
+        setattr(
+            params, field, int(round(value)) if field == "num_centers" else np.array(float(value))
+        )
+        return sc
+    dist = sc.disturbance
+    names = [f.name for f in dataclasses.fields(dist)] if dataclasses.is_dataclass(dist) else []
+    if field not in names:
+        raise ConfigError(
+            key,
+            f"the scenario's disturbance ({type(dist).__name__}) has no field {field}"
+            + (f"; its fields: {', '.join(names)}" if names else ""),
+        )
+    old = getattr(dist, field)
+    setattr(dist, field, np.full(np.shape(old), float(value)) if np.ndim(old) else type(old)(value))
+    return sc
+
+
+def _resolve_for(scenario, kind, resolved):
+    """The run's controller and disturbance resolved (the sections a parameter sets)."""
+    from .params import resolve_params, with_actuator_limit
+    from .validation import resolve_disturbance
+
+    n = resolved.num_joints
+    params = with_actuator_limit(getattr(scenario.controllers, kind), resolved.faults.torque_limit)
+    resolve_params(params, n, f"controllers.{kind}")
+    resolve_disturbance(scenario.disturbance, n, resolved.duration)
+
+
+def _check_values(cfg, scenario, resolved):
+    """Every grid value and both ends of every random range, each alone in the field it
+    sets; then every point (up to :data:`MAX_CHECKED_POINTS`) as a whole."""
+    singles = [(f"grid.{k}", k, float(v)) for k, vs in cfg.grid.items() for v in vs]
+    for key, rng in cfg.random.parameters.items():
+        for end in ("low", "high"):
+            singles.append((f"random.parameters.{key}.{end}", key, float(getattr(rng, end))))
+    for path, key, value in singles:
+        field = key.split(".")[-1]
+        for kind in cfg.controllers:
+            try:
+                sc = _with_value(scenario, kind, key, value)
+                if sc is not None:
+                    _resolve_for(sc, kind, resolved)
+            except ConfigError as exc:
+                own = exc.field == key or exc.field.endswith(f".{field}")
+                detail = exc.message if own else f"{exc.field}: {exc.message}"
+                raise ConfigError(path, f"value {value:g}: {detail}") from None
+    if not cfg.grid and not cfg.random.count:
+        return
+    for i, point in enumerate(parameter_points(cfg)[:MAX_CHECKED_POINTS]):
+        if len(point) < 2:
+            break  # single parameters were checked above
+        for kind in cfg.controllers:
+            sc = scenario
+            for key, value in point.items():
+                sc = _with_value(sc, kind, key, value) or sc
+            try:
+                _resolve_for(sc, kind, resolved)
+            except ConfigError as exc:
+                shown = ", ".join(f"{k}: {v:g}" for k, v in point.items())
+                raise ConfigError(
+                    exc.field, f"{exc.message} (at sweep point {i}: {shown})"
+                ) from None
+
+
 # --- one run (in a worker) ------------------------------------------------------------------
 _CACHE = {}  # structure key -> (loop, base seeds), per worker process
 _CACHE_SIZE = 16
 _SCENARIOS = {}
+#: Diagrams this process has built (a worker is replaced after MAX_DIAGRAMS_PER_WORKER).
+_BUILDS = [0]
 
 
-def _base_scenario(name):
-    from .scenario import load_scenario
-
-    if name not in _SCENARIOS:
-        _SCENARIOS[name] = load_scenario(name)
-    return _SCENARIOS[name]
+def _base_scenario(config):
+    key = (config["scenario"], config["duration"])
+    if key not in _SCENARIOS:
+        _SCENARIOS[key] = _load_base(config)
+    return _SCENARIOS[key]
 
 
 def _apply_point(cfg_json, run):
     """The run's scenario (a fresh copy) with the point's parameters applied."""
-    import copy
-
     from .params import default_params
 
-    sc = copy.deepcopy(_base_scenario(cfg_json["scenario"]))
-    if cfg_json["duration"] is not None:
-        sc.duration = float(cfg_json["duration"])
+    sc = _base_scenario(cfg_json)
     kind = run["controller"]
-    params = copy.deepcopy(getattr(sc.controllers, kind))
+    for key, value in run["point"].items():
+        sc = _with_value(sc, kind, key, value) or sc
+    if sc is _base_scenario(cfg_json):
+        sc = copy.deepcopy(sc)
+    params = getattr(sc.controllers, kind)
     if not isinstance(params, ControllerParams):
         params = default_params(kind)
-    for key, value in run["point"].items():
-        target, only_kind, field = _parse_key(key)
-        if target == "controller":
-            if only_kind is None or only_kind == kind:
-                setattr(
-                    params,
-                    field,
-                    int(round(value)) if field == "num_centers" else np.array(float(value)),
-                )
-        else:
-            dist = sc.disturbance
-            if not dataclasses.is_dataclass(dist) or field not in {
-                f.name for f in dataclasses.fields(dist)
-            }:
-                raise ConfigError(
-                    key,
-                    f"the scenario's disturbance ({type(dist).__name__}) has no field {field!r}",
-                )
-            old = getattr(dist, field)
-            new = np.full(np.shape(old), float(value)) if np.ndim(old) else type(old)(value)
-            setattr(dist, field, new)
-    setattr(sc.controllers, kind, params)
+        setattr(sc.controllers, kind, params)
     return sc, params
 
 
@@ -346,6 +636,7 @@ def _get_loop(sc, kind, params):
     hit = _CACHE.pop(key, None)
     if hit is None:
         loop = build_closed_loop(sc, kind)
+        _BUILDS[0] += 1
         hit = (loop, [seed for _, seed in loop.random_sources])
     else:
         hit[0].controller.set_params(params)
@@ -355,6 +646,16 @@ def _get_loop(sc, kind, params):
     return hit
 
 
+def _rss_mb():
+    try:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+    except (OSError, ValueError, IndexError):
+        import resource
+
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
 def run_one(cfg_json, run):
     """Runs one run spec; returns the JSON-able record written to results.jsonl.
 
@@ -362,6 +663,9 @@ def run_one(cfg_json, run):
         cfg_json: the sweep config as plain data (:func:`_config_json`).
         run: one item of :func:`expand_runs`.
     """
+    from . import diagram
+    from .validation import resolve_against
+
     t0 = time.perf_counter()
     record = {
         "id": run["id"],
@@ -373,29 +677,28 @@ def run_one(cfg_json, run):
     try:
         sc, params = _apply_point(cfg_json, run)
         loop, base_seeds = _get_loop(sc, run["controller"], params)
-        # A fresh Simulator per run (0.6 ms): a reused one carries its integrator's
-        # step-size state over, and the run would depend (at ~1e-8) on what ran before.
+        # A fresh Simulator per run (0.6 ms): run_loop resets the integrator too, but a
+        # fresh one also starts from Drake's default integrator settings.
         from pydrake.systems.analysis import Simulator
 
         simulator = Simulator(loop.diagram)
         seed = int(run["seed"])
-        n = loop.num_joints
-        q0 = np.broadcast_to(np.asarray(sc.initial_state.q, dtype=float), (n,)).copy()
+        resolved = resolve_against(sc, loop.plant)  # this run's values (no parse)
+        q0 = np.array(resolved.initial_state.q, dtype=float)
         if cfg_json["initial_q_std"] > 0:
-            q0 += np.random.default_rng(seed).normal(0.0, cfg_json["initial_q_std"], n)
+            q0 += np.random.default_rng(seed).normal(0.0, cfg_json["initial_q_std"], len(q0))
         sc.initial_state.q = q0
         loop.scenario = sc
+        loop.resolved = resolved.with_initial_state(q=q0)
         # Seed 0 keeps the scenario's own seeds; seed k shifts each source's seed by k.
         loop.random_sources = [
             (src, (base + 7919 * seed) % (2**31))
             for (src, _), base in zip(loop.random_sources, base_seeds)
         ]
-        from .diagram import run_loop
-
         with warnings.catch_warnings():
             # Metrics over t >= 2 s of a shorter run are NaN (written as null).
             warnings.simplefilter("ignore", RuntimeWarning)
-            result = run_loop(loop, simulator, true_f=False)  # only tracking metrics kept
+            result = diagram.run_checked(loop, simulator, true_f=False)  # tracking only
         m = result.metrics
         finite = bool(np.all(np.isfinite(result.q)) and np.all(np.isfinite(result.tau)))
         record.update(
@@ -408,25 +711,29 @@ def run_one(cfg_json, run):
     except SimulationDiverged as exc:
         record.update(status="diverged", metrics=None, message=str(exc))
     except ConfigError as exc:
-        record.update(status="error", metrics=None, message=str(exc))
+        record.update(status="error", metrics=None, message=str(exc)[:500])
+    except MemoryError:
+        record.update(
+            status="error",
+            metrics=None,
+            message="MemoryError: the run needed more memory than its worker may use",
+        )
     except Exception as exc:  # a run that fails must not stop the sweep
         record.update(
             status="error",
             metrics=None,
-            message=f"{type(exc).__name__}: {str(exc).splitlines()[0][:300]}",
+            message=f"{type(exc).__name__}: {(str(exc).splitlines() or [''])[0][:300]}",
         )
     record["worker_pid"] = os.getpid()
+    record["worker_rss_mb"] = round(_rss_mb(), 1)
+    record["worker_diagrams"] = _BUILDS[0]
     record["run_wall_s"] = time.perf_counter() - t0
     from .outputs import _jsonable
 
     return _jsonable(record)
 
 
-def _run_packed(args):
-    return run_one(*args)
-
-
-# --- workers --------------------------------------------------------------------------------
+# --- worker processes -----------------------------------------------------------------------
 def _watch_parent(parent_pid):
     while True:
         time.sleep(0.5)
@@ -434,72 +741,487 @@ def _watch_parent(parent_pid):
             os._exit(1)
 
 
-def _worker_init(parent_pid):
-    # Ctrl-C reaches the whole process group: let the main process handle it.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+#: Exit status of a worker that could not start within its memory limit.
+_EXIT_NO_MEMORY = 97
+
+
+def _worker_entry(read_fd, write_fd, parent_pid, settings_json):
+    """The start of a worker process (``python -c`` of :class:`_Child`): wraps its two
+    pipe ends as multiprocessing Connections and serves runs (:func:`_child_main`)."""
+    from multiprocessing.connection import Connection
+
+    settings = json.loads(settings_json)
+    sys.path[:0] = [p for p in settings.pop("sys_path") if p not in sys.path]
+    _child_main(
+        Connection(read_fd, writable=False),
+        Connection(write_fd, readable=False),
+        parent_pid,
+        settings,
+    )
+
+
+def _child_main(tasks, results, parent_pid, settings):
+    """A worker process: runs the runs it is sent, one at a time, and exits after
+    ``max_diagrams`` diagrams (its memory then goes back to the system)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the sweep process's
     threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
+    try:
+        if settings.get("memory_mb"):
+            import resource
+
+            limit = int(settings["memory_mb"] * 2**20)
+            resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+        from . import diagram  # noqa: F401  (imported once, before the first run)
+
+        results.send(("ready", os.getpid()))
+    except MemoryError:
+        os._exit(_EXIT_NO_MEMORY)
+    while True:
+        try:
+            task = tasks.recv()
+        except (EOFError, OSError):
+            return
+        if task is None:
+            return
+        cfg_json, run = task
+        try:
+            record = run_one(cfg_json, run)
+        except BaseException as exc:  # run_one records its own errors; this is a bug
+            record = _failed_record(run, f"{type(exc).__name__}: {str(exc)[:300]}", 1)
+        done = _BUILDS[0] >= settings["max_diagrams"]
+        try:
+            results.send(("result", record, done))
+        except (BrokenPipeError, OSError):
+            return
+        if done:
+            return
+
+
+class _Child:
+    """One worker process (a ``python`` subprocess talking over two pipes, so that a
+    daemonic process such as a Dask worker can have one too) and the run it holds.
+
+    Args:
+        settings: ``max_diagrams`` and ``memory_mb`` of the worker.
+    """
+
+    def __init__(self, settings):
+        import subprocess
+        from multiprocessing.connection import Connection
+
+        task_read, task_write = os.pipe()
+        result_read, result_write = os.pipe()
+        config = json.dumps({**settings, "sys_path": [p for p in sys.path if p]})
+        code = (
+            "from afsnc_drake.sweep import _worker_entry; "
+            f"_worker_entry({task_read}, {result_write}, {os.getpid()}, {config!r})"
+        )
+        log = open(settings["log_path"], "ab") if settings.get("log_path") else None
+        try:
+            self.process = subprocess.Popen(
+                [sys.executable, "-c", code],
+                pass_fds=(task_read, result_write),
+                stdin=subprocess.DEVNULL,
+                stdout=log,
+                stderr=log,
+            )
+        finally:
+            os.close(task_read)
+            os.close(result_write)
+            if log is not None:
+                log.close()
+        self.tasks = Connection(task_write, readable=False)
+        self.conn = Connection(result_read, writable=False)
+        self.ready = False
+        self.task = None
+        self.task_started = None
+
+    def send(self, task):
+        self.task = task
+        self.task_started = time.monotonic()
+        self.tasks.send(task)
+
+    def stop(self):
+        """Asks the process to exit after its run (it may be busy)."""
+        try:
+            self.tasks.send(None)
+        except (OSError, ValueError):
+            pass
+
+    def kill(self):
+        if self.process.poll() is None:
+            self.process.kill()
+        try:
+            self.process.wait(5)
+        except Exception:
+            pass
+        for conn in (self.tasks, self.conn):
+            conn.close()
+
+    def alive(self):
+        return self.process.poll() is None
+
+    def death(self):
+        """How the process ended, in words."""
+        try:
+            code = self.process.wait(5)
+        except Exception:
+            code = None
+        if code is None:
+            return "its worker process stopped answering"
+        if code < 0:
+            try:
+                name = signal.Signals(-code).name
+            except ValueError:
+                name = f"signal {-code}"
+            hint = " (killed: by the OOM killer, or from outside)" if -code == 9 else ""
+            return f"its worker process died of {name}{hint}"
+        return f"its worker process exited with status {code}"
+
+
+def _failed_record(run, message, attempts):
+    return {
+        "id": run["id"],
+        "controller": run["controller"],
+        "seed": run["seed"],
+        "point_index": run["point_index"],
+        "point": run["point"],
+        "status": "error",
+        "metrics": None,
+        "message": message,
+        "attempts": attempts,
+    }
+
+
+class _Runner:
+    """Runs tasks on worker processes with retry, timeout and recycling (see the module
+    docstring); yields one record per run, in the order they finish.
+
+    Args:
+        cfg_json: the sweep's configuration as plain data.
+        runs: the runs to do.
+        workers: the most worker processes at a time.
+        settings: ``max_diagrams``, ``memory_mb`` and ``run_timeout``.
+    """
+
+    def __init__(self, cfg_json, runs, workers, settings):
+        self.cfg_json = cfg_json
+        self.queue = collections.deque(runs)
+        self.workers = max(1, min(workers, len(runs)))
+        self.settings = settings
+        self.children = []
+        self.attempts = collections.Counter()
+        self.start_failures = 0
+
+    def _start(self):
+        self.children.append(_Child(self.settings))
+
+    def close(self):
+        for child in self.children:
+            child.stop()
+        deadline = time.monotonic() + 2
+        for child in self.children:
+            if child.task is None:
+                try:
+                    child.process.wait(max(0.0, deadline - time.monotonic()))
+                except Exception:
+                    pass
+            child.kill()
+        self.children = []
+
+    def _lost(self, child):
+        """``child`` died or was stopped: its run is tried again or recorded."""
+        self.children.remove(child)
+        child.kill()
+        if child.task is None:
+            if not child.ready:
+                self.start_failures += 1
+                if child.process.poll() == _EXIT_NO_MEMORY:
+                    raise ConfigError(
+                        "--worker-memory",
+                        f"{self.settings['memory_mb']:g} MB is too little for a worker "
+                        "to start (importing Drake needs about 500 MB of address space)",
+                    )
+                if self.start_failures >= 3:
+                    raise SweepError(
+                        f"worker processes do not start ({child.death()}); nothing was lost: "
+                        "the finished runs are on disk, continue with --resume"
+                    )
+            return None
+        self.start_failures = 0
+        run = child.task[1]
+        self.attempts[run["id"]] += 1
+        if self.attempts[run["id"]] < ATTEMPTS:
+            self.queue.appendleft(run)
+            return None
+        return _failed_record(
+            run, f"{child.death()} twice while running it", self.attempts[run["id"]]
+        )
+
+    def __iter__(self):
+        timeout = self.settings["run_timeout"]
+        try:
+            while self.queue or any(c.task is not None for c in self.children):
+                busy = sum(c.task is not None for c in self.children)
+                while len(self.children) < min(self.workers, len(self.queue) + busy):
+                    self._start()
+                for child in self.children:
+                    if child.ready and child.task is None and self.queue:
+                        child.send((self.cfg_json, self.queue.popleft()))
+                waitables = [c.conn for c in self.children]
+                ready = set(multiprocessing.connection.wait(waitables, timeout=0.5))
+                for child in list(self.children):
+                    if child.conn in ready:
+                        try:
+                            message = child.conn.recv()
+                        except (EOFError, OSError):
+                            message = None
+                        if message is None:
+                            record = self._lost(child)
+                            if record is not None:
+                                yield record
+                            continue
+                        if message[0] == "ready":
+                            child.ready = True
+                            continue
+                        _, record, done = message
+                        record["attempts"] = self.attempts[record["id"]] + 1
+                        child.task = None
+                        yield record
+                        if done:
+                            self.children.remove(child)
+                            try:
+                                child.process.wait(10)
+                            except Exception:
+                                pass
+                            child.kill()
+                    elif child.task is not None and time.monotonic() - child.task_started > timeout:
+                        run = child.task[1]
+                        self.children.remove(child)
+                        child.kill()
+                        yield _failed_record(
+                            run, f"timed out: still running after {timeout:g} s (stopped)", 1
+                        )
+        finally:
+            self.close()
 
 
 def _iter_serial(cfg_json, runs):
     for run in runs:
-        yield run_one(cfg_json, run)
+        record = run_one(cfg_json, run)
+        record["attempts"] = 1
+        yield record
 
 
-def _iter_pool(cfg_json, runs, workers, state):
-    ctx = multiprocessing.get_context("spawn")
-    pool = ctx.Pool(workers, initializer=_worker_init, initargs=(os.getpid(),))
-    state["pool"] = pool
+# --- Dask -----------------------------------------------------------------------------------
+_LOCAL = threading.local()
+
+
+def run_isolated(cfg_json, run, settings):
+    """Runs one run in a child process of the calling process (one per thread, recycled
+    after ``max_diagrams`` diagrams), trying it once more if the child dies: what a Dask
+    worker runs, so that neither a run that kills its process nor Drake's kept diagrams
+    reach the Dask worker itself.
+
+    Args:
+        cfg_json: the sweep's configuration as plain data.
+        run: the run.
+        settings: ``max_diagrams``, ``memory_mb`` and ``run_timeout``.
+
+    Returns:
+        The run's record.
+    """
+    death = "its worker process did not start"
+    for attempt in range(1, ATTEMPTS + 1):
+        child = getattr(_LOCAL, "child", None)
+        if child is None or not child.alive():
+            child = _LOCAL.child = _Child(settings)
+            try:
+                ready = child.conn.poll(120) and child.conn.recv()[0] == "ready"
+            except (EOFError, OSError):
+                ready = False
+            if not ready:
+                death = child.death()
+                child.kill()
+                _LOCAL.child = None
+                continue
+        child.send((cfg_json, run))
+        deadline = time.monotonic() + settings["run_timeout"]
+        record = None
+        while time.monotonic() < deadline:
+            try:
+                if not child.conn.poll(0.5):
+                    continue
+                _, record, done = child.conn.recv()
+            except (EOFError, OSError):
+                break
+            if done:
+                child.kill()
+                _LOCAL.child = None
+            record["attempts"] = attempt
+            return record
+        else:
+            child.kill()
+            _LOCAL.child = None
+            return _failed_record(
+                run, f"timed out: still running after {settings['run_timeout']:g} s", attempt
+            )
+        death = child.death()
+        child.kill()
+        _LOCAL.child = None
+    return _failed_record(run, f"{death} twice while running it", ATTEMPTS)
+
+
+def _iter_dask(cfg_json, runs, workers, scheduler, settings, worker_timeout):
     try:
-        yield from pool.imap_unordered(_run_packed, [(cfg_json, r) for r in runs], chunksize=1)
-        pool.close()
-    finally:
-        pool.terminate()
-        pool.join()
-
-
-def _iter_dask(cfg_json, runs, workers, scheduler, state):
-    try:
-        from dask.distributed import Client, LocalCluster, as_completed
+        import dask
+        from dask.distributed import Client, LocalCluster
+        from distributed import KilledWorker
+        from distributed import wait as dask_wait
     except ImportError:
         raise ConfigError(
             "--backend", "dask needs the optional extra: pip install 'afsnc_drake[distributed]'"
         ) from None
+    import logging
+
+    logger = logging.getLogger("distributed")  # configured at import: keep the CLI's lines
+    ours = [h for h in logger.handlers if getattr(h, "one_line", False)]
+    if ours:
+        logger.handlers[:] = ours
     cluster = None
-    if scheduler:
-        client = Client(scheduler)
-    else:
-        cluster = LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
-        )
-        client = Client(cluster)
-    state["client"] = client
+    with dask.config.set({"distributed.scheduler.allowed-failures": ATTEMPTS - 1}):
+        if scheduler:
+            try:
+                client = Client(scheduler, timeout=min(worker_timeout, 30))
+            except (OSError, TimeoutError) as exc:
+                raise ConfigError(
+                    "--scheduler",
+                    f"no Dask scheduler answered at {scheduler}: {str(exc).splitlines()[0][:150]}",
+                ) from None
+        else:
+            cluster = LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+            )
+            client = Client(cluster)
+    futures = {}
     try:
-        futures = client.map(run_one, [cfg_json] * len(runs), runs, pure=False)
-        for future in as_completed(futures):
-            yield future.result()
+        for run in runs:
+            future = client.submit(run_isolated, cfg_json, run, settings, pure=False)
+            futures[future] = run
+        pending = set(futures)
+        last_alive = time.monotonic()
+        while pending:
+            try:
+                done, pending = dask_wait(pending, timeout=1.0, return_when="FIRST_COMPLETED")
+            except Exception:  # nothing finished within the second, or the scheduler is gone
+                done = set()
+            for future in done:
+                run = futures[future]
+                try:
+                    record = future.result(timeout=worker_timeout)
+                except KilledWorker:
+                    record = _failed_record(
+                        run, "its Dask worker died while running it (KilledWorker)", ATTEMPTS
+                    )
+                except Exception as exc:
+                    if client.status != "running" or future.status == "cancelled":
+                        continue  # lost with the scheduler: not done, --resume does it
+                    record = _failed_record(
+                        run, f"{type(exc).__name__}: {str(exc).splitlines()[0][:200]}", 1
+                    )
+                yield record
+            alive = client.status == "running" and _dask_workers(client) > 0
+            if alive:
+                last_alive = time.monotonic()
+            elif time.monotonic() - last_alive > worker_timeout:
+                what = "scheduler" if client.status != "running" else "workers"
+                raise SweepError(
+                    f"no Dask {what} for {worker_timeout:g} s ({len(pending)} runs not done); "
+                    "the finished runs are on disk: continue with --resume"
+                )
     finally:
-        client.close()
+        for future in futures:
+            future.cancel()
+        try:
+            client.close(timeout=5)
+        except Exception:
+            pass
         if cluster is not None:
             cluster.close()
 
 
+def _dask_workers(client):
+    try:
+        return len(client.scheduler_info(n_workers=-1)["workers"])
+    except TypeError:  # older distributed: no n_workers argument
+        return len(client.scheduler_info()["workers"])
+    except Exception:
+        return 0
+
+
 # --- results file ---------------------------------------------------------------------------
-def read_results(path, repair=False):
-    """Reads results.jsonl; a trailing partial line (an interrupted write) is dropped,
-    and with ``repair`` cut from the file."""
+def read_results(path):
+    """Reads results.jsonl, tolerating damage.
+
+    Args:
+        path: the file.
+
+    Returns:
+        (records, problems): the records that parse, and (line number, reason, raw line)
+        for every line that does not (a garbled line, or a last line cut by an
+        interrupted write).
+    """
     path = Path(path)
     if not path.exists():
-        return []
+        return [], []
     data = path.read_bytes()
-    end = data.rfind(b"\n") + 1
-    if repair and end < len(data):
-        with open(path, "r+b") as f:
-            f.truncate(end)
-    records = []
-    for line in data[:end].decode().splitlines():
-        if line.strip():
-            records.append(json.loads(line))
-    return records
+    records, problems = [], []
+    lines = data.split(b"\n")
+    for number, raw in enumerate(lines, start=1):
+        if not raw.strip():
+            continue
+        last = number == len(lines)
+        try:
+            record = json.loads(raw.decode("utf-8"))
+            if not isinstance(record, dict) or not isinstance(record.get("id"), str):
+                raise ValueError("not a run record")
+            if record.get("status") not in ("ok", "diverged", "error"):
+                raise ValueError("no status")
+        except (ValueError, UnicodeDecodeError) as exc:
+            reason = "incomplete (an interrupted write)" if last else f"not a run record ({exc})"
+            problems.append((number, reason, raw))
+            continue
+        records.append(record)
+    return records, problems
+
+
+def _repair_results(out, problems):
+    """Rewrites results.jsonl without its damaged lines, which are appended to
+    results.skipped.txt (so that nothing is destroyed), warning about each."""
+    from .checks import InputWarning
+    from .outputs import write_bytes
+
+    path = out / RESULTS
+    bad = {number for number, _, _ in problems}
+    kept = [line for i, line in enumerate(path.read_bytes().split(b"\n"), 1) if i not in bad]
+    with open(out / SKIPPED, "ab") as f:
+        for number, reason, raw in problems:
+            f.write(f"# line {number}: {reason}\n".encode() + raw + b"\n")
+    write_bytes(path, b"\n".join(line for line in kept if line.strip()) + b"\n")
+    for number, reason, _ in problems[:5]:
+        warnings.warn(
+            InputWarning(
+                "--resume",
+                f"{path} line {number} is {reason}: skipped (kept in {SKIPPED}); its run "
+                "is done again",
+            ),
+            stacklevel=3,
+        )
+    if len(problems) > 5:
+        warnings.warn(
+            InputWarning("--resume", f"and {len(problems) - 5} more damaged lines skipped"),
+            stacklevel=3,
+        )
 
 
 def _lock(out):
@@ -526,31 +1248,88 @@ def _raise_interrupt(signum, frame):
     raise _Interrupted(f"signal {signum}")
 
 
-def _prepare_out(out, cfg_json, resume):
+def _manifest(study):
+    return {
+        "version": MANIFEST_VERSION,
+        "study": study.study_id,
+        "config": study.config,
+        "files": study.files,
+    }
+
+
+def _read_manifest(path):
+    try:
+        data = json.loads(path.read_text())
+        if not isinstance(data, dict) or "config" not in data:
+            raise ValueError("no config")
+        return data
+    except (OSError, ValueError, UnicodeDecodeError):
+        return None
+
+
+def _check_same_study(out, old, study, records):
+    """Refuses to resume a folder of another study (ConfigError naming ``--resume``)."""
+    from .checks import InputWarning
+
+    if old is None:
+        ids = {r.get("study") for r in records}
+        if ids and ids != {study.study_id}:
+            raise ConfigError(
+                "--resume",
+                f"{out / MANIFEST} is missing or damaged and the results in {out} are not all "
+                "of this study (their study ids differ): use a new --out",
+            )
+        if records:
+            warnings.warn(
+                InputWarning(
+                    "--resume",
+                    f"{out / MANIFEST} was missing or damaged; every record in {out / RESULTS} "
+                    "is of this study, so it is written again",
+                ),
+                stacklevel=3,
+            )
+        return
+    if old.get("study") == study.study_id:
+        return
+    if old.get("config") != study.config:
+        raise ConfigError(
+            "--resume",
+            f"{out} holds the results of a different sweep (its sweep.json differs); "
+            "use a new --out",
+        )
+    for role, info in study.files.items():
+        before = (old.get("files") or {}).get(role)
+        if before is None or before.get("sha256") != info["sha256"]:
+            raise ConfigError(
+                "--resume",
+                f"the {role} file {info['path']} changed since the sweep in {out} started "
+                f"(sha256 {str((before or {}).get('sha256'))[:12]} -> {info['sha256'][:12]}): "
+                "its results would mix two studies; use a new --out",
+            )
+    raise ConfigError("--resume", f"{out} holds the results of another study; use a new --out")
+
+
+def _prepare_out(out, study, resume):
+    from .outputs import write_json
+
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    manifest = out / MANIFEST
     results = out / RESULTS
     if resume:
-        if manifest.exists():
-            old = json.loads(manifest.read_text())["config"]
-            if old != cfg_json:
-                raise ConfigError(
-                    "--resume",
-                    f"{out} holds the results of a different "
-                    "sweep (its sweep.json differs); use a new --out",
-                )
-        done = read_results(results, repair=True)
+        records, problems = read_results(results)
+        _check_same_study(out, _read_manifest(out / MANIFEST), study, records)
+        if problems:
+            _repair_results(out, problems)
     else:
-        if results.exists() and results.stat().st_size > 0:
+        if (results.exists() and results.stat().st_size > 0) or (out / MANIFEST).exists():
             raise ConfigError(
                 "--out",
-                f"{results} exists: pass --resume to continue that sweep, or choose a new folder",
+                f"{out} holds a sweep: pass --resume to continue it, or choose a new folder",
             )
-        done = []
+        records = []
         results.write_text("")
-    manifest.write_text(json.dumps({"config": cfg_json}, indent=2) + "\n")
-    return out, done
+    write_json(out / MANIFEST, _manifest(study))
+    return out, records
 
 
 def run_sweep(
@@ -562,6 +1341,11 @@ def run_sweep(
     scheduler=None,
     progress=True,
     max_runs=None,
+    run_timeout=None,
+    worker_memory_mb=None,
+    worker_timeout=None,
+    max_diagrams=MAX_DIAGRAMS_PER_WORKER,
+    in_process=False,
 ):
     """Runs (or resumes) a sweep and writes its results and summary into ``out``.
 
@@ -569,22 +1353,46 @@ def run_sweep(
         cfg: a :class:`SweepConfig` (see :func:`load_sweep`).
         out: output folder.
         resume: continue the sweep in ``out``, skipping finished runs.
-        workers: processes (default: the number of CPUs); 1 runs in this process.
-        backend: ``local`` (a process pool) or ``dask`` (Dask distributed).
+        workers: worker processes (default: the number of CPUs).
+        backend: ``local`` (worker processes) or ``dask`` (Dask distributed).
         scheduler: Dask scheduler address; None starts a LocalCluster of ``workers``.
         progress: show a tqdm progress bar.
         max_runs: stop after this many new runs (None: all); for tests and trials.
+        run_timeout: seconds after which a run is stopped and recorded as an error
+            (default :data:`RUN_TIMEOUT`; worker processes only).
+        worker_memory_mb: address-space limit of each worker process (MB), or None.
+        worker_timeout: with Dask, seconds without a scheduler or worker before the
+            sweep stops with a SweepError (default :data:`WORKER_TIMEOUT`).
+        max_diagrams: diagrams a worker builds before it is replaced.
+        in_process: run the runs one after another in this process, without worker
+            processes (no isolation, retry, timeout or recycling: for tests and
+            debugging).
 
     Returns:
-        A dict: ``total``, ``done_before``, ``done_now``, ``wall_time_s``, ``summary``.
+        A dict: ``total``, ``done_before``, ``done_now``, ``wall_time_s``, ``workers``,
+        ``backend``, ``summary``, ``failed`` (the records of the runs that ended as errors).
+
+    Raises:
+        ConfigError: bad options or a folder of another study.
+        SweepError: the sweep could not finish (its finished runs are on disk).
     """
     check_sweep(cfg)
-    if backend not in ("local", "dask"):
-        raise ConfigError("--backend", f"must be local or dask, got {backend!r}")
-    workers = int(workers or os.cpu_count() or 1)
-    if workers < 1:
-        raise ConfigError("--workers", f"must be >= 1, got {workers}")
-    cfg_json = _config_json(cfg)
+    study = _study(cfg)
+    checks.choice(backend, "--backend", ("local", "dask"))
+    workers = checks.integer(int(workers or os.cpu_count() or 1), "--workers", low=1, high=1024)
+    if scheduler is not None:
+        check_scheduler_address(scheduler)
+    settings = {
+        "max_diagrams": checks.integer(max_diagrams, "max_diagrams", low=1),
+        "memory_mb": worker_memory_mb,
+        "run_timeout": checks.number(
+            RUN_TIMEOUT if run_timeout is None else run_timeout,
+            "--run-timeout",
+            low=0.0,
+            low_open=True,
+        ),
+    }
+    worker_timeout = WORKER_TIMEOUT if worker_timeout is None else float(worker_timeout)
     runs = expand_runs(cfg)
     Path(out).mkdir(parents=True, exist_ok=True)
     lock = _lock(Path(out))
@@ -601,51 +1409,25 @@ def run_sweep(
             )
         }
     try:
-        return _run_sweep(
-            cfg, cfg_json, runs, Path(out), resume, workers, backend, scheduler, progress, max_runs
-        )
+        out, done = _prepare_out(out, study, resume)
+        if backend == "local":
+            settings["log_path"] = str(out / WORKER_LOG)
+        done_ids = {r["id"] for r in done}
+        pending = [r for r in runs if r["id"] not in done_ids]
+        if max_runs is not None:
+            pending = pending[:max_runs]
+        if backend == "dask":
+            it = _iter_dask(study.config, pending, workers, scheduler, settings, worker_timeout)
+        elif in_process:
+            it = _iter_serial(study.config, pending)
+        else:
+            it = iter(_Runner(study.config, pending, workers, settings))
+        wall, n_new = _record(it, out, study, len(runs), len(done_ids), progress)
     finally:
         for sig, h in handlers.items():
             signal.signal(sig, h)
         lock.close()
-
-
-def _run_sweep(cfg, cfg_json, runs, out, resume, workers, backend, scheduler, progress, max_runs):
-    out, done = _prepare_out(out, cfg_json, resume)
-    done_ids = {r["id"] for r in done}
-    pending = [r for r in runs if r["id"] not in done_ids]
-    if max_runs is not None:
-        pending = pending[:max_runs]
-    state = {}
-    if backend == "dask":
-        it = _iter_dask(cfg_json, pending, workers, scheduler, state)
-    elif workers == 1 or len(pending) <= 1:
-        it = _iter_serial(cfg_json, pending)
-    else:
-        it = _iter_pool(cfg_json, pending, min(workers, len(pending)), state)
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(
-            total=len(runs), initial=len(done_ids), unit="run", file=sys.stderr, desc="sweep"
-        )
-    t0 = time.perf_counter()
-    n_new = 0
-    try:
-        with open(out / RESULTS, "a") as f:
-            for record in it:
-                f.write(json.dumps(record) + "\n")
-                f.flush()
-                n_new += 1
-                if bar is not None:
-                    bar.update(1)
-    finally:
-        if bar is not None:
-            bar.close()
-        it.close()
-    wall = time.perf_counter() - t0
-    summary = write_summary(out, cfg)
+    summary, failed = write_summary(out, cfg)
     return {
         "total": len(runs),
         "done_before": len(done_ids),
@@ -654,21 +1436,53 @@ def _run_sweep(cfg, cfg_json, runs, out, resume, workers, backend, scheduler, pr
         "workers": workers,
         "backend": backend,
         "summary": summary,
+        "failed": failed,
     }
 
 
+def _record(it, out, study, total, before, progress):
+    """Appends each record of ``it`` to results.jsonl as it comes (flushed)."""
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, initial=before, unit="run", file=sys.stderr, desc="sweep")
+    t0 = time.perf_counter()
+    n_new = 0
+    try:
+        with open(out / RESULTS, "a") as f:
+            for record in it:
+                record["study"] = study.study_id
+                f.write(json.dumps(record) + "\n")
+                f.flush()
+                n_new += 1
+                if bar is not None:
+                    bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+        close = getattr(it, "close", None)
+        if close is not None:
+            close()
+    return time.perf_counter() - t0, n_new
+
+
 # --- summary --------------------------------------------------------------------------------
-def summarize(records, controllers):
-    """Per controller: run counts and RMS statistics (per joint) over the ok runs (the
-    first record of each run id)."""
+def _first_records(records):
     first = {}
     for r in records:
         first.setdefault(r["id"], r)
-    records = list(first.values())
+    return list(first.values())
+
+
+def summarize(records, controllers):
+    """Per controller: run counts and RMS statistics (per joint) over the ok runs (the
+    first record of each run id)."""
+    records = _first_records(records)
     out = {}
     for kind in controllers:
-        rs = [r for r in records if r["controller"] == kind]
-        ok = [r for r in rs if r["status"] == "ok"]
+        rs = [r for r in records if r.get("controller") == kind]
+        ok = [r for r in rs if r["status"] == "ok" and r.get("metrics")]
         entry = {
             "runs": len(rs),
             "ok": len(ok),
@@ -693,21 +1507,28 @@ def _fmt(values):
 
 
 def write_summary(out, cfg):
-    """Writes summary.json, summary.md and rms_distribution.png from results.jsonl."""
-    from .outputs import write_json
+    """Writes summary.json, summary.md and rms_distribution.png from results.jsonl,
+    together (all three or none, replacing an earlier summary).
+
+    Returns:
+        (summary, failed): the per-controller summary, and the records of the runs that
+        ended as errors.
+    """
+    from .outputs import staged_folder, write_json, write_text
 
     out = Path(out)
-    records = read_results(out / RESULTS)
-    total = len(expand_runs(cfg))
+    records, _ = read_results(out / RESULTS)
+    total = count_runs(cfg)
     summary = summarize(records, cfg.controllers)
     ids = [r["id"] for r in records]
+    failed = [r for r in _first_records(records) if r["status"] == "error"]
     meta = {
         "runs_total": total,
         "runs_recorded": len(records),
         "runs_unique": len(set(ids)),
+        "runs_failed": len(failed),
         "complete": len(set(ids)) == total,
     }
-    write_json(out / "summary.json", {"meta": meta, "controllers": summary})
     lines = [
         f"# Sweep summary ({meta['runs_unique']} of {total} runs"
         f"{'' if meta['complete'] else ', incomplete'})",
@@ -723,9 +1544,14 @@ def write_summary(out, cfg):
             f"| {_fmt(e.get('rms_median'))} | {_fmt(e.get('rms_mean'))} | "
             f"{_fmt(e.get('rms_p95'))} | {_fmt(e.get('rms_max'))} |"
         )
-    (out / "summary.md").write_text("\n".join(lines) + "\n")
-    _plot(out / "rms_distribution.png", records, cfg.controllers)
-    return summary
+    if failed:
+        lines += ["", f"Runs that failed ({len(failed)}; the first 20):", ""]
+        lines += [f"- `{r['id']}`: {r.get('message')}" for r in failed[:20]]
+    with staged_folder(out, SUMMARY_FILES) as stage:
+        write_json(stage / "summary.json", {"meta": meta, "controllers": summary})
+        write_text(stage / "summary.md", "\n".join(lines) + "\n")
+        _plot(stage / "rms_distribution.png", records, cfg.controllers)
+    return summary, failed
 
 
 def _plot(path, records, controllers):
@@ -734,7 +1560,7 @@ def _plot(path, records, controllers):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    ok = [r for r in records if r["status"] == "ok"]
+    ok = [r for r in records if r["status"] == "ok" and r.get("metrics")]
     if not ok:
         return
     n = len(ok[0]["metrics"]["rms"])
@@ -749,7 +1575,5 @@ def _plot(path, records, controllers):
         ax.set_yscale("log")
     fig.suptitle(f"RMS distribution over {len(ok)} runs")
     fig.tight_layout()
-    tmp = Path(path).with_suffix(".tmp.png")
-    fig.savefig(tmp, dpi=100)
+    fig.savefig(path, dpi=100)
     plt.close(fig)
-    os.replace(tmp, path)
