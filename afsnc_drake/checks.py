@@ -12,6 +12,7 @@ The scenario's resolve pass (:mod:`afsnc_drake.validation`), the controller para
 
 import math
 import numbers
+import re
 
 import numpy as np
 
@@ -98,6 +99,26 @@ def _describe_into(value, parts, budget, depth):
     budget[0] -= len(text)
 
 
+_PLAIN_KEY = re.compile(r"[A-Za-z0-9_.\-\[\]]{1,80}")
+
+
+def join_key(path, key):
+    """The field path of ``key`` under ``path``, or None when the key is not a plain name
+    (spaces, punctuation, control characters, very long): such a key is then named in
+    the message, and the error names ``path``.
+
+    Args:
+        path: the parent's field path ("" at the root).
+        key: the mapping key (from a YAML document: anything).
+    """
+    if isinstance(key, bool) or not isinstance(key, (str, int)):
+        return None
+    key = str(key)
+    if not _PLAIN_KEY.fullmatch(key):
+        return None
+    return f"{path}.{key}" if path else key
+
+
 def is_number(value):
     """A real number (int or float, numpy scalars included), not a bool."""
     if isinstance(value, (bool, np.bool_)):
@@ -119,13 +140,16 @@ def bounds_text(low=None, high=None, low_open=False, high_open=False):
 
 
 def _outside(x, low, high, low_open, high_open):
-    """Boolean mask (or bool) of the values of ``x`` outside the bounds."""
-    bad = np.zeros(np.shape(x), dtype=bool)
+    """Whether any value of ``x`` (a float or an array) is outside the bounds."""
     if low is not None:
-        bad |= (x <= low) if low_open else (x < low)
+        below = (x <= low) if low_open else (x < low)
+        if np.any(below):
+            return True
     if high is not None:
-        bad |= (x >= high) if high_open else (x > high)
-    return bad
+        above = (x >= high) if high_open else (x > high)
+        if np.any(above):
+            return True
+    return False
 
 
 def number(value, path, low=None, high=None, low_open=False, high_open=False):
@@ -291,9 +315,9 @@ def vector(
         arr = np.array([float(item) for item in value], dtype=float)
     else:
         raise ConfigError(path, f"must be {accepted}, got {describe(value)}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise ConfigError(path, f"must be finite, got {describe(arr.tolist())}")
-    if np.any(_outside(arr, low, high, low_open, high_open)):
+    if _outside(arr, low, high, low_open, high_open):
         raise ConfigError(
             path,
             f"must be {bounds_text(low, high, low_open, high_open)} ({what}), "

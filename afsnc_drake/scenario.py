@@ -12,7 +12,7 @@ import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
-from .checks import describe
+from .checks import describe, join_key
 from .errors import ConfigError
 from .params import CONTROLLER_KINDS, ControllerParams, default_params
 from .schema_check import check_document
@@ -330,13 +330,21 @@ def _check_nodes(node, what):
                     stack.append((value_node, path, depth + 1))
                     continue
                 key = key_node.value if isinstance(key_node, yaml.ScalarNode) else None
-                child = f"{path}.{key}" if path else str(key)
+                child = join_key(path, key) if key is not None else None
                 if key is not None and key in keys:
+                    line = key_node.start_mark.line + 1
+                    if child is None:  # not a plain name: said in the message
+                        raise ConfigError(
+                            path or what,
+                            f"the key {describe(key, 40)} appears twice in the same mapping "
+                            f"(lines {keys[key]} and {line}); give each key once",
+                        )
                     raise ConfigError(
                         child,
                         f"appears twice in the same mapping (lines {keys[key]} and "
-                        f"{key_node.start_mark.line + 1}); give each key once",
+                        f"{line}); give each key once",
                     )
+                child = child or path
                 keys[key] = key_node.start_mark.line + 1
                 stack.append((value_node, child, depth + 1))
         elif isinstance(node, yaml.SequenceNode):

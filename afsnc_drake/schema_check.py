@@ -16,7 +16,7 @@ import typing
 
 import numpy as np
 
-from .checks import describe, is_number
+from .checks import describe, is_number, join_key
 from .errors import ConfigError
 
 
@@ -107,7 +107,10 @@ def check_document(data, schema, path=""):
         for key, value in data.items():
             if not isinstance(key, str):
                 raise ConfigError(where, f"keys must be strings, got {describe(key)}")
-            check_document(value, value_type, _join(path, key))
+            field = join_key(path, key)
+            if field is None:
+                raise ConfigError(where, f"has a key that is not a plain name: {describe(key, 40)}")
+            check_document(value, value_type, field)
 
 
 def _check_dataclass(data, schema, path):
@@ -128,10 +131,13 @@ def _check_dataclass(data, schema, path):
         if key == "_tag":
             continue
         if key not in names:
-            raise ConfigError(
-                _join(path, describe(key, 40) if not isinstance(key, str) else key[:80]),
-                f"unknown key; accepted here: {', '.join(names)}",
-            )
+            field = join_key(path, key)
+            if field is None:  # not a plain name: said in the message, the section named
+                raise ConfigError(
+                    path or "scenario",
+                    f"unknown key {describe(key, 40)}; accepted here: {', '.join(names)}",
+                )
+            raise ConfigError(field, f"unknown key; accepted here: {', '.join(names)}")
         check_document(value, hints[key], _join(path, key))
 
 

@@ -176,3 +176,15 @@ def test_a_duration_that_is_not_a_whole_number_of_periods_names_both_choices():
         validate_scenario(_with(duration=0.012))
     assert info.value.field == "duration"
     assert "2.4 periods" in info.value.message and "0.01 or 0.015" in info.value.message
+
+
+@pytest.mark.parametrize(
+    "text", ["'a b': 1\n", "controllers:\n  '{x y}': 1\n", "duration: 1\n'd  e': 2\n"]
+)
+def test_a_key_that_is_not_a_plain_name_is_quoted_and_its_section_named(tmp_path, text):
+    # (found by the generated test: the field of the error held the key's spaces)
+    path = tmp_path / "odd.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigError) as info:
+        load_scenario(path)
+    assert " " not in info.value.field and "unknown key '" in info.value.message
