@@ -460,6 +460,8 @@ def cmd_sweep(args):
     )
 
     check_sweep_options(args)
+    if args.backend == "dask":
+        _adopt_dask_logging()
     cfg = load_sweep(args.sweep_file)
     print(
         f"sweep {args.sweep_file}: {count_runs(cfg)} runs ({', '.join(cfg.controllers)}) -> "
@@ -510,9 +512,43 @@ def cmd_sweep(args):
     return 0
 
 
+def _adopt_dask_logging():
+    """Imports Dask (which gives its loggers handlers of their own at import) and puts the
+    one-line handler of :func:`_one_line_warnings` in their place (ERROR and above)."""
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        return  # the sweep says how to install it
+    names = [n for n in logging.root.manager.loggerDict if n.split(".")[0] == "distributed"]
+    for name in ["distributed", *names]:
+        logger = logging.getLogger(name)
+        if logger.handlers or name == "distributed":
+            logger.handlers[:] = [_OneLine(level=logging.ERROR)]
+            logger.propagate = False
+
+
 def _one_line(text, limit=400):
     line = " ".join(str(text).split())
     return line if len(line) <= limit else line[: limit - 3] + "..."
+
+
+class _OneLine(logging.Handler):
+    """Prints a log record as one warning line on stderr."""
+
+    one_line = True
+
+    def emit(self, record):
+        """Prints ``afsnc-drake: warning: <logger>: <message>`` in one line.
+
+        Args:
+            record: the log record.
+        """
+        name = record.name.split(".")[0]
+        text = record.getMessage().strip()
+        if not text and record.exc_info and record.exc_info[1] is not None:
+            exc = record.exc_info[1]
+            text = f"{type(exc).__name__}: {exc}"
+        print(f"{PROG}: warning: {name}: {_one_line(text)}", file=sys.stderr)
 
 
 @contextlib.contextmanager
@@ -527,13 +563,6 @@ def _one_line_warnings():
         if issubclass(category, RuntimeWarning):
             return
         print(f"{PROG}: warning: {_one_line(message)}", file=sys.stderr)
-
-    class _OneLine(logging.Handler):
-        one_line = True  # (the Dask backend keeps only these on its logger)
-
-        def emit(self, record):
-            name = record.name.split(".")[0]
-            print(f"{PROG}: warning: {name}: {_one_line(record.getMessage())}", file=sys.stderr)
 
     # Drake's log (WARNING and above; its INFO lines are dropped: the command says what it
     # does) and Dask's client and local cluster (ERROR and above), one line each.

@@ -84,6 +84,7 @@ import signal
 import sys
 import threading
 import time
+import types
 import typing
 import warnings
 from pathlib import Path
@@ -589,6 +590,7 @@ def _check_values(cfg, scenario, resolved):
 _CACHE = {}  # structure key -> (loop, base seeds), per worker process
 _CACHE_SIZE = 16
 _SCENARIOS = {}
+_NO_MEMORY = "MemoryError: the run needed more memory than its worker may use (--worker-memory)"
 #: Diagrams this process has built (a worker is replaced after MAX_DIAGRAMS_PER_WORKER).
 _BUILDS = [0]
 
@@ -631,6 +633,7 @@ def _structure_key(sc, kind, params):
 
 def _get_loop(sc, kind, params):
     from .diagram import build_closed_loop
+    from .params import with_actuator_limit
 
     key = _structure_key(sc, kind, params)
     hit = _CACHE.pop(key, None)
@@ -639,7 +642,10 @@ def _get_loop(sc, kind, params):
         _BUILDS[0] += 1
         hit = (loop, [seed for _, seed in loop.random_sources])
     else:
-        hit[0].controller.set_params(params)
+        # As add_closed_loop does: a controller without a limit of its own gets the
+        # actuator's (without this a reused diagram's controller lost it).
+        limit = hit[0].resolved.faults.torque_limit
+        hit[0].controller.set_params(with_actuator_limit(params, limit))
     _CACHE[key] = hit  # most recently used last
     while len(_CACHE) > _CACHE_SIZE:  # (an evicted diagram is leaked by Drake)
         _CACHE.pop(next(iter(_CACHE)))
@@ -664,7 +670,6 @@ def run_one(cfg_json, run):
         run: one item of :func:`expand_runs`.
     """
     from . import diagram
-    from .validation import resolve_against
 
     t0 = time.perf_counter()
     record = {
@@ -683,7 +688,12 @@ def run_one(cfg_json, run):
 
         simulator = Simulator(loop.diagram)
         seed = int(run["seed"])
-        resolved = resolve_against(sc, loop.plant)  # this run's values (no parse)
+        # The structure's values (resolved when its diagram was built) with this run's
+        # scenario, gains (checked by set_params) and initial state.
+        controllers = {**loop.resolved.controllers, run["controller"]: loop.controller.params}
+        resolved = dataclasses.replace(
+            loop.resolved, source=sc, controllers=types.MappingProxyType(controllers)
+        ).with_initial_state(q=sc.initial_state.q, v=sc.initial_state.v)
         q0 = np.array(resolved.initial_state.q, dtype=float)
         if cfg_json["initial_q_std"] > 0:
             q0 += np.random.default_rng(seed).normal(0.0, cfg_json["initial_q_std"], len(q0))
@@ -713,11 +723,7 @@ def run_one(cfg_json, run):
     except ConfigError as exc:
         record.update(status="error", metrics=None, message=str(exc)[:500])
     except MemoryError:
-        record.update(
-            status="error",
-            metrics=None,
-            message="MemoryError: the run needed more memory than its worker may use",
-        )
+        record.update(status="error", metrics=None, message=_NO_MEMORY)
     except Exception as exc:  # a run that fails must not stop the sweep
         record.update(
             status="error",
@@ -786,6 +792,8 @@ def _child_main(tasks, results, parent_pid, settings):
         cfg_json, run = task
         try:
             record = run_one(cfg_json, run)
+        except MemoryError:
+            record = _failed_record(run, _NO_MEMORY, 1)
         except BaseException as exc:  # run_one records its own errors; this is a bug
             record = _failed_record(run, f"{type(exc).__name__}: {str(exc)[:300]}", 1)
         done = _BUILDS[0] >= settings["max_diagrams"]
@@ -1082,12 +1090,6 @@ def _iter_dask(cfg_json, runs, workers, scheduler, settings, worker_timeout):
         raise ConfigError(
             "--backend", "dask needs the optional extra: pip install 'afsnc_drake[distributed]'"
         ) from None
-    import logging
-
-    logger = logging.getLogger("distributed")  # configured at import: keep the CLI's lines
-    ours = [h for h in logger.handlers if getattr(h, "one_line", False)]
-    if ours:
-        logger.handlers[:] = ours
     cluster = None
     with dask.config.set({"distributed.scheduler.allowed-failures": ATTEMPTS - 1}):
         if scheduler:
@@ -1104,6 +1106,7 @@ def _iter_dask(cfg_json, runs, workers, scheduler, settings, worker_timeout):
             )
             client = Client(cluster)
     futures = {}
+    recorded = lost = 0
     try:
         for run in runs:
             future = client.submit(run_isolated, cfg_json, run, settings, pure=False)
@@ -1123,12 +1126,13 @@ def _iter_dask(cfg_json, runs, workers, scheduler, settings, worker_timeout):
                     record = _failed_record(
                         run, "its Dask worker died while running it (KilledWorker)", ATTEMPTS
                     )
-                except Exception as exc:
-                    if client.status != "running" or future.status == "cancelled":
-                        continue  # lost with the scheduler: not done, --resume does it
-                    record = _failed_record(
-                        run, f"{type(exc).__name__}: {str(exc).splitlines()[0][:200]}", 1
-                    )
+                except Exception:
+                    # run_isolated returns every run's own failure as a record: this is the
+                    # connection (the scheduler gone while the result was fetched). The run
+                    # is not done; --resume does it.
+                    lost += 1
+                    continue
+                recorded += 1
                 yield record
             alive = client.status == "running" and _dask_workers(client) > 0
             if alive:
@@ -1136,9 +1140,15 @@ def _iter_dask(cfg_json, runs, workers, scheduler, settings, worker_timeout):
             elif time.monotonic() - last_alive > worker_timeout:
                 what = "scheduler" if client.status != "running" else "workers"
                 raise SweepError(
-                    f"no Dask {what} for {worker_timeout:g} s ({len(pending)} runs not done); "
+                    f"no Dask {what} for {worker_timeout:g} s ({len(runs) - recorded} runs "
+                    "not done); "
                     "the finished runs are on disk: continue with --resume"
                 )
+        if lost:
+            raise SweepError(
+                f"{lost} runs were lost with the connection to the Dask scheduler; the "
+                "finished runs are on disk: continue with --resume"
+            )
     finally:
         for future in futures:
             future.cancel()

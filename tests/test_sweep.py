@@ -105,6 +105,20 @@ def test_a_sweep_run_equals_a_direct_simulation(tmp_path):
         )
 
 
+def test_a_reused_diagram_keeps_the_actuators_torque_limit(tmp_path):
+    # The second point reuses the first's diagram (only k1 differs, set by set_params): its
+    # controller must still get faults.torque_limit as its own limit, as a build gives it.
+    from afsnc_drake import sweep
+
+    (tmp_path / "s.yaml").write_text("duration: 0.1\nfaults: {torque_limit: [20.0, 8.0]}\n")
+    text = "scenario: s.yaml\ncontrollers: [nnsmc]\ngrid: {controller.k1: [10, 20]}\n"
+    sweep._CACHE.clear()
+    _serial(load_sweep(_write(tmp_path, text)), tmp_path / "out")
+    ((loop, _),) = sweep._CACHE.values()  # one structure: one diagram for both points
+    assert loop.controller.params.k1.tolist() == [20.0, 20.0]  # the second point's gain
+    assert loop.controller.params.torque_limit.tolist() == [20.0, 8.0]
+
+
 def test_seeds_perturb_the_initial_state(tmp_path):
     cfg = load_sweep(_write(tmp_path, TINY))
     _serial(cfg, tmp_path / "out")
