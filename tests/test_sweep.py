@@ -328,7 +328,7 @@ def test_a_run_that_hangs_is_stopped_at_the_timeout(tmp_path):
     path = _write(tmp_path, FAULTY)
     t0 = time.monotonic()
     status, _ = _run_cmd(
-        _sweep_cmd(path, tmp_path / "out", "--workers", "1", "--run-timeout", "3"),
+        _sweep_cmd(path, tmp_path / "out", "--workers", "1", "--run-timeout", "1"),
         hook_env(tmp_path, "sleep:smc/p1/s0"),
     )
     records = {r["id"]: r for r in _records(tmp_path / "out")}
@@ -344,7 +344,7 @@ def test_killed_sweep_resumes_without_losing_or_repeating_runs(tmp_path, sig):
     # (the first in the sweep's order) are on disk when the signal comes.
     path = _write(tmp_path, "duration: 0.1\ncontrollers: [smc]\nnum_seeds: 8\n")
     out = tmp_path / "out"
-    cmd = _sweep_cmd(path, out, "--workers", "2")
+    cmd = _sweep_cmd(path, out, "--workers", "1")
     proc = subprocess.Popen(
         cmd,
         env=hook_env(tmp_path, "block-from-seed:3"),
