@@ -23,9 +23,10 @@ What is checked beyond each field's own range (the numbers are the module's cons
   is not physical is replaced by Drake, joint friction ignored), fully actuated, without
   constraints (a ``<mimic>`` joint), a mass matrix at q(0) whose smallest eigenvalue is at
   least :data:`MIN_INERTIA` (a link of zero mass driven by its own joint cannot be
-  accelerated), a weight at q(0) within the divergence check's torque limit, viscous
-  friction the integrator can step through (:data:`MAX_DAMPING_RATE`); q(0) and the
-  reference within the URDF's position and velocity limits;
+  accelerated), a weight at q(0) within the divergence check's torque limit, friction
+  the integrator can step through (:data:`MAX_DAMPING_RATE`,
+  :data:`MAX_COULOMB_ACCELERATION`); q(0) and the reference within the URDF's position
+  and velocity limits;
 - ranges whose arithmetic would overflow or trip the divergence check by themselves: the
   reference's peak position, velocity and acceleration, the disturbance's peak, the
   uniform bounds, the sensor noise (at most :data:`NOISE_SHARE` of the limits the noisy
@@ -81,6 +82,11 @@ MIN_INERTIA = 1e-6
 #: Largest viscous damping rate Fv / I (1/s) on a continuous plant: a faster decay needs
 #: integrator steps below 10 us (and a run of 10^5 steps per simulated second).
 MAX_DAMPING_RATE = 1e5
+#: Largest Coulomb friction per unit of effective inertia (rad/s^2) on a continuous plant:
+#: on the paper arm the integrator's error control fails (steps below 1e-8 s) from about
+#: 1.5e4 (measured), so half of that; between this and the friction's evaluation budget
+#: (:data:`afsnc_drake.plant.MAX_FRICTION_EVALUATIONS_PER_SECOND`) a run stops there.
+MAX_COULOMB_ACCELERATION = 5e3
 #: Largest sensor-noise std, as a share of the divergence limits the noisy measurement is
 #: checked against (a larger std trips the check by itself).
 NOISE_SHARE = 0.1
@@ -591,7 +597,7 @@ def _check_model(plant, facts, rp, q0):
         elif kind == "weight" and rp.gravity > 9.81:
             field = "plant.gravity"
         raise ConfigError(field, message)
-    _check_damping(plant, facts, rp, q0)
+    _check_friction(plant, facts, rp, q0)
 
 
 def _model_context(plant, masses, q0):
@@ -629,15 +635,19 @@ def _dynamics_problem(plant, masses, q0, facts):
     return None
 
 
-def _check_damping(plant, facts, rp, q0):
-    fv = rp.viscous_friction
-    if not fv.any():
+def _check_friction(plant, facts, rp, q0):
+    """Friction the integrator can step through: viscous damping decaying at most at
+    :data:`MAX_DAMPING_RATE` (1 / the discrete step), Coulomb friction within the torque
+    limit and, on a continuous plant, at most :data:`MAX_COULOMB_ACCELERATION` per unit of
+    effective inertia (beyond it a sticking joint makes the error control want steps below
+    the integrator's minimum)."""
+    fv, fc = rp.viscous_friction, rp.coulomb_friction
+    if not fv.any() and not fc.any():
         return
-    inertia = 1.0 / np.diag(
-        np.linalg.inv(plant.CalcMassMatrix(_model_context(plant, rp.masses, q0)))
-    )
-    rate = fv / inertia
+    M = plant.CalcMassMatrix(_model_context(plant, rp.masses, q0))
+    inertia = 1.0 / np.diag(np.linalg.inv(M))
     continuous = rp.time_step == 0
+    rate = fv / inertia
     cap = MAX_DAMPING_RATE if continuous else min(MAX_DAMPING_RATE, 1.0 / rp.time_step)
     k = int(np.argmax(rate))
     if rate[k] > cap:
@@ -651,6 +661,23 @@ def _check_damping(plant, facts, rp, q0):
             f"{fv[k]:g} N m s/rad on joint {k + 1} (effective inertia {inertia[k]:.3g} kg m^2) "
             f"decays at {rate[k]:.3g}/s, faster than {cap:g}/s ({why}): at most "
             f"{cap * inertia[k]:.3g} N m s/rad there",
+        )
+    k = int(np.argmax(fc))
+    if fc[k] > TORQUE_LIMIT:
+        raise ConfigError(
+            "plant.coulomb_friction",
+            f"{fc[k]:g} N m on joint {k + 1} is beyond the divergence check's torque limit "
+            f"{TORQUE_LIMIT:g} N m",
+        )
+    accel = fc / inertia
+    k = int(np.argmax(accel))
+    if continuous and accel[k] > MAX_COULOMB_ACCELERATION:
+        raise ConfigError(
+            "plant.coulomb_friction",
+            f"{fc[k]:g} N m on joint {k + 1} (effective inertia {inertia[k]:.3g} kg m^2) is "
+            f"too stiff for the continuous plant's integrator (a sticking joint makes sgn(v) "
+            f"switch at every step): at most {MAX_COULOMB_ACCELERATION * inertia[k]:.3g} N m "
+            "there, or use a discrete plant (plant.time_step, e.g. 0.001 s)",
         )
 
 

@@ -188,3 +188,24 @@ def test_a_key_that_is_not_a_plain_name_is_quoted_and_its_section_named(tmp_path
     with pytest.raises(ConfigError) as info:
         load_scenario(path)
     assert " " not in info.value.field and "unknown key '" in info.value.message
+
+
+@pytest.mark.parametrize(
+    "friction, words",
+    [
+        ([0.0, 3000.0], r"3000 N m on joint 2 .* too stiff .* at most 1.01e\+03 N m"),
+        ([1e300, 0.0], "beyond the divergence check's torque limit"),
+    ],
+)
+def test_coulomb_friction_the_integrator_cannot_step_is_refused(friction, words):
+    # From ~1.5e4 rad/s^2 per unit of inertia the error control fails at its minimum step
+    # (paper arm, joint 2: effective inertia 0.202 kg m^2), which was reported as diverged.
+    with pytest.raises(ConfigError, match=words) as info:
+        validate_scenario(_with(plant__coulomb_friction=np.array(friction)))
+    assert info.value.field == "plant.coulomb_friction"
+
+
+def test_a_discrete_plant_takes_the_coulomb_friction_a_continuous_one_cannot():
+    scenario = _with(plant__coulomb_friction=np.array([0.0, 3000.0]))
+    scenario.plant.time_step = 0.001
+    assert validate_scenario(scenario).plant.coulomb_friction.tolist() == [0.0, 3000.0]
