@@ -222,6 +222,12 @@ def resolve_params(params, n, path="params"):
         params.num_centers, f"{path}.num_centers", low=1, high=MAX_CENTERS
     )
     out["width"] = checks.number(params.width, f"{path}.width", low=0.0, low_open=True)
+    if not 2.0 * out["width"] ** 2 > 0.0:  # the features divide by 2 width^2 (rbf.py)
+        raise ConfigError(
+            f"{path}.width",
+            f"must be > 1e-154 (the features divide by 2 width^2, which is 0 below that), "
+            f"got {checks.describe(out['width'])}",
+        )
     for name in ("c_span", "xi0", "gamma_xi", "sigma_xi", "xi_max"):
         out[name] = checks.number(getattr(params, name), f"{path}.{name}", low=0.0)
     if out["xi_max"] < out["xi0"]:

@@ -209,3 +209,10 @@ def test_a_discrete_plant_takes_the_coulomb_friction_a_continuous_one_cannot():
     scenario = _with(plant__coulomb_friction=np.array([0.0, 3000.0]))
     scenario.plant.time_step = 0.001
     assert validate_scenario(scenario).plant.coulomb_friction.tolist() == [0.0, 3000.0]
+
+
+def test_a_width_whose_square_underflows_is_refused():
+    # (found by the generated test: 2 width^2 = 0 made the features divide by zero)
+    with pytest.raises(ConfigError, match="must be > 1e-154") as info:
+        validate_scenario(_with(controllers__smc__width=2.2250738585e-313))
+    assert info.value.field == "controllers.smc.width"
