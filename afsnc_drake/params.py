@@ -222,7 +222,7 @@ def resolve_params(params, n, path="params"):
         params.num_centers, f"{path}.num_centers", low=1, high=MAX_CENTERS
     )
     out["width"] = checks.number(params.width, f"{path}.width", low=0.0, low_open=True)
-    if not 2.0 * out["width"] ** 2 > 0.0:  # the features divide by 2 width^2 (rbf.py)
+    if not 2.0 * out["width"] * out["width"] > 0.0:  # the features divide by 2 width^2
         raise ConfigError(
             f"{path}.width",
             f"must be > 1e-154 (the features divide by 2 width^2, which is 0 below that), "

@@ -260,11 +260,12 @@ def add_arm(builder, plant_config, time_step=0.0):
 #: Most evaluations of the friction force per simulated second (plus a start allowance of
 #: :data:`FRICTION_EVALUATION_ALLOWANCE`): a joint that sticks under Coulomb friction makes
 #: sgn(v) switch at every integrator step, and the error control then crawls (20 N m on
-#: the paper arm: 5e5 steps for 0.5 s). Above this rate the run stops with an error
-#: naming the friction field instead of running for hours.
-MAX_FRICTION_EVALUATIONS_PER_SECOND = 200_000
+#: the paper arm: about 1e6 evaluations per simulated second, 30-60 times slower than real
+#: time; 1000 N m: 2e8, a run that never ends). Above this rate the run stops with an
+#: error naming the friction field instead of running for hours.
+MAX_FRICTION_EVALUATIONS_PER_SECOND = 2_000_000
 #: Evaluations allowed before the rate is checked.
-FRICTION_EVALUATION_ALLOWANCE = 20_000
+FRICTION_EVALUATION_ALLOWANCE = 100_000
 
 
 class ExternalForce(LeafSystem):

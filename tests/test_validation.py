@@ -216,3 +216,9 @@ def test_a_width_whose_square_underflows_is_refused():
     with pytest.raises(ConfigError, match="must be > 1e-154") as info:
         validate_scenario(_with(controllers__smc__width=2.2250738585e-313))
     assert info.value.field == "controllers.smc.width"
+
+
+def test_a_huge_width_is_accepted_without_overflow():
+    # (found by the generated test: width ** 2 raised OverflowError; 1/(2 w^2) is then 0)
+    resolved = validate_scenario(_with(controllers__nnsmc__width=1.14530623951932e275))
+    assert resolved.controllers["nnsmc"].width == 1.14530623951932e275
