@@ -30,9 +30,11 @@ The memory case runs a sweep of ``--memory-runs`` runs (default 2000) in which e
 its own structure (a random ``disturbance.amplitude``, so each one needs a new diagram) and
 samples the resident memory (RSS) of every worker process every 0.2 s.
 
+It needs psutil (installed with the ``distributed`` extra, as is Dask).
+
 Usage::
 
-    python benchmarks/sweep_faults.py --json benchmarks/sweep_faults.json   # ~10 minutes
+    python benchmarks/sweep_faults.py --json benchmarks/sweep_faults.json   # ~5 minutes
     python benchmarks/sweep_faults.py --only poison corrupt_line            # some cases
     python benchmarks/sweep_faults.py --memory-runs 2000 --only memory
 """

@@ -1,13 +1,20 @@
 """The robustness study of docs/ROBUSTNESS.md: the bad inputs tried (and the message each
-gets from the command line), the divergence of the paper-printed gains, and a fault
-study (each controller under each fault).
+gets from the command line), the same inputs classified before and after issue #12, the
+divergence of the paper-printed gains, a fault study (each controller under each fault),
+the sweep fault injection and worker memory, and the generated test's counts.
 
 Regenerate the tables of the doc with::
 
     python docs/make_robustness.py --doc docs/ROBUSTNESS.md
 
 which replaces the text between the ``<!-- begin:NAME -->`` / ``<!-- end:NAME -->``
-markers of the doc (``bad-inputs``, ``divergence``, ``faults``) and leaves the rest.
+markers of the doc and leaves the rest. Three sections are read from files that their own
+commands write (they take minutes and use both cores): ``sweep-faults`` and
+``sweep-memory`` from ``benchmarks/sweep_faults.json`` (``python
+benchmarks/sweep_faults.py --json benchmarks/sweep_faults.json``), ``generated-test``
+from ``benchmarks/fuzz_results.json`` (``python benchmarks/fuzz_cli.py --json
+benchmarks/fuzz_results.json``); their "before" columns, and the survey's, come from
+``benchmarks/robustness_before.json`` (the same commands on the code before issue #12).
 """
 
 import argparse
@@ -123,10 +130,136 @@ def fuzz_table(fields=FUZZ_FIELDS, values=FUZZ_VALUES, duration=0.05):
     return summary, unnamed, raised
 
 
+#: What a bad input's outcome is called in the survey (:func:`survey_bad_inputs`).
+OUTCOMES = (
+    "refused, names the field",  # exit 2, one line naming the field (the contract)
+    "warned, names the field",  # exit 0 with a one-line warning (cases that may run)
+    "refused, misleading",  # exit 2, but another field or more than one line
+    "ran silently",  # exit 0 where the contract asks for a refusal or a warning
+    "reported as diverged",  # exit 3 for an input the checks should have refused
+    "traceback",  # an exception escaped (or an exit status outside 0, 2, 3)
+    "hang",  # still running after the timeout
+)
+
+
+def classify(case, status, err, timed_out):
+    """The outcome of one bad input (one of :data:`OUTCOMES`).
+
+    Args:
+        case: the ``BadInput``.
+        status: the exit status (None if it timed out).
+        err: its stderr.
+        timed_out: whether it was stopped at the timeout.
+    """
+    if timed_out:
+        return "hang"
+    if "Traceback" in err or status not in (0, 2, 3):
+        return "traceback"
+    lines = [line for line in err.splitlines() if line.strip()]
+    names = f"afsnc-drake: error: {case.field}: "
+    if status == 3:
+        return "reported as diverged"
+    if case.expect == 0 and status == 0:
+        warned = [line for line in lines if line.startswith("afsnc-drake: warning: ")]
+        ok = len(warned) == 1 and f" {case.field}: " in warned[0]
+        return "warned, names the field" if ok else "ran silently"
+    if status == 0:
+        return "ran silently"
+    if len(lines) == 1 and lines[0].startswith(names):
+        return "refused, names the field"
+    return "refused, misleading"
+
+
+def survey_bad_inputs(cases=None, timeout=60.0, pythonpath=None, memory_limit=4 << 30):
+    """Runs every bad input as its own ``python -m afsnc_drake`` process (so that a hang
+    is stopped at ``timeout`` and a run that allocates without bound is stopped by an
+    address-space limit) and classifies the outcome.
+
+    Args:
+        cases: the ``BadInput`` list (default: ``BAD_INPUTS``).
+        timeout: seconds after which a case counts as a hang and is killed.
+        pythonpath: the folder ``afsnc_drake`` is imported from (default: the installed
+            package); pointing it at a checkout of older code measures that code.
+        memory_limit: RLIMIT_AS of each process (bytes).
+
+    Returns:
+        A list of dicts: ``what``, ``field``, ``status``, ``outcome``, ``stderr`` (its
+        last line, folder names replaced by DIR), ``seconds``.
+    """
+    import os
+    import resource
+    import subprocess
+    import time
+
+    from bad_inputs import bad_input_argv
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_AS, (memory_limit, memory_limit))
+        os.setsid()
+
+    env = dict(os.environ)
+    if pythonpath is not None:
+        env["PYTHONPATH"] = str(pythonpath)
+    rows = []
+    for case in cases if cases is not None else BAD_INPUTS:
+        with tempfile.TemporaryDirectory() as folder:
+            argv = bad_input_argv(case, folder)
+            t0 = time.perf_counter()
+            proc = subprocess.Popen(
+                [sys.executable, "-m", "afsnc_drake", *argv],
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.PIPE,
+                env=env,
+                cwd=folder,
+                preexec_fn=limit,
+            )
+            try:
+                _, err = proc.communicate(timeout=timeout)
+                timed_out = False
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, 9)
+                _, err = proc.communicate()
+                timed_out = True
+            seconds = time.perf_counter() - t0
+            text = err.decode(errors="replace")
+            lines = [line for line in text.splitlines() if line.strip()]
+            last = lines[-1] if lines else ""
+            last = last.replace(str(Path(folder).resolve()), "DIR").replace(folder, "DIR")
+            rows.append(
+                {
+                    "what": case.what,
+                    "field": case.field,
+                    "status": None if timed_out else proc.returncode,
+                    "outcome": classify(case, proc.returncode, text, timed_out),
+                    "stderr": last[:300],
+                    "seconds": round(seconds, 2),
+                }
+            )
+            print(f"{rows[-1]['outcome']:26s} {case.what}", file=sys.stderr, flush=True)
+    return rows
+
+
+def _shown_input(case, limit=90):
+    """The input column of a bad input: its YAML (cut when long) and extra arguments."""
+    yaml = case.yaml.strip().replace("\n", " ↵ ")
+    if len(yaml) > limit:
+        yaml = yaml[: limit - 25] + f"... ({len(case.yaml)} characters)"
+    text = f"`{yaml}`" if yaml else "(empty file)"
+    if case.command != "run":
+        text = f"{case.command}: {text}"
+    if case.args:
+        shown = " ".join(a if a else "''" for a in case.args).replace("{dir}", "DIR")
+        text += f" with `{shown}`"
+    return text.replace("|", "\\|")
+
+
 def bad_input_table():
-    """The markdown table of :data:`BAD_INPUTS`: input, exit status, message."""
+    """The markdown table of :data:`BAD_INPUTS`: input, exit status, message (run in this
+    process)."""
     rows = [
-        "| bad input | scenario YAML | exit | message (stderr, one line) |",
+        "| bad input | input (scenario YAML, or sweep YAML; options) | exit | message "
+        "(stderr, one line) |",
         "| --- | --- | --- | --- |",
     ]
     for case in BAD_INPUTS:
@@ -134,9 +267,111 @@ def bad_input_table():
             status, err, _ = try_bad_input(case, folder)
             err = err.strip().replace(str(Path(folder).resolve()), "DIR")
             err = err.replace(folder, "DIR").replace(str(Path.cwd()), ".")
-        yaml = case.yaml.strip().replace("\n", " ↵ ").replace("|", "\\|")
-        rows.append(f"| {case.what} | `{yaml}` | {status} | `{err.replace('|', chr(92) + '|')}` |")
+        err = " ↵ ".join(line[:300] for line in err.splitlines())
+        rows.append(
+            f"| {case.what} | {_shown_input(case)} | {status} | "
+            f"`{err.replace('|', chr(92) + '|')}` |"
+        )
     return "\n".join(rows)
+
+
+def _counts(rows):
+    from collections import Counter
+
+    counts = Counter(r["outcome"] for r in rows)
+    return ", ".join(f"{counts[o]} {o}" for o in OUTCOMES if counts[o])
+
+
+def survey_table(before_rows, after_rows):
+    """Before / after of every bad input whose outcome changed (the survey's classes), and
+    the counts of each outcome over all of them.
+
+    Args:
+        before_rows: :func:`survey_bad_inputs` of the code before issue #12.
+        after_rows: the same of the current code.
+    """
+    before = {r["what"]: r for r in before_rows}
+    lines = [
+        f"All {len(after_rows)} bad inputs, each in its own process (timeout 60 s):",
+        "",
+        f"- before: {_counts(before_rows)};",
+        f"- after: {_counts(after_rows)}.",
+        "",
+        "| bad input | before | after |",
+        "| --- | --- | --- |",
+    ]
+    for row in after_rows:
+        old = before.get(row["what"])
+        if old is None or old["outcome"] == row["outcome"] == "refused, names the field":
+            continue
+        detail = f" (`{old['stderr'][:120]}`)" if old["outcome"] != "hang" and old["stderr"] else ""
+        lines.append(
+            f"| {row['what']} | {old['outcome']}{detail.replace('|', chr(92) + '|')} | "
+            f"{row['outcome']} |"
+        )
+    return "\n".join(lines)
+
+
+def sweep_fault_table(before, after):
+    """Before / after of each sweep fault of benchmarks/sweep_faults.py.
+
+    Args:
+        before: its JSON on the code before issue #12.
+        after: its JSON on the current code.
+    """
+
+    def cell(row):
+        if row is None:
+            return "-"
+        text = f"{row['outcome']}; runs on disk {row.get('runs_on_disk')} ({row.get('records')})"
+        if row.get("stderr"):
+            text += f": `{row['stderr'][:160]}`"
+        return text.replace("|", "\\|")
+
+    lines = ["| fault | before | after |", "| --- | --- | --- |"]
+    for name, row in after.items():
+        if name == "memory":
+            continue
+        lines.append(f"| {row['doc']} | {cell(before.get(name))} | {cell(row)} |")
+    return "\n".join(lines)
+
+
+def memory_table(before, after):
+    """The worker memory over the structure-changing sweep, before and after."""
+    lines = [
+        "| code | runs | worker processes | peak RSS of a worker (MB) | largest RSS at 25 / 50 / "
+        "75 / 100% of the runs (MB) | wall (s) |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for label, data in (("before", before), ("after", after)):
+        row = data.get("memory")
+        if row is None:
+            continue
+        quarters = " / ".join(f"{q:.0f}" for q in row["rss_at_quarters_mb"] if q is not None)
+        lines.append(
+            f"| {label} | {row['runs_on_disk']} | {row['worker_processes']} | "
+            f"{row['peak_worker_rss_mb']:.0f} | {quarters} | {row['wall_s']:.0f} |"
+        )
+    return "\n".join(lines)
+
+
+def generated_test_summary(result):
+    """The generated test's counts (benchmarks/fuzz_cli.py's JSON)."""
+    outcomes = result["outcomes"]
+    lines = [
+        f"{result['documents']} documents (seed {result['seed']}, {result['wall_s']:.0f} s):",
+        "",
+        "| command | outcome | documents |",
+        "| --- | --- | --- |",
+    ]
+    for key, count in outcomes.items():
+        command, outcome = key.split(" ", 1)
+        lines.append(f"| {command} | {outcome} | {count} |")
+    broken = result.get("broken", [])
+    lines += ["", f"Documents that broke the contract: {len(broken)}."]
+    for b in broken[:10]:
+        lines.append(f"- {b['command']} {b['outcome']}: `{b['detail'][:200]}`")
+    return "\n".join(lines)
 
 
 # --- divergence ---------------------------------------------------------------------------
@@ -350,9 +585,16 @@ def replace_section(text, name, body):
     return pattern.sub(lambda m: m.group(1) + body.rstrip("\n") + "\n" + m.group(2), text)
 
 
+def _load(path):
+    import json
+
+    path = ROOT / path
+    return json.loads(path.read_text()) if path.exists() else None
+
+
 def main(argv=None):
-    """``python docs/make_robustness.py [--doc PATH]``: prints the tables, or writes
-    them into the doc's marked sections.
+    """``python docs/make_robustness.py [--doc PATH] [--no-survey]``: prints the tables,
+    or writes them into the doc's marked sections.
 
     Args:
         argv: command-line arguments (None: ``sys.argv``).
@@ -361,7 +603,15 @@ def main(argv=None):
         prog="python docs/make_robustness.py", description=__doc__.splitlines()[0]
     )
     parser.add_argument("--doc", help="update the marked sections of this markdown file")
+    parser.add_argument(
+        "--no-survey",
+        action="store_true",
+        help="skip the before/after survey of the bad inputs (one process each, minutes)",
+    )
     args = parser.parse_args(argv)
+    before = _load("benchmarks/robustness_before.json")
+    faults = _load("benchmarks/sweep_faults.json")
+    fuzz = _load("benchmarks/fuzz_results.json")
     sections = {
         "bad-inputs": bad_input_table(),
         "cli-mistakes": cli_mistake_table(),
@@ -370,6 +620,13 @@ def main(argv=None):
         "faults": fault_table(),
         "noise-seeds": noise_seed_table(),
     }
+    if not args.no_survey and before is not None:
+        sections["survey"] = survey_table(before["bad_inputs"], survey_bad_inputs())
+    if faults is not None and before is not None:
+        sections["sweep-faults"] = sweep_fault_table(before["sweep_faults"], faults)
+        sections["sweep-memory"] = memory_table(before["sweep_faults"], faults)
+    if fuzz is not None:
+        sections["generated-test"] = generated_test_summary(fuzz)
     if args.doc is None:
         for name, body in sections.items():
             print(f"## {name}\n\n{body}\n")
