@@ -367,7 +367,7 @@ def run_evaluate(
                 scheduler=scheduler,
                 progress=False,
             )
-            records[label] = read_results(folder / RESULTS)
+            records[label] = read_results(folder / RESULTS)[0]
             if bar is not None:
                 bar.update(per_sweep)
     finally:

@@ -586,19 +586,22 @@ def add_lcm_closed_loop(
     Returns:
         An :class:`LcmClosedLoop` whose ``diagram`` is None until built.
     """
-    from .validation import validate_scenario
+    from .validation import check_unmodelled, resolve_against
 
     check_kind(controller)
     resolve_step(step)
-    validate_scenario(scenario)
+    check_unmodelled(scenario)  # before anything is added to the builder
     T = _check_period(scenario.control_period, "control_period")
     interface = scenario.interface
+    # The robot side (the model parsed once, into its plant, and the scenario resolved
+    # against it before anything else is added).
+    plant, scene_graph = add_arm(builder, scenario.plant, scenario.plant.time_step)
+    resolved = resolve_against(scenario, plant)
     lcm_system = builder.AddNamedSystem(
         "lcm", LcmInterfaceSystem(lcm if lcm is not None else DrakeLcm(interface.lcm_url))
     )
-    # The robot side.
-    plant, scene_graph = add_arm(builder, scenario.plant, scenario.plant.time_step)
     n = plant.num_velocities()
+    plant.SetDefaultPositions(np.array(resolved.initial_state.q, dtype=float))
     dist_diagram, random_sources = make_disturbance(scenario.disturbance, n)
     disturbance = builder.AddSystem(dist_diagram)
     add_external_force(builder, plant, disturbance.get_output_port(), scenario.plant)
@@ -656,6 +659,7 @@ def add_lcm_closed_loop(
         random_sources + robot.random_sources,
         scenario,
         controller,
+        resolved=resolved,
         lcm=lcm_system,
         io=io,
         robot=robot,

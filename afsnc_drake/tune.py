@@ -376,10 +376,10 @@ def trial_value(records, objective):
 def read_trials(out):
     """The finished trials in ``out/trials.jsonl`` (a trailing partial line is dropped),
     first record of each (controller, number)."""
-    from .sweep import read_results
+    from .outputs import read_jsonl
 
     seen = {}
-    for t in read_results(Path(out) / TRIALS, repair=True):
+    for t in read_jsonl(Path(out) / TRIALS, repair=True):
         seen.setdefault((t["controller"], t["number"]), t)
     return sorted(
         seen.values(), key=lambda t: (CONTROLLER_KINDS.index(t["controller"]), t["number"])
@@ -647,7 +647,7 @@ def _run_round(cfg, out, rnd, told, workers, backend, scheduler, run_sweep):
             scheduler=scheduler,
             progress=False,
         )
-        for r in read_results(folder / RESULTS):
+        for r in read_results(folder / RESULTS)[0]:
             records.setdefault((label, r["id"]), r)
     with open(out / TRIALS, "a") as f:
         for kind in kinds:

@@ -137,7 +137,7 @@ def test_a_run_writes_weights_and_a_scenario_starts_from_them(tmp_path):
 def test_weights_of_another_shape_are_refused(tmp_path):
     np.savez(tmp_path / "w.npz", W=np.zeros((5, 2)))
     params = dataclasses.replace(default_params("afsnc"), initial_weights=str(tmp_path / "w.npz"))
-    with pytest.raises(ConfigError, match="initial_weights: .* holds weights of shape \\(5, 2\\)"):
+    with pytest.raises(ConfigError, match="initial_weights: W in w.npz has shape \\(5, 2\\)"):
         ad.AfsncController(2, params)
 
 

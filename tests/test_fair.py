@@ -104,7 +104,7 @@ def test_a_trials_objective_recomputed_by_hand(study):
     trial = next(t for t in read_trials(out) if t["controller"] == "nnsmc" and t["number"] == 1)
     records = [
         r
-        for r in read_results(out / "rounds" / "r000" / "s0-train" / "results.jsonl")
+        for r in read_results(out / "rounds" / "r000" / "s0-train" / "results.jsonl")[0]
         if r["controller"] == "nnsmc" and r["point_index"] == 1
     ]
     (r,) = records  # one scenario, one seed
@@ -153,7 +153,7 @@ def test_evaluate_writes_the_table_and_one_figure_per_metric(study):
 def test_evaluate_iqm_by_hand_from_the_runs(study):
     out = study / "eval"
     table = json.loads((out / "table.json").read_text())
-    records = read_results(out / "runs" / "payload_2link" / "results.jsonl")
+    records, _ = read_results(out / "runs" / "payload_2link" / "results.jsonl")
     for kind in ("smc", "afsnc"):
         for p, gs in enumerate(("paper", "tuned")):
             rms = sorted(
@@ -170,7 +170,7 @@ def test_evaluate_iqm_by_hand_from_the_runs(study):
 def test_a_tuned_run_equals_a_direct_simulation_with_the_multiplied_gains(study):
     """The tuned gains reach the suite scenario as multiplier x its own gains."""
     out = study / "eval"
-    records = read_results(out / "runs" / "min_jerk_2link" / "results.jsonl")
+    records, _ = read_results(out / "runs" / "min_jerk_2link" / "results.jsonl")
     (rec,) = [
         r
         for r in records

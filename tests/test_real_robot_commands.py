@@ -170,7 +170,7 @@ def test_drive_subsamples_a_faster_status_stream_to_its_period():
 
 def test_drive_never_sends_more_than_the_torque_limit():
     scenario = load_scenario(IIWA_LCM)
-    scenario.faults.torque_limit = np.array(2.0)
+    scenario.faults.torque_limit = np.full(7, 2.0)
     lcm = DrakeLcm("memq://")
     commands = []
     lcm.Subscribe("IIWA_COMMAND", lambda data: commands.append(lcmt_iiwa_command.decode(data)))

@@ -65,7 +65,7 @@ def test_a_scale_point_multiplies_per_joint_gains_on_the_three_link_arm(tmp_path
         "points:\n  - {scale.controllers.nnsmc.k1: 0.5, scale.controllers.nnsmc.q_gain: 1.5}\n"
     )
     run_sweep(load_sweep(_write(tmp_path, text)), tmp_path / "out", workers=1, progress=False)
-    (record,) = read_results(tmp_path / "out" / "results.jsonl")
+    ((record,), _) = read_results(tmp_path / "out" / "results.jsonl")
     sc = load_scenario(three)
     sc.duration = 0.4
     params = copy.deepcopy(sc.controllers.nnsmc)
@@ -86,7 +86,7 @@ def test_true_f_and_the_extra_metrics_hook(tmp_path):
 
     sys.modules.setdefault("test_sweep_additions", sys.modules[__name__])
     run_sweep(load_sweep(_write(tmp_path, text)), tmp_path / "out", workers=1, progress=False)
-    (record,) = read_results(tmp_path / "out" / "results.jsonl")
+    ((record,), _) = read_results(tmp_path / "out" / "results.jsonl")
     sc = load_scenario("paper")
     sc.duration = 2.5
     direct = simulate(sc, "afsnc")
