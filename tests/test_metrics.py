@@ -111,3 +111,174 @@ def test_compute_metrics_without_network_has_no_f_error():
     t = _time(3.0)
     z = np.zeros((len(t), 2))
     assert compute_metrics(t, z, z, z)["f_error_rms"] == [None, None]
+
+
+# --- edge cases: a window that starts one sample early or late gives another answer ------
+
+#: Samples k = 0..600 of a 3 s run at T = 5 ms; k = 400 is t = 2 s, the first late sample.
+K2S = 400
+
+
+def _boundary_signal(at_2s=10.0, before=7.0):
+    """(t, x): x is 0 except ``before`` at k = 399 (t = 1.995 s) and ``at_2s`` at
+    k = 400 (t = 2 s), on two columns (the second one scaled by -2)."""
+    t = _time(3.0)
+    x = np.zeros(len(t))
+    x[K2S - 1], x[K2S] = before, at_2s
+    return t, np.column_stack([x, -2.0 * x])
+
+
+@pytest.mark.parametrize("t_2s", [2.0, np.nextafter(2.0, 0.0)], ids=["exact", "rounded_below"])
+def test_rms_late_counts_the_sample_at_two_seconds_and_not_the_one_before(t_2s):
+    # Samples with t >= 2 s: k = 400..600, 201 of them; only k = 400 is non-zero (10).
+    # Starting one sample late would give 0, one sample early sqrt((49 + 100) / 202).
+    # A logged time that rounds just below 2 s is still the sample at 2 s.
+    t, x = _boundary_signal()
+    t[K2S] = t_2s
+    np.testing.assert_allclose(rms_after(t, x), [10 / np.sqrt(201), 20 / np.sqrt(201)], rtol=1e-13)
+
+
+def test_rms_late_is_nan_without_a_sample_after_two_seconds():
+    t = _time(1.995)
+    assert np.all(np.isnan(rms_after(t, np.ones((len(t), 2)))))
+
+
+def test_rms_is_over_every_sample_per_column():
+    # 601 samples, two non-zero: sqrt((49 + 100) / 601) and twice that.
+    t, x = _boundary_signal()
+    expected = np.sqrt(149 / 601) * np.array([1.0, 2.0])
+    np.testing.assert_allclose(rms(x), expected, rtol=1e-13)
+
+
+def test_f_error_rms_is_rms_of_f_minus_f_hat_over_the_late_window():
+    # f - f_hat is the boundary signal: f = 3 + x, f_hat = 3 (so f + f_hat or the whole
+    # run would give other numbers).
+    t, x = _boundary_signal()
+    zeros = np.zeros_like(x)
+    m = compute_metrics(t, zeros, zeros, zeros, f=3.0 + x, f_hat=np.full_like(x, 3.0))
+    np.testing.assert_allclose(m["f_error_rms"], [10 / np.sqrt(201), 20 / np.sqrt(201)], rtol=1e-13)
+
+
+def test_rms_late_of_compute_metrics_is_of_qd_minus_q():
+    t, x = _boundary_signal()
+    m = compute_metrics(t, q=1.0 - x, qd=np.ones_like(x), tau=np.zeros_like(x))
+    np.testing.assert_allclose(m["rms_late"], [10 / np.sqrt(201), 20 / np.sqrt(201)], rtol=1e-13)
+    np.testing.assert_allclose(m["rms"], np.sqrt(149 / 601) * np.array([1.0, 2.0]), rtol=1e-13)
+
+
+@pytest.mark.parametrize(
+    "tau, expected",
+    [
+        ([[1.0, -1.0], [-5.0, 2.0], [3.0, -0.5]], [5.0, 2.0]),
+        ([[-0.1, -7.0], [-0.2, -6.0], [-0.3, -8.0]], [0.3, 8.0]),
+    ],
+    ids=["mixed_signs", "all_negative"],
+)
+def test_peak_tau_is_the_largest_magnitude_of_a_signed_torque(tau, expected):
+    t = np.array([0.0, 0.005, 0.01])
+    z = np.zeros((3, 2))
+    assert compute_metrics(t, z, z, np.array(tau))["peak_tau"] == expected
+
+
+@pytest.mark.parametrize(
+    "e, expected",
+    [
+        # in the band from the start
+        ([0.0, 0.001, -0.002, 0.002], 0.0),
+        # |e| = tol is inside: the last excursion is the -0.0021 at t = 1
+        ([0.01, -0.0021, 0.002, -0.002], 2.0),
+        # a negative excursion counts as much as a positive one
+        ([0.0, 0.0, -0.003, 0.0], 3.0),
+        # converged, then lost at the last sample
+        ([0.0, 0.0, 0.0, 0.0021], None),
+        ([0.0, 0.0, 0.0, -0.5], None),
+    ],
+    ids=["always_inside", "band_is_inclusive", "negative_excursion", "lost_last", "lost_last_neg"],
+)
+def test_convergence_time_edge_cases(e, expected):
+    t = np.array([0.0, 1.0, 2.0, 3.0])
+    assert convergence_time(t, np.array(e)[:, None]) == [expected]
+
+
+def test_convergence_time_uses_the_logged_times_not_the_sample_index():
+    t = np.array([0.5, 0.75, 1.25])
+    assert convergence_time(t, np.array([[0.1, 0.0], [0.0, 0.1], [0.0, 0.0]])) == [0.75, 1.25]
+
+
+def test_total_variation_counts_a_jump_just_after_the_window_start_only():
+    # x = -3 before 2 s, 0 at t = 2 s, 5 from t = 2.005 s on: over t >= 2 s the total
+    # variation is 5 over a 1 s span. Starting one sample early adds the jump of 3 (8 / 1.005);
+    # one sample late loses the jump (0).
+    t = _time(3.0)
+    x = np.where(t < 2.0 - 1e-9, -3.0, 5.0)
+    x[K2S] = 0.0
+    np.testing.assert_allclose(total_variation_rate(t, np.column_stack([x, -x])), [5.0, 5.0])
+
+
+def test_total_variation_is_divided_by_the_span_of_the_late_window():
+    # One jump of 4 after 2 s, in a run of 6 s: 4 over a span of 4 s.
+    t = _time(6.0)
+    x = np.where(t < 3.0, 1.0, 5.0)[:, None]
+    assert total_variation_rate(t, x)[0] == pytest.approx(1.0, rel=1e-12)
+
+
+def test_chattering_metrics_are_nan_with_one_late_sample():
+    t = _time(2.0)  # the last sample is t = 2 s
+    x = np.ones((len(t), 2))
+    assert np.all(np.isnan(total_variation_rate(t, x)))
+    assert np.all(np.isnan(high_frequency_fraction(t, x)))
+
+
+def _late_tones(samples_late=200, amp_low=2.0, amp_high=1.0):
+    """x = 0 before 2 s; from t = 2 s on, ``amp_low`` sin(2 pi 1 Hz (t - 2)) +
+    ``amp_high`` sin(2 pi 10 Hz (t - 2)) over ``samples_late`` samples (200 = 1 s, whole
+    periods of both tones)."""
+    t = np.arange(K2S + samples_late) * T
+    tl = t - 2.0
+    x = amp_low * np.sin(2 * np.pi * tl) + amp_high * np.sin(2 * np.pi * 10 * tl)
+    x[:K2S] = 0.0
+    return t, x[:, None]
+
+
+def test_hf_fraction_is_over_the_late_window_exactly():
+    # Over the 200 samples from t = 2 s the two tones hold whole periods: the energy ratio
+    # is 1^2 / (1^2 + 2^2) = 0.2 exactly. One sample early (a 0 before the tones) or late
+    # (199 samples, not whole periods) leaks and moves it by more than 1e-4.
+    t, x = _late_tones()
+    assert high_frequency_fraction(t, x)[0] == pytest.approx(0.2, abs=1e-12)
+
+
+def test_hf_fraction_counts_the_nyquist_bin_once():
+    # An even count of samples: +-1 alternating (100 Hz = Nyquist, mean square 1) beside a
+    # 1 Hz tone of amplitude 2 (mean square 2): 1 / (1 + 2) of the energy is above 5 Hz.
+    t = np.arange(K2S + 200) * T
+    x = 2.0 * np.sin(2 * np.pi * (t - 2.0)) + (-1.0) ** np.arange(len(t))
+    assert high_frequency_fraction(t, x[:, None])[0] == pytest.approx(1 / 3, abs=1e-12)
+
+
+def test_hf_fraction_does_not_count_a_tone_at_the_cutoff():
+    # "above 5 Hz": a 5 Hz tone over whole periods sits exactly on the cutoff bin.
+    t = np.arange(K2S + 200) * T
+    x = np.sin(2 * np.pi * 5.0 * (t - 2.0))[:, None]
+    assert high_frequency_fraction(t, x)[0] == pytest.approx(0.0, abs=1e-12)
+
+
+def _hf_by_definition(x, dt, cutoff=5.0):
+    """Share of sum |X_k|^2 over the two-sided DFT bins with |f_k| > cutoff, the DFT of
+    x - mean(x) written out as a matrix (Parseval: the energy of x - mean)."""
+    n = len(x)
+    k = np.arange(n)
+    dft = np.exp(-2j * np.pi * np.outer(k, k) / n)
+    power = np.abs(dft @ (x - x.mean())) ** 2
+    freq = np.where(k <= n // 2, k, k - n) / (n * dt)
+    return power[np.abs(freq) > cutoff].sum() / power.sum()
+
+
+@pytest.mark.parametrize("samples_late", [199, 200, 201, 250])
+def test_hf_fraction_equals_the_definition_on_a_leaky_window(samples_late):
+    # Two-sided DFT sums computed here from the definition, on windows that are not whole
+    # periods (odd and even counts), with a step at 2 s before the window.
+    t, x = _late_tones(samples_late)
+    x[:K2S] = 9.0
+    expected = _hf_by_definition(x[K2S:, 0], T)
+    assert high_frequency_fraction(t, x)[0] == pytest.approx(expected, rel=1e-10)
