@@ -13,7 +13,7 @@ GRAVITY = 9.8
 LENGTHS = (1.0, 1.0)
 
 
-def dynamics_terms(q, qdot, m1, m2):
+def dynamics_terms(q, qdot, m1, m2, gravity=GRAVITY):
     """Appendix: D(q), C(q, q_dot) (the matrix) and g(q) of the 2-link arm."""
     l1, l2 = LENGTHS
     cos2, sin2 = np.cos(q[1]), np.sin(q[1])
@@ -24,8 +24,8 @@ def dynamics_terms(q, qdot, m1, m2):
     C = np.array([[-qdot[1] * h, -(qdot[0] + qdot[1]) * h], [qdot[0] * h, 0.0]])
     g = np.array(
         [
-            (m1 + m2) * GRAVITY * l1 * np.cos(q[0]) + m2 * GRAVITY * l2 * np.cos(q[0] + q[1]),
-            m2 * GRAVITY * l2 * np.cos(q[0] + q[1]),
+            (m1 + m2) * gravity * l1 * np.cos(q[0]) + m2 * gravity * l2 * np.cos(q[0] + q[1]),
+            m2 * gravity * l2 * np.cos(q[0] + q[1]),
         ]
     )
     return D, C, g
@@ -46,6 +46,13 @@ class Spec:
         ref_freq=(0.5, 0.5),
         ref_phase=(np.pi / 2, 0.0),
         ref_offset=(0.0, 0.0),
+        dist_offset=(0.5, 0.5),
+        dist_amp=(0.4, 0.4),
+        dist_freq=(1.0, 1.0),
+        dist_phase=(0.0, np.pi / 2),
+        gravity=GRAVITY,
+        fv=(0.0, 0.0),
+        fc=(0.0, 0.0),
         **gains,
     ):
         self.kind = kind
@@ -53,11 +60,15 @@ class Spec:
         self.masses = masses
         self.q0, self.v0 = np.array(q0, float), np.array(v0, float)
         self.ref = [np.array(x, float) for x in (ref_amp, ref_freq, ref_phase, ref_offset)]
+        self.dist = [np.array(x, float) for x in (dist_offset, dist_amp, dist_freq, dist_phase)]
+        self.gravity = gravity
+        self.fv, self.fc = np.array(fv, float), np.array(fc, float)
         self.k1 = 15.0
         self.k2 = 35.0 if kind == "smc" else 1.0
         self.lam, self.phi1, self.phi2, self.r = 20.0, 20.0, 3.0, 0.6
         self.q_gain, self.b, self.width, self.c_span = 20.0, 12, np.sqrt(2.0), 1.5
         self.xi0, self.gamma_xi, self.sigma_xi, self.xi_max = 10.0, 0.0, 0.0, 100.0
+        self.switching, self.boundary = "sign", 0.05
         for name, value in gains.items():
             if not hasattr(self, name):
                 raise AttributeError(name)
@@ -70,8 +81,15 @@ def reference(spec, t):
     return (offset + amp * np.sin(arg), amp * freq * np.cos(arg), -amp * freq**2 * np.sin(arg))
 
 
-def disturbance(t):
-    return 0.5 + 0.4 * np.sin(1.0 * t + np.array([0.0, np.pi / 2]))
+def disturbance(spec, t):
+    offset, amp, freq, phase = spec.dist
+    return offset + amp * np.sin(freq * t + phase)
+
+
+def switching(spec, s):
+    if spec.switching == "sign":
+        return np.sign(s)
+    return np.clip(s / spec.boundary, -1.0, 1.0)
 
 
 def simulate_spec(spec, substeps=10):
@@ -88,8 +106,9 @@ def simulate_spec(spec, substeps=10):
     m1, m2 = spec.masses
 
     def accel(t, q, qdot, tau):
-        D, C, g = dynamics_terms(q, qdot, m1, m2)
-        return np.linalg.solve(D, tau - C @ qdot - g - disturbance(t))
+        D, C, g = dynamics_terms(q, qdot, m1, m2, spec.gravity)
+        friction = spec.fv * qdot + spec.fc * np.sign(qdot)
+        return np.linalg.solve(D, tau - C @ qdot - g - disturbance(spec, t) - friction)
 
     times, errors = [], []
     for k in range(N + 1):
@@ -109,7 +128,7 @@ def simulate_spec(spec, substeps=10):
         else:
             f_hat = np.zeros(n)
         xi_used = xi if uses_xi else 0.0
-        tau = f_hat + (spec.k1 + xi_used) * s + spec.k2 * np.sign(s)
+        tau = f_hat + (spec.k1 + xi_used) * s + spec.k2 * switching(spec, s)
         if uses_net:
             W = W + T * np.outer(phi, spec.q_gain * s)
         if uses_xi:
