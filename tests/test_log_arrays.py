@@ -218,3 +218,23 @@ def test_row_k_plus_1_is_the_plant_driven_by_the_torque_of_row_k(logs, kind, k):
     q1, v1 = _one_interval(log["q"][k], log["v"][k], log["tau"][k], log["t"][k])
     np.testing.assert_allclose(log["q"][k + 1], q1, rtol=0, atol=3e-7)
     np.testing.assert_allclose(log["v"][k + 1], v1, rtol=0, atol=2e-5)
+
+
+def test_simulation_result_names_its_controller_and_scenario():
+    from conftest import short_scenario
+
+    from afsnc_drake import simulate
+
+    result = simulate(short_scenario(0.05), "nnsmc")
+    assert (result.controller, result.scenario) == ("nnsmc", result.metrics["scenario"])
+    assert result.scenario == "paper"
+
+
+def test_arrays_leave_out_f_when_it_was_not_computed():
+    from conftest import short_scenario
+
+    from afsnc_drake.diagram import build_closed_loop, run_loop
+
+    result = run_loop(build_closed_loop(short_scenario(0.05), "smc"), true_f=False)
+    assert list(result.arrays()) == ["t", "q", "v", "qd", "vd", "tau", "s", "f_hat", "xi"]
+    assert result.arrays()["s"] is result.s and result.arrays()["f_hat"] is result.f_hat

@@ -73,10 +73,11 @@ def test_hand_checked_statistics_of_five_runs():
 def synthetic(tmp_path_factory):
     """A results.jsonl written by hand and its summary (``write_summary``, once): 3 joints;
     smc with 7 ok, 2 diverged and 1 error run; afsnc with 4 ok runs and a repeated record
-    of one run (a resumed write). Returns (out folder, what write_summary returned)."""
+    of one run (a resumed write); nnsmc with one diverged run. Returns (out folder, what
+    write_summary returned)."""
     base = tmp_path_factory.mktemp("synthetic")
     rng = np.random.default_rng(7)
-    (base / "sweep.yaml").write_text("controllers: [smc, afsnc]\nnum_seeds: 10\n")
+    (base / "sweep.yaml").write_text("controllers: [smc, afsnc, nnsmc]\nnum_seeds: 10\n")
     cfg = load_sweep(base / "sweep.yaml")
     scale = np.array([0.01, 0.1, 1.0])
     records = [_record("smc", s, "ok", scale * rng.uniform(1, 2, 3)) for s in range(7)]
@@ -84,6 +85,7 @@ def synthetic(tmp_path_factory):
     records += [_record("smc", 9, "error")]
     records += [_record("afsnc", s, "ok", scale * rng.uniform(3, 4, 3)) for s in range(4)]
     records += [_record("afsnc", 2, "ok", [9.0, 9.0, 9.0])]  # the same id again: ignored
+    records += [_record("nnsmc", 0, "diverged")]
     out = base / "out"
     out.mkdir()
     (out / "results.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
@@ -117,6 +119,7 @@ def test_summary_json_statistic_equals_numpy_on_results_jsonl(synthetic, kind, s
     [
         ("smc", {"runs": 10, "ok": 7, "diverged": 2, "error": 1}),
         ("afsnc", {"runs": 4, "ok": 4, "diverged": 0, "error": 0}),
+        ("nnsmc", {"runs": 1, "ok": 0, "diverged": 1, "error": 0}),
     ],
 )
 def test_summary_counts_each_status_once_per_run(synthetic, kind, counts):
@@ -128,9 +131,9 @@ def test_summary_meta_counts_records_and_unique_runs(synthetic):
     out, _ = synthetic
     meta = json.loads((out / "summary.json").read_text())["meta"]
     assert meta == {
-        "runs_total": 2 * 10,
-        "runs_recorded": 15,
-        "runs_unique": 14,
+        "runs_total": 3 * 10,
+        "runs_recorded": 16,
+        "runs_unique": 15,
         "complete": False,
     }
 
@@ -146,6 +149,29 @@ def test_summary_md_shows_the_same_numbers(synthetic):
     assert cells[:5] == ["smc", "10", "7", "2", "1"]
     for cell, stat in zip(cells[5:], STATS):
         assert cell == " / ".join(f"{v:.4f}" for v in summary[stat])
+
+
+def test_summary_md_layout(synthetic):
+    # A title with the counts, a blank line, the sentence, a blank line, then the table
+    # with one row per controller; "-" where a controller has no finished run.
+    out, _ = synthetic
+    lines = (out / "summary.md").read_text().split("\n")
+    assert lines[0] == "# Sweep summary (15 of 30 runs, incomplete)"
+    assert lines[1] == lines[3] == "" and lines[2].startswith("RMS of the tracking error")
+    assert lines[4] == (
+        "| controller | runs | ok | diverged | error | RMS median | RMS mean | RMS p95 | RMS max |"
+    )
+    assert lines[5] == "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+    assert [line.split(" | ")[0] for line in lines[6:9]] == ["| smc", "| afsnc", "| nnsmc"]
+    assert lines[8] == "| nnsmc | 1 | 0 | 1 | 0 | - | - | - | - |"
+    assert lines[9:] == [""]
+
+
+def test_a_complete_sweep_has_no_incomplete_in_its_title(real_sweep):
+    out, records, summary = real_sweep
+    assert summary["meta"]["complete"] is True
+    assert summary["meta"]["runs_unique"] == summary["meta"]["runs_total"] == len(records) == 8
+    assert (out / "summary.md").read_text().split("\n")[0] == "# Sweep summary (8 of 8 runs)"
 
 
 def test_a_controller_without_a_finished_run_has_no_statistics():
@@ -176,7 +202,7 @@ def real_sweep(tmp_path_factory):
     run_sweep(cfg, base / "out", workers=1, progress=False)
     records = _read_jsonl(base / "out" / "results.jsonl")
     summary = json.loads((base / "out" / "summary.json").read_text())
-    return cfg, records, summary
+    return base / "out", records, summary
 
 
 def test_real_sweep_diverged_count_is_the_diverged_runs(real_sweep):
