@@ -7,13 +7,14 @@ import json
 import metric_formulas as mf
 import numpy as np
 import pytest
+from scopes import module_unless_mutating
 
 from afsnc_drake.cli import main
 
 T = 0.005
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope=module_unless_mutating)
 def run_dir(tmp_path_factory):
     """``afsnc-drake run`` of AFSNC and SMC on the paper scenario shortened to 2.5 s."""
     base = tmp_path_factory.mktemp("run")
@@ -79,7 +80,7 @@ def test_metrics_json_names_the_run(run_dir):
     assert m["realtime_factor"] == pytest.approx(2.5 / m["wall_time_s"], rel=1e-9)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope=module_unless_mutating)
 def no_figures(tmp_path_factory):
     base = tmp_path_factory.mktemp("nofig")
     (base / "short.yaml").write_text("duration: 0.2\n")

@@ -9,6 +9,7 @@ wrong xi fails one of these tests.
 import numpy as np
 import pytest
 from independent_spec import dynamics_terms
+from scopes import module_unless_mutating
 
 from afsnc_drake.cli import main
 
@@ -38,13 +39,13 @@ def _run(tmp_path_factory, kind, extra=""):
         return {k: data[k] for k in data.files}
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope=module_unless_mutating)
 def logs(tmp_path_factory):
     """The saved log of a 0.5 s paper run of each controller, read back from log.npz."""
     return {kind: _run(tmp_path_factory, kind) for kind in KINDS}
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope=module_unless_mutating)
 def adaptive_log(tmp_path_factory):
     """NNSMAC with xi adapting (gamma_xi = 200, sigma_xi = 0.5)."""
     extra = f"controllers: {{nnsmac: {{gamma_xi: {GAMMA}, sigma_xi: {SIGMA}}}}}\n"

@@ -282,3 +282,55 @@ def test_hf_fraction_equals_the_definition_on_a_leaky_window(samples_late):
     x[:K2S] = 9.0
     expected = _hf_by_definition(x[K2S:, 0], T)
     assert high_frequency_fraction(t, x)[0] == pytest.approx(expected, rel=1e-10)
+
+
+def test_rms_late_of_one_late_sample_is_its_magnitude():
+    # THEORY.md section 5: the RMS over t >= 2 s, defined for a single sample too.
+    t = _time(2.0)
+    x = np.zeros((len(t), 2))
+    x[-1] = [0.3, -4.0]
+    np.testing.assert_allclose(rms_after(t, x), [0.3, 4.0], rtol=1e-15)
+
+
+def test_chattering_metrics_of_two_late_samples():
+    # From t = 2 s: (1, -1): a jump of 2 in T, and all the energy at the Nyquist bin.
+    t = _time(2.005)
+    x = np.zeros((len(t), 1))
+    x[-2:, 0] = [1.0, -1.0]
+    assert total_variation_rate(t, x)[0] == pytest.approx(2.0 / T, rel=1e-9)
+    assert high_frequency_fraction(t, x)[0] == pytest.approx(1.0, abs=1e-12)
+
+
+@pytest.mark.parametrize("t0", [1.0, 2.5])
+def test_chattering_metrics_use_the_window_start_they_are_given(t0):
+    # A jump of 4 at t = 1.5 s: inside the window from 1 s (over a 2 s span), outside
+    # the one from 2.5 s.
+    t = _time(3.0)
+    x = np.where(t < 1.5, 0.0, 4.0)[:, None]
+    assert total_variation_rate(t, x, t0=t0)[0] == pytest.approx(2.0 if t0 < 1.5 else 0.0)
+    step = high_frequency_fraction(t, x, t0=t0)[0]
+    assert (step > 0.01) if t0 < 1.5 else (step == 0.0)
+
+
+def test_hf_fraction_is_per_column_with_its_own_mean():
+    # Column 1: offset 5 and a 10 Hz tone (all of its energy above 5 Hz); column 2:
+    # offset -3, a 1 Hz tone of amplitude 2 beside a 10 Hz tone of amplitude 1 (0.2).
+    t = np.arange(K2S + 200) * T
+    tl = t - 2.0
+    hi = np.sin(2 * np.pi * 10 * tl)
+    x = np.column_stack([5.0 + hi, -3.0 + 2.0 * np.sin(2 * np.pi * tl) + hi])
+    np.testing.assert_allclose(high_frequency_fraction(t, x), [1.0, 0.2], atol=1e-12)
+
+
+def test_hf_fraction_of_a_small_signal():
+    # Scale does not matter: a 10 Hz tone of amplitude 1e-3 is all above 5 Hz.
+    t = np.arange(K2S + 200) * T
+    x = 1e-3 * np.sin(2 * np.pi * 10 * (t - 2.0))[:, None]
+    assert high_frequency_fraction(t, x)[0] == pytest.approx(1.0, abs=1e-12)
+
+
+def test_t_c_of_compute_metrics_is_of_qd_minus_q():
+    # q = qd = 1 everywhere: e = 0, in the band from the start (qd + q would be 2).
+    t = _time(0.1)
+    ones = np.ones((len(t), 2))
+    assert compute_metrics(t, ones, ones, ones)["t_c"] == [0.0, 0.0]

@@ -13,6 +13,7 @@ import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
+from scopes import module_unless_mutating
 
 from afsnc_drake.diagram import add_closed_loop, run_loop
 from afsnc_drake.scenario import load_scenario
@@ -69,7 +70,7 @@ def test_hand_checked_statistics_of_five_runs():
     assert e["run_wall_s_median"] == pytest.approx(0.03)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope=module_unless_mutating)
 def synthetic(tmp_path_factory):
     """A results.jsonl written by hand and its summary (``write_summary``, once): 3 joints;
     smc with 7 ok, 2 diverged and 1 error run; afsnc with 4 ok runs and a repeated record
@@ -193,7 +194,7 @@ grid:
 """
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope=module_unless_mutating)
 def real_sweep(tmp_path_factory):
     """8 runs of 0.3 s; AFSNC with the paper's printed phi2 = 3000, r = 5/3 diverges."""
     base = tmp_path_factory.mktemp("sweep")
@@ -263,7 +264,7 @@ def test_linear_sampling_is_uniform(tmp_path):
 LOW, HIGH = np.array([0.2, -1.0]), np.array([0.7, 3.0])
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope=module_unless_mutating)
 def uniform_disturbance(tmp_path_factory):
     """The disturbance output of a 2 s closed loop with !Uniform {low: [0.2, -1],
     high: [0.7, 3]}, redrawn every 5 ms, logged at the control instants (401 samples)."""
