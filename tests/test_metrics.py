@@ -334,3 +334,15 @@ def test_t_c_of_compute_metrics_is_of_qd_minus_q():
     t = _time(0.1)
     ones = np.ones((len(t), 2))
     assert compute_metrics(t, ones, ones, ones)["t_c"] == [0.0, 0.0]
+
+
+def test_hf_fraction_of_constant_columns_is_zero_and_warns_nothing():
+    # A constant column (no energy) beside a 10 Hz tone: 0 and 1, with no warning (numpy
+    # warns about an uninitialised output if the division is not given one).
+    import warnings
+
+    t = np.arange(K2S + 200) * T
+    x = np.column_stack([np.full(len(t), 7.0), np.sin(2 * np.pi * 10 * (t - 2.0))])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        np.testing.assert_array_equal(high_frequency_fraction(t, x), [0.0, 1.0])
