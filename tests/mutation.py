@@ -2,7 +2,7 @@
 
 Run from the repository root, after ``pip install -e ".[test,mutation]"``::
 
-    python tests/mutation.py                  # a fresh run: about 5 minutes on 2 cores
+    python tests/mutation.py                  # a fresh run: about 22 minutes on 2 cores
     python tests/mutation.py --keep           # reuse build/mutants (only changed code reruns)
     python tests/mutation.py --report-only    # print the last run's score again
     python tests/mutation.py --diffs          # also print each surviving mutant's diff
