@@ -1,0 +1,116 @@
+#!/usr/bin/env python3
+"""Instruction counts of the paper run against the all-C++ Drake diagram, per control
+sample: a measure of cost that the load of a shared machine does not move.
+
+Not a test: run it by hand, with the package installed (docs/PERFORMANCE.md)::
+
+    python benchmarks/instructions.py [--out benchmarks/instructions-<python>.json]
+
+Needs valgrind (``apt-get install valgrind``). Each case runs in a fresh process under
+``valgrind --tool=callgrind`` twice, for 2 s and for 6 s of simulated time; the
+difference divided by the 800 extra samples is the cost per sample, free of the start-up
+(imports, building the diagram), which the 2 s run's total minus 400 samples gives. The
+cases:
+
+- ``loop/<kind>``: the library's closed loop (built once, run with ``run_loop(...,
+  true_f=False)``), as the C++ case: the loop alone;
+- ``loop/cpp``: the all-C++ diagram of benchmarks/benchmark.py (InverseDynamicsController
+  behind a ZeroOrderHold);
+- ``simulate/afsnc``: ``simulate`` as a whole (build, run, the true f(x) of eq. (15),
+  metrics), against ``simulate/cpp``: the C++ diagram built and run.
+
+The ratio of a case is its count over the C++ count (per sample for the loop; for
+``simulate``, a 20 s run's total minus the import of pydrake, which both pay).
+"""
+
+import argparse
+import json
+import platform
+import re
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+CASE_CODE = """
+import sys
+case, duration = sys.argv[1], float(sys.argv[2])
+import pydrake.all  # noqa: F401  (the import both sides pay, measured by 'import')
+if case == "import":
+    sys.exit(0)
+sys.path.insert(0, {bench!r})
+import afsnc_drake as ad
+from afsnc_drake.diagram import build_closed_loop, run_loop
+sc = ad.load_scenario("paper")
+sc.duration = duration
+kind = case.split("/")[1]
+if case.startswith("loop/") and kind != "cpp":
+    run_loop(build_closed_loop(sc, kind), true_f=False)
+elif case == "simulate/afsnc":
+    ad.simulate(sc, "afsnc")
+else:  # the C++ diagram, built (and run)
+    import benchmark
+    from pydrake.systems.analysis import Simulator
+    loop = benchmark.CppLoop(sc)
+    loop.run(Simulator(loop.diagram))
+"""
+
+CASES = ("loop/smc", "loop/nnsmc", "loop/nnsmac", "loop/afsnc", "loop/cpp", "simulate/afsnc",
+         "simulate/cpp")
+
+
+def count(script, case, duration):
+    """Instructions of one run of ``case`` (callgrind's total)."""
+    proc = subprocess.run(
+        ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", sys.executable,
+         script, case, str(duration)],
+        capture_output=True, text=True, check=True,
+    )
+    return int(re.search(r"Collected : (\d+)", proc.stderr).group(1))
+
+
+def measure(log=print):
+    """Per-sample and start-up counts of every case; returns the results dict."""
+    bench = str(Path(__file__).resolve().parent)
+    with tempfile.NamedTemporaryFile("w", suffix=".py", delete=False) as f:
+        f.write(CASE_CODE.format(bench=bench))
+        script = f.name
+    base = count(script, "import", 0.0)
+    out = {}
+    for case in CASES:
+        short, long = count(script, case, 2.0), count(script, case, 6.0)
+        per_sample = (long - short) / 800
+        startup = short - 400 * per_sample - base
+        out[case] = {"per_sample": per_sample, "startup": startup,
+                     "run20s": startup + 4000 * per_sample}
+        log(f"{case:16s} {per_sample:10.0f} per sample, start-up {startup / 1e6:8.1f} M")
+    Path(script).unlink()
+    for case, c in out.items():
+        if case.startswith("loop/"):
+            c["ratio_to_cpp"] = c["per_sample"] / out["loop/cpp"]["per_sample"]
+        else:
+            c["ratio_to_cpp"] = c["run20s"] / out["simulate/cpp"]["run20s"]
+    return out
+
+
+def main(argv=None):
+    """Measures the cases and writes the JSON file.
+
+    Args:
+        argv: the command-line arguments (None: ``sys.argv[1:]``).
+    """
+    from importlib.metadata import version
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default=None, help="JSON file to write")
+    args = parser.parse_args(argv)
+    res = {"python": platform.python_version(), "drake": version("drake"), "cases": measure()}
+    for case, c in res["cases"].items():
+        print(f"{case:16s} ratio to C++ {c['ratio_to_cpp']:.3f}")
+    if args.out:
+        Path(args.out).write_text(json.dumps(res, indent=2) + "\n")
+        print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
