@@ -55,16 +55,32 @@ else:  # the C++ diagram, built (and run)
     loop.run(Simulator(loop.diagram))
 """
 
-CASES = ("loop/smc", "loop/nnsmc", "loop/nnsmac", "loop/afsnc", "loop/cpp", "simulate/afsnc",
-         "simulate/cpp")
+CASES = (
+    "loop/smc",
+    "loop/nnsmc",
+    "loop/nnsmac",
+    "loop/afsnc",
+    "loop/cpp",
+    "simulate/afsnc",
+    "simulate/cpp",
+)
 
 
 def count(script, case, duration):
     """Instructions of one run of ``case`` (callgrind's total)."""
     proc = subprocess.run(
-        ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", sys.executable,
-         script, case, str(duration)],
-        capture_output=True, text=True, check=True,
+        [
+            "valgrind",
+            "--tool=callgrind",
+            "--callgrind-out-file=/dev/null",
+            sys.executable,
+            script,
+            case,
+            str(duration),
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
     )
     return int(re.search(r"Collected : (\d+)", proc.stderr).group(1))
 
@@ -81,8 +97,11 @@ def measure(log=print):
         short, long = count(script, case, 2.0), count(script, case, 6.0)
         per_sample = (long - short) / 800
         startup = short - 400 * per_sample - base
-        out[case] = {"per_sample": per_sample, "startup": startup,
-                     "run20s": startup + 4000 * per_sample}
+        out[case] = {
+            "per_sample": per_sample,
+            "startup": startup,
+            "run20s": startup + 4000 * per_sample,
+        }
         log(f"{case:16s} {per_sample:10.0f} per sample, start-up {startup / 1e6:8.1f} M")
     Path(script).unlink()
     for case, c in out.items():
