@@ -18,7 +18,7 @@ from .schema_check import check_document
 PACKAGE_DIR = Path(__file__).resolve().parent
 PRESET_DIR = PACKAGE_DIR / "scenarios"
 #: Built-in scenario names, each a YAML file shipped in ``afsnc_drake/scenarios``.
-PRESETS = ("paper", "paper-printed")
+PRESETS = ("paper", "paper-printed", "robust")
 
 
 def _vec(*values):
