@@ -205,6 +205,31 @@ BAD_INPUTS = (
         "controllers.smc.torque_limit",
     ),
     BadInput(
+        "infinite controller torque limit",
+        "controllers:\n  afsnc: {torque_limit: [10, .inf]}\n",
+        "controllers.afsnc.torque_limit",
+    ),
+    BadInput(
+        "NaN leakage coefficient",
+        "controllers:\n  nnsmac: {leakage: sigma, sigma_w: .nan}\n",
+        "controllers.nnsmac.sigma_w",
+    ),
+    BadInput(
+        "anti-windup not true or false",
+        "faults: {torque_limit: [40, 15]}\ncontrollers:\n  nnsmac: {anti_windup: 1}\n",
+        "controllers.nnsmac.anti_windup",
+    ),
+    BadInput(
+        "weight bound as a scalar",
+        "controllers:\n  afsnc: {w_max: 5}\n",
+        "controllers.afsnc.w_max",
+    ),
+    BadInput(
+        "dead zone of the wrong length",
+        "controllers:\n  nnsmc: {dead_zone: [0.1, 0.1, 0.1]}\n",
+        "controllers.nnsmc.dead_zone",
+    ),
+    BadInput(
         "fractional delay compensation",
         "controllers:\n  afsnc: {delay_compensation: 1.5}\n",
         "controllers.afsnc.delay_compensation",
