@@ -1,16 +1,20 @@
 """The robustness study of docs/ROBUSTNESS.md: the bad inputs tried (and the message each
 gets from the command line), the divergence of the paper-printed gains, and a fault
-study (each controller under each fault).
+study (each controller under each fault, with the paper's laws and with the robust
+adaptation of THEORY.md section 10).
 
 Regenerate the tables of the doc with::
 
-    python docs/make_robustness.py --doc docs/ROBUSTNESS.md
+    python docs/make_robustness.py --doc docs/ROBUSTNESS.md [--jobs 2]
 
 which replaces the text between the ``<!-- begin:NAME -->`` / ``<!-- end:NAME -->``
-markers of the doc (``bad-inputs``, ``divergence``, ``faults``) and leaves the rest.
+markers of the doc (``bad-inputs``, ``cli-mistakes``, ``fuzz``, ``divergence``,
+``faults``, ``faults-robust``, ``faults-ablation``, ``noise-seeds``) and leaves the rest.
+The long-horizon drift study has its own script (docs/make_drift_study.py).
 """
 
 import argparse
+import concurrent.futures
 import contextlib
 import dataclasses
 import io
@@ -236,24 +240,120 @@ def fault_scenario(fault, base="paper"):
     return scenario
 
 
-def run_fault(fault, controller, base="paper"):
+# --- the robust variants (THEORY.md section 10) -----------------------------------------
+#: The network controllers, the ones the robust fields of section 10 change.
+NETWORK_KINDS = ("nnsmc", "nnsmac", "afsnc")
+#: The preset whose controller settings are the "robust" variant.
+ROBUST_PRESET = "robust"
+#: The e-modification's coefficient tried in the ablation: the largest decade whose
+#: bound on the estimate, ||phi||^2 / sigma_w (about 290 N m here), is well above the
+#: torques the arm needs (0.1 caps f_hat near 29 N m, below the 30 N m of gravity).
+E_SIGMA_W = 0.01
+#: The dead zone tried in the ablation: about twice the std of the noise in s of the
+#: sensor-noise fault (0.022 for the linear surface), i.e. a residual error of ~2.5 mrad.
+DEAD_ZONE = 0.05
+
+
+def robust_settings():
+    """The controller fields of the ``robust`` preset for each network kind: the fields of
+    THEORY.md section 10 it sets (``anti_windup``, ``leakage``, ``sigma_w``, ``w_max``,
+    ``dead_zone``), as a dict kind -> {field: value}."""
+    from afsnc_drake.scenario import load_scenario
+
+    preset = load_scenario(ROBUST_PRESET)
+    fields = ("anti_windup", "leakage", "sigma_w", "w_max", "dead_zone")
+    return {
+        k: {f: getattr(getattr(preset.controllers, k), f) for f in fields} for k in NETWORK_KINDS
+    }
+
+
+def variant_settings(variant, kind):
+    """The controller fields a variant of the fault study sets on controller ``kind``.
+
+    Variants: ``plain`` (the paper's laws), ``anti-windup``, ``robust`` (the ``robust``
+    preset's settings) and, for the ablation, ``anti-windup + sigma`` (the preset's
+    sigma-modification), ``anti-windup + e`` (e-modification, :data:`E_SIGMA_W`),
+    ``anti-windup + projection`` (the preset's ``w_max``) and ``anti-windup + dead
+    zone`` (:data:`DEAD_ZONE`). SMC has no network: every variant leaves it unchanged.
+
+    Args:
+        variant: one of :data:`VARIANTS` or :data:`ABLATION`.
+        kind: the controller kind.
+
+    Returns:
+        A dict field -> value (``anti_windup`` is dropped by :func:`run_fault` where the
+        scenario has no torque limit: there is nothing to freeze, and validation refuses
+        it).
+    """
+    if kind not in NETWORK_KINDS or variant == "plain":
+        return {}
+    preset = robust_settings()[kind]
+    settings = {"anti_windup": True}
+    if variant == "anti-windup":
+        return settings
+    if variant == "robust":
+        return dict(preset)
+    if variant == "anti-windup + sigma":
+        settings.update(leakage="sigma", sigma_w=preset["sigma_w"])
+    elif variant == "anti-windup + e":
+        settings.update(leakage="e", sigma_w=E_SIGMA_W)
+    elif variant == "anti-windup + projection":
+        settings.update(w_max=preset["w_max"])
+    elif variant == "anti-windup + dead zone":
+        settings.update(dead_zone=np.array(DEAD_ZONE))
+    else:
+        raise ValueError(f"unknown variant {variant!r}")
+    return settings
+
+
+#: The variants of the robust fault table, side by side.
+VARIANTS = ("plain", "anti-windup", "robust")
+#: The variants of the ablation (each modification on top of anti-windup).
+ABLATION = (
+    "plain",
+    "anti-windup",
+    "anti-windup + sigma",
+    "anti-windup + e",
+    "anti-windup + projection",
+    "anti-windup + dead zone",
+    "robust",
+)
+
+
+def has_limit(scenario, kind):
+    """Whether controller ``kind`` of ``scenario`` has a torque limit (its own or the
+    actuator's)."""
+    own = getattr(scenario.controllers, kind).torque_limit
+    return own is not None or scenario.faults.torque_limit is not None
+
+
+def run_fault(fault, controller, base="paper", settings=None):
     """Runs one controller under one fault.
 
     Args:
         fault: a :class:`Fault`.
         controller: the controller kind.
         base: the scenario the fault is applied to (preset name or YAML path).
+        settings: controller fields to set (:func:`variant_settings`); ``anti_windup`` is
+            left off when the scenario has no torque limit.
 
     Returns:
         A dict: ``diverged`` (the exception text or None), ``rms_late``, ``rms_final``
         (RMS error over the last :data:`FINAL_WINDOW` s), ``peak_tau`` (commanded),
         ``max_f_hat`` (max |f_hat|, N m), ``tv_per_s`` (chattering, THEORY.md section 5),
-        ``held``.
+        ``w_norm_peak``, ``w_norm_final`` (per joint; None without a network), ``held``
+        and ``anti_windup`` (whether it was on).
     """
     from afsnc_drake.diagram import simulate
     from afsnc_drake.metrics import rms_after
 
     scenario = fault_scenario(fault, base)
+    params = getattr(scenario.controllers, controller)
+    settings = dict(settings or {})
+    if settings.get("anti_windup") and not has_limit(scenario, controller):
+        settings.pop("anti_windup")
+    for field, value in settings.items():
+        setattr(params, field, np.asarray(value, dtype=float) if isinstance(value, list) else value)
     try:
         result = simulate(scenario, controller)
     except SimulationDiverged as exc:
@@ -267,46 +367,187 @@ def run_fault(fault, controller, base="paper"):
         "peak_tau": m["peak_tau"],
         "max_f_hat": float(np.max(np.abs(result.f_hat))),
         "tv_per_s": m.get("tv_per_s"),
+        "w_norm_peak": m["w_norm_peak"] if controller in NETWORK_KINDS else None,
+        "w_norm_final": m["w_norm_final"] if controller in NETWORK_KINDS else None,
         "held": bool(np.max(final) <= HOLD_TOLERANCE),
+        "anti_windup": bool(params.anti_windup),
     }
+
+
+def _effective_settings(fault, kind, variant, base):
+    """The fields a variant really sets on ``kind`` under ``fault`` (anti-windup dropped
+    without a torque limit), as a hashable key."""
+    settings = variant_settings(variant, kind)
+    if settings.get("anti_windup") and not has_limit(fault_scenario(fault, base), kind):
+        settings.pop("anti_windup")
+    return tuple(sorted((f, repr(np.asarray(v).tolist())) for f, v in settings.items()))
+
+
+def _run_job(job):
+    fault, kind, variant, base = job
+    return run_fault(fault, kind, base, variant_settings(variant, kind))
+
+
+def study_runs(
+    faults=FAULTS, controllers=CONTROLLER_KINDS, variants=ABLATION, base="paper", jobs=1
+):
+    """Runs every (fault, controller, variant) of the study, each distinct configuration
+    once (SMC is the same in every variant, and anti-windup is off without a limit).
+
+    Args:
+        faults: the :class:`Fault` list.
+        controllers: the controller kinds.
+        variants: variant names (:func:`variant_settings`).
+        base: the scenario the faults are applied to.
+        jobs: worker processes (1: in this process).
+
+    Returns:
+        A dict (fault name, kind, variant) -> the dict of :func:`run_fault`.
+    """
+    wanted = [(f, k, v) for f in faults for k in controllers for v in variants]
+    keys = {(f.name, k, v): (f.name, k, _effective_settings(f, k, v, base)) for f, k, v in wanted}
+    todo = {}
+    for f, k, v in wanted:
+        todo.setdefault(keys[(f.name, k, v)], (f, k, v, base))
+    if jobs <= 1:
+        results = list(map(_run_job, todo.values()))
+    else:
+        with concurrent.futures.ProcessPoolExecutor(jobs) as pool:
+            results = list(pool.map(_run_job, todo.values()))
+    by_key = dict(zip(todo, results))
+    return {name: by_key[key] for name, key in keys.items()}
 
 
 def _fmt(values, spec=".4f"):
     return " / ".join(format(v, spec) for v in values)
 
 
-def fault_table(base="paper", controllers=CONTROLLER_KINDS, faults=FAULTS):
-    """The markdown table of the fault study (one row per fault and controller).
+def fault_table(base="paper", controllers=CONTROLLER_KINDS, faults=FAULTS, runs=None):
+    """The markdown table of the fault study with the paper's laws (one row per fault and
+    controller).
 
     Args:
         base: the scenario the faults are applied to (preset name or YAML path).
         controllers: the controller kinds.
         faults: the :class:`Fault` list.
+        runs: results of :func:`study_runs` holding the ``plain`` variant (None: run them).
     """
+    if runs is None:
+        runs = study_runs(faults, controllers, ("plain",), base)
     rows = [
         "| fault | controller | rms_late j1 / j2 (rad) | rms last 5 s j1 / j2 (rad) | "
-        "peak commanded tau j1 / j2 (N m) | max abs f_hat (N m) | tv_per_s j1 / j2 "
-        "(N m/s) | held |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+        "peak commanded tau j1 / j2 (N m) | max abs f_hat (N m) | peak w_norm j1 / j2 | "
+        "tv_per_s j1 / j2 (N m/s) | held |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for fault in faults:
         for kind in controllers:
-            r = run_fault(fault, kind, base)
+            r = runs[(fault.name, kind, "plain")]
             if r["diverged"]:
                 text = r["diverged"].replace("|", "\\|")
-                rows.append(f"| {fault.name} | {kind} | diverged: {text} | | | | | no |")
+                rows.append(f"| {fault.name} | {kind} | diverged: {text} | | | | | | no |")
                 continue
             tv = _fmt(r["tv_per_s"], ".0f") if r["tv_per_s"] else "-"
+            w = _fmt(r["w_norm_peak"], ".1f") if r["w_norm_peak"] else "-"
             rows.append(
                 f"| {fault.name} | {kind} | {_fmt(r['rms_late'])} | "
                 f"{_fmt(r['rms_final'])} | {_fmt(r['peak_tau'], '.1f')} | "
-                f"{r['max_f_hat']:.1f} | {tv} | {'yes' if r['held'] else 'no'} |"
+                f"{r['max_f_hat']:.1f} | {w} | {tv} | {'yes' if r['held'] else 'no'} |"
             )
     legend = "\n".join(f"- **{f.name}**: {f.description}." for f in faults)
     return legend + "\n\n" + "\n".join(rows)
 
 
-def noise_seed_table(seeds=range(5), base="paper", controllers=CONTROLLER_KINDS):
+def _cells(results, get, spec=".4f"):
+    """One cell per variant joined by " / ": the value ``get(r)`` or "diverged"; an
+    anti-windup variant that could not be on (no limit) is "-"."""
+    out = []
+    for variant, r in results:
+        if r["diverged"]:
+            out.append("diverged")
+        elif variant == "anti-windup" and not r["anti_windup"]:
+            out.append("-")
+        else:
+            value = get(r)
+            out.append("-" if value is None else format(value, spec))
+    return " / ".join(out)
+
+
+def robust_fault_table(runs, controllers=CONTROLLER_KINDS, faults=FAULTS, variants=VARIANTS):
+    """The fault study side by side: each cell holds the variants' values, in the order of
+    ``variants`` (plain / anti-windup / robust).
+
+    Args:
+        runs: results of :func:`study_runs` holding ``variants``.
+        controllers: the controller kinds.
+        faults: the :class:`Fault` list.
+        variants: the variant names.
+    """
+    order = " / ".join(variants)
+    rows = [
+        f"| fault | controller | rms last 5 s j1 (mrad): {order} | rms last 5 s j2 (mrad) | "
+        "rms_late j1 (mrad) | rms_late j2 (mrad) | max abs f_hat (N m) | peak w_norm j1 | "
+        "peak w_norm j2 | tv_per_s j1 (N m/s) | tv_per_s j2 (N m/s) | held |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for fault in faults:
+        for kind in controllers:
+            res = [(v, runs[(fault.name, kind, v)]) for v in variants]
+            cells = [
+                _cells(res, lambda r: 1e3 * r["rms_final"][0], ".2f"),
+                _cells(res, lambda r: 1e3 * r["rms_final"][1], ".2f"),
+                _cells(res, lambda r: 1e3 * r["rms_late"][0], ".2f"),
+                _cells(res, lambda r: 1e3 * r["rms_late"][1], ".2f"),
+                _cells(res, lambda r: r["max_f_hat"], ".1f"),
+                _cells(res, lambda r: r["w_norm_peak"] and r["w_norm_peak"][0], ".1f"),
+                _cells(res, lambda r: r["w_norm_peak"] and r["w_norm_peak"][1], ".1f"),
+                _cells(res, lambda r: r["tv_per_s"][0], ".0f"),
+                _cells(res, lambda r: r["tv_per_s"][1], ".0f"),
+            ]
+            held = " / ".join(
+                "-"
+                if v == "anti-windup" and not r["diverged"] and not r["anti_windup"]
+                else ("yes" if r["held"] else "no")
+                for v, r in res
+            )
+            rows.append(f"| {fault.name} | {kind} | " + " | ".join(cells) + f" | {held} |")
+    return "\n".join(rows)
+
+
+def ablation_table(runs, controllers=NETWORK_KINDS, faults=FAULTS, variants=ABLATION):
+    """Each modification on top of anti-windup, for the network controllers: the RMS error
+    over the last :data:`FINAL_WINDOW` s (j1 / j2, mrad), "(not held)" where it is above
+    :data:`HOLD_TOLERANCE`.
+
+    Args:
+        runs: results of :func:`study_runs` holding ``variants``.
+        controllers: the controller kinds.
+        faults: the :class:`Fault` list.
+        variants: the variant names.
+    """
+    rows = [
+        "| fault | controller | " + " | ".join(variants) + " |",
+        "| --- | --- | " + " | ".join("---" for _ in variants) + " |",
+    ]
+    for fault in faults:
+        for kind in controllers:
+            cells = []
+            for v in variants:
+                r = runs[(fault.name, kind, v)]
+                if r["diverged"]:
+                    cells.append("diverged")
+                elif v == "anti-windup" and not r["anti_windup"]:
+                    cells.append("-")
+                else:
+                    rms = _fmt(1e3 * np.asarray(r["rms_final"]), ".2f")
+                    cells.append(rms + ("" if r["held"] else " (not held)"))
+            rows.append(f"| {fault.name} | {kind} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+def noise_seed_table(
+    seeds=range(5), base="paper", controllers=CONTROLLER_KINDS, variants=VARIANTS[::2]
+):
     """The sensor-noise fault over several noise seeds: rms_late per controller (mean and
     range over the seeds), so that the fault table's single seed can be judged.
 
@@ -314,25 +555,27 @@ def noise_seed_table(seeds=range(5), base="paper", controllers=CONTROLLER_KINDS)
         seeds: the ``faults.seed`` values.
         base: the scenario the fault is applied to.
         controllers: the controller kinds.
+        variants: the variants (:func:`variant_settings`), one row each.
     """
     noise = next(f for f in FAULTS if f.name == "sensor noise")
     rows = [
-        f"| controller | rms_late j1 (rad), mean [min, max] over seeds "
+        f"| controller | variant | rms_late j1 (rad), mean [min, max] over seeds "
         f"{', '.join(map(str, seeds))} | rms_late j2 (rad) |",
-        "| --- | --- | --- |",
+        "| --- | --- | --- | --- |",
     ]
     for kind in controllers:
-        values = []
-        for seed in seeds:
-            fault = dataclasses.replace(noise, faults=noise.faults + (("seed", int(seed)),))
-            r = run_fault(fault, kind, base)
-            values.append(r["rms_late"] if not r["diverged"] else [np.nan, np.nan])
-        v = np.array(values)
-        cells = [
-            f"{v[:, j].mean():.4f} [{v[:, j].min():.4f}, {v[:, j].max():.4f}]"
-            for j in range(v.shape[1])
-        ]
-        rows.append(f"| {kind} | " + " | ".join(cells) + " |")
+        for variant in variants:
+            values = []
+            for seed in seeds:
+                fault = dataclasses.replace(noise, faults=noise.faults + (("seed", int(seed)),))
+                r = run_fault(fault, kind, base, variant_settings(variant, kind))
+                values.append(r["rms_late"] if not r["diverged"] else [np.nan, np.nan])
+            v = np.array(values)
+            cells = [
+                f"{v[:, j].mean():.4f} [{v[:, j].min():.4f}, {v[:, j].max():.4f}]"
+                for j in range(v.shape[1])
+            ]
+            rows.append(f"| {kind} | {variant} | " + " | ".join(cells) + " |")
     return "\n".join(rows)
 
 
@@ -361,13 +604,19 @@ def main(argv=None):
         prog="python docs/make_robustness.py", description=__doc__.splitlines()[0]
     )
     parser.add_argument("--doc", help="update the marked sections of this markdown file")
+    parser.add_argument(
+        "--jobs", type=int, default=1, help="worker processes for the fault study (default 1)"
+    )
     args = parser.parse_args(argv)
+    runs = study_runs(jobs=args.jobs)
     sections = {
         "bad-inputs": bad_input_table(),
         "cli-mistakes": cli_mistake_table(),
         "fuzz": fuzz_table()[0],
         "divergence": divergence_table(),
-        "faults": fault_table(),
+        "faults": fault_table(runs=runs),
+        "faults-robust": robust_fault_table(runs),
+        "faults-ablation": ablation_table(runs),
         "noise-seeds": noise_seed_table(),
     }
     if args.doc is None:
