@@ -9,7 +9,8 @@ Regenerate the tables of the doc with::
 
 which replaces the text between the ``<!-- begin:NAME -->`` / ``<!-- end:NAME -->``
 markers of the doc (``bad-inputs``, ``cli-mistakes``, ``fuzz``, ``divergence``,
-``faults``, ``faults-robust``, ``faults-ablation``, ``noise-seeds``) and leaves the rest.
+``faults``, ``faults-robust``, ``faults-ablation``, ``leakage-bound``, ``noise-seeds``)
+and leaves the rest.
 The long-horizon drift study has its own script (docs/make_drift_study.py).
 """
 
@@ -164,6 +165,62 @@ def divergence_table():
         except SimulationDiverged as exc:
             text = f"`{str(exc).replace('|', chr(92) + '|')}`"
         rows.append(f"| paper-printed, afsnc | {T * 1e3:g} ms | {text} |")
+    return "\n".join(rows)
+
+
+# --- the discrete-time bound of the leak -------------------------------------------------
+#: The cases of :func:`leakage_bound_table`: (controller, leakage, sigma_w, the actuator
+#: limit or None, duration in s). With T = 5 ms and q = 20, T q rho < 2 means rho < 20.
+LEAKAGE_BOUND_CASES = (
+    ("nnsmac", "sigma", 19.0, None, 5.0),
+    ("nnsmac", "sigma", 21.0, None, 5.0),
+    ("afsnc", "sigma", 19.0, None, 5.0),
+    ("afsnc", "sigma", 21.0, None, 5.0),
+    ("afsnc", "e", 1.0, None, 5.0),
+    ("afsnc", "e", 0.1, (25.0, 8.0), 20.0),
+    ("afsnc", "e", 1.0, (25.0, 8.0), 20.0),
+    ("afsnc", "e", 20.0, None, 5.0),
+)
+
+
+def leakage_bound_table(cases=LEAKAGE_BOUND_CASES):
+    """Runs of the paper scenario with leakage near the discrete-time bound T q_i rho < 2
+    of THEORY.md section 10: the largest T q_i rho of the run, or where it diverged.
+
+    Args:
+        cases: (controller, leakage, sigma_w, limit, duration) tuples.
+    """
+    from afsnc_drake.diagram import simulate
+    from afsnc_drake.scenario import load_scenario
+
+    rows = [
+        "| controller | leakage | sigma_w | torque limit (N m) | run | T q sigma_w (sigma) or "
+        "max T q sigma_w norm(s) (e) | result |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for kind, leakage, sigma_w, limit, duration in cases:
+        scenario = load_scenario("paper")
+        scenario.duration = duration
+        if limit is not None:
+            scenario.faults.torque_limit = np.array(limit)
+        p = getattr(scenario.controllers, kind)
+        p.leakage, p.sigma_w = leakage, sigma_w
+        Tq = scenario.control_period * float(np.max(p.q_gain))
+        try:
+            r = simulate(scenario, kind)
+            s = np.linalg.norm(r.s, axis=1)
+            rate = Tq * sigma_w * (s.max() if leakage == "e" else 1.0)
+            peak = _fmt(r.metrics["w_norm_peak"], ".2f")
+            result = f"ran: rms {_fmt(r.metrics['rms'])} rad, peak w_norm {peak}"
+            shown = f"{rate:.2f}"
+        except SimulationDiverged as exc:
+            result = f"`{str(exc).replace('|', chr(92) + '|')}`"
+            shown = f"{Tq * sigma_w:.2f}" if leakage == "sigma" else "-"
+        lim = "none" if limit is None else " / ".join(f"{x:g}" for x in limit)
+        rows.append(
+            f"| {kind} | {leakage} | {sigma_w:g} | {lim} | paper, {duration:g} s | {shown} | "
+            f"{result} |"
+        )
     return "\n".join(rows)
 
 
@@ -617,6 +674,7 @@ def main(argv=None):
         "faults": fault_table(runs=runs),
         "faults-robust": robust_fault_table(runs),
         "faults-ablation": ablation_table(runs),
+        "leakage-bound": leakage_bound_table(),
         "noise-seeds": noise_seed_table(),
     }
     if args.doc is None:
