@@ -1,5 +1,5 @@
 # The paper scenario on an arm whose actuators saturate, with the robust adaptation of
-# THEORY.md section 10 on the three network controllers (docs/ROBUSTNESS.md section 3
+# THEORY.md section 10 on the three network controllers (docs/ROBUSTNESS.md section 3.2
 # measures what each setting buys and costs). Everything else is the paper's.
 #
 # - faults.torque_limit: the actuators' limits, 40 / 15 N m (1.4 / 1.5 times the torque
@@ -9,11 +9,13 @@
 # - anti_windup: no adaptation of a joint (nor of xi) while its torque is saturated in the
 #   direction of s. It costs nothing while nothing saturates.
 # - leakage: sigma, sigma_w = 0.001: the weights leak with time constant
-#   1 / (q_gain sigma_w) = 50 s, slow against the learning (about a second); the bias it
-#   leaves is a residual s of about sigma_w |f| / ||phi||^2, 0.1-0.3 mrad of tracking
-#   error here. It stops the slow drift of the weights under sensor noise without
-#   excitation. T q_gain sigma_w = 1e-4, far inside the discrete-time bound 2 whatever s
-#   does (e-modification's rate grows with ||s||, so it has no such margin).
+#   1 / (q_gain sigma_w) = 50 s, slow against the learning (about a second). It stops the
+#   drift of the weights at a set point under sensor noise (docs/ROBUSTNESS.md section
+#   3.3). Its bias is a residual s of about sigma_w |f| / ||phi||^2: 0.3-1 mrad of final
+#   error for NNSMAC, < 0.1 mrad for AFSNC, up to 2.5 mrad for NNSMC (section 3.2).
+#   T q_gain sigma_w = 1e-4, far inside the discrete-time bound 2 whatever s does
+#   (e-modification's rate grows with ||s||, so it has no such margin; THEORY.md
+#   section 10).
 # - w_max: [100, 40]: a hard bound on each weight column, so |f_hat_i| <= ||phi||_max
 #   w_max_i = 1.705 w_max_i, i.e. 170 / 68 N m, over four times the torque limits: an
 #   estimate beyond that is wind-up. It sits above every weight norm the fault study's
