@@ -183,7 +183,7 @@ class SlidingModeControllerBase:
         if params is None:
             params = default_params(self.KIND)
         self._path = f"controllers.{self.KIND}"
-        p = resolve_params(params, n, self._path)
+        p = resolve_params(params, n, self._path, self._T)
         self._p = p
         self._b = b = p.num_centers
         if initial_weights is None and p.initial_weights is not None and self.USES_NETWORK:
@@ -336,7 +336,7 @@ class SlidingModeControllerBase:
                 "default parameters when it is built (build a new controller for other "
                 "defaults)",
             )
-        p = resolve_params(params, self._n, self._path)
+        p = resolve_params(params, self._n, self._path, self._T)
         for field in STRUCTURE_FIELDS:
             old, new = getattr(self._p, field), getattr(p, field)
             if old != new:

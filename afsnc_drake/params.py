@@ -189,7 +189,7 @@ MAX_DELAY_SAMPLES = 1000
 MAX_CENTERS = 10_000
 
 
-def resolve_params(params, n, path="params"):
+def resolve_params(params, n, path="params", control_period=None):
     """Validates ``params`` for an n-joint arm and broadcasts the per-joint gains.
 
     Accepted (THEORY.md sections 4, 10, 11): ``k1 k2 lam phi1 phi2 r q_gain`` finite
@@ -201,13 +201,17 @@ def resolve_params(params, n, path="params"):
     ``w_max`` null or > 0 per joint; ``dead_zone`` >= 0 per joint;
     ``delay_compensation`` an integer in [0, :data:`MAX_DELAY_SAMPLES`];
     ``initial_weights`` null or an existing .npz whose arrays fit (see
-    :func:`check_initial_weights`).
+    :func:`check_initial_weights`). Given the control period T, also ``T q_gain_i sigma_w
+    < 2`` on every joint with ``leakage: sigma`` (the sampled leak multiplies W by
+    ``1 - T q sigma_w`` each sample: beyond 2 the weights grow without bound whatever the
+    run does; THEORY.md section 10).
 
     Args:
         params: a :class:`ControllerParams` (or a :class:`ResolvedParams`, which is checked
             again the same way).
         n: number of joints (>= 1).
         path: prefix of field paths in error messages, e.g. ``controllers.afsnc``.
+        control_period: T in seconds, for the leak's bound (None: not checked).
 
     Raises:
         ConfigError: naming the first bad field and what is accepted.
@@ -237,11 +241,28 @@ def resolve_params(params, n, path="params"):
     out["switching"] = checks.choice(params.switching, f"{path}.switching", SWITCHING_MODES)
     out["boundary"] = checks.number(params.boundary, f"{path}.boundary", low=0.0, low_open=True)
     out.update(_resolve_robust(params, n, path))
+    if control_period is not None and out["leakage"] == "sigma":
+        _check_sigma_leak(out, control_period, path)
     if out["initial_weights"] is not None:
         check_initial_weights(
             out["initial_weights"], n, out["num_centers"], f"{path}.initial_weights"
         )
     return ResolvedParams(**out)
+
+
+def _check_sigma_leak(out, control_period, path):
+    """``T q_i sigma_w < 2`` on every joint: the sampled sigma-leak is stable."""
+    rate = control_period * out["q_gain"] * out["sigma_w"]
+    if np.any(rate >= 2.0):
+        i = int(np.argmax(rate))
+        raise ConfigError(
+            f"{path}.sigma_w",
+            f"with leakage: sigma, control_period * q_gain * sigma_w must be < 2 on every "
+            f"joint (each sample multiplies the weights by 1 - T q sigma_w, so beyond 2 they "
+            f"grow without bound); joint {i + 1}: {control_period:g} * {out['q_gain'][i]:g} "
+            f"* {out['sigma_w']:g} = {rate[i]:g}: take sigma_w < "
+            f"{2.0 / (control_period * out['q_gain'][i]):g}",
+        )
 
 
 def _optional_per_joint(value, n, path):

@@ -568,7 +568,9 @@ def resolve_faults(faults, n, T=None, duration=None, path="faults"):
     return ResolvedFaults(eff, fault_time, limit, noise, seed, delay)
 
 
-def resolve_controllers(controllers, n, actuator_limit=None, path="controllers"):
+def resolve_controllers(
+    controllers, n, actuator_limit=None, path="controllers", control_period=None
+):
     """The parameters of all four kinds, checked (:func:`~afsnc_drake.params.resolve_params`).
 
     Args:
@@ -577,6 +579,7 @@ def resolve_controllers(controllers, n, actuator_limit=None, path="controllers")
         actuator_limit: ``faults.torque_limit`` (None: none), which a controller without
             a ``torque_limit`` of its own is given (THEORY.md section 10).
         path: field-path prefix.
+        control_period: T in seconds, for the leak's bound (None: not checked).
 
     Returns:
         A read-only mapping kind -> ResolvedParams.
@@ -585,7 +588,9 @@ def resolve_controllers(controllers, n, actuator_limit=None, path="controllers")
     out = {}
     for kind in CONTROLLER_KINDS:
         params = getattr(controllers, kind)
-        out[kind] = resolve_params(with_actuator_limit(params, actuator_limit), n, f"{path}.{kind}")
+        out[kind] = resolve_params(
+            with_actuator_limit(params, actuator_limit), n, f"{path}.{kind}", control_period
+        )
     return types.MappingProxyType(out)
 
 
@@ -728,7 +733,9 @@ def resolve_against(scenario, plant, model_path=None):
     reference = resolve_reference(scenario.reference, n, facts)
     disturbance = resolve_disturbance(scenario.disturbance, n, duration)
     faults = resolve_faults(scenario.faults, n, T, duration)
-    controllers = resolve_controllers(scenario.controllers, n, faults.torque_limit)
+    controllers = resolve_controllers(
+        scenario.controllers, n, faults.torque_limit, control_period=T
+    )
     interface = _interface(scenario.interface, T)
     return ResolvedScenario(
         name=name,

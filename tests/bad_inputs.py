@@ -234,6 +234,11 @@ BAD_INPUTS = (
         "controllers.nnsmc.sigma_w",
     ),
     BadInput(
+        "sigma leak beyond the sampled bound (T q sigma_w = 2)",
+        "controllers:\n  afsnc: {leakage: sigma, sigma_w: 20}\n",
+        "controllers.afsnc.sigma_w",
+    ),
+    BadInput(
         "unknown leakage mode",
         "controllers:\n  nnsmc: {leakage: lasso}\n",
         "controllers.nnsmc.leakage",
@@ -255,6 +260,31 @@ BAD_INPUTS = (
         "zero controller torque limit",
         "controllers:\n  smc: {torque_limit: [0, 1]}\n",
         "controllers.smc.torque_limit",
+    ),
+    BadInput(
+        "infinite controller torque limit",
+        "controllers:\n  afsnc: {torque_limit: [10, .inf]}\n",
+        "controllers.afsnc.torque_limit",
+    ),
+    BadInput(
+        "NaN leakage coefficient",
+        "controllers:\n  nnsmac: {leakage: sigma, sigma_w: .nan}\n",
+        "controllers.nnsmac.sigma_w",
+    ),
+    BadInput(
+        "anti-windup not true or false",
+        "faults: {torque_limit: [40, 15]}\ncontrollers:\n  nnsmac: {anti_windup: 1}\n",
+        "controllers.nnsmac.anti_windup",
+    ),
+    BadInput(
+        "weight bound as a scalar",
+        "controllers:\n  afsnc: {w_max: 5}\n",
+        "controllers.afsnc.w_max",
+    ),
+    BadInput(
+        "dead zone of the wrong length",
+        "controllers:\n  nnsmc: {dead_zone: [0.1, 0.1, 0.1]}\n",
+        "controllers.nnsmc.dead_zone",
     ),
     BadInput(
         "fractional delay compensation",

@@ -51,3 +51,30 @@ def test_unknown_kind_lists_the_accepted_ones():
     with pytest.raises(ConfigError, match="smc, nnsmc, nnsmac, afsnc"):
         default_params("pid")
     assert CONTROLLER_KINDS == ("smc", "nnsmc", "nnsmac", "afsnc")
+
+
+@pytest.mark.parametrize(
+    "q_gain, sigma_w, bad_joint",
+    [
+        ([20.0, 10.0], 20.0, 1),  # joint 1: 0.005 * 20 * 20 = 2.0, the bound itself
+        ([10.0, 30.0], 14.0, 2),  # joint 2: 0.005 * 30 * 14 = 2.1
+        ([20.0, 20.0], 19.9, None),  # 1.99 on both: a stable leak
+    ],
+)
+def test_sigma_leak_bound_with_the_control_period(q_gain, sigma_w, bad_joint):
+    # W <- (1 - T q sigma_w) W + ...: |1 - T q sigma_w| < 1 needs T q sigma_w < 2.
+    params = ControllerParams(q_gain=q_gain, leakage="sigma", sigma_w=sigma_w)
+    resolve_params(params, 2, "controllers.afsnc")  # no period: not checked
+    if bad_joint is None:
+        assert resolve_params(params, 2, "controllers.afsnc", 0.005).sigma_w == sigma_w
+        return
+    with pytest.raises(ConfigError) as info:
+        resolve_params(params, 2, "controllers.afsnc", 0.005)
+    assert info.value.field == "controllers.afsnc.sigma_w"
+    assert f"joint {bad_joint}:" in str(info.value)
+
+
+def test_e_modification_has_no_static_bound():
+    # Its leak rate sigma_w ||s|| depends on the run, so a large sigma_w is accepted.
+    params = ControllerParams(leakage="e", sigma_w=100.0)
+    assert resolve_params(params, 2, "controllers.afsnc", 0.005).leakage == "e"
