@@ -891,7 +891,14 @@ class _Child:
         task_read, task_write = os.pipe()
         result_read, result_write = os.pipe()
         config = json.dumps({**settings, "sys_path": [p for p in sys.path if p]})
+        # The parent's module path, set before anything is imported: ``python -c`` would
+        # put the working directory first, and a worker started in a source checkout
+        # would import the checkout's afsnc_drake (no compiled step) rather than the
+        # parent's installed one ('' in the parent's path is its working directory,
+        # which the worker shares).
+        path = [p or os.getcwd() for p in sys.path]
         code = (
+            f"import sys; sys.path[:] = {path!r}; "
             "from afsnc_drake.sweep import _worker_entry; "
             f"_worker_entry({task_read}, {result_write}, {os.getpid()}, {config!r})"
         )

@@ -263,6 +263,20 @@ def test_parallel_workers_give_the_serial_results(tmp_path):
     assert {r["id"]: r["metrics"]["rms"] for r in pool} == serial
 
 
+def test_workers_import_the_parents_package_not_the_working_directorys(tmp_path, monkeypatch):
+    # A sweep started in a folder that holds another afsnc_drake (a source checkout next
+    # to an installed package): ``python -c`` puts the working directory first, and a
+    # worker must still import the package its parent runs.
+    decoy = tmp_path / "checkout" / "afsnc_drake"
+    decoy.mkdir(parents=True)
+    (decoy / "__init__.py").write_text("raise ImportError('the decoy package was imported')\n")
+    cfg = load_sweep(_write(tmp_path, "scenario: paper\nduration: 0.05\ncontrollers: [smc]\n"))
+    monkeypatch.chdir(decoy.parent)
+    run_sweep(cfg, tmp_path / "pool", workers=1, progress=False)
+    (record,) = _records(tmp_path / "pool")
+    assert record["status"] == "ok" and record["worker_pid"] != os.getpid()
+
+
 def test_workers_are_replaced_after_their_diagram_budget(tmp_path):
     # Every run has its own structure (the disturbance), so each needs a new diagram; with
     # a budget of 2 diagrams per worker, the 5 runs take 3 worker processes.
