@@ -91,6 +91,10 @@ def measure(log=print):
     with tempfile.NamedTemporaryFile("w", suffix=".py", delete=False) as f:
         f.write(CASE_CODE.format(bench=bench))
         script = f.name
+    # Once natively first: a run that compiles .pyc files (the first after a change of
+    # the sources) costs tens of millions of instructions more than the next.
+    for case in ("import", *CASES):
+        subprocess.run([sys.executable, script, case, "0.01"], check=True, capture_output=True)
     base = count(script, "import", 0.0)
     out = {}
     for case in CASES:
