@@ -97,7 +97,8 @@ class CppLoop:
         dist_diagram, self.random_sources = make_disturbance(scenario.disturbance, n)
         disturbance = builder.AddSystem(dist_diagram)
         add_external_force(builder, self.plant, disturbance.get_output_port(), scenario.plant)
-        # InverseDynamicsController does not keep its model plant alive (DRAKE_NOTES).
+        # InverseDynamicsController keeps a reference to its model plant but not the plant
+        # itself (pydrake does not extend its lifetime): keep it here.
         self.model = make_plant(scenario.plant)
         idc = builder.AddSystem(
             InverseDynamicsController(self.model, np.full(n, kp), np.zeros(n), np.full(n, kd), True)

@@ -45,7 +45,7 @@ def test_benchmark_runs_every_paper_case(tmp_path, capsys):
     assert cases["paper/cpp"]["ratio_to_cpp"]["median"] == 1.0
     assert cases["paper/afsnc-numpy-step"]["control_step"] == "numpy"
     assert cases["paper/cpp"]["control_step"] is None
-    if kernel.available():
+    if kernel.resolve_step("auto") == "compiled":  # not with AFSNC_DRAKE_STEP=numpy
         assert cases["paper/afsnc"]["control_step"] == "compiled"
     # The two steps track alike (rounding only).
     np.testing.assert_allclose(

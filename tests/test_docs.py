@@ -13,7 +13,7 @@ THEORY = ROOT / "docs" / "THEORY.md"
 SECTIONS = range(1, 14)
 
 # Split so that this file does not match its own patterns.
-FORBIDDEN = ("../" + "shared", "SPEC" + ".md", "SPEC" + " section")
+FORBIDDEN = ("../" + "shared", "SPEC" + ".md", "SPEC" + " section", "DRAKE" + "_NOTES")
 
 # "THEORY.md section 8 b", "THEORY.md sections 4, 9", "THEORY.md sections 1-5",
 # "[docs/THEORY.md](docs/THEORY.md) section 8", "THEORY.md section 4.10".
