@@ -51,6 +51,7 @@ from pydrake.systems.framework import (
 from pydrake.systems.primitives import Demultiplexer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from . import checks
 from . import kernel as _kernel
 from .errors import ConfigError, SimulationDiverged
 from .monitor import ANGLE_LIMIT, TORQUE_LIMIT, VELOCITY_LIMIT, first_violation
@@ -77,22 +78,6 @@ _TORQUE_SAFE_SQ = 1e12
 #: The scalar types the controllers convert between (``ToAutoDiffXd``; not Symbolic: the
 #: sign and clipping of the laws have no symbolic form here).
 SCALAR_TYPES = (float, None)
-
-
-def _check_positive_int(value, field):
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise ConfigError(field, f"must be an integer >= 1, got {value!r}")
-    return int(value)
-
-
-def _check_period(value, field="control_period"):
-    try:
-        T = float(value)
-    except (TypeError, ValueError):
-        raise ConfigError(field, f"must be a number of seconds > 0, got {value!r}") from None
-    if not np.isfinite(T) or T <= 0:
-        raise ConfigError(field, f"must be a finite number of seconds > 0, got {value!r}")
-    return T
 
 
 def _values(x):
@@ -177,9 +162,9 @@ class SlidingModeControllerBase:
     USES_ADAPTIVE_GAIN = False
 
     def _build(self, T_scalar, num_joints, params, control_period, step, initial_weights=None):
-        n = _check_positive_int(num_joints, "num_joints")
+        n = checks.integer(num_joints, "num_joints", low=1)
         self._n = n
-        self._T = _check_period(control_period)
+        self._T = checks.period(control_period, "control_period")
         if params is None:
             params = default_params(self.KIND)
         self._path = f"controllers.{self.KIND}"

@@ -36,6 +36,7 @@ d samples later (stable for a < 2 again).
 import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
+from . import checks
 from .errors import ConfigError
 
 
@@ -289,9 +290,7 @@ class DelayCompensator(LeafSystem):
     def __init__(self, num_joints, delay, control_period, inverse_inertia=None):
         LeafSystem.__init__(self)
         n = int(num_joints)
-        d = int(delay)
-        if isinstance(delay, bool) or d != delay or d < 1:
-            raise ConfigError("delay_compensation", f"must be an integer >= 1, got {delay!r}")
+        d = checks.integer(delay, "delay_compensation", low=1)
         self._n, self._d, self._T = n, d, float(control_period)
         self._Minv = None
         if inverse_inertia is not None:

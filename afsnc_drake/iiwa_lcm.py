@@ -63,8 +63,8 @@ from pydrake.systems.primitives import (
     Saturation,
 )
 
+from . import checks
 from .controllers import (
-    _check_period,
     make_controller,
     parse_divergence,
     split_controller_state,
@@ -147,7 +147,7 @@ class StatusWatchdog(LeafSystem):
     def __init__(self, num_joints, control_period, watchdog, start_delay=0.0, on_trip=None):
         LeafSystem.__init__(self)
         self._n = int(num_joints)
-        self._T = _check_period(control_period, "control_period")
+        self._T = checks.period(control_period, "control_period")
         self._watchdog = float(watchdog)
         if not math.isfinite(self._watchdog) or self._watchdog <= 0:
             raise ConfigError("interface.watchdog", f"must be > 0 s, got {watchdog!r}")
@@ -363,7 +363,7 @@ def _publisher(channel, lcm_type, lcm, period, offset=0.0):
             use_cpp_serializer=True,
             publish_triggers={TriggerType.kForced},
         )
-    period = _check_period(period, "publish period")
+    period = checks.period(period, "publish period")
     return LcmPublisherSystem.Make(
         channel,
         lcm_type,
@@ -446,7 +446,7 @@ def add_sim_iiwa(
         A :class:`SimIiwa`.
     """
     n = plant.num_velocities()
-    T = _check_period(control_period)
+    T = checks.period(control_period, "control_period")
     model_config = dataclasses.replace(
         plant_config,
         masses=None,
@@ -591,7 +591,7 @@ def add_lcm_closed_loop(
     check_kind(controller)
     resolve_step(step)
     check_unmodelled(scenario)  # before anything is added to the builder
-    T = _check_period(scenario.control_period, "control_period")
+    T = checks.period(scenario.control_period, "control_period")
     interface = scenario.interface
     # The robot side (the model parsed once, into its plant, and the scenario resolved
     # against it before anything else is added).
@@ -728,7 +728,7 @@ class ControllerNode:
         validate_scenario(scenario)
         self.scenario = scenario
         self.kind = controller
-        self.T = T = _check_period(scenario.control_period)
+        self.T = T = checks.period(scenario.control_period, "control_period")
         n = self.num_joints = _num_joints(scenario)
         builder = DiagramBuilder()
         reference = builder.AddSystem(make_reference(scenario.reference, n))
@@ -861,7 +861,7 @@ class SimRobotNode:
 
         validate_scenario(scenario)
         self.scenario = scenario
-        self.T = T = _check_period(scenario.control_period)
+        self.T = T = checks.period(scenario.control_period, "control_period")
         builder = DiagramBuilder()
         plant, self.scene_graph = add_arm(builder, scenario.plant, scenario.plant.time_step)
         self.plant = plant

@@ -16,8 +16,7 @@ import argparse
 import sys
 from pathlib import Path
 
-import numpy as np
-
+from .checks import integer
 from .errors import ConfigError
 from .params import per_joint
 
@@ -49,9 +48,7 @@ def point_mass_arm_urdf(num_links, masses=1.0, lengths=1.0, name=None, base_xyz=
         ConfigError: ``num_links`` is not an integer >= 1, or a mass or length is not
             finite and > 0 or has the wrong count.
     """
-    if isinstance(num_links, bool) or not isinstance(num_links, (int, np.integer)) or num_links < 1:
-        raise ConfigError("num_links", f"must be an integer >= 1, got {num_links!r}")
-    n = int(num_links)
+    n = integer(num_links, "num_links", low=1)
     m = per_joint(masses, n, "masses")
     lengths = per_joint(lengths, n, "lengths")
     name = name or f"{n}_link_point_mass_arm"

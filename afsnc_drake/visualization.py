@@ -712,7 +712,7 @@ def simulate_in_meshcat(
     Returns:
         A list of :class:`MeshcatRun`, one per controller, in order.
     """
-    from .diagram import add_closed_loop, run_loop
+    from .diagram import add_closed_loop, run_checked
     from .errors import SimulationDiverged
 
     rate = _check_rate(rate)
@@ -762,7 +762,7 @@ def simulate_in_meshcat(
             run = MeshcatRun(kind, loop, view)
             runs.append(run)
             try:
-                run.result = run_loop(loop, simulator)
+                run.result = run_checked(loop, simulator)
             except SimulationDiverged as exc:
                 if not keep_going:
                     raise
