@@ -57,6 +57,7 @@ from .errors import ConfigError, SimulationDiverged
 from .monitor import ANGLE_LIMIT, TORQUE_LIMIT, VELOCITY_LIMIT, first_violation
 from .params import (
     CONTROLLER_KINDS,
+    SCALAR_PARAM_FIELDS,
     STRUCTURE_FIELDS,
     ControllerParams,
     check_kind,
@@ -350,16 +351,7 @@ class SlidingModeControllerBase:
         g = unpack_params(vec, self._n)
         fields = {f: getattr(g, f) for f in g.__dataclass_fields__}
         fields.update({f: getattr(self._p, f) for f in STRUCTURE_FIELDS})
-        for name in (
-            "width",
-            "c_span",
-            "xi0",
-            "gamma_xi",
-            "sigma_xi",
-            "xi_max",
-            "boundary",
-            "sigma_w",
-        ):
+        for name in SCALAR_PARAM_FIELDS:
             fields[name] = float(fields[name])
         for name in ("torque_limit", "w_max"):
             if fields[name] is not None:

@@ -160,20 +160,7 @@ def add_closed_loop(builder, scenario, controller="afsnc", step="auto"):
     )
 
     add_compensation(builder, ctrl, scenario)  # delay_compensation > 0 (THEORY.md section 11)
-    loggers = {
-        "state": LogVectorOutput(plant.get_state_output_port(), builder, T),
-        "desired_state": LogVectorOutput(reference.GetOutputPort("desired_state"), builder, T),
-        "tau": LogVectorOutput(torque_port, builder, T),
-        # [s, f_hat, xi, weight norms]
-        "diagnostics": LogVectorOutput(ctrl_state.get_output_port(1), builder, T),
-        # f(x) of eq. (15) is computed after the run from these logs (compute_true_f):
-        # as a Python system in the loop it cost more than the controller.
-        "desired_acceleration": LogVectorOutput(
-            reference.GetOutputPort("desired_acceleration"), builder, T
-        ),
-    }
-    for name, logger in loggers.items():
-        logger.set_name(f"log_{name}")
+    loggers = add_loop_loggers(builder, plant, reference, ctrl_state, T)
     return ClosedLoop(
         None,
         plant,
@@ -233,6 +220,38 @@ def compute_true_f(loop, result, ad, params=None):
             fc,
         )
     return f
+
+
+def add_loop_loggers(builder, plant, reference, ctrl_state, period):
+    """The loggers of a closed loop, sampled at the control period: the plant's state, the
+    reference, the commanded torque and the controller's diagnostics [s, f_hat, xi, weight
+    norms] (the outputs 0 and 1 of :func:`~afsnc_drake.controllers.split_controller_state`),
+    and qd_ddot. f(x) of eq. (15) is computed after the run from these logs
+    (:func:`compute_true_f`): as a Python system in the loop it cost more than the
+    controller.
+
+    Args:
+        builder: the DiagramBuilder.
+        plant: the arm's MultibodyPlant.
+        reference: the reference source (``desired_state``, ``desired_acceleration``).
+        ctrl_state: the controller's state Demultiplexer.
+        period: the control period T.
+
+    Returns:
+        A dict name -> VectorLogSink (named ``log_<name>``).
+    """
+    loggers = {
+        "state": LogVectorOutput(plant.get_state_output_port(), builder, period),
+        "desired_state": LogVectorOutput(reference.GetOutputPort("desired_state"), builder, period),
+        "tau": LogVectorOutput(ctrl_state.get_output_port(0), builder, period),
+        "diagnostics": LogVectorOutput(ctrl_state.get_output_port(1), builder, period),
+        "desired_acceleration": LogVectorOutput(
+            reference.GetOutputPort("desired_acceleration"), builder, period
+        ),
+    }
+    for name, logger in loggers.items():
+        logger.set_name(f"log_{name}")
+    return loggers
 
 
 def _connect_actuation(builder, plant, force_port):

@@ -70,7 +70,7 @@ from .controllers import (
     split_controller_state,
 )
 from .delay import add_compensation
-from .diagram import ClosedLoop
+from .diagram import ClosedLoop, add_loop_loggers
 from .errors import ConfigError
 from .faults import add_actuator_faults, add_sensor_noise
 from .kernel import resolve_step
@@ -637,17 +637,7 @@ def add_lcm_closed_loop(
     )
     compensator = add_compensation(builder, ctrl, scenario)
     ctrl_state = split_controller_state(builder, ctrl)
-    loggers = {
-        "state": LogVectorOutput(plant.get_state_output_port(), builder, T),
-        "desired_state": LogVectorOutput(reference.GetOutputPort("desired_state"), builder, T),
-        "tau": LogVectorOutput(ctrl_state.get_output_port(0), builder, T),
-        "diagnostics": LogVectorOutput(ctrl_state.get_output_port(1), builder, T),
-        "desired_acceleration": LogVectorOutput(
-            reference.GetOutputPort("desired_acceleration"), builder, T
-        ),
-    }
-    for name, logger in loggers.items():
-        logger.set_name(f"log_{name}")
+    loggers = add_loop_loggers(builder, plant, reference, ctrl_state, T)
     return LcmClosedLoop(
         None,
         plant,

@@ -328,6 +328,12 @@ PARAM_VECTOR_FIELDS = (
 #: Fields of :class:`ControllerParams` that shape a controller's state (or its file
 #: input) and so are fixed when it is built: they are not in the parameter vector.
 STRUCTURE_FIELDS = ("num_centers", "delay_compensation", "initial_weights")
+#: Fields of the parameter vector stored as numbers of their own kind (modes and flags).
+MODE_FIELDS = ("switching", "anti_windup", "leakage")
+#: The scalar real-valued fields of the parameter vector (one value for all joints).
+SCALAR_PARAM_FIELDS = tuple(
+    name for name, per_joint in PARAM_VECTOR_FIELDS if not per_joint and name not in MODE_FIELDS
+)
 
 
 def param_slices(n):

@@ -14,6 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 # The moving average of f drawn in Fig. 6 (f of the fast surface chatters); re-exported.
+from .compare import FIGURES  # noqa: E402  (the file names, THEORY.md section 9)
 from .metrics import AVERAGE_S, moving_average  # noqa: E402, F401
 from .outputs import write_bytes  # noqa: E402
 
@@ -26,14 +27,6 @@ STYLE = {
 }
 #: Length (s) of the zoomed right-hand column (the transient).
 ZOOM_S = 3.0
-#: File names of the figures (THEORY.md section 9).
-FIGURES = (
-    "fig2_position.png",
-    "fig3_velocity.png",
-    "fig4_torque.png",
-    "fig5_error.png",
-    "fig6_f_estimate.png",
-)
 
 
 def _save(fig, path):

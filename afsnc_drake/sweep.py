@@ -101,7 +101,13 @@ import numpy as np
 
 from . import checks
 from .errors import ConfigError, SimulationDiverged
-from .params import CONTROLLER_KINDS, ControllerParams, check_kind
+from .params import (
+    CONTROLLER_KINDS,
+    PER_JOINT_FIELDS,
+    SCALAR_PARAM_FIELDS,
+    ControllerParams,
+    check_kind,
+)
 from .params import STRUCTURE_FIELDS as PARAMS_STRUCTURE_FIELDS
 
 RESULTS = "results.jsonl"
@@ -128,24 +134,9 @@ WORKER_TIMEOUT = 60.0
 #: Tries of a run whose worker process died (the first and one more).
 ATTEMPTS = 2
 
-#: Controller fields a sweep may vary; those in STRUCTURE_FIELDS need a new diagram.
-NUMERIC_CONTROLLER_FIELDS = (
-    "k1",
-    "k2",
-    "lam",
-    "phi1",
-    "phi2",
-    "r",
-    "q_gain",
-    "num_centers",
-    "width",
-    "c_span",
-    "xi0",
-    "gamma_xi",
-    "sigma_xi",
-    "xi_max",
-    "boundary",
-)
+#: Controller fields a sweep may vary (the real-valued ones); those in STRUCTURE_FIELDS
+#: need a new diagram.
+NUMERIC_CONTROLLER_FIELDS = (*PER_JOINT_FIELDS, "num_centers", *SCALAR_PARAM_FIELDS)
 STRUCTURE_FIELDS = PARAMS_STRUCTURE_FIELDS
 
 
