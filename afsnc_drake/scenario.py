@@ -477,7 +477,8 @@ def _resolve_relative(value, base_dir):
 
 
 def load_scenario(name_or_path="paper"):
-    """Loads a built-in preset (``paper``, ``paper-printed``) or a YAML scenario file.
+    """Loads a built-in preset (``paper``, ``paper-printed``, ``robust``) or a YAML scenario
+    file.
 
     Only the file's structure is checked here (unknown keys, types, duplicate keys, an
     empty file): values are checked by :func:`~afsnc_drake.validation.resolve_scenario`.
