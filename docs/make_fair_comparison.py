@@ -636,7 +636,9 @@ def notes(table, best):
 def _finished_runs(out):
     from afsnc_drake.sweep import read_results
 
-    return sum(len({r["id"] for r in read_results(f)}) for f in Path(out).glob("*/results.jsonl"))
+    return sum(
+        len({r["id"] for r in read_results(f)[0]}) for f in Path(out).glob("*/results.jsonl")
+    )
 
 
 def main(argv=None):
