@@ -7,10 +7,13 @@ Not a test: run it by hand, with the package installed (docs/PERFORMANCE.md)::
     python benchmarks/instructions.py [--out benchmarks/instructions-<python>.json]
 
 Needs valgrind (``apt-get install valgrind``). Each case runs in a fresh process under
-``valgrind --tool=callgrind`` twice, for 2 s and for 6 s of simulated time; the
-difference divided by the 800 extra samples is the cost per sample, free of the start-up
-(imports, building the diagram), which the 2 s run's total minus 400 samples gives. The
-cases:
+``valgrind --tool=callgrind`` twice, for 2 s and for 10 s of simulated time; the
+difference divided by the 1600 extra samples is the cost per sample, free of the start-up
+(imports, building the diagram), which the 2 s run's total minus 400 samples gives. Each
+process runs with ``PYTHONHASHSEED=0`` and freezes the objects of its imports
+(``gc.freeze``) before it builds, so that a full garbage collection of them does not land
+in one of the two runs (it moved a count by 20k per sample); what is left varies by about
+1 % between repeats. The cases:
 
 - ``loop/<kind>``: the library's closed loop (built once, run with ``run_loop(...,
   true_f=False)``), as the C++ case: the loop alone;
@@ -25,6 +28,7 @@ The ratio of a case is its count over the C++ count (per sample for the loop; fo
 
 import argparse
 import json
+import os
 import platform
 import re
 import subprocess
@@ -44,12 +48,15 @@ from afsnc_drake.diagram import build_closed_loop, run_loop
 sc = ad.load_scenario("paper")
 sc.duration = duration
 kind = case.split("/")[1]
+import benchmark  # noqa: F401  (both sides import the same modules)
+import gc
+gc.collect()
+gc.freeze()  # a full collection of the imports' objects would land in one run of two
 if case.startswith("loop/") and kind != "cpp":
     run_loop(build_closed_loop(sc, kind), true_f=False)
 elif case == "simulate/afsnc":
     ad.simulate(sc, "afsnc")
 else:  # the C++ diagram, built (and run)
-    import benchmark
     from pydrake.systems.analysis import Simulator
     loop = benchmark.CppLoop(sc)
     loop.run(Simulator(loop.diagram))
@@ -81,6 +88,7 @@ def count(script, case, duration):
         capture_output=True,
         text=True,
         check=True,
+        env={**os.environ, "PYTHONHASHSEED": "0"},
     )
     return int(re.search(r"Collected : (\d+)", proc.stderr).group(1))
 
@@ -98,8 +106,8 @@ def measure(log=print):
     base = count(script, "import", 0.0)
     out = {}
     for case in CASES:
-        short, long = count(script, case, 2.0), count(script, case, 6.0)
-        per_sample = (long - short) / 800
+        short, long = count(script, case, 2.0), count(script, case, 10.0)
+        per_sample = (long - short) / 1600
         startup = short - 400 * per_sample - base
         out[case] = {
             "per_sample": per_sample,
