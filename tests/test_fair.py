@@ -384,3 +384,19 @@ def test_the_report_renders_from_the_smoke_study(study):
     short = text.split("## In short")[1].split("## The protocol")[0]
     assert short.count("\n| ") == 2 + 4  # header, rule, one row per claim
     assert "payload_2link" in text and "min_jerk_2link" in text
+
+
+def test_the_report_counts_the_finished_evaluation_runs(study):
+    # What make_fair_comparison.py reads to tell a resumed study from a fresh one: the
+    # distinct run ids of every results.jsonl under eval/runs, counted here from the lines.
+    from repo_scripts import load_script
+
+    report = load_script("docs/make_fair_comparison.py")
+    files = list((study / "eval" / "runs").glob("*/results.jsonl"))
+    assert files
+    expected = sum(
+        len({json.loads(line)["id"] for line in f.read_text().splitlines() if line.strip()})
+        for f in files
+    )
+    assert expected > 0
+    assert report._finished_runs(study / "eval" / "runs") == expected
