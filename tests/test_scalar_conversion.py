@@ -128,3 +128,17 @@ def test_linearize_of_a_sampled_data_loop_is_refused():
     ctx = loop.diagram.CreateDefaultContext()
     with pytest.raises(ConfigError, match="continuous and discrete state"):
         linearize(loop.diagram, ctx)
+
+
+def test_the_quick_module_lookup_is_undone_after_the_import():
+    # controllers.py swaps Drake's stack-reading module lookup for a quick one only while
+    # it defines its templates; Drake's own is back afterwards, and the instantiations'
+    # conversion methods are where Drake would have put them.
+    from pydrake.common import cpp_template
+
+    from afsnc_drake import controllers
+
+    assert cpp_template._get_module_from_stack.__module__ == "pydrake.common.cpp_template"
+    method = controllers.AfsncController.ToScalarType
+    assert method._scope.__name__ == "pydrake.systems.scalar_conversion"
+    assert controllers.AfsncController_[AutoDiffXd].__module__ == "afsnc_drake.controllers"
