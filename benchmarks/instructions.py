@@ -23,7 +23,10 @@ in one of the two runs (it moved a count by 20k per sample); what is left varies
   metrics), against ``simulate/cpp``: the C++ diagram built and run.
 
 The ratio of a case is its count over the C++ count (per sample for the loop; for
-``simulate``, a 20 s run's total minus the import of pydrake, which both pay).
+``simulate``, a 20 s run's total: its start-up (building, and for ``simulate`` the
+metrics) plus 4000 samples, without the imports, which the ``import`` case measures and
+both sides pay). The import of the package alone is measured too (``import-package``:
+pydrake, then the package).
 """
 
 import argparse
@@ -39,25 +42,27 @@ from pathlib import Path
 CASE_CODE = """
 import sys
 case, duration = sys.argv[1], float(sys.argv[2])
-import pydrake.all  # noqa: F401  (the import both sides pay, measured by 'import')
-if case == "import":
-    sys.exit(0)
 sys.path.insert(0, {bench!r})
+import pydrake.all  # noqa: F401
+if case == "import-pydrake":
+    sys.exit(0)
 import afsnc_drake as ad
 from afsnc_drake.diagram import build_closed_loop, run_loop
-sc = ad.load_scenario("paper")
-sc.duration = duration
-kind = case.split("/")[1]
-import benchmark  # noqa: F401  (both sides import the same modules)
+import benchmark  # both sides import the same modules: the 'import' case
+from pydrake.systems.analysis import Simulator
 import gc
 gc.collect()
 gc.freeze()  # a full collection of the imports' objects would land in one run of two
+if case == "import":
+    sys.exit(0)
+sc = ad.load_scenario("paper")
+sc.duration = duration
+kind = case.split("/")[1]
 if case.startswith("loop/") and kind != "cpp":
     run_loop(build_closed_loop(sc, kind), true_f=False)
 elif case == "simulate/afsnc":
     ad.simulate(sc, "afsnc")
 else:  # the C++ diagram, built (and run)
-    from pydrake.systems.analysis import Simulator
     loop = benchmark.CppLoop(sc)
     loop.run(Simulator(loop.diagram))
 """
@@ -101,10 +106,12 @@ def measure(log=print):
         script = f.name
     # Once natively first: a run that compiles .pyc files (the first after a change of
     # the sources) costs tens of millions of instructions more than the next.
-    for case in ("import", *CASES):
+    for case in ("import-pydrake", "import", *CASES):
         subprocess.run([sys.executable, script, case, "0.01"], check=True, capture_output=True)
     base = count(script, "import", 0.0)
-    out = {}
+    package = base - count(script, "import-pydrake", 0.0)
+    log(f"{'import':16s} the package (and the benchmark's module) {package / 1e6:8.1f} M")
+    out = {"import-package": {"instructions": package}}
     for case in CASES:
         short, long = count(script, case, 2.0), count(script, case, 10.0)
         per_sample = (long - short) / 1600
@@ -117,6 +124,8 @@ def measure(log=print):
         log(f"{case:16s} {per_sample:10.0f} per sample, start-up {startup / 1e6:8.1f} M")
     Path(script).unlink()
     for case, c in out.items():
+        if case == "import-package":
+            continue
         if case.startswith("loop/"):
             c["ratio_to_cpp"] = c["per_sample"] / out["loop/cpp"]["per_sample"]
         else:
