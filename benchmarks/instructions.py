@@ -10,10 +10,11 @@ Needs valgrind (``apt-get install valgrind``). Each case runs in a fresh process
 ``valgrind --tool=callgrind`` twice, for 2 s and for 10 s of simulated time; the
 difference divided by the 1600 extra samples is the cost per sample, free of the start-up
 (imports, building the diagram), which the 2 s run's total minus 400 samples gives. Each
-process runs with ``PYTHONHASHSEED=0`` and freezes the objects of its imports
-(``gc.freeze``) before it builds, so that a full garbage collection of them does not land
-in one of the two runs (it moved a count by 20k per sample); what is left varies by about
-1 % between repeats. The cases:
+process runs with ``PYTHONHASHSEED=0``, reads compiled .pyc files (written by a first
+native run of each case, whatever ``PYTHONDONTWRITEBYTECODE`` says) and freezes the
+objects of its imports (``gc.freeze``) before it builds, so that a full garbage
+collection of them does not land in one of the two runs (it moved a count by 20k per
+sample); what is left varies by about 1 % between repeats. The cases:
 
 - ``loop/<kind>``: the library's closed loop (built once, run with ``run_loop(...,
   true_f=False)``), as the C++ case: the loop alone;
@@ -43,14 +44,16 @@ CASE_CODE = """
 import sys
 case, duration = sys.argv[1], float(sys.argv[2])
 sys.path.insert(0, {bench!r})
+import gc
 import pydrake.all  # noqa: F401
 if case == "import-pydrake":
+    gc.collect()
+    gc.freeze()  # as below, so that the two end alike
     sys.exit(0)
 import afsnc_drake as ad
 from afsnc_drake.diagram import build_closed_loop, run_loop
 import benchmark  # both sides import the same modules: the 'import' case
 from pydrake.systems.analysis import Simulator
-import gc
 gc.collect()
 gc.freeze()  # a full collection of the imports' objects would land in one run of two
 if case == "import":
@@ -78,6 +81,11 @@ CASES = (
 )
 
 
+# The .pyc files are written (and then read), as on a user's machine.
+ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+ENV["PYTHONHASHSEED"] = "0"
+
+
 def count(script, case, duration):
     """Instructions of one run of ``case`` (callgrind's total)."""
     proc = subprocess.run(
@@ -93,7 +101,7 @@ def count(script, case, duration):
         capture_output=True,
         text=True,
         check=True,
-        env={**os.environ, "PYTHONHASHSEED": "0"},
+        env=ENV,
     )
     return int(re.search(r"Collected : (\d+)", proc.stderr).group(1))
 
@@ -107,7 +115,9 @@ def measure(log=print):
     # Once natively first: a run that compiles .pyc files (the first after a change of
     # the sources) costs tens of millions of instructions more than the next.
     for case in ("import-pydrake", "import", *CASES):
-        subprocess.run([sys.executable, script, case, "0.01"], check=True, capture_output=True)
+        subprocess.run(
+            [sys.executable, script, case, "0.01"], check=True, capture_output=True, env=ENV
+        )
     base = count(script, "import", 0.0)
     package = base - count(script, "import-pydrake", 0.0)
     log(f"{'import':16s} the package (and the benchmark's module) {package / 1e6:8.1f} M")
