@@ -30,8 +30,7 @@ MUTANTS = REPO / "build" / "mutants"
 #: module -> glob patterns of mutmut's mutant names that count. mutmut names a mutant of
 #: function f of module m ``m.x_f__mutmut_K`` and of method C.f ``m.xǁCǁf__mutmut_K``.
 SCOPE = {
-    # The plain functions of the math; the in-place and matrix variants (``*_into``,
-    # SurfaceMap, RbfFeatureMap, TorqueMap) are to be removed and are not run.
+    # The plain functions of the math (its only Python form; the compiled step is C).
     "surfaces": [
         "afsnc_drake.surfaces.x_sig__mutmut_*",
         "afsnc_drake.surfaces.x_sig_rate__mutmut_*",
