@@ -2,11 +2,12 @@
 vectorized over the samples with numpy, on the kinematic tree and the inertias of a
 MultibodyPlant.
 
-The true f(x) of eq. (15) needs, at every logged sample, ``D(q) a + C(q, u) u + g(q)``
-three times (true_dynamics.py). Drake computes each with one call per sample, which is
-about a third of a paper run's cost; here one pass of numpy operations on (N, 3) arrays
-serves all N samples (docs/PERFORMANCE.md). Drake stays the reference: the tests hold
-this to Drake's mass matrix, bias term and gravity at random states (1e-12).
+The true f(x) of eq. (15) needs, at every logged sample, ``D(q) a + C(q, v) w + g(q)``,
+which true_dynamics.model_terms gets from two inverse dynamics. With Drake's calls, one per
+sample each, that was about a third of a paper run's cost; here one pass of numpy
+operations on (3, N) arrays serves all N samples (docs/PERFORMANCE.md). Drake stays the
+reference: the tests hold this to Drake's mass matrix, bias term and gravity at random
+states (1e-12).
 
 Supported: trees of revolute joints whose child frame is the joint frame (every URDF
 revolute joint) and weld joints, rooted at the world; :func:`tree_model` returns None for

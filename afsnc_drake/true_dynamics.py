@@ -28,6 +28,8 @@ from .plant import apply_masses, make_plant
 from .rnea import inverse_dynamics, tree_model
 from .surfaces import sig, sig_rate
 
+_INV_2_SQRT_2 = 1.0 / (2.0 * np.sqrt(2.0))
+
 
 def coriolis_times(plant, context, v, w):
     """``C(q, v) w`` for the Christoffel-symbol Coriolis matrix, from Drake's bias term.
@@ -128,7 +130,7 @@ def true_f_samples(
 
 def model_terms(plant, context, q, v, w, a):
     """``D(q) a + C(q, v) w + g(q)`` at N samples (rows): by the batch Newton-Euler pass of
-    :mod:`afsnc_drake.rnea` where the plant's tree allows (three passes, with the
+    :mod:`afsnc_drake.rnea` where the plant's tree allows (two passes, with the
     polarization identity of this module's docstring), else by Drake row by row
     (:func:`model_terms_drake`, the reference; tests hold the two together).
 
@@ -142,9 +144,19 @@ def model_terms(plant, context, q, v, w, a):
     tree = tree_model(plant, context)
     if tree is None:
         return model_terms_drake(plant, context, q, v, w, a)
-    zero = np.zeros_like(q)
-    coriolis = inverse_dynamics(tree, q, v + w, zero) - inverse_dynamics(tree, q, v - w, zero)
-    return coriolis / 4.0 + inverse_dynamics(tree, q, zero, a)
+    # With ID(u, x) = D x + c(u) + g (one Newton-Euler pass) and the polarization identity,
+    # 2 ID((v + w) / (2 sqrt 2), a / 2) - ID((v - w) / 2, 0)
+    #   = D a + (c(v + w) - c(v - w)) / 4 + g = D a + C(q, v) w + g:
+    # two passes, run as one on the stacked rows.
+    q, v, w, a = (np.asarray(x, dtype=float) for x in (q, v, w, a))
+    N = q.shape[0]
+    tau = inverse_dynamics(
+        tree,
+        np.concatenate([q, q]),
+        np.concatenate([(v + w) * _INV_2_SQRT_2, (v - w) * 0.5]),
+        np.concatenate([a * 0.5, np.zeros_like(a)]),
+    )
+    return 2.0 * tau[:N] - tau[N:]
 
 
 def model_terms_drake(plant, context, q, v, w, a):

@@ -155,11 +155,12 @@ def main(argv=None):
     parser.add_argument("--out", default=None, help="JSON file to write")
     args = parser.parse_args(argv)
     res = {"python": platform.python_version(), "drake": version("drake"), "cases": measure()}
-    for case, c in res["cases"].items():
-        print(f"{case:16s} ratio to C++ {c['ratio_to_cpp']:.3f}")
     if args.out:
         Path(args.out).write_text(json.dumps(res, indent=2) + "\n")
         print(f"wrote {args.out}")
+    for case, c in res["cases"].items():
+        if "ratio_to_cpp" in c:
+            print(f"{case:16s} ratio to C++ {c['ratio_to_cpp']:.3f}")
 
 
 if __name__ == "__main__":
