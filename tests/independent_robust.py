@@ -9,7 +9,7 @@ those of :mod:`independent_spec` (also written from the spec alone).
 """
 
 import numpy as np
-from independent_spec import Spec, disturbance, dynamics_terms, reference
+from independent_spec import Spec, hold_period, sample_terms
 
 
 class RobustSpec(Spec):
@@ -65,22 +65,10 @@ def simulate_robust(spec, substeps=10):
     dead = np.broadcast_to(np.asarray(spec.dead_zone, float), (n,))
     w_max = None if spec.w_max is None else np.broadcast_to(np.asarray(spec.w_max, float), (n,))
     q, qdot = spec.q0.copy(), spec.v0.copy()
-    m1, m2 = spec.masses
     out = {"t": [], "e": [], "tau": [], "w_norm": [], "frozen": []}
     for k in range(N + 1):
         t = k * T
-        qd, vd, ad = reference(spec, t)
-        e, edot = qd - q, vd - qdot
-        if spec.kind == "afsnc":
-            s = edot + spec.phi1 * e + spec.phi2 * np.abs(e) ** spec.r * np.sign(e)
-        else:
-            s = edot + spec.lam * e
-        if uses_net:
-            x = np.concatenate([q, qdot, qd, vd, ad])
-            phi = np.array([np.exp(-np.sum((x - c) ** 2) / (2 * spec.width**2)) for c in levels])
-            f_hat = W.T @ phi
-        else:
-            phi, f_hat = None, np.zeros(n)
+        e, _, s, phi, f_hat = sample_terms(spec, levels, W, t, q, qdot)
         xi_k = xi if uses_xi else 0.0
         tau_raw = f_hat + (spec.k1 + xi_k) * s + spec.k2 * np.sign(s)
         # 1. the controller's own limit
@@ -122,23 +110,8 @@ def simulate_robust(spec, substeps=10):
             out[name].append(value)
         if k == N:
             break
-        applied = tau  # the actuator saturates at the same limit: clip(tau) = tau
-        h = T / substeps
-        y = np.concatenate([q, qdot])
-
-        def rhs(ti, yi, applied=applied):
-            D, C, g = dynamics_terms(yi[:n], yi[n:], m1, m2, spec.gravity)
-            acc = np.linalg.solve(D, applied - C @ yi[n:] - g - disturbance(spec, ti))
-            return np.concatenate([yi[n:], acc])
-
-        for j in range(substeps):
-            tj = t + j * h
-            k1 = rhs(tj, y)
-            k2 = rhs(tj + h / 2, y + h / 2 * k1)
-            k3 = rhs(tj + h / 2, y + h / 2 * k2)
-            k4 = rhs(tj + h, y + h * k3)
-            y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        q, qdot = y[:n], y[n:]
+        # The actuator saturates at the same limit: clip(tau) = tau.
+        q, qdot = hold_period(spec, t, q, qdot, tau, substeps)
     return {name: np.array(values) for name, values in out.items()}
 
 

@@ -92,6 +92,44 @@ def switching(spec, s):
     return np.clip(s / spec.boundary, -1.0, 1.0)
 
 
+def sample_terms(spec, levels, W, t, q, qdot):
+    """One sample's e, e_dot, the surface s, the RBF features (None for SMC) and f_hat."""
+    qd, vd, ad = reference(spec, t)
+    e, edot = qd - q, vd - qdot
+    if spec.kind == "afsnc":
+        s = edot + spec.phi1 * e + spec.phi2 * np.abs(e) ** spec.r * np.sign(e)
+    else:
+        s = edot + spec.lam * e
+    if spec.kind == "smc":
+        return e, edot, s, None, np.zeros(q.size)
+    x = np.concatenate([q, qdot, qd, vd, ad])
+    phi = np.array([np.exp(-np.sum((x - c) ** 2) / (2 * spec.width**2)) for c in levels])
+    return e, edot, s, phi, W.T @ phi
+
+
+def hold_period(spec, t, q, qdot, tau, substeps):
+    """The plant over [t, t + T) with tau held: classical RK4 in ``substeps`` steps."""
+    n = q.size
+    m1, m2 = spec.masses
+
+    def rhs(ti, yi):
+        D, C, g = dynamics_terms(yi[:n], yi[n:], m1, m2, spec.gravity)
+        friction = spec.fv * yi[n:] + spec.fc * np.sign(yi[n:])
+        acc = np.linalg.solve(D, tau - C @ yi[n:] - g - disturbance(spec, ti) - friction)
+        return np.concatenate([yi[n:], acc])
+
+    h = spec.period / substeps
+    y = np.concatenate([q, qdot])
+    for j in range(substeps):
+        tj = t + j * h
+        k1 = rhs(tj, y)
+        k2 = rhs(tj + h / 2, y + h / 2 * k1)
+        k3 = rhs(tj + h / 2, y + h / 2 * k2)
+        k4 = rhs(tj + h, y + h * k3)
+        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return y[:n], y[n:]
+
+
 def simulate_spec(spec, substeps=10):
     """Runs the spec's sampled-data loop; returns (t_k, e_k = qd - q at t_k)."""
     T = spec.period
@@ -103,30 +141,12 @@ def simulate_spec(spec, substeps=10):
     uses_net = spec.kind != "smc"
     uses_xi = spec.kind in ("nnsmac", "afsnc")
     q, qdot = spec.q0.copy(), spec.v0.copy()
-    m1, m2 = spec.masses
-
-    def accel(t, q, qdot, tau):
-        D, C, g = dynamics_terms(q, qdot, m1, m2, spec.gravity)
-        friction = spec.fv * qdot + spec.fc * np.sign(qdot)
-        return np.linalg.solve(D, tau - C @ qdot - g - disturbance(spec, t) - friction)
-
     times, errors = [], []
     for k in range(N + 1):
         t = k * T
-        qd, vd, ad = reference(spec, t)
-        e, edot = qd - q, vd - qdot
+        e, _, s, phi, f_hat = sample_terms(spec, levels, W, t, q, qdot)
         times.append(t)
         errors.append(e)
-        if spec.kind == "afsnc":
-            s = edot + spec.phi1 * e + spec.phi2 * np.abs(e) ** spec.r * np.sign(e)
-        else:
-            s = edot + spec.lam * e
-        if uses_net:
-            x = np.concatenate([q, qdot, qd, vd, ad])
-            phi = np.array([np.exp(-np.sum((x - c) ** 2) / (2 * spec.width**2)) for c in levels])
-            f_hat = W.T @ phi
-        else:
-            f_hat = np.zeros(n)
         xi_used = xi if uses_xi else 0.0
         tau = f_hat + (spec.k1 + xi_used) * s + spec.k2 * switching(spec, s)
         if uses_net:
@@ -138,20 +158,7 @@ def simulate_spec(spec, substeps=10):
             )
         if k == N:
             break
-        h = T / substeps
-        for j in range(substeps):
-            tj = t + j * h
-            y = np.concatenate([q, qdot])
-
-            def rhs(ti, yi, tau=tau):
-                return np.concatenate([yi[n:], accel(ti, yi[:n], yi[n:], tau)])
-
-            k1 = rhs(tj, y)
-            k2 = rhs(tj + h / 2, y + h / 2 * k1)
-            k3 = rhs(tj + h / 2, y + h / 2 * k2)
-            k4 = rhs(tj + h, y + h * k3)
-            y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-            q, qdot = y[:n], y[n:]
+        q, qdot = hold_period(spec, t, q, qdot, tau, substeps)
     return np.array(times), np.array(errors)
 
 
