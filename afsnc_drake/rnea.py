@@ -133,9 +133,11 @@ def tree_model(plant, context):
 
 def _cross(a, b):
     """a x b for (3, N) arrays (or a (3, 1) column and a (3, N) array)."""
-    return np.stack(
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-    )
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        np.multiply(a[j], b[k], out=out[i])
+        out[i] -= a[k] * b[j]
+    return out
 
 
 class _Rotation:
@@ -149,14 +151,19 @@ class _Rotation:
             self.K = np.array(
                 [[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]]
             )
-            self.c, self.s = np.cos(angle), np.sin(angle)
+            self.c = np.cos(angle)
+            s = np.sin(angle)
+            self.sin = {1.0: s, -1.0: -s}
+            self.versine = 1.0 - self.c
 
     def _rot(self, x, sign):
+        # Rodrigues: x cos + (k x x) sin + k (k . x)(1 - cos), with sin of the sign's angle.
         if self.k is None:
             return x
-        return (
-            x * self.c + (self.K @ x) * (sign * self.s) + self.k * ((self.k.T @ x) * (1.0 - self.c))
-        )
+        out = x * self.c
+        out += (self.K @ x) * self.sin[sign]
+        out += self.k * ((self.k.T @ x) * self.versine)
+        return out
 
     def apply(self, x):
         """R_PC x: a child-frame vector in the parent's frame."""
@@ -191,22 +198,25 @@ def inverse_dynamics(model, q, v, vdot):
         else:
             R = _Rotation(j.R_PF @ j.R_FM)
             r = (j.p_PF + j.R_PF @ j.p_FM)[:, None]
-        if j.parent < 0:  # the world: at rest, accelerating up against gravity
-            w_p, wd_p, a_p = zeros, zeros, np.broadcast_to(-model.gravity[:, None], (3, N))
+        if j.parent < 0:  # the world: at rest (no terms of w, wd), accelerating up
+            a_o = np.broadcast_to(-model.gravity[:, None], (3, N))  # against gravity
+            w_c = wd_c = None
         else:
             w_p, wd_p, a_p = w[j.parent], wd[j.parent], a[j.parent]
-        # The child's origin is on the joint axis (the parent's frame point r).
-        a_o = (
-            a_p
-            + _cross(wd_p, np.broadcast_to(r, (3, N)))
-            + _cross(w_p, _cross(w_p, np.broadcast_to(r, (3, N))))
-        )
-        w_c, wd_c = R.apply_t(w_p), R.apply_t(wd_p)
+            # The child's origin is on the joint axis (the parent's frame point r).
+            r_N = np.broadcast_to(r, (3, N))
+            a_o = a_p + _cross(wd_p, r_N) + _cross(w_p, _cross(w_p, r_N))
+            w_c, wd_c = R.apply_t(w_p), R.apply_t(wd_p)
         if j.dof >= 0:
             k = j.axis[:, None]
             spin = k * v[:, j.dof]
-            wd_c = wd_c + k * vdot[:, j.dof] + _cross(w_c, spin)
-            w_c = w_c + spin
+            if w_c is None:
+                w_c, wd_c = spin, k * vdot[:, j.dof]
+            else:
+                wd_c = wd_c + k * vdot[:, j.dof] + _cross(w_c, spin)
+                w_c = w_c + spin
+        elif w_c is None:  # welded to the world
+            w_c = wd_c = zeros
         rot[j.child], r_P[j.child] = R, np.broadcast_to(r, (3, N))
         w[j.child], wd[j.child], a[j.child] = w_c, wd_c, R.apply_t(a_o)
     force, moment = [None] * B, [None] * B  # on each body from its parent, at its origin
