@@ -56,6 +56,10 @@ FLAG_FAST, FLAG_NETWORK, FLAG_ADAPTIVE, FLAG_NO_STATE_CHECK = 1, 2, 4, 8
 #: w_norm (n), W (b n, row-major), xi]; x_accel may be None (zero). None without the
 #: extension; only called when :func:`available` (a stale build may lack it).
 step = getattr(_ext, "step", None)
+#: ``model_terms(tree, q, v, w, a, out)``: D(q) a + C(q, v) w + g(q) per row of the (N, n)
+#: arrays, into ``out``, on the tree of :func:`afsnc_drake.rnea.pack_tree`
+#: (true_dynamics.model_terms). None without the extension.
+model_terms = getattr(_ext, "model_terms", None)
 
 
 def source_hash():

@@ -237,3 +237,37 @@ def inverse_dynamics(model, q, v, vdot):
             force[j.parent] = force[j.parent] + f_p
             moment[j.parent] = moment[j.parent] + rot[k].apply(moment[k]) + _cross(r_P[k], f_p)
     return tau
+
+
+def pack_tree(model):
+    """The tree as one float64 vector, the layout the compiled ``model_terms`` of
+    afsnc_drake/csrc/step.c reads: ``[B, nv, gravity (3)]``, then per joint in
+    topological order (joint k's child is body k): parent (-1: the world), velocity index
+    (-1: a weld), the child's rotation in the parent at q = 0 (9, row-major), the joint's
+    origin in the parent (3), the axis (3), and the child's mass, centre of mass (3) and
+    rotational inertia about it (9).
+
+    Args:
+        model: a :class:`TreeModel`.
+    """
+    rows = [[len(model.joints), model.num_velocities, *model.gravity]]
+    for k, j in enumerate(model.joints):
+        if j.child != k:  # tree_model numbers the bodies in the joints' order
+            raise ValueError(f"joint {k} of the tree has child {j.child}")
+        if j.dof >= 0:
+            R, p = j.R_PF, j.p_PF
+        else:
+            R, p = j.R_PF @ j.R_FM, j.p_PF + j.R_PF @ j.p_FM
+        rows.append(
+            [
+                j.parent,
+                j.dof,
+                *np.ravel(R),
+                *p,
+                *j.axis,
+                model.mass[k],
+                *model.com[k],
+                *np.ravel(model.inertia_com[k]),
+            ]
+        )
+    return np.concatenate([np.asarray(r, dtype=float) for r in rows])

@@ -24,8 +24,9 @@ skew-symmetric, and the one printed in the paper's appendix),
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from . import kernel
 from .plant import apply_masses, make_plant
-from .rnea import inverse_dynamics, tree_model
+from .rnea import inverse_dynamics, pack_tree, tree_model
 from .surfaces import sig, sig_rate
 
 _INV_2_SQRT_2 = 1.0 / (2.0 * np.sqrt(2.0))
@@ -128,11 +129,15 @@ def true_f_samples(
     return out + model_terms(plant, context, q, v, qr_dot, qr_ddot)
 
 
-def model_terms(plant, context, q, v, w, a):
+def model_terms(plant, context, q, v, w, a, step="auto"):
     """``D(q) a + C(q, v) w + g(q)`` at N samples (rows): by the batch Newton-Euler pass of
     :mod:`afsnc_drake.rnea` where the plant's tree allows (two passes, with the
     polarization identity of this module's docstring), else by Drake row by row
-    (:func:`model_terms_drake`, the reference; tests hold the two together).
+    (:func:`model_terms_drake`, the reference; tests hold the three together).
+
+    The pass runs compiled (``model_terms`` of afsnc_drake/csrc/step.c, the same
+    operations one sample at a time) where the compiled control step is available, else
+    in numpy (:func:`afsnc_drake.rnea.inverse_dynamics`).
 
     Args:
         plant: a finalized MultibodyPlant of the arm.
@@ -140,10 +145,17 @@ def model_terms(plant, context, q, v, w, a):
         q, v: (N, n) positions and velocities.
         w: (N, n) the vector C(q, v) multiplies.
         a: (N, n) the acceleration D(q) multiplies.
+        step: ``"auto"``, ``"compiled"`` or ``"numpy"``, as the controllers' ``step``
+            (:func:`afsnc_drake.kernel.resolve_step`).
     """
     tree = tree_model(plant, context)
     if tree is None:
         return model_terms_drake(plant, context, q, v, w, a)
+    if kernel.resolve_step(step) == "compiled":
+        q, v, w, a = (np.ascontiguousarray(x, dtype=float) for x in (q, v, w, a))
+        out = np.empty_like(q)
+        kernel.model_terms(pack_tree(tree), q, v, w, a, out)
+        return out
     # With ID(u, x) = D x + c(u) + g (one Newton-Euler pass) and the polarization identity,
     # 2 ID((v + w) / (2 sqrt 2), a / 2) - ID((v - w) / 2, 0)
     #   = D a + (c(v + w) - c(v - w)) / 4 + g = D a + C(q, v) w + g:

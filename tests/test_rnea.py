@@ -4,8 +4,9 @@ and gravity, and eq. (15)'s model terms by both ways."""
 import numpy as np
 import pytest
 
+from afsnc_drake import kernel
 from afsnc_drake.plant import apply_masses, make_plant
-from afsnc_drake.rnea import inverse_dynamics, tree_model
+from afsnc_drake.rnea import inverse_dynamics, pack_tree, tree_model
 from afsnc_drake.scenario import PlantConfig
 from afsnc_drake.true_dynamics import model_terms, model_terms_drake
 
@@ -45,15 +46,37 @@ def test_batch_inverse_dynamics_is_drakes(path, masses):
 
 
 @pytest.mark.parametrize("path, masses", MODELS)
-def test_model_terms_by_both_ways_agree(path, masses):
+@pytest.mark.parametrize("step", ["numpy", "compiled"])
+def test_model_terms_by_every_way_agree(path, masses, step):
+    if step == "compiled" and not kernel.available():
+        pytest.skip(f"the compiled step is not available: {kernel.unavailable_reason()}")
     plant, context = _model(path, masses)
     n = plant.num_velocities()
     rng = np.random.default_rng(7)
     q, v, w, a = (rng.uniform(-1.5, 1.5, (15, n)) for _ in range(4))
     ref = model_terms_drake(plant, context, q, v, w, a)
     np.testing.assert_allclose(
-        model_terms(plant, context, q, v, w, a), ref, rtol=0, atol=1e-12 * np.abs(ref).max()
+        model_terms(plant, context, q, v, w, a, step=step),
+        ref,
+        rtol=0,
+        atol=1e-12 * np.abs(ref).max(),
     )
+
+
+@pytest.mark.skipif(not kernel.available(), reason="the compiled step is not available")
+def test_the_compiled_model_terms_refuse_a_malformed_tree():
+    plant, context = _model("models/two_link_arm.urdf", None)
+    tree = pack_tree(tree_model(plant, context))
+    q = np.zeros((3, plant.num_velocities()))
+    out = np.empty_like(q)
+    with pytest.raises(ValueError, match="tree must hold"):
+        kernel.model_terms(tree[:-1], q, q, q, q, out)
+    bad = tree.copy()
+    bad[5] = 2.0  # joint 0's parent: a later joint
+    with pytest.raises(ValueError, match="joint 0 of the tree is malformed"):
+        kernel.model_terms(bad, q, q, q, q, out)
+    with pytest.raises(ValueError, match="a must hold 6 values"):
+        kernel.model_terms(tree, q, q, q, q[:2], out)
 
 
 def test_an_unsupported_tree_is_left_to_drake():

@@ -291,10 +291,194 @@ done:
     return result;
 }
 
+/* --- f(x) of eq. (15): D(q) a + C(q, v) w + g(q) at many samples ------------------------
+ * The recursive Newton-Euler pass of afsnc_drake/rnea.py (the reference), one sample at a
+ * time, on the tree packed by rnea.pack_tree:
+ *   [B, nv, g (3), then per joint k (topological order; body k is its child):
+ *    parent (-1: the world), dof (-1: a weld), R (9, row-major: the child's frame in the
+ *    parent's at q = 0), p (3: the joint's origin in the parent), axis (3), mass,
+ *    com (3), inertia about the com (9)]. */
+enum { TREE_HEAD = 5, TREE_JOINT = 30 };
+
+static void cross3(const double *a, const double *b, double *out) {
+    out[0] = a[1] * b[2] - a[2] * b[1];
+    out[1] = a[2] * b[0] - a[0] * b[2];
+    out[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+static void mat_vec(const double *R, const double *x, double *out) { /* R x */
+    for (int i = 0; i < 3; i++) out[i] = R[3 * i] * x[0] + R[3 * i + 1] * x[1] + R[3 * i + 2] * x[2];
+}
+
+static void mat_t_vec(const double *R, const double *x, double *out) { /* R^T x */
+    for (int i = 0; i < 3; i++) out[i] = R[i] * x[0] + R[3 + i] * x[1] + R[6 + i] * x[2];
+}
+
+/* One inverse dynamics D(q) x + c(u) + g(q) (gravity on the left, as rnea.py). `rot`
+ * holds the B rotations parent <- child at q; `work` 18 B doubles. */
+static void inverse_dynamics1(const double *tree, const double *rot, const double *u,
+                              const double *x, double *tau, double *work) {
+    const int B = (int)tree[0], nv = (int)tree[1];
+    const double *g = tree + 2;
+    for (int j = 0; j < nv; j++) tau[j] = 0.0;
+    double *w = work, *wd = work + 3 * B, *a = work + 6 * B;
+    double *F = work + 9 * B, *M = work + 12 * B;
+    for (int k = 0; k < B; k++) {
+        const double *J = tree + TREE_HEAD + TREE_JOINT * k;
+        const int parent = (int)J[0], dof = (int)J[1];
+        const double *R = rot + 9 * k, *r = J + 11, *axis = J + 14;
+        double a_o[3], wc[3] = {0, 0, 0}, wdc[3] = {0, 0, 0};
+        if (parent < 0) {
+            for (int i = 0; i < 3; i++) a_o[i] = -g[i];
+        } else {
+            const double *wp = w + 3 * parent, *wdp = wd + 3 * parent, *ap = a + 3 * parent;
+            double t1[3], t2[3], t3[3];
+            cross3(wdp, r, t1);
+            cross3(wp, r, t2);
+            cross3(wp, t2, t3);
+            for (int i = 0; i < 3; i++) a_o[i] = ap[i] + t1[i] + t3[i];
+            mat_t_vec(R, wp, wc);
+            mat_t_vec(R, wdp, wdc);
+        }
+        if (dof >= 0) {
+            double spin[3], t[3];
+            for (int i = 0; i < 3; i++) spin[i] = axis[i] * u[dof];
+            cross3(wc, spin, t);
+            for (int i = 0; i < 3; i++) {
+                wdc[i] += axis[i] * x[dof] + t[i];
+                wc[i] += spin[i];
+            }
+        }
+        for (int i = 0; i < 3; i++) {
+            w[3 * k + i] = wc[i];
+            wd[3 * k + i] = wdc[i];
+        }
+        mat_t_vec(R, a_o, a + 3 * k);
+    }
+    for (int k = 0; k < B; k++) {
+        const double *J = tree + TREE_HEAD + TREE_JOINT * k;
+        const double m = J[17], *c = J + 18, *I = J + 21;
+        const double *wk = w + 3 * k, *wdk = wd + 3 * k, *ak = a + 3 * k;
+        double t1[3], t2[3], t3[3], Iw[3], Iwd[3];
+        cross3(wdk, c, t1);
+        cross3(wk, c, t2);
+        cross3(wk, t2, t3);
+        for (int i = 0; i < 3; i++) F[3 * k + i] = m * (ak[i] + t1[i] + t3[i]);
+        mat_vec(I, wk, Iw);
+        mat_vec(I, wdk, Iwd);
+        cross3(wk, Iw, t1);
+        cross3(c, F + 3 * k, t2);
+        for (int i = 0; i < 3; i++) M[3 * k + i] = Iwd[i] + t1[i] + t2[i];
+    }
+    for (int k = B - 1; k >= 0; k--) {
+        const double *J = tree + TREE_HEAD + TREE_JOINT * k;
+        const int parent = (int)J[0], dof = (int)J[1];
+        const double *R = rot + 9 * k, *r = J + 11, *axis = J + 14;
+        if (dof >= 0)
+            tau[dof] = axis[0] * M[3 * k] + axis[1] * M[3 * k + 1] + axis[2] * M[3 * k + 2];
+        if (parent >= 0) {
+            double fp[3], mp[3], t[3];
+            mat_vec(R, F + 3 * k, fp);
+            mat_vec(R, M + 3 * k, mp);
+            cross3(r, fp, t);
+            for (int i = 0; i < 3; i++) {
+                F[3 * parent + i] += fp[i];
+                M[3 * parent + i] += mp[i] + t[i];
+            }
+        }
+    }
+}
+
+/* model_terms(tree, q, v, w, a, out): out = D(q) a + C(q, v) w + g(q) row by row, as
+ * 2 ID((v + w) / (2 sqrt 2), a / 2) - ID((v - w) / 2, 0) (true_dynamics.model_terms). */
+static PyObject *model_terms(PyObject *Py_UNUSED(module), PyObject *const *args,
+                             Py_ssize_t nargs) {
+    static const char *names[] = {"tree", "q", "v", "w", "a", "out"};
+    enum { NUM = 6 };
+    if (nargs != NUM) {
+        PyErr_SetString(PyExc_TypeError, "model_terms(tree, q, v, w, a, out)");
+        return NULL;
+    }
+    Py_buffer views[NUM];
+    Py_ssize_t counts[NUM];
+    int acquired[NUM] = {0};
+    PyObject *result = NULL;
+    for (int i = 0; i < NUM; i++) {
+        if (get_doubles(args[i], names[i], i == NUM - 1, &views[i], &counts[i]) < 0) goto done;
+        acquired[i] = 1;
+    }
+    {
+        const double *tree = (const double *)views[0].buf;
+        if (counts[0] < TREE_HEAD) { size_error("tree", counts[0], TREE_HEAD); goto done; }
+        const int B = (int)tree[0], nv = (int)tree[1];
+        if (B < 1 || nv < 1 || counts[0] != TREE_HEAD + TREE_JOINT * (Py_ssize_t)B) {
+            size_error("tree", counts[0], TREE_HEAD + TREE_JOINT * (Py_ssize_t)(B < 1 ? 1 : B));
+            goto done;
+        }
+        for (int k = 0; k < B; k++) {
+            const double *J = tree + TREE_HEAD + TREE_JOINT * k;
+            if (!(J[0] >= -1 && J[0] < k) || !(J[1] >= -1 && J[1] < nv)) {
+                PyErr_Format(PyExc_ValueError, "model_terms: joint %d of the tree is malformed", k);
+                goto done;
+            }
+        }
+        const Py_ssize_t N = counts[1] / nv;
+        for (int i = 1; i < NUM; i++)
+            if (counts[i] != N * nv) { size_error(names[i], counts[i], N * nv); goto done; }
+        double *buf = get_scratch((size_t)(9 * B + 15 * B + 5 * nv));
+        if (!buf) goto done;
+        double *rot = buf, *work = buf + 9 * B, *u = work + 15 * B, *x = u + nv,
+               *t1 = x + nv, *t2 = t1 + nv, *zero = t2 + nv;
+        const double half_inv_sqrt2 = 1.0 / (2.0 * sqrt(2.0));
+        for (int j = 0; j < nv; j++) zero[j] = 0.0;
+        const double *Q = views[1].buf, *V = views[2].buf, *W = views[3].buf, *A = views[4].buf;
+        double *out = (double *)views[5].buf;
+        for (Py_ssize_t s = 0; s < N; s++) {
+            const double *q = Q + s * nv, *v = V + s * nv, *wv = W + s * nv, *av = A + s * nv;
+            for (int k = 0; k < B; k++) {
+                const double *J = tree + TREE_HEAD + TREE_JOINT * k, *R0 = J + 2;
+                double *R = rot + 9 * k;
+                const int dof = (int)J[1];
+                if (dof < 0) {
+                    memcpy(R, R0, 9 * sizeof(double));
+                    continue;
+                }
+                /* R = R0 Rot(axis, q): Rot = cos I + sin [k]x + (1 - cos) k k^T */
+                const double *k3 = J + 14, c = cos(q[dof]), sn = sin(q[dof]), vc = 1.0 - c;
+                const double Rot[9] = {
+                    c + vc * k3[0] * k3[0], vc * k3[0] * k3[1] - sn * k3[2], vc * k3[0] * k3[2] + sn * k3[1],
+                    vc * k3[1] * k3[0] + sn * k3[2], c + vc * k3[1] * k3[1], vc * k3[1] * k3[2] - sn * k3[0],
+                    vc * k3[2] * k3[0] - sn * k3[1], vc * k3[2] * k3[1] + sn * k3[0], c + vc * k3[2] * k3[2]};
+                for (int i = 0; i < 3; i++)
+                    for (int j = 0; j < 3; j++)
+                        R[3 * i + j] = R0[3 * i] * Rot[j] + R0[3 * i + 1] * Rot[3 + j] +
+                                       R0[3 * i + 2] * Rot[6 + j];
+            }
+            for (int j = 0; j < nv; j++) {
+                u[j] = (v[j] + wv[j]) * half_inv_sqrt2;
+                x[j] = av[j] * 0.5;
+            }
+            inverse_dynamics1(tree, rot, u, x, t1, work);
+            for (int j = 0; j < nv; j++) u[j] = (v[j] - wv[j]) * 0.5;
+            inverse_dynamics1(tree, rot, u, zero, t2, work);
+            for (int j = 0; j < nv; j++) out[s * nv + j] = 2.0 * t1[j] - t2[j];
+        }
+        Py_INCREF(Py_None);
+        result = Py_None;
+    }
+done:
+    for (int i = 0; i < NUM; i++)
+        if (acquired[i]) PyBuffer_Release(&views[i]);
+    return result;
+}
+
 static PyMethodDef step_methods[] = {
     {"step", (PyCFunction)(void (*)(void))step, METH_FASTCALL,
      "step(flags, period, params, x_state, x_desired, x_accel, state) -> code: one "
      "controller sample (see afsnc_drake/kernel.py)."},
+    {"model_terms", (PyCFunction)(void (*)(void))model_terms, METH_FASTCALL,
+     "model_terms(tree, q, v, w, a, out): D(q) a + C(q, v) w + g(q) per row, into out "
+     "(see afsnc_drake/rnea.py)."},
     {NULL, NULL, 0, NULL}};
 
 static struct PyModuleDef step_module = {
