@@ -7,6 +7,9 @@ extension module ``afsnc_drake._step`` (afsnc_drake/csrc/step.c): the same opera
 one call, on the same parameter vector (the layout of
 :data:`afsnc_drake.params.PARAM_VECTOR_FIELDS`), tested against the numpy step in every
 mode (tests/test_compiled_step.py, 1e-12). It exists for speed only (docs/PERFORMANCE.md).
+The same extension holds :data:`model_terms`, the compiled form of the Newton-Euler pass
+behind the true f(x) of eq. (15) (afsnc_drake/rnea.py, true_dynamics.model_terms), chosen
+the same way.
 
 The extension is built by ``pip install`` when a C compiler is present (it is optional:
 without one the install succeeds and the numpy step runs). It carries the hash of the

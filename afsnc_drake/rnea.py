@@ -5,9 +5,11 @@ MultibodyPlant.
 The true f(x) of eq. (15) needs, at every logged sample, ``D(q) a + C(q, v) w + g(q)``,
 which true_dynamics.model_terms gets from two inverse dynamics. With Drake's calls, one per
 sample each, that was about a third of a paper run's cost; here one pass of numpy
-operations on (3, N) arrays serves all N samples (docs/PERFORMANCE.md). Drake stays the
-reference: the tests hold this to Drake's mass matrix, bias term and gravity at random
-states (1e-12).
+operations on (3, N) arrays serves all N samples (docs/PERFORMANCE.md). The compiled
+``model_terms`` of afsnc_drake/csrc/step.c runs the same algorithm one sample at a time on
+the tree :func:`pack_tree` packs (about four times faster; used where the compiled control
+step is). Drake stays the reference: the tests hold both to Drake's mass matrix, bias term
+and gravity at random states (1e-12).
 
 Supported: trees of revolute joints whose child frame is the joint frame (every URDF
 revolute joint) and weld joints, rooted at the world; :func:`tree_model` returns None for
