@@ -312,7 +312,7 @@ def run_evaluate(
     """
     from .outputs import write_json, write_text
     from .sweep import RESULTS, _lock, read_results, run_sweep
-    from .tune import _start_dask
+    from .tune import _start_dask, _stop_dask
 
     if isinstance(num_seeds, bool) or not isinstance(num_seeds, int) or num_seeds < 2:
         raise ConfigError(
@@ -373,9 +373,7 @@ def run_evaluate(
     finally:
         if bar is not None:
             bar.close()
-        if cluster is not None:
-            cluster[1].close()
-            cluster[0].close()
+        _stop_dask(cluster)
         lock.close()
     table = build_table(suite, seeds, records, multipliers)
     table["meta"].update(

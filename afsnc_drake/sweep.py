@@ -1149,16 +1149,38 @@ def run_isolated(cfg_json, run, settings):
     return _failed_record(run, f"{death} twice while running it", ATTEMPTS)
 
 
+#: What a dask backend says when the optional extra is not installed.
+DASK_MISSING = "dask needs the optional extra: pip install 'afsnc_drake[distributed]'"
+
+
+def start_local_cluster(workers):
+    """A Dask LocalCluster of ``workers`` single-threaded worker processes (None: one per
+    CPU) and a Client of it, which waits for the workers: ``(cluster, client)``.
+
+    Raises:
+        ConfigError: naming ``--backend`` when dask is not installed.
+    """
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError:
+        raise ConfigError("--backend", DASK_MISSING) from None
+    cluster = LocalCluster(
+        n_workers=int(workers or os.cpu_count() or 1),
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+    )
+    return cluster, Client(cluster)
+
+
 def _iter_dask(cfg_json, runs, workers, scheduler, settings, worker_timeout):
     try:
         import dask
-        from dask.distributed import Client, LocalCluster
+        from dask.distributed import Client
         from distributed import KilledWorker
         from distributed import wait as dask_wait
     except ImportError:
-        raise ConfigError(
-            "--backend", "dask needs the optional extra: pip install 'afsnc_drake[distributed]'"
-        ) from None
+        raise ConfigError("--backend", DASK_MISSING) from None
     cluster = None
     with dask.config.set({"distributed.scheduler.allowed-failures": ATTEMPTS - 1}):
         if scheduler:
@@ -1170,10 +1192,7 @@ def _iter_dask(cfg_json, runs, workers, scheduler, settings, worker_timeout):
                     f"no Dask scheduler answered at {scheduler}: {str(exc).splitlines()[0][:150]}",
                 ) from None
         else:
-            cluster = LocalCluster(
-                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
-            )
-            client = Client(cluster)
+            cluster, client = start_local_cluster(workers)
     futures = {}
     recorded = lost = 0
     try:

@@ -597,9 +597,7 @@ def run_tune(
     finally:
         if bar is not None:
             bar.close()
-        if cluster is not None:
-            cluster[1].close()
-            cluster[0].close()
+        _stop_dask(cluster)
         lock.close()
     done = read_trials(out)
     complete = all(sum(t["controller"] == k for t in done) >= cfg.budget for k in kinds)
@@ -614,20 +612,20 @@ def run_tune(
 
 
 def _start_dask(workers):
-    try:
-        from dask.distributed import Client, LocalCluster
-    except ImportError:
-        raise ConfigError(
-            "--backend", "dask needs the optional extra: pip install 'afsnc_drake[distributed]'"
-        ) from None
-    cluster = LocalCluster(
-        n_workers=int(workers or os.cpu_count() or 1),
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=None,
-    )
-    client = Client(cluster)  # waits for the workers; closed with the cluster at the end
+    """A LocalCluster for all the sweeps of a study: its scheduler address and what
+    :func:`_stop_dask` closes."""
+    from .sweep import start_local_cluster
+
+    cluster, client = start_local_cluster(workers)
     return cluster.scheduler_address, (cluster, client)
+
+
+def _stop_dask(cluster):
+    """Closes what :func:`_start_dask` started (the client, then the cluster); None:
+    nothing was started."""
+    if cluster is not None:
+        cluster[1].close()
+        cluster[0].close()
 
 
 def _run_round(cfg, out, rnd, told, workers, backend, scheduler, run_sweep):
