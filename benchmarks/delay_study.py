@@ -13,6 +13,7 @@ It prints markdown tables and writes every number to the JSON file.
 import argparse
 import dataclasses
 import json
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -23,7 +24,10 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
 
 REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "tests"))  # the 1-link arm of tests/one_link.py
 # The installed package (pip install . or pip install -e .): it holds the compiled step.
+
+from one_link import one_link_scenario, write_one_link
 
 import afsnc_drake as ad
 from afsnc_drake.delay import (
@@ -34,36 +38,14 @@ from afsnc_drake.delay import (
 from afsnc_drake.diagram import add_closed_loop, run_loop
 from afsnc_drake.gains import mass_matrix
 from afsnc_drake.iiwa_lcm import STATUS_LEAD, add_lcm_closed_loop
-from afsnc_drake.models_gen import point_mass_arm_urdf
 from afsnc_drake.plant import make_plant, moving_bodies
-from afsnc_drake.scenario import (
-    InitialState,
-    NoDisturbance,
-    PlantConfig,
-    ReferenceConfig,
-    Scenario,
-    load_scenario,
-)
+from afsnc_drake.scenario import load_scenario
 
 IIWA = str(REPO / "scenarios" / "iiwa14.yaml")
 
 
 def one_link(path, a, delay, compensation=0, duration=4.0):
-    params = ad.default_params("smc")
-    inertia, T = 0.5 * 0.4**2, 0.005
-    params.k1, params.k2 = np.array(a * inertia / T), np.array(1e-9)
-    params.delay_compensation = compensation
-    scenario = Scenario(
-        name="one",
-        duration=duration,
-        control_period=T,
-        plant=PlantConfig(model=str(path), gravity=0.0),
-        initial_state=InitialState(q=np.array([0.1])),
-        reference=ReferenceConfig(amplitude=np.array(0.0), phase=np.array(0.0)),
-        disturbance=NoDisturbance(),
-    )
-    scenario.faults.actuation_delay = delay
-    scenario.controllers.smc = params
+    scenario = one_link_scenario(path, a, delay, compensation, duration)
     try:
         r = ad.simulate(scenario, "smc")
     except ad.SimulationDiverged as exc:
@@ -178,8 +160,7 @@ def main():
     print({d: round(v, 4) for d, v in limits.items()})
     results["limits_b0.1"] = limits
     with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "one_link.urdf"
-        path.write_text(point_mass_arm_urdf(1, masses=0.5, lengths=0.4))
+        path = write_one_link(Path(tmp))
         measured = {}
         for d, grid in ((1, (0.9, 0.93, 0.955, 0.98)), (2, (0.5, 0.53, 0.555, 0.58))):
             measured[d] = {a: one_link(path, a, d) for a in grid}

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from one_link import one_link_scenario, write_one_link
 
 import afsnc_drake as ad
 from afsnc_drake.cli import main
@@ -236,24 +237,8 @@ def test_cli_runs_the_three_link_scenario(tmp_path):
 
 # --- the sampled-loop limit K T / I < 2 ----------------------------------------------------
 def _one_link_regulation(tmp_path, a):
-    """SMC (K2 negligible) on a 1-link point mass I = m l^2 = 0.08 kg m^2 without gravity,
-    with K1 = a I / T, regulating q from 0.1 rad to 0."""
-    path = tmp_path / "one_link.urdf"
-    path.write_text(point_mass_arm_urdf(1, masses=0.5, lengths=0.4))
-    params = ad.default_params("smc")
-    inertia, T = 0.5 * 0.4**2, 0.005
-    params.k1, params.k2 = np.array(a * inertia / T), np.array(1e-9)
-    scenario = Scenario(
-        name="one",
-        duration=1.0,
-        control_period=T,
-        plant=PlantConfig(model=str(path), gravity=0.0),
-        initial_state=InitialState(q=np.array([0.1])),
-        reference=ReferenceConfig(amplitude=np.array(0.0), phase=np.array(0.0)),
-        disturbance=NoDisturbance(),
-    )
-    scenario.controllers.smc = params
-    return ad.simulate(scenario, "smc")
+    """The 1-link point mass of tests/one_link.py for 1 s, without delay."""
+    return ad.simulate(one_link_scenario(write_one_link(tmp_path), a, duration=1.0), "smc")
 
 
 @pytest.mark.parametrize("a, stable", [(1.8, True), (2.2, False)])

@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from one_link import one_link_scenario, write_one_link
 from pydrake.systems.framework import DiagramBuilder
 
 import afsnc_drake as ad
@@ -18,14 +19,9 @@ from afsnc_drake.delay import (
     schur_stable,
 )
 from afsnc_drake.diagram import add_closed_loop, run_loop
-from afsnc_drake.models_gen import point_mass_arm_urdf
 from afsnc_drake.plant import make_plant
 from afsnc_drake.scenario import (
-    InitialState,
-    NoDisturbance,
     PlantConfig,
-    ReferenceConfig,
-    Scenario,
     load_scenario,
 )
 
@@ -192,25 +188,8 @@ def test_compensator_system_outputs_the_prediction():
 
 # --- measured: the 1-link point mass of docs/ARMS.md ----------------------------------------
 def _one_link(tmp_path, a, delay, compensation=0, duration=2.0):
-    """SMC (K2 negligible, Lambda T = 0.1) on I = 0.08 kg m^2, no gravity, regulating
-    0.1 rad to 0 with ``delay`` samples of actuation delay."""
-    path = tmp_path / "one_link.urdf"
-    path.write_text(point_mass_arm_urdf(1, masses=0.5, lengths=0.4))
-    params = ad.default_params("smc")
-    inertia, T = 0.5 * 0.4**2, 0.005
-    params.k1, params.k2 = np.array(a * inertia / T), np.array(1e-9)
-    params.delay_compensation = compensation
-    scenario = Scenario(
-        name="one",
-        duration=duration,
-        control_period=T,
-        plant=PlantConfig(model=str(path), gravity=0.0),
-        initial_state=InitialState(q=np.array([0.1])),
-        reference=ReferenceConfig(amplitude=np.array(0.0), phase=np.array(0.0)),
-        disturbance=NoDisturbance(),
-    )
-    scenario.faults.actuation_delay = delay
-    scenario.controllers.smc = params
+    """tests/one_link.py's regulation with ``delay`` samples of actuation delay."""
+    scenario = one_link_scenario(write_one_link(tmp_path), a, delay, compensation, duration)
     return ad.simulate(scenario, "smc")
 
 
