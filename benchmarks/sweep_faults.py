@@ -454,34 +454,30 @@ def case_dask_killed_worker(env, folder, timeout):
         cluster.close()
 
 
-def case_dask_scheduler_gone(env, folder, timeout):
-    """On Dask, the scheduler killed while the sweep runs."""
+def _dask_kill_during(env, folder, timeout, victim):
+    """A 40-run Dask sweep whose ``victim`` (``scheduler`` or ``worker``, a process group
+    of the cluster) is killed once 3 runs are on disk."""
     cluster = DaskCluster(env, folder)
     try:
         text = BASE + "duration: 2.0\n" + _grid(range(10, 50))
         sweep = _dask_sweep(env, folder, text, cluster)
         sweep.start(*_worker_timeout(env))
         sweep.wait_for_records(3)
-        _kill_group(cluster.scheduler.pid)
+        _kill_group(getattr(cluster, victim).pid)
         status, err, wall = sweep.wait(timeout)
         return _describe(status, err, wall, sweep, 40)
     finally:
         cluster.close()
+
+
+def case_dask_scheduler_gone(env, folder, timeout):
+    """On Dask, the scheduler killed while the sweep runs."""
+    return _dask_kill_during(env, folder, timeout, "scheduler")
 
 
 def case_dask_workers_gone(env, folder, timeout):
     """On Dask, every worker killed while the sweep runs (the scheduler stays)."""
-    cluster = DaskCluster(env, folder)
-    try:
-        text = BASE + "duration: 2.0\n" + _grid(range(10, 50))
-        sweep = _dask_sweep(env, folder, text, cluster)
-        sweep.start(*_worker_timeout(env))
-        sweep.wait_for_records(3)
-        _kill_group(cluster.worker.pid)
-        status, err, wall = sweep.wait(timeout)
-        return _describe(status, err, wall, sweep, 40)
-    finally:
-        cluster.close()
+    return _dask_kill_during(env, folder, timeout, "worker")
 
 
 def _worker_timeout(env):
