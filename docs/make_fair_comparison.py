@@ -170,6 +170,22 @@ def claims_sections(table):
     order = " > ".join(LABELS[k] for k in PAPER_ORDER)
     lines, summary = [], []
 
+    def share_summary(title, claim):
+        """The short table's row of a claim about AFSNC's share of runs."""
+        verdicts = {
+            gs: [share_verdict(claims[lb][gs][claim]["afsnc"]) for lb in labels]
+            for gs in ("paper", "tuned")
+        }
+        on_ref = {gs: _share(claims[ref][gs][claim]["afsnc"]) for gs in verdicts}
+        summary.append(
+            (
+                title,
+                f"most runs: {tally(verdicts['paper'])}; {ref} scenario {on_ref['paper']}",
+                f"most runs: {tally(verdicts['tuned'])}; {ref} scenario {on_ref['tuned']}",
+                overall(verdicts["tuned"], on_ref["tuned"] + " of runs", ref),
+            )
+        )
+
     # 1. Ranking.
     lines += [
         f"### 1. The RMS ranking {order}",
@@ -280,20 +296,7 @@ def claims_sections(table):
         f"{_share(pc['tuned']['converges']['afsnc'])} with tuned gains.",
         "",
     ]
-    conv_v = {
-        gs: [share_verdict(claims[lb][gs]["converges"]["afsnc"]) for lb in labels]
-        for gs in ("paper", "tuned")
-    }
-    summary.append(
-        (
-            f"AFSNC converges by {CONVERGE_BY:g} s",
-            f"most runs: {tally(conv_v['paper'])}; {ref} scenario "
-            f"{_share(pc['paper']['converges']['afsnc'])}",
-            f"most runs: {tally(conv_v['tuned'])}; {ref} scenario "
-            f"{_share(pc['tuned']['converges']['afsnc'])}",
-            overall(conv_v["tuned"], _share(pc["tuned"]["converges"]["afsnc"]) + " of runs", ref),
-        )
-    )
+    share_summary(f"AFSNC converges by {CONVERGE_BY:g} s", "converges")
 
     # 3. f_hat within 2 s.
     net = [k for k in kinds if k != "smc"]
@@ -325,20 +328,7 @@ def claims_sections(table):
         f"of {n} scenarios with the paper's gains and on {f_ok['tuned']} with tuned gains.",
         "",
     ]
-    f_v = {
-        gs: [share_verdict(claims[lb][gs]["f_hat"]["afsnc"]) for lb in labels]
-        for gs in ("paper", "tuned")
-    }
-    summary.append(
-        (
-            f"f_hat converges within {F_CONVERGE_BY:g} s",
-            f"most runs: {tally(f_v['paper'])}; {ref} scenario "
-            f"{_share(pc['paper']['f_hat']['afsnc'])}",
-            f"most runs: {tally(f_v['tuned'])}; {ref} scenario "
-            f"{_share(pc['tuned']['f_hat']['afsnc'])}",
-            overall(f_v["tuned"], _share(pc["tuned"]["f_hat"]["afsnc"]) + " of runs", ref),
-        )
-    )
+    share_summary(f"f_hat converges within {F_CONVERGE_BY:g} s", "f_hat")
 
     # 4. Chattering.
     others = [k for k in kinds if k != "afsnc"]
