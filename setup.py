@@ -2,7 +2,7 @@
 declare: the C extension ``afsnc_drake._step`` (afsnc_drake/csrc/step.c).
 
 It is optional: without a C compiler the install still succeeds and the controllers use
-their numpy step (afsnc_drake/kernel.py says which one runs). The hash of the C source
+their numpy step (afsnc_drake/core/kernel.py says which one runs). The hash of the C source
 is compiled in so that a build older than its source is detected and not used.
 """
 

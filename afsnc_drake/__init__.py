@@ -2,53 +2,87 @@
 Drake: AFSNC (adaptive fast sliding neural control) and its baselines SMC, NNSMC and
 NNSMAC.
 
-The math lives in plain numpy modules (:mod:`surfaces`, :mod:`rbf`, :mod:`laws`); the
-Drake systems in :mod:`controllers`, :mod:`plant` and :mod:`sources`; the wiring in
-:mod:`diagram`; scenarios in :mod:`scenario`; the command line in :mod:`cli`.
+The package's folders are its layers, each importing only those below it (the
+import-linter contract in pyproject.toml keeps it so):
+
+- :mod:`afsnc_drake.core`: the math, plain numpy (importable without pydrake);
+- :mod:`afsnc_drake.config`: the scenario dataclasses, controller parameters, value checks;
+- :mod:`afsnc_drake.model`: the arm's MultibodyPlant, the resolve pass, the true f(x);
+- :mod:`afsnc_drake.systems`: the controllers and the other Drake systems;
+- :mod:`afsnc_drake.files`: output files written atomically, and their readers;
+- :mod:`afsnc_drake.loop`: the closed loop assembled, run and its result;
+- :mod:`afsnc_drake.hardware`: the iiwa LCM path and the real-time programs;
+- :mod:`afsnc_drake.views`: the figures and Meshcat;
+- :mod:`afsnc_drake.studies`: compare, sweep, tune and evaluate;
+- :mod:`afsnc_drake.cli`: the ``afsnc-drake`` command line.
+
+The names below are loaded when first used (PEP 562), so ``import afsnc_drake`` loads
+no pydrake until a Drake part is asked for.
 """
 
-from .controllers import (
-    AfsncController,
-    NnsmacController,
-    NnsmcController,
-    SlidingModeControllerBase,
-    SmcController,
-    make_controller,
-)
-from .diagram import (
-    ClosedLoop,
-    SimulationResult,
-    add_closed_loop,
-    build_closed_loop,
-    run_loop,
-    simulate,
-)
-from .errors import ConfigError, SimulationDiverged
-from .params import CONTROLLER_KINDS, ControllerParams, default_params
-from .scenario import PRESETS, Scenario, load_scenario
-from .validation import validate_scenario
+import importlib
+from typing import TYPE_CHECKING, Any
 
-__all__ = [
-    "AfsncController",
-    "NnsmacController",
-    "NnsmcController",
-    "SmcController",
-    "SlidingModeControllerBase",
-    "make_controller",
-    "ClosedLoop",
-    "SimulationResult",
-    "add_closed_loop",
-    "build_closed_loop",
-    "run_loop",
-    "simulate",
-    "ConfigError",
-    "SimulationDiverged",
-    "CONTROLLER_KINDS",
-    "ControllerParams",
-    "default_params",
-    "PRESETS",
-    "Scenario",
-    "load_scenario",
-    "validate_scenario",
-]
+#: Public name -> the module that defines it.
+_EXPORTS = {
+    "AfsncController": "afsnc_drake.systems.controllers",
+    "NnsmacController": "afsnc_drake.systems.controllers",
+    "NnsmcController": "afsnc_drake.systems.controllers",
+    "SmcController": "afsnc_drake.systems.controllers",
+    "SlidingModeControllerBase": "afsnc_drake.systems.controllers",
+    "make_controller": "afsnc_drake.systems.controllers",
+    "ClosedLoop": "afsnc_drake.loop.diagram",
+    "SimulationResult": "afsnc_drake.loop.diagram",
+    "add_closed_loop": "afsnc_drake.loop.diagram",
+    "build_closed_loop": "afsnc_drake.loop.diagram",
+    "run_loop": "afsnc_drake.loop.diagram",
+    "simulate": "afsnc_drake.loop.diagram",
+    "ConfigError": "afsnc_drake.errors",
+    "SimulationDiverged": "afsnc_drake.errors",
+    "CONTROLLER_KINDS": "afsnc_drake.config.params",
+    "ControllerParams": "afsnc_drake.config.params",
+    "default_params": "afsnc_drake.config.params",
+    "PRESETS": "afsnc_drake.config.scenario",
+    "Scenario": "afsnc_drake.config.scenario",
+    "load_scenario": "afsnc_drake.config.scenario",
+    "validate_scenario": "afsnc_drake.model.validation",
+}
+
+__all__ = list(_EXPORTS)
 __version__ = "0.1.0"
+
+if TYPE_CHECKING:  # the same names, for type checkers and IDEs
+    from afsnc_drake.config.params import CONTROLLER_KINDS, ControllerParams, default_params
+    from afsnc_drake.config.scenario import PRESETS, Scenario, load_scenario
+    from afsnc_drake.errors import ConfigError, SimulationDiverged
+    from afsnc_drake.loop.diagram import (
+        ClosedLoop,
+        SimulationResult,
+        add_closed_loop,
+        build_closed_loop,
+        run_loop,
+        simulate,
+    )
+    from afsnc_drake.model.validation import validate_scenario
+    from afsnc_drake.systems.controllers import (
+        AfsncController,
+        NnsmacController,
+        NnsmcController,
+        SlidingModeControllerBase,
+        SmcController,
+        make_controller,
+    )
+
+
+def __getattr__(name: str) -> Any:
+    """Load a public name on first use (PEP 562) and keep it as a module attribute."""
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'afsnc_drake' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *__all__])

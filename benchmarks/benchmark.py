@@ -61,16 +61,16 @@ from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, ZeroOrderHold
 
-from afsnc_drake.diagram import (
+from afsnc_drake.config.scenario import Sinusoidal, load_scenario
+from afsnc_drake.loop.diagram import (
     build_closed_loop,
     num_samples,
     run_loop,
     set_initial_conditions,
 )
-from afsnc_drake.models_gen import write_point_mass_arm
-from afsnc_drake.plant import add_arm, add_external_force, make_plant
-from afsnc_drake.scenario import Sinusoidal, load_scenario
-from afsnc_drake.sources import make_disturbance, make_reference
+from afsnc_drake.model.models_gen import write_point_mass_arm
+from afsnc_drake.model.plant import add_arm, add_external_force, make_plant
+from afsnc_drake.systems.sources import make_disturbance, make_reference
 
 KINDS = ("smc", "nnsmc", "nnsmac", "afsnc")
 JOINTS = (2, 3, 7)
@@ -263,8 +263,8 @@ def replay_case(scenario):
     """The floor of a Python controller with this structure: the AFSNC LeafSystem (same
     ports, state groups and events) whose update only writes the torque a real AFSNC run
     computed at that sample (no monitor)."""
-    import afsnc_drake.diagram as D
-    from afsnc_drake import controllers as C
+    import afsnc_drake.loop.diagram as D
+    from afsnc_drake.systems import controllers as C
 
     ref = run_loop(build_closed_loop(scenario, "afsnc"))
     table = np.vstack([ref.tau, ref.tau[-1:], ref.tau[-1:]])

@@ -30,16 +30,16 @@ sys.path.insert(0, str(REPO / "tests"))  # the 1-link arm of tests/one_link.py
 from one_link import one_link_scenario, write_one_link
 
 import afsnc_drake as ad
-from afsnc_drake.delay import (
+from afsnc_drake.config.scenario import load_scenario
+from afsnc_drake.loop.diagram import add_closed_loop, run_loop
+from afsnc_drake.loop.lcm_link import STATUS_LEAD, add_lcm_closed_loop
+from afsnc_drake.model.gains import mass_matrix
+from afsnc_drake.model.plant import make_plant, moving_bodies
+from afsnc_drake.systems.delay import (
     add_delay_compensator,
     compensated_loop_radius,
     delayed_gain_limit,
 )
-from afsnc_drake.diagram import add_closed_loop, run_loop
-from afsnc_drake.gains import mass_matrix
-from afsnc_drake.iiwa_lcm import STATUS_LEAD, add_lcm_closed_loop
-from afsnc_drake.plant import make_plant, moving_bodies
-from afsnc_drake.scenario import load_scenario
 
 IIWA = str(REPO / "scenarios" / "iiwa14.yaml")
 

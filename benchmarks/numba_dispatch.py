@@ -68,8 +68,8 @@ def numba_costs():
 
 
 def kernel_cost():
-    from afsnc_drake import kernel
-    from afsnc_drake.params import default_params, pack_params, resolve_params
+    from afsnc_drake.config.params import default_params, pack_params, resolve_params
+    from afsnc_drake.core import kernel
 
     params = pack_params(resolve_params(default_params("afsnc"), 2), 2)
     flags = kernel.FLAG_FAST | kernel.FLAG_NETWORK | kernel.FLAG_ADAPTIVE

@@ -44,7 +44,7 @@ def sweep(sweep_file, out, *extra):
     cmd = [
         sys.executable,
         "-m",
-        "afsnc_drake.cli",
+        "afsnc_drake.cli.app",
         "sweep",
         str(sweep_file),
         "--out",
@@ -149,7 +149,7 @@ def main(argv=None):
         cmd = [
             sys.executable,
             "-m",
-            "afsnc_drake.cli",
+            "afsnc_drake.cli.app",
             "sweep",
             args.sweep,
             "--out",

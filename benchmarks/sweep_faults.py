@@ -20,7 +20,7 @@ had not ended after the timeout (it is then killed). The faults:
 
 Faults that must strike one particular run are injected by a ``sitecustomize`` module put
 first on ``PYTHONPATH`` (so that it runs in every process of the sweep, workers included):
-it wraps ``afsnc_drake.diagram.run_loop`` and acts on runs whose controller gain k1 is
+it wraps ``afsnc_drake.loop.diagram.run_loop`` and acts on runs whose controller gain k1 is
 666 (kill the process that runs it), 777 (allocate past RLIMIT_AS) or 999 (raise), and on
 Dask kills the Dask worker process itself for k1 = 555. The code under test
 is not changed, so the same cases measure older code: ``--pythonpath DIR`` imports
@@ -56,7 +56,7 @@ import psutil
 HOOK = """
 import os
 if os.environ.get("AFSNC_FAULT_HOOK"):
-    import afsnc_drake.diagram as _diagram
+    import afsnc_drake.loop.diagram as _diagram
 
     _run_loop = _diagram.run_loop
 
@@ -77,7 +77,7 @@ if os.environ.get("AFSNC_FAULT_HOOK"):
 
     _diagram.run_loop = run_loop
 
-    import afsnc_drake.sweep as _sweep
+    import afsnc_drake.studies.sweep as _sweep
 
     if hasattr(_sweep, "run_isolated"):  # on Dask, the run goes to a child of the worker
         _run_isolated = _sweep.run_isolated

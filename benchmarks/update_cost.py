@@ -20,10 +20,10 @@ import time
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
-import afsnc_drake.controllers as C
-import afsnc_drake.diagram as D
+import afsnc_drake.loop.diagram as D
+import afsnc_drake.systems.controllers as C
+from afsnc_drake.config.scenario import load_scenario
 from afsnc_drake.errors import SimulationDiverged
-from afsnc_drake.scenario import load_scenario
 
 _clock = time.perf_counter
 

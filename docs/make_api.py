@@ -32,9 +32,9 @@ def public_modules():
     import afsnc_drake
 
     names = []
-    for info in pkgutil.iter_modules(afsnc_drake.__path__, "afsnc_drake."):
+    for info in pkgutil.walk_packages(afsnc_drake.__path__, "afsnc_drake."):
         leaf = info.name.rpartition(".")[2]
-        if leaf.startswith("_") or info.name in DATA_PACKAGES:
+        if leaf.startswith("_") or info.name.startswith(DATA_PACKAGES):
             continue
         names.append(info.name)
     return ["afsnc_drake"] + sorted(names)
@@ -45,7 +45,7 @@ def build(out_dir):
 
     Args:
         out_dir: the output folder; ``out_dir/index.html`` is the entry page and each
-            module gets ``afsnc_drake/<module>.html``.
+            module gets ``afsnc_drake/<layer>/<module>.html``.
 
     Returns:
         The list of module names documented.
@@ -55,7 +55,10 @@ def build(out_dir):
 
     modules = public_modules()
     pdoc.render.configure(docformat="google", footer_text="afsnc_drake API reference")
-    pdoc.pdoc(*modules, output_directory=Path(out_dir))
+    # pdoc walks a layer package's modules itself (naming them again would document them
+    # twice); the top package lists only its public names in __all__, so each layer is named.
+    layers = [m for m in modules if m.count(".") <= 1]
+    pdoc.pdoc(*layers, output_directory=Path(out_dir))
     return modules
 
 

@@ -80,7 +80,7 @@ def drift_scenario(duration):
     Args:
         duration: simulated time (s).
     """
-    from afsnc_drake.scenario import Uniform, load_scenario
+    from afsnc_drake.config.scenario import Uniform, load_scenario
 
     sc = load_scenario("paper")
     sc.name = "set-point drift"
@@ -122,8 +122,8 @@ def paper_task_from(result, kind, variant):
         kind: the controller kind.
         variant: the variant name.
     """
-    from afsnc_drake.diagram import simulate
-    from afsnc_drake.scenario import load_scenario
+    from afsnc_drake.config.scenario import load_scenario
+    from afsnc_drake.loop.diagram import simulate
 
     with tempfile.TemporaryDirectory() as folder:
         path = os.path.join(folder, "weights.npz")
@@ -147,8 +147,8 @@ def run_hold(job):
         the last minute), ``wall`` (s), and ``task_rms_short``, ``task_rms`` (rad) of the
         paper task from the short and the full hold's weights.
     """
-    from afsnc_drake.diagram import build_closed_loop, run_loop
-    from afsnc_drake.metrics import rms_after
+    from afsnc_drake.core.metrics import rms_after
+    from afsnc_drake.loop.diagram import build_closed_loop, run_loop
 
     kind, variant, duration = job
     sc = _apply(drift_scenario(duration), kind, variant)
@@ -304,7 +304,7 @@ def main(argv=None):
     if args.doc is None:
         print(table + note)
         return 0
-    from afsnc_drake.outputs import write_text
+    from afsnc_drake.files.outputs import write_text
 
     path = Path(args.doc)
     write_text(path, replace_section(path.read_text(), "drift", table + note))

@@ -25,8 +25,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 # The installed package (pip install . or pip install -e .): it holds the compiled step.
 
-from afsnc_drake.compare import LABELS
-from afsnc_drake.evaluate import (
+from afsnc_drake.config.params import CONTROLLER_KINDS
+from afsnc_drake.config.scenario import load_scenario
+from afsnc_drake.files.outputs import write_text
+from afsnc_drake.studies.compare import LABELS
+from afsnc_drake.studies.evaluate import (
     CONVERGE_BY,
     F_CONVERGE_BY,
     PAPER_ORDER,
@@ -36,11 +39,8 @@ from afsnc_drake.evaluate import (
     load_suite,
     run_evaluate,
 )
-from afsnc_drake.outputs import write_text
-from afsnc_drake.params import CONTROLLER_KINDS
-from afsnc_drake.runs import DESCRIPTIONS
-from afsnc_drake.scenario import load_scenario
-from afsnc_drake.tune import load_tune, run_tune
+from afsnc_drake.studies.runs import DESCRIPTIONS
+from afsnc_drake.studies.tune import load_tune, run_tune
 
 TUNE = ROOT / "scenarios" / "fair" / "tune.yaml"
 SUITE = ROOT / "scenarios" / "fair" / "suite.yaml"
@@ -90,8 +90,8 @@ def _share(triple):
 
 def gains_section(cfg, best, best_yaml):
     """The tuned gains: multipliers, objective values, absolute gains on each arm."""
-    from afsnc_drake.evaluate import load_gains
-    from afsnc_drake.tune import tuned_scenario
+    from afsnc_drake.studies.evaluate import load_gains
+    from afsnc_drake.studies.tune import tuned_scenario
 
     multipliers, _ = load_gains(best_yaml)
     paper = load_scenario("paper")
@@ -509,7 +509,7 @@ def render(cfg, best, best_yaml, table, timing):
         "- **Gain sets**: *paper* = each scenario's own gains (the paper's on the 2-link arm; "
         "on the 3-link arm the hand-set gains of docs/ARMS.md, the only gains it had); "
         "*tuned* = those gains times the tuned multipliers.",
-        "- **Statistics** (`afsnc_drake/stats.py`): per metric the interquartile mean (IQM) "
+        "- **Statistics** (`afsnc_drake/core/stats.py`): per metric the interquartile mean (IQM) "
         "of the runs that finished, with a 95 % percentile-bootstrap interval over the seeds "
         "(4000 resamples); the failure (divergence) count; the worst finished run. Claims "
         "about orderings use paired sign tests over the seeds (a failed run ranks last) with "
@@ -624,7 +624,7 @@ def notes(table, best):
 
 
 def _finished_runs(out):
-    from afsnc_drake.sweep import read_results
+    from afsnc_drake.studies.sweep import read_results
 
     return sum(
         len({r["id"] for r in read_results(f)[0]}) for f in Path(out).glob("*/results.jsonl")

@@ -15,9 +15,9 @@ sys.path.insert(0, str(REPO))
 
 from pydrake.lcm import DrakeLcm
 
-from afsnc_drake.diagram import build_closed_loop
-from afsnc_drake.iiwa_lcm import ControllerNode, SimRobotNode
-from afsnc_drake.scenario import load_scenario
+from afsnc_drake.config.scenario import load_scenario
+from afsnc_drake.hardware.nodes import ControllerNode, SimRobotNode
+from afsnc_drake.loop.diagram import build_closed_loop
 
 OUT = REPO / "docs" / "figures"
 

@@ -24,18 +24,18 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 # The installed package (pip install . or pip install -e .): it holds the compiled step.
 
-from afsnc_drake.compare import (
+from afsnc_drake.config.params import CONTROLLER_KINDS
+from afsnc_drake.config.scenario import load_scenario
+from afsnc_drake.core.metrics import LATE_START, estimate_settling_time, rms_after
+from afsnc_drake.files.outputs import write_text
+from afsnc_drake.studies.compare import (
     LABELS,
     PAPER_RMS,
     format_table,
     run_comparison,
     write_comparison,
 )
-from afsnc_drake.metrics import LATE_START, estimate_settling_time, rms_after
-from afsnc_drake.outputs import write_text
-from afsnc_drake.params import CONTROLLER_KINDS
-from afsnc_drake.plots import AVERAGE_S, FIGURES, moving_average
-from afsnc_drake.scenario import load_scenario
+from afsnc_drake.views.plots import AVERAGE_S, FIGURES, moving_average
 
 #: Sensitivity scenarios (files in scenarios/) and what each changes.
 SENSITIVITY = [
@@ -97,8 +97,8 @@ def probe_printed_5ms():
     """The first PROBE_S seconds of AFSNC with the printed gains at 5 ms (short enough to
     finish before the blow-up stalls the integrator): peak |q|, |tau| and |v| per joint,
     or None when the divergence monitor stops even this short run."""
-    from afsnc_drake.diagram import simulate
     from afsnc_drake.errors import SimulationDiverged
+    from afsnc_drake.loop.diagram import simulate
 
     sc = load_scenario(ROOT / "scenarios" / "paper_printed_5ms.yaml")
     sc.duration = PROBE_S
@@ -271,7 +271,7 @@ def claims(paper, boundary):
             "### 3. The estimate f_hat converges to f(x) within 2 s (Fig. 6)",
             "",
             "f(x) is eq. (15) computed from a separate model of the plant "
-            "(`afsnc_drake/true_dynamics.py`) with each controller's own surface. "
+            "(`afsnc_drake/model/true_dynamics.py`) with each controller's own surface. "
             f"f_error_rms is the RMS of f - f_hat over t >= {LATE_START:g} s; 'relative' divides "
             f"it by the RMS of f; the last columns use the {AVERAGE_S:g} s moving average of f "
             f"drawn in Fig. 6. Settling time: the first time after which |f_i - f_hat_i| stays "
@@ -493,7 +493,7 @@ def render(paper, runs, printed, printed_5ms, probe, wall):
         "## The figures",
         "",
         "Left: the whole run; right: the first 3 s. Made by `afsnc-drake compare` "
-        "(`afsnc_drake/plots.py`); copies in `docs/figures/`.",
+        "(`afsnc_drake/views/plots.py`); copies in `docs/figures/`.",
         "",
     ]
     captions = {

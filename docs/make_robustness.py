@@ -47,8 +47,8 @@ from bad_inputs import (
     try_bad_input,
 )
 
+from afsnc_drake.config.params import CONTROLLER_KINDS
 from afsnc_drake.errors import ConfigError, SimulationDiverged
-from afsnc_drake.params import CONTROLLER_KINDS
 
 #: A run "held" when it did not diverge and, over the last :data:`FINAL_WINDOW` seconds,
 #: the RMS tracking error of every joint is <= this (rad): 20% of the 0.1 rad amplitude of
@@ -60,7 +60,7 @@ FINAL_WINDOW = 5.0
 
 def cli_mistake_table():
     """The markdown table of :data:`CLI_MISTAKES`: command, exit status, message."""
-    from afsnc_drake.cli import main
+    from afsnc_drake.cli.app import main
 
     rows = ["| mistake | command | exit | message (stderr) |", "| --- | --- | --- | --- |"]
     for what, argv in CLI_MISTAKES:
@@ -98,7 +98,7 @@ def fuzz_table(fields=FUZZ_FIELDS, values=FUZZ_VALUES, duration=0.05):
         (markdown summary, list of the scenarios whose exit-2 message does not name the
         field, list of those that raised).
     """
-    from afsnc_drake.cli import main
+    from afsnc_drake.cli.app import main
 
     counts = {0: 0, 2: 0, 3: 0, "exception": 0}
     unnamed, raised = [], []
@@ -383,8 +383,8 @@ def generated_test_summary(result):
 # --- divergence ---------------------------------------------------------------------------
 def divergence_table():
     """The paper-printed gains (r = 5/3, phi2 = 3000) at their 0.5 ms and at 5 ms."""
-    from afsnc_drake.diagram import simulate
-    from afsnc_drake.scenario import load_scenario
+    from afsnc_drake.config.scenario import load_scenario
+    from afsnc_drake.loop.diagram import simulate
 
     rows = ["| scenario | T | result |", "| --- | --- | --- |"]
     for T in (0.0005, 0.005):
@@ -426,8 +426,8 @@ def leakage_bound_table(cases=LEAKAGE_BOUND_CASES):
     Args:
         cases: (controller, leakage, sigma_w, limit, duration) tuples.
     """
-    from afsnc_drake.diagram import simulate
-    from afsnc_drake.scenario import load_scenario
+    from afsnc_drake.config.scenario import load_scenario
+    from afsnc_drake.loop.diagram import simulate
 
     rows = [
         "| controller | leakage | sigma_w | torque limit (N m) | run | T q sigma_w (sigma) or "
@@ -521,7 +521,7 @@ def fault_scenario(fault, base="paper"):
         fault: a :class:`Fault`.
         base: a preset name or YAML path.
     """
-    from afsnc_drake.scenario import load_scenario
+    from afsnc_drake.config.scenario import load_scenario
 
     scenario = load_scenario(base)
     for field, value in fault.faults:
@@ -554,7 +554,7 @@ def robust_settings():
     """The controller fields of the ``robust`` preset for each network kind: the fields of
     THEORY.md section 10 it sets (``anti_windup``, ``leakage``, ``sigma_w``, ``w_max``,
     ``dead_zone``), as a dict kind -> {field: value}."""
-    from afsnc_drake.scenario import load_scenario
+    from afsnc_drake.config.scenario import load_scenario
 
     preset = load_scenario(ROBUST_PRESET)
     fields = ("anti_windup", "leakage", "sigma_w", "w_max", "dead_zone")
@@ -640,8 +640,8 @@ def run_fault(fault, controller, base="paper", settings=None):
         ``w_norm_peak``, ``w_norm_final`` (per joint; None without a network), ``held``
         and ``anti_windup`` (whether it was on).
     """
-    from afsnc_drake.diagram import simulate
-    from afsnc_drake.metrics import rms_after
+    from afsnc_drake.core.metrics import rms_after
+    from afsnc_drake.loop.diagram import simulate
 
     scenario = fault_scenario(fault, base)
     params = getattr(scenario.controllers, controller)
@@ -946,7 +946,7 @@ def main(argv=None):
     text = path.read_text()
     for name, body in sections.items():
         text = replace_section(text, name, body)
-    from afsnc_drake.outputs import write_text
+    from afsnc_drake.files.outputs import write_text
 
     write_text(path, text)
     print(f"updated {path}")

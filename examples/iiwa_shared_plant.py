@@ -16,9 +16,9 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 import afsnc_drake as ad
-from afsnc_drake.plant import add_arm_model, check_fully_actuated_instance
-from afsnc_drake.scenario import PlantConfig, ReferenceConfig
-from afsnc_drake.sources import make_reference
+from afsnc_drake.config.scenario import PlantConfig, ReferenceConfig
+from afsnc_drake.model.plant import add_arm_model, check_fully_actuated_instance
+from afsnc_drake.systems.sources import make_reference
 
 T = 0.005
 IIWA = ad.load_scenario(str(Path(__file__).resolve().parents[1] / "scenarios" / "iiwa14.yaml"))

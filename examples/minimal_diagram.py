@@ -7,8 +7,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 import afsnc_drake as ad
-from afsnc_drake.plant import add_arm
-from afsnc_drake.scenario import PlantConfig
+from afsnc_drake.config.scenario import PlantConfig
+from afsnc_drake.model.plant import add_arm
 
 builder = DiagramBuilder()
 plant, scene_graph = add_arm(builder, PlantConfig())  # the paper's 2-link arm

@@ -12,8 +12,8 @@ from pydrake.systems.primitives import Demultiplexer, LogVectorOutput, Trajector
 from pydrake.trajectories import PiecewisePolynomial
 
 import afsnc_drake as ad
-from afsnc_drake.plant import add_arm
-from afsnc_drake.scenario import PlantConfig
+from afsnc_drake.config.scenario import PlantConfig
+from afsnc_drake.model.plant import add_arm
 
 T = 0.005
 #: Waypoint times (s) and joint positions (rad), one column per waypoint.

@@ -14,9 +14,9 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 import afsnc_drake as ad
-from afsnc_drake.models_gen import point_mass_arm_urdf
-from afsnc_drake.scenario import ReferenceConfig
-from afsnc_drake.sources import make_reference
+from afsnc_drake.config.scenario import ReferenceConfig
+from afsnc_drake.model.models_gen import point_mass_arm_urdf
+from afsnc_drake.systems.sources import make_reference
 
 T = 0.005
 #: (name, number of links, controller kind, per-joint K1, base position, reference).

@@ -18,8 +18,8 @@ import dataclasses
 import sys
 import time
 
-from afsnc_drake.scenario import load_scenario
-from afsnc_drake.visualization import simulate_in_meshcat, start_meshcat, write_replay
+from afsnc_drake.config.scenario import load_scenario
+from afsnc_drake.views.meshcat import simulate_in_meshcat, start_meshcat, write_replay
 
 
 def main(argv=None):

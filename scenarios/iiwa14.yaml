@@ -8,7 +8,7 @@
 # inertias 1 / (M^-1)_ii at q* span 1.63 kg m^2 (A2) down to 2.8e-4 kg m^2 (A7, the bare
 # flange). So:
 #   xi0 = 0          xi is one scalar for all joints: it would have to fit A7 (< 0.1).
-#   k1 = 0.35 I_eff / T per joint (afsnc_drake.gains.inertia_scaled_k1): the coupling of
+#   k1 = 0.35 I_eff / T per joint (afsnc_drake.model.gains.inertia_scaled_k1): the coupling of
 #                    the roll joints raises the radius to 0.35 * 3.79 = 1.33 on this path
 #                    (it bursts once the radius passes 2: at 0.6 I_eff / T, at t = 5.5 s).
 #   k2 = 0.01 k1     the relay's chatter is about K2 T^2 / I = 0.01 * 0.35 * T rad.

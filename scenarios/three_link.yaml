@@ -1,6 +1,6 @@
 # A 3-joint version of the paper scenario (docs/ARMS.md): the planar point-mass arm of
 # models/three_link_arm.urdf (1 kg at the end of each 1 m link, written by
-# `python -m afsnc_drake.models_gen 3`), qd = 0.1 (cos, sin, cos)(0.5 t), the paper's
+# `python -m afsnc_drake.model.models_gen 3`), qd = 0.1 (cos, sin, cos)(0.5 t), the paper's
 # sinusoidal disturbance on every joint, 20 s at T = 5 ms.
 duration: 20.0
 control_period: 0.005

@@ -644,7 +644,7 @@ def try_bad_input(case, folder, controller="afsnc"):
     Returns:
         (exit status, stderr text, whether the output folder ``folder/out`` exists).
     """
-    from afsnc_drake.cli import main
+    from afsnc_drake.cli.app import main
 
     argv = bad_input_argv(case, folder, controller)
     err = io.StringIO()

@@ -5,8 +5,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from afsnc_drake.models_gen import point_mass_arm_urdf
-from afsnc_drake.scenario import Scenario
+from afsnc_drake.config.scenario import Scenario
+from afsnc_drake.model.models_gen import point_mass_arm_urdf
 
 
 @pytest.fixture

@@ -1,5 +1,5 @@
 """A generated test of the command line's contract (Hypothesis): random and mutated scenario
-and sweep documents are given to ``afsnc_drake.cli.main`` in this process, and each must
+and sweep documents are given to ``afsnc_drake.cli.app.main`` in this process, and each must
 end with
 
 - exit 0, and complete output files;
@@ -36,8 +36,8 @@ from pathlib import Path
 import numpy as np
 from hypothesis import strategies as st
 
-from afsnc_drake.scenario import Scenario
-from afsnc_drake.sweep import SweepConfig
+from afsnc_drake.config.scenario import Scenario
+from afsnc_drake.studies.sweep import SweepConfig
 
 #: Seconds a document may take (a run, a comparison or a small sweep).
 BOUND = 60.0
@@ -295,7 +295,7 @@ def check_document(text, command, folder, controller="afsnc", bound=BOUND, sweep
         (``traceback``, ``exit 1``, ``overtime``, ``not one line``, ``partial output``,
         ``incomplete output``), and the stderr's last line.
     """
-    from afsnc_drake.cli import main
+    from afsnc_drake.cli.app import main
 
     folder = Path(folder)
     path = folder / ("sweep.yaml" if command == "sweep" else "scenario.yaml")

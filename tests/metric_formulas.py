@@ -1,5 +1,5 @@
 """The metrics of THEORY.md section 5 written out again from the text, for tests only
-(no code shared with afsnc_drake.metrics): per joint, from samples at the control
+(no code shared with afsnc_drake.core.metrics): per joint, from samples at the control
 instants; the late window is t >= 2 s."""
 
 import numpy as np

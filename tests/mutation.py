@@ -32,34 +32,34 @@ MUTANTS = REPO / "build" / "mutants"
 SCOPE = {
     # The plain functions of the math (its only Python form; the compiled step is C).
     "surfaces": [
-        "afsnc_drake.surfaces.x_sig__mutmut_*",
-        "afsnc_drake.surfaces.x_sig_rate__mutmut_*",
-        "afsnc_drake.surfaces.x_linear_surface__mutmut_*",
-        "afsnc_drake.surfaces.x_fast_surface__mutmut_*",
+        "afsnc_drake.core.surfaces.x_sig__mutmut_*",
+        "afsnc_drake.core.surfaces.x_sig_rate__mutmut_*",
+        "afsnc_drake.core.surfaces.x_linear_surface__mutmut_*",
+        "afsnc_drake.core.surfaces.x_fast_surface__mutmut_*",
     ],
     "rbf": [
-        "afsnc_drake.rbf.x_rbf_centers__mutmut_*",
-        "afsnc_drake.rbf.x_rbf_features__mutmut_*",
-        "afsnc_drake.rbf.x_network_input__mutmut_*",
-        "afsnc_drake.rbf.x_weight_update__mutmut_*",
+        "afsnc_drake.core.rbf.x_rbf_centers__mutmut_*",
+        "afsnc_drake.core.rbf.x_rbf_features__mutmut_*",
+        "afsnc_drake.core.rbf.x_network_input__mutmut_*",
+        "afsnc_drake.core.rbf.x_weight_update__mutmut_*",
     ],
     "laws": [
-        "afsnc_drake.laws.x_switching__mutmut_*",
-        "afsnc_drake.laws.x_sliding_torque__mutmut_*",
-        "afsnc_drake.laws.x_xi_update__mutmut_*",
+        "afsnc_drake.core.laws.x_switching__mutmut_*",
+        "afsnc_drake.core.laws.x_sliding_torque__mutmut_*",
+        "afsnc_drake.core.laws.x_xi_update__mutmut_*",
     ],
-    "metrics": ["afsnc_drake.metrics.*"],
-    "outputs": ["afsnc_drake.outputs.*"],
+    "metrics": ["afsnc_drake.core.metrics.*"],
+    "outputs": ["afsnc_drake.files.outputs.*"],
     # The log writing: SimulationResult (arrays, save) and _collect.
     "diagram": [
-        "afsnc_drake.diagram.xǁSimulationResultǁ*",
-        "afsnc_drake.diagram.x__collect__mutmut_*",
+        "afsnc_drake.loop.diagram.xǁSimulationResultǁ*",
+        "afsnc_drake.loop.diagram.x__collect__mutmut_*",
     ],
     # The sweep summary.
     "sweep": [
-        "afsnc_drake.sweep.x_summarize__mutmut_*",
-        "afsnc_drake.sweep.x_write_summary__mutmut_*",
-        "afsnc_drake.sweep.x__fmt__mutmut_*",
+        "afsnc_drake.studies.sweep.x_summarize__mutmut_*",
+        "afsnc_drake.studies.sweep.x_write_summary__mutmut_*",
+        "afsnc_drake.studies.sweep.x__fmt__mutmut_*",
     ],
 }
 

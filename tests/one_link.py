@@ -7,14 +7,14 @@ benchmarks/delay_study.py (the delayed limits)."""
 import numpy as np
 
 import afsnc_drake as ad
-from afsnc_drake.models_gen import point_mass_arm_urdf
-from afsnc_drake.scenario import (
+from afsnc_drake.config.scenario import (
     InitialState,
     NoDisturbance,
     PlantConfig,
     ReferenceConfig,
     Scenario,
 )
+from afsnc_drake.model.models_gen import point_mass_arm_urdf
 
 MASS, LENGTH, T = 0.5, 0.4, 0.005
 INERTIA = MASS * LENGTH**2

@@ -9,13 +9,8 @@ import pytest
 from one_link import one_link_scenario, write_one_link
 
 import afsnc_drake as ad
-from afsnc_drake.cli import main
-from afsnc_drake.errors import ConfigError
-from afsnc_drake.gains import effective_inertia, sampled_loop_margin
-from afsnc_drake.models_gen import main as gen_main
-from afsnc_drake.models_gen import point_mass_arm_urdf
-from afsnc_drake.plant import make_plant, moving_bodies
-from afsnc_drake.scenario import (
+from afsnc_drake.cli.app import main
+from afsnc_drake.config.scenario import (
     InitialState,
     NoDisturbance,
     PlantConfig,
@@ -24,6 +19,11 @@ from afsnc_drake.scenario import (
     check_joint_counts,
     load_scenario,
 )
+from afsnc_drake.errors import ConfigError
+from afsnc_drake.model.gains import effective_inertia, sampled_loop_margin
+from afsnc_drake.model.models_gen import main as gen_main
+from afsnc_drake.model.models_gen import point_mass_arm_urdf
+from afsnc_drake.model.plant import make_plant, moving_bodies
 
 ROOT = Path(__file__).resolve().parents[1]
 G = 9.8
@@ -250,7 +250,7 @@ def test_sampled_loop_is_stable_iff_k_t_over_i_below_two(tmp_path, a, stable):
         assert np.abs(result.q[-20:, 0]).max() < 1e-3
     else:
         # The growing oscillation passes |v| = 1e3 rad/s and the divergence monitor
-        # stops the run (afsnc_drake.monitor).
+        # stops the run (afsnc_drake.systems.monitor).
         with pytest.raises(ad.SimulationDiverged):
             _one_link_regulation(tmp_path, a)
 
@@ -339,7 +339,7 @@ def test_an_under_actuated_model_is_rejected_naming_plant_model(tmp_path):
 
 
 def test_meshcat_draws_every_iiwa_link():
-    from afsnc_drake.visualization import simulate_in_meshcat, start_meshcat
+    from afsnc_drake.views.meshcat import simulate_in_meshcat, start_meshcat
 
     scenario = load_scenario(str(ROOT / "scenarios" / "iiwa14.yaml"))
     scenario.duration = 0.1

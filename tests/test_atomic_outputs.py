@@ -8,9 +8,10 @@ import os
 import pytest
 from bad_inputs import BAD_INPUTS, try_bad_input
 
-from afsnc_drake import outputs, plots
-from afsnc_drake.cli import main
-from afsnc_drake.compare import FIGURES
+from afsnc_drake.cli.app import main
+from afsnc_drake.files import outputs
+from afsnc_drake.views import plots
+from afsnc_drake.views.plots import FIGURES
 
 SCENARIO_CASES = [c for c in BAD_INPUTS if c.command == "run" and not c.args and c.expect == 2]
 
@@ -160,7 +161,7 @@ def test_an_output_path_that_is_a_file_is_refused_before_running(
 
 
 def test_the_results_are_saved_before_the_replay_fails(tmp_path, short_yaml, monkeypatch, capsys):
-    from afsnc_drake import visualization
+    from afsnc_drake.views import meshcat as visualization
 
     def broken(meshcat, path):
         raise OSError(28, "No space left on device")

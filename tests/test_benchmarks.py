@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from afsnc_drake import kernel
+from afsnc_drake.core import kernel
 
 BENCH = Path(__file__).resolve().parent.parent / "benchmarks"
 

@@ -13,7 +13,7 @@ import pytest
 from browser import find_chromium, headless_chromium, open_replay, seek
 from conftest import short_scenario
 
-from afsnc_drake.visualization import (
+from afsnc_drake.views.meshcat import (
     CONTROLLER_COLORS,
     simulate_in_meshcat,
     start_meshcat,

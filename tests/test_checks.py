@@ -1,4 +1,4 @@
-"""The one checker of values (afsnc_drake.checks): what it accepts, what it says, and that
+"""The one checker of values (afsnc_drake.config.checks): what it accepts, what it says, and that
 describing a value never costs more than the description."""
 
 import time
@@ -6,7 +6,7 @@ import time
 import numpy as np
 import pytest
 
-from afsnc_drake import checks
+from afsnc_drake.config import checks
 from afsnc_drake.errors import ConfigError
 
 

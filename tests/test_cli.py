@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from afsnc_drake.cli import main
+from afsnc_drake.cli.app import main
 
 
 @pytest.fixture
@@ -45,7 +45,7 @@ def test_unknown_yaml_key_exits_2(tmp_path, capsys):
 
 
 def test_every_interface_for_meshcat_is_warned_about_in_one_line(tmp_path, capsys, monkeypatch):
-    from afsnc_drake import visualization
+    from afsnc_drake.views import meshcat as visualization
 
     bound = []
 
@@ -67,7 +67,7 @@ def test_every_interface_for_meshcat_is_warned_about_in_one_line(tmp_path, capsy
 
 
 def test_an_unexpected_error_is_one_line_with_exit_1(tmp_path, capsys, monkeypatch):
-    from afsnc_drake import diagram
+    from afsnc_drake.loop import diagram
 
     def broken(*args, **kwargs):
         raise KeyError("a bug")
@@ -84,7 +84,7 @@ def test_an_unexpected_error_is_one_line_with_exit_1(tmp_path, capsys, monkeypat
 
 
 def test_a_drake_error_during_a_run_is_mapped_to_its_field(tmp_path, capsys, monkeypatch):
-    from afsnc_drake import diagram
+    from afsnc_drake.loop import diagram
 
     def fails_like_drake(*args, **kwargs):
         raise RuntimeError(

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scopes import module_unless_mutating
 
-from afsnc_drake.cli import main
+from afsnc_drake.cli.app import main
 
 T = 0.005
 

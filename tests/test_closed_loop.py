@@ -9,14 +9,14 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from afsnc_drake import simulate
-from afsnc_drake.diagram import add_closed_loop, set_initial_conditions
-from afsnc_drake.scenario import (
+from afsnc_drake.config.scenario import (
     InitialState,
     PlantConfig,
     ReferenceConfig,
     Scenario,
     Sinusoidal,
 )
+from afsnc_drake.loop.diagram import add_closed_loop, set_initial_conditions
 
 T = 0.005
 
@@ -102,8 +102,8 @@ def test_two_runs_give_identical_logs():
 def test_disturbance_enters_with_the_sign_of_eq1():
     # Hold the arm still at q = 0 with no controller torque and no gravity; a constant
     # lambda_d = 0.5 must accelerate it as D qdd = -lambda_d (eq. 1 with tau = 0).
-    from afsnc_drake.plant import add_arm, add_external_force
-    from afsnc_drake.sources import make_disturbance
+    from afsnc_drake.model.plant import add_arm, add_external_force
+    from afsnc_drake.systems.sources import make_disturbance
 
     builder = DiagramBuilder()
     plant, _ = add_arm(builder, PlantConfig(gravity=0.0))
@@ -135,7 +135,7 @@ def test_paper_rms_matches_independent_implementation(kind):
 
 
 def test_run_without_true_f_keeps_every_other_result():
-    from afsnc_drake.diagram import build_closed_loop, run_loop
+    from afsnc_drake.loop.diagram import build_closed_loop, run_loop
 
     loop = build_closed_loop(short_scenario(2.5), "afsnc")
     full = run_loop(loop)

@@ -5,8 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from afsnc_drake.cli import main
-from afsnc_drake.outputs import read_log
+from afsnc_drake.cli.app import main
+from afsnc_drake.files.outputs import read_log
 
 KINDS = ("smc", "nnsmc", "nnsmac", "afsnc")
 FIGURES = (

@@ -1,6 +1,6 @@
-"""The compiled control step (afsnc_drake.kernel, C) against the numpy step.
+"""The compiled control step (afsnc_drake.core.kernel, C) against the numpy step.
 
-The numpy step, :func:`afsnc_drake.update.control_update`, is the plain functions of
+The numpy step, :func:`afsnc_drake.core.update.control_update`, is the plain functions of
 surfaces.py, rbf.py and laws.py composed (test_update.py holds it to hand computations and
 test_controller_replay.py to closed-loop logs). Here the C function is called with the
 same parameter vector and inputs as the numpy step and must agree with it in every mode
@@ -20,20 +20,20 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from afsnc_drake import kernel
-from afsnc_drake.controllers import make_controller, parse_divergence
-from afsnc_drake.diagram import build_closed_loop, run_loop
-from afsnc_drake.errors import ConfigError
-from afsnc_drake.monitor import ANGLE_LIMIT, TORQUE_LIMIT, VELOCITY_LIMIT
-from afsnc_drake.params import (
+from afsnc_drake.config.params import (
     PARAM_VECTOR_FIELDS,
     default_params,
     pack_params,
     resolve_params,
     unpack_params,
 )
-from afsnc_drake.scenario import load_scenario
-from afsnc_drake.update import control_update
+from afsnc_drake.config.scenario import load_scenario
+from afsnc_drake.core import kernel
+from afsnc_drake.core.limits import ANGLE_LIMIT, TORQUE_LIMIT, VELOCITY_LIMIT
+from afsnc_drake.core.update import control_update
+from afsnc_drake.errors import ConfigError
+from afsnc_drake.loop.diagram import build_closed_loop, run_loop
+from afsnc_drake.systems.controllers import make_controller, parse_divergence
 
 T = 0.005
 OUTPUTS = ("generalized_force", "sliding_surface", "nn_estimate", "adaptive_gain", "rbf_weights")

@@ -15,9 +15,9 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from afsnc_drake import make_controller
-from afsnc_drake.diagram import build_closed_loop, run_loop
-from afsnc_drake.errors import ConfigError
-from afsnc_drake.laws import (
+from afsnc_drake.config.params import resolve_params, with_actuator_limit
+from afsnc_drake.config.scenario import load_scenario
+from afsnc_drake.core.laws import (
     adapting_joints,
     clip_torque,
     leakage_rate,
@@ -26,16 +26,16 @@ from afsnc_drake.laws import (
     windup_frozen,
     xi_update,
 )
-from afsnc_drake.params import resolve_params, with_actuator_limit
-from afsnc_drake.rbf import (
+from afsnc_drake.core.rbf import (
     adapt_weights,
     network_input,
     rbf_centers,
     rbf_features,
     weight_update,
 )
-from afsnc_drake.scenario import load_scenario
-from afsnc_drake.surfaces import fast_surface, linear_surface
+from afsnc_drake.core.surfaces import fast_surface, linear_surface
+from afsnc_drake.errors import ConfigError
+from afsnc_drake.loop.diagram import build_closed_loop, run_loop
 
 
 def replay(kind, params, n, T, t, q, v, qd, vd, ad):

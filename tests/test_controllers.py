@@ -5,15 +5,15 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from afsnc_drake.controllers import (
+from afsnc_drake.config.params import ControllerParams
+from afsnc_drake.errors import ConfigError
+from afsnc_drake.systems.controllers import (
     AfsncController,
     NnsmacController,
     NnsmcController,
     SmcController,
     make_controller,
 )
-from afsnc_drake.errors import ConfigError
-from afsnc_drake.params import ControllerParams
 
 T = 0.005
 # The paper scenario at t = 0: q = (0.09, -0.09), v = 0; qd = (0.1 cos 0, 0.1 sin 0),

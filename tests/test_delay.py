@@ -1,5 +1,5 @@
 """Actuation delay: the delayed sampled loop's limit, the prediction that compensates it
-(afsnc_drake.delay), and their measured effect (docs/ARMS.md, "Actuation delay")."""
+(afsnc_drake.systems.delay), and their measured effect (docs/ARMS.md, "Actuation delay")."""
 
 import math
 
@@ -9,7 +9,13 @@ from one_link import one_link_scenario, write_one_link
 from pydrake.systems.framework import DiagramBuilder
 
 import afsnc_drake as ad
-from afsnc_drake.delay import (
+from afsnc_drake.config.scenario import (
+    PlantConfig,
+    load_scenario,
+)
+from afsnc_drake.loop.diagram import add_closed_loop, run_loop
+from afsnc_drake.model.plant import make_plant
+from afsnc_drake.systems.delay import (
     DelayCompensator,
     compensated_loop_radius,
     delayed_gain_limit,
@@ -17,12 +23,6 @@ from afsnc_drake.delay import (
     extrapolate_reference,
     predict_state,
     schur_stable,
-)
-from afsnc_drake.diagram import add_closed_loop, run_loop
-from afsnc_drake.plant import make_plant
-from afsnc_drake.scenario import (
-    PlantConfig,
-    load_scenario,
 )
 
 

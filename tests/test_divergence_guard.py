@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-import afsnc_drake.controllers as controllers
-from afsnc_drake.controllers import AfsncController
-from afsnc_drake.diagram import build_closed_loop, run_loop
+import afsnc_drake.systems.controllers as controllers
+from afsnc_drake.config.scenario import load_scenario
 from afsnc_drake.errors import ConfigError, SimulationDiverged
-from afsnc_drake.scenario import load_scenario
+from afsnc_drake.loop.diagram import build_closed_loop, run_loop
+from afsnc_drake.systems.controllers import AfsncController
 
 T = 0.005
 

@@ -68,28 +68,28 @@ def test_api_reference_builds(tmp_path):
     pytest.importorskip("pdoc", reason='the API reference needs pip install ".[docs]"')
     make_api = load_script("docs/make_api.py")
     modules = make_api.build(tmp_path)
-    assert "afsnc_drake.controllers" in modules and "afsnc_drake.__main__" not in modules
+    assert "afsnc_drake.systems.controllers" in modules and "afsnc_drake.__main__" not in modules
     expected = {
         "afsnc_drake": ["AfsncController", "simulate", "load_scenario", "ConfigError"],
-        "afsnc_drake/controllers": [
+        "afsnc_drake/systems/controllers": [
             "SmcController",
             "NnsmcController",
             "NnsmacController",
             "AfsncController",
             "SlidingModeControllerBase",
         ],
-        "afsnc_drake/diagram": ["add_closed_loop", "run_loop", "simulate", "SimulationResult"],
-        "afsnc_drake/scenario": ["Scenario", "load_scenario"],
-        "afsnc_drake/params": ["ControllerParams"],
+        "afsnc_drake/loop/diagram": ["add_closed_loop", "run_loop", "simulate", "SimulationResult"],
+        "afsnc_drake/config/scenario": ["Scenario", "load_scenario"],
+        "afsnc_drake/config/params": ["ControllerParams"],
         "afsnc_drake/errors": ["ConfigError", "SimulationDiverged"],
-        "afsnc_drake/metrics": ["compute_metrics"],
+        "afsnc_drake/core/metrics": ["compute_metrics"],
     }
     for page, names in expected.items():
         html = (tmp_path / f"{page}.html").read_text()
         for name in names:
             assert f'id="{name}"' in html, f"{name} missing from {page}.html"
     # Google-style "Args:" sections are rendered as argument lists.
-    assert "Arguments:" in (tmp_path / "afsnc_drake/controllers.html").read_text()
+    assert "Arguments:" in (tmp_path / "afsnc_drake/systems/controllers.html").read_text()
     assert (tmp_path / "index.html").is_file()
 
 

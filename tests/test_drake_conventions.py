@@ -9,11 +9,11 @@ from pydrake.common import RandomGenerator
 from pydrake.systems.analysis import Simulator
 
 import afsnc_drake as ad
-from afsnc_drake.cli import main
-from afsnc_drake.diagram import build_closed_loop, run_loop
+from afsnc_drake.cli.app import main
+from afsnc_drake.config.params import default_params, pack_params, resolve_params, unpack_params
+from afsnc_drake.core.rbf import rbf_centers, rbf_features
 from afsnc_drake.errors import ConfigError
-from afsnc_drake.params import default_params, pack_params, resolve_params, unpack_params
-from afsnc_drake.rbf import rbf_centers, rbf_features
+from afsnc_drake.loop.diagram import build_closed_loop, run_loop
 
 
 def _scenario(duration=0.5):

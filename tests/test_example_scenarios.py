@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from afsnc_drake import load_scenario
-from afsnc_drake.scenario import Uniform
+from afsnc_drake.config.scenario import Uniform
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 

@@ -12,9 +12,12 @@ import pytest
 from repo_scripts import ROOT
 
 from afsnc_drake import simulate
-from afsnc_drake.cli import main
+from afsnc_drake.cli.app import main
+from afsnc_drake.config.params import default_params
+from afsnc_drake.config.scenario import load_scenario
 from afsnc_drake.errors import ConfigError
-from afsnc_drake.evaluate import (
+from afsnc_drake.model.validation import validate_scenario
+from afsnc_drake.studies.evaluate import (
     _fingerprint,
     check_held_out,
     load_gains,
@@ -22,11 +25,8 @@ from afsnc_drake.evaluate import (
     paper_claims,
     run_evaluate,
 )
-from afsnc_drake.params import default_params
-from afsnc_drake.scenario import load_scenario
-from afsnc_drake.sweep import read_results
-from afsnc_drake.tune import load_tune, read_trials, run_tune
-from afsnc_drake.validation import validate_scenario
+from afsnc_drake.studies.sweep import read_results
+from afsnc_drake.studies.tune import load_tune, read_trials, run_tune
 
 FAIR = ROOT / "scenarios" / "fair"
 
@@ -257,8 +257,8 @@ def test_bad_tune_and_suite_files_exit_2_naming_the_field(tmp_path, capsys):
 
 def _table(rms_by_kind, tv_by_kind):
     """A minimal table of one scenario for paper_claims."""
-    from afsnc_drake.evaluate import _with_failures
-    from afsnc_drake.stats import iqm, probability_of_improvement
+    from afsnc_drake.core.stats import iqm, probability_of_improvement
+    from afsnc_drake.studies.evaluate import _with_failures
 
     kinds = ["smc", "nnsmc", "nnsmac", "afsnc"]
     res = {

@@ -6,10 +6,15 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 import afsnc_drake as ad
-from afsnc_drake.cli import main
-from afsnc_drake.diagram import build_closed_loop, reset_context, run_loop, set_initial_conditions
-from afsnc_drake.monitor import first_violation
-from afsnc_drake.scenario import FaultsConfig, Scenario, Uniform, load_scenario
+from afsnc_drake.cli.app import main
+from afsnc_drake.config.scenario import FaultsConfig, Scenario, Uniform, load_scenario
+from afsnc_drake.core.limits import first_violation
+from afsnc_drake.loop.diagram import (
+    build_closed_loop,
+    reset_context,
+    run_loop,
+    set_initial_conditions,
+)
 
 G, L1, L2 = 9.8, 1.0, 1.0
 

@@ -1,7 +1,7 @@
-"""The real-robot path through Drake's iiwa LCM interface (afsnc_drake.iiwa_lcm,
-afsnc_drake.hardware; docs/HARDWARE.md): the start-up gate and watchdog, the loop through
-LCM messages on memq://, the drive and sim-robot building blocks against each other, and
-the commands."""
+"""The real-robot path through Drake's iiwa LCM interface (afsnc_drake.systems.watchdog,
+afsnc_drake.loop.lcm_link, afsnc_drake.hardware.nodes, afsnc_drake.hardware.programs;
+docs/HARDWARE.md): the start-up gate and watchdog, the loop through LCM messages on memq://,
+the drive and sim-robot building blocks against each other, and the commands."""
 
 from pathlib import Path
 
@@ -14,19 +14,13 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
 
-from afsnc_drake.cli import main
-from afsnc_drake.diagram import build_closed_loop, run_loop
-from afsnc_drake.iiwa_lcm import (
-    STATUS_LEAD,
-    ControllerNode,
-    LcmClosedLoop,
-    SimRobotNode,
-    StatusWatchdog,
-    add_lcm_closed_loop,
-    status_is_valid,
-)
-from afsnc_drake.metrics import rms
-from afsnc_drake.scenario import load_scenario
+from afsnc_drake.cli.app import main
+from afsnc_drake.config.scenario import load_scenario
+from afsnc_drake.core.metrics import rms
+from afsnc_drake.hardware.nodes import ControllerNode, SimRobotNode
+from afsnc_drake.loop.diagram import build_closed_loop, run_loop
+from afsnc_drake.loop.lcm_link import STATUS_LEAD, LcmClosedLoop, add_lcm_closed_loop
+from afsnc_drake.systems.watchdog import StatusWatchdog, status_is_valid
 
 REPO = Path(__file__).resolve().parents[1]
 IIWA_LCM = str(REPO / "scenarios" / "iiwa14_lcm.yaml")

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from afsnc_drake.laws import sliding_torque, switching, xi_update
+from afsnc_drake.core.laws import sliding_torque, switching, xi_update
 
 
 def test_sign_switching_has_sign_zero_at_zero():

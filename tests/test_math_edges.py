@@ -5,9 +5,9 @@ the hand-value tests beside them leave open, each found by a mutant that survive
 import numpy as np
 import pytest
 
-from afsnc_drake.laws import switching
-from afsnc_drake.rbf import rbf_centers
-from afsnc_drake.surfaces import sig_rate
+from afsnc_drake.core.laws import switching
+from afsnc_drake.core.rbf import rbf_centers
+from afsnc_drake.core.surfaces import sig_rate
 
 
 def test_two_centres_sit_at_plus_and_minus_c_span():

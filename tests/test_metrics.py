@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from afsnc_drake.metrics import (
+from afsnc_drake.core.metrics import (
     compute_metrics,
     convergence_time,
     high_frequency_fraction,

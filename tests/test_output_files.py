@@ -1,4 +1,4 @@
-"""The file writers of afsnc_drake.outputs by their effect on disk: JSON as users read it
+"""The file writers of afsnc_drake.files.outputs by their effect on disk: JSON as users read it
 (indented, numpy values as plain numbers, non-finite as null), parents created, and the
 atomic write (a hidden temporary file beside the destination, nothing left by a failure)."""
 
@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from afsnc_drake import outputs
+from afsnc_drake.files import outputs
 
 
 def test_json_converts_numpy_values_to_plain_numbers(tmp_path):

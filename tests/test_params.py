@@ -3,8 +3,13 @@
 import numpy as np
 import pytest
 
+from afsnc_drake.config.params import (
+    CONTROLLER_KINDS,
+    ControllerParams,
+    default_params,
+    resolve_params,
+)
 from afsnc_drake.errors import ConfigError
-from afsnc_drake.params import CONTROLLER_KINDS, ControllerParams, default_params, resolve_params
 
 
 @pytest.mark.parametrize(

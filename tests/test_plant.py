@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from afsnc_drake.plant import make_plant, moving_bodies
-from afsnc_drake.scenario import PlantConfig
+from afsnc_drake.config.scenario import PlantConfig
+from afsnc_drake.model.plant import make_plant, moving_bodies
 
 M1 = M2 = 1.0
 L1 = L2 = 1.0

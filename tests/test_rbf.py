@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from afsnc_drake.rbf import network_input, rbf_centers, rbf_features, weight_update
+from afsnc_drake.core.rbf import network_input, rbf_centers, rbf_features, weight_update
 
 
 def test_centers_spread_evenly_with_equal_coordinates():

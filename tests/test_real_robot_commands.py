@@ -1,4 +1,4 @@
-"""The real-time programs of the real-robot path (afsnc_drake.hardware, the ``drive``
+"""The real-time programs of the real-robot path (afsnc_drake.hardware.programs, the ``drive``
 and ``sim-robot`` commands; docs/HARDWARE.md), on memq:// only: drive against a simulated
 robot on the same in-process bus, the timing summary, the options, a clean stop."""
 
@@ -14,10 +14,10 @@ import pytest
 from drake import lcmt_iiwa_command, lcmt_iiwa_status
 from pydrake.lcm import DrakeLcm
 
-from afsnc_drake.cli import main
-from afsnc_drake.hardware import LoopbackRobot, drive, timing_summary, zero_torque_command
-from afsnc_drake.iiwa_lcm import ControllerNode, SimRobotNode
-from afsnc_drake.scenario import load_scenario
+from afsnc_drake.cli.app import main
+from afsnc_drake.config.scenario import load_scenario
+from afsnc_drake.hardware.nodes import ControllerNode, SimRobotNode
+from afsnc_drake.hardware.programs import LoopbackRobot, drive, timing_summary, zero_torque_command
 
 REPO = Path(__file__).resolve().parents[1]
 IIWA_LCM = str(REPO / "scenarios" / "iiwa14_lcm.yaml")

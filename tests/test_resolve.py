@@ -7,20 +7,20 @@ import io
 import numpy as np
 import pytest
 
-import afsnc_drake.plant as plant_module
-from afsnc_drake.cli import main
-from afsnc_drake.diagram import build_closed_loop, run_loop
+import afsnc_drake.model.plant as plant_module
+from afsnc_drake.cli.app import main
+from afsnc_drake.config.scenario import ReferenceConfig, load_scenario
 from afsnc_drake.errors import ConfigError
-from afsnc_drake.plant import make_plant
-from afsnc_drake.scenario import ReferenceConfig, load_scenario
-from afsnc_drake.sources import make_reference
-from afsnc_drake.true_dynamics import surface_coefficients, true_f_samples
-from afsnc_drake.validation import resolve_reference, resolve_scenario
+from afsnc_drake.loop.diagram import build_closed_loop, run_loop
+from afsnc_drake.model.plant import make_plant
+from afsnc_drake.model.true_dynamics import surface_coefficients, true_f_samples
+from afsnc_drake.model.validation import resolve_reference, resolve_scenario
+from afsnc_drake.systems.sources import make_reference
 
 
 @pytest.fixture
 def parses(monkeypatch):
-    """The model files parsed (every Parser.AddModels of afsnc_drake.plant)."""
+    """The model files parsed (every Parser.AddModels of afsnc_drake.model.plant)."""
     calls = []
 
     class Counting(plant_module.Parser):

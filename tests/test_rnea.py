@@ -1,14 +1,14 @@
-"""The batch Newton-Euler pass (afsnc_drake.rnea) against Drake's mass matrix, bias term
+"""The batch Newton-Euler pass (afsnc_drake.model.rnea) against Drake's mass matrix, bias term
 and gravity, and eq. (15)'s model terms by both ways."""
 
 import numpy as np
 import pytest
 
-from afsnc_drake import kernel
-from afsnc_drake.plant import apply_masses, make_plant
-from afsnc_drake.rnea import inverse_dynamics, pack_tree, tree_model
-from afsnc_drake.scenario import PlantConfig
-from afsnc_drake.true_dynamics import model_terms, model_terms_drake
+from afsnc_drake.config.scenario import PlantConfig
+from afsnc_drake.core import kernel
+from afsnc_drake.model.plant import apply_masses, make_plant
+from afsnc_drake.model.rnea import inverse_dynamics, pack_tree, tree_model
+from afsnc_drake.model.true_dynamics import model_terms, model_terms_drake
 
 MODELS = [
     ("models/two_link_arm.urdf", None),

@@ -4,7 +4,7 @@ scenario (docs/make_drift_study.py): their helpers; the studies themselves are d
 import numpy as np
 from repo_scripts import load_script
 
-from afsnc_drake.scenario import load_scenario
+from afsnc_drake.config.scenario import load_scenario
 
 study = load_script("docs/make_robustness.py")
 drift = load_script("docs/make_drift_study.py")

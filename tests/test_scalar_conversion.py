@@ -9,8 +9,8 @@ from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.analysis import Simulator, Simulator_
 
 import afsnc_drake as ad
-from afsnc_drake.diagram import build_closed_loop, linearize, reset_context
 from afsnc_drake.errors import ConfigError
+from afsnc_drake.loop.diagram import build_closed_loop, linearize, reset_context
 
 T = 0.005
 X = np.array([0.09, -0.09, 0.0, 0.0])
@@ -136,9 +136,9 @@ def test_the_quick_module_lookup_is_undone_after_the_import():
     # conversion methods are where Drake would have put them.
     from pydrake.common import cpp_template
 
-    from afsnc_drake import controllers
+    from afsnc_drake.systems import controllers
 
     assert cpp_template._get_module_from_stack.__module__ == "pydrake.common.cpp_template"
     method = controllers.AfsncController.ToScalarType
     assert method._scope.__name__ == "pydrake.systems.scalar_conversion"
-    assert controllers.AfsncController_[AutoDiffXd].__module__ == "afsnc_drake.controllers"
+    assert controllers.AfsncController_[AutoDiffXd].__module__ == "afsnc_drake.systems.controllers"

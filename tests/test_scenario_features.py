@@ -8,9 +8,7 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from afsnc_drake.diagram import build_closed_loop, run_loop
-from afsnc_drake.errors import ConfigError
-from afsnc_drake.scenario import (
+from afsnc_drake.config.scenario import (
     MinimumJerk,
     NoDisturbance,
     PayloadChange,
@@ -20,8 +18,10 @@ from afsnc_drake.scenario import (
     Step,
     load_scenario,
 )
-from afsnc_drake.sources import make_disturbance, make_reference
-from afsnc_drake.validation import validate_scenario
+from afsnc_drake.errors import ConfigError
+from afsnc_drake.loop.diagram import build_closed_loop, run_loop
+from afsnc_drake.model.validation import validate_scenario
+from afsnc_drake.systems.sources import make_disturbance, make_reference
 
 
 def _write(tmp_path, text, name="s.yaml"):
@@ -170,7 +170,7 @@ def test_payload_change_at_zero_equals_the_masses_from_the_start():
 
 
 def test_payload_change_mid_run_acts_from_its_time_and_f_uses_the_new_masses():
-    from afsnc_drake.true_dynamics import make_model, surface_coefficients, true_f_samples
+    from afsnc_drake.model.true_dynamics import make_model, surface_coefficients, true_f_samples
 
     sc = dataclasses.replace(Scenario(), duration=1.0)
     change = PayloadChange(time=0.5, masses=np.array([1.0, 2.5]))

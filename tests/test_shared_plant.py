@@ -10,10 +10,10 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
+from afsnc_drake.config.scenario import PlantConfig
 from afsnc_drake.errors import ConfigError
-from afsnc_drake.plant import add_arm_model, check_fully_actuated_instance
-from afsnc_drake.scenario import PlantConfig
-from afsnc_drake.visualization import add_arm_view, start_meshcat
+from afsnc_drake.model.plant import add_arm_model, check_fully_actuated_instance
+from afsnc_drake.views.meshcat import add_arm_view, start_meshcat
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "iiwa_shared_plant.py"
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import scipy.stats
 
-from afsnc_drake.stats import (
+from afsnc_drake.core.stats import (
     bootstrap_ci,
     iqm,
     probability_of_improvement,
@@ -92,7 +92,7 @@ def test_summarize_counts_failures_and_the_worst_case():
 
 
 def test_estimate_settling_time_of_an_exponential_approach():
-    from afsnc_drake.metrics import estimate_settling_time
+    from afsnc_drake.core.metrics import estimate_settling_time
 
     t = np.arange(0.0, 6.0 + 1e-9, 0.005)
     f = np.column_stack([np.full_like(t, 2.0), np.full_like(t, -1.0)])

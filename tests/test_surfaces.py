@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from afsnc_drake.surfaces import ABS_FLOOR, fast_surface, linear_surface, sig, sig_rate
+from afsnc_drake.core.surfaces import ABS_FLOOR, fast_surface, linear_surface, sig, sig_rate
 
 
 @pytest.mark.parametrize(

@@ -17,10 +17,10 @@ import pytest
 from sweep_hooks import hook_env
 
 from afsnc_drake import simulate
-from afsnc_drake.cli import main
+from afsnc_drake.cli.app import main
+from afsnc_drake.config.scenario import load_scenario
 from afsnc_drake.errors import ConfigError
-from afsnc_drake.scenario import load_scenario
-from afsnc_drake.sweep import (
+from afsnc_drake.studies.sweep import (
     MANIFEST,
     RESULTS,
     SKIPPED,
@@ -108,7 +108,7 @@ def test_a_sweep_run_equals_a_direct_simulation(tmp_path):
 def test_a_reused_diagram_keeps_the_actuators_torque_limit(tmp_path):
     # The second point reuses the first's diagram (only k1 differs, set by set_params): its
     # controller must still get faults.torque_limit as its own limit, as a build gives it.
-    from afsnc_drake import sweep
+    from afsnc_drake.studies import sweep
 
     (tmp_path / "s.yaml").write_text("duration: 0.1\nfaults: {torque_limit: [20.0, 8.0]}\n")
     text = "scenario: s.yaml\ncontrollers: [nnsmc]\ngrid: {controller.k1: [10, 20]}\n"
@@ -201,7 +201,7 @@ def test_results_are_not_overwritten_without_resume(tmp_path):
 
 
 def test_two_sweeps_never_share_an_output_folder(tmp_path):
-    from afsnc_drake.sweep import _lock
+    from afsnc_drake.studies.sweep import _lock
 
     (tmp_path / "out").mkdir()
     held = _lock(tmp_path / "out")  # as if another sweep were running there

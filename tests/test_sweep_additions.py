@@ -9,9 +9,15 @@ import pytest
 from repo_scripts import ROOT
 
 from afsnc_drake import simulate
+from afsnc_drake.config.scenario import load_scenario
 from afsnc_drake.errors import ConfigError
-from afsnc_drake.scenario import load_scenario
-from afsnc_drake.sweep import expand_runs, load_sweep, parameter_points, read_results, run_sweep
+from afsnc_drake.studies.sweep import (
+    expand_runs,
+    load_sweep,
+    parameter_points,
+    read_results,
+    run_sweep,
+)
 
 
 def _write(tmp_path, text, name="sweep.yaml"):

@@ -15,9 +15,9 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 from scopes import module_unless_mutating
 
-from afsnc_drake.diagram import add_closed_loop, run_loop
-from afsnc_drake.scenario import load_scenario
-from afsnc_drake.sweep import (
+from afsnc_drake.config.scenario import load_scenario
+from afsnc_drake.loop.diagram import add_closed_loop, run_loop
+from afsnc_drake.studies.sweep import (
     expand_runs,
     load_sweep,
     parameter_points,

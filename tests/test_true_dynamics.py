@@ -5,10 +5,10 @@ import pytest
 from conftest import short_scenario
 
 from afsnc_drake import simulate
-from afsnc_drake.params import default_params, resolve_params
-from afsnc_drake.plant import apply_masses, make_plant
-from afsnc_drake.scenario import PlantConfig
-from afsnc_drake.true_dynamics import (
+from afsnc_drake.config.params import default_params, resolve_params
+from afsnc_drake.config.scenario import PlantConfig
+from afsnc_drake.model.plant import apply_masses, make_plant
+from afsnc_drake.model.true_dynamics import (
     TrueDynamics,
     coriolis_times,
     surface_coefficients,

@@ -10,11 +10,11 @@ import pytest
 from conftest import short_scenario
 from meshcat_html import animation_tracks, commands
 
-from afsnc_drake.cli import main
-from afsnc_drake.diagram import simulate
+from afsnc_drake.cli.app import main
+from afsnc_drake.config.scenario import resolve_model_path
 from afsnc_drake.errors import ConfigError
-from afsnc_drake.scenario import resolve_model_path
-from afsnc_drake.visualization import (
+from afsnc_drake.loop.diagram import simulate
+from afsnc_drake.views.meshcat import (
     CONTROLLER_COLORS,
     simulate_in_meshcat,
     start_meshcat,
@@ -284,7 +284,7 @@ def test_watch_example_runs_and_writes_its_replay(tmp_path):
 
 def _diverge_for(kind, monkeypatch):
     """Makes run_loop raise SimulationDiverged for controller ``kind`` only."""
-    import afsnc_drake.diagram as diagram
+    import afsnc_drake.loop.diagram as diagram
     from afsnc_drake.errors import SimulationDiverged
 
     real = diagram.run_loop
@@ -371,8 +371,8 @@ def test_add_arm_view_draws_only_what_is_asked(ghost, tip_paths):
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
 
-    from afsnc_drake.diagram import add_closed_loop
-    from afsnc_drake.visualization import add_arm_view
+    from afsnc_drake.loop.diagram import add_closed_loop
+    from afsnc_drake.views.meshcat import add_arm_view
 
     meshcat = start_meshcat()
     builder = DiagramBuilder()

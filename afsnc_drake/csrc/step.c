@@ -1,7 +1,7 @@
 /* The compiled control step of afsnc_drake's controllers (module afsnc_drake._step).
  *
  * One controller sample (THEORY.md sections 4 and 10) in one C call: the same operations
- * as afsnc_drake/update.py's control_update, which composes the plain functions of
+ * as afsnc_drake/core/update.py's control_update, which composes the plain functions of
  * surfaces.py, rbf.py and laws.py and is the reference this file is held to
  * (tests/test_compiled_step.py, to 1e-12 in every mode). It exists for speed only: one
  * call instead of about forty numpy calls on 2- to 24-element arrays (docs/PERFORMANCE.md).
@@ -24,7 +24,7 @@
 #define STEP_SOURCE_HASH "unknown"
 #endif
 
-/* Return codes of step() (mirrored in afsnc_drake/kernel.py). */
+/* Return codes of step() (mirrored in afsnc_drake/core/kernel.py). */
 enum {
     STEP_DONE = 0,         /* the sample is taken, the torque checked */
     STEP_CHECK_STATE = 2,  /* ||x||^2 beyond STATE_SAFE_SQ (or not finite): nothing done;
@@ -40,9 +40,9 @@ enum {
     FLAG_NO_STATE_CHECK = 8, /* skip the state check (the caller has done the exact one) */
 };
 
-/* The divergence check's fast path (afsnc_drake/monitor.py's limits: |q|, |v| <= 1e3,
+/* The divergence check's fast path (afsnc_drake/core/limits.py: |q|, |v| <= 1e3,
  * |tau| <= 1e6): a sum of squares within the square of the smallest limit bounds every
- * element by that limit. kernel.py checks these against monitor.py. */
+ * element by that limit. tests/test_compiled_step.py checks these against limits.py. */
 #define STATE_SAFE_SQ 1e6
 #define TORQUE_SAFE_SQ 1e12
 
@@ -292,7 +292,7 @@ done:
 }
 
 /* --- f(x) of eq. (15): D(q) a + C(q, v) w + g(q) at many samples ------------------------
- * The recursive Newton-Euler pass of afsnc_drake/rnea.py (the reference), one sample at a
+ * The recursive Newton-Euler pass of afsnc_drake/model/rnea.py (the reference), one sample at a
  * time, on the tree packed by rnea.pack_tree:
  *   [B, nv, g (3), then per joint k (topological order; body k is its child):
  *    parent (-1: the world), dof (-1: a weld), R (9, row-major: the child's frame in the
@@ -475,15 +475,15 @@ done:
 static PyMethodDef step_methods[] = {
     {"step", (PyCFunction)(void (*)(void))step, METH_FASTCALL,
      "step(flags, period, params, x_state, x_desired, x_accel, state) -> code: one "
-     "controller sample (see afsnc_drake/kernel.py)."},
+     "controller sample (see afsnc_drake/core/kernel.py)."},
     {"model_terms", (PyCFunction)(void (*)(void))model_terms, METH_FASTCALL,
      "model_terms(tree, q, v, w, a, out): D(q) a + C(q, v) w + g(q) per row, into out "
-     "(see afsnc_drake/rnea.py)."},
+     "(see afsnc_drake/model/rnea.py)."},
     {NULL, NULL, 0, NULL}};
 
 static struct PyModuleDef step_module = {
     PyModuleDef_HEAD_INIT, "_step",
-    "The compiled control step of afsnc_drake (used through afsnc_drake.kernel).", -1,
+    "The compiled control step of afsnc_drake (used through afsnc_drake.core.kernel).", -1,
     step_methods, NULL, NULL, NULL, NULL};
 
 PyMODINIT_FUNC PyInit__step(void) {

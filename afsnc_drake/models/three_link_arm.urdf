@@ -1,7 +1,7 @@
 <?xml version="1.0"?>
 <!--
   Planar 3-link point-mass arm in the vertical x-z plane, written by
-  afsnc_drake.models_gen. Point masses (kg) at the distal link ends: 1, 1, 1.
+  afsnc_drake.model.models_gen. Point masses (kg) at the distal link ends: 1, 1, 1.
   Link lengths (m): 1, 1, 1.
   Angles from the horizontal (+x), joint i > 1 relative to link i-1; axes -y, so a
   positive angle lifts the tip. The links themselves carry no mass.

@@ -1,0 +1,1 @@
+"""The ``afsnc-drake`` command line: the top layer, which may import every other."""

@@ -1,0 +1,365 @@
+"""The one checker of values (THEORY.md section 6): numbers, integers, per-joint lists and
+the other small things a scenario, a sweep file or a constructor argument holds.
+
+Every check raises :class:`~afsnc_drake.errors.ConfigError` naming the field path and what is
+accepted, and formats the offending value with :func:`describe`, which never formats an
+unbounded value: YAML aliases can make a list of lists that holds 10^9 numbers in a few
+bytes of memory (a "billion laughs"), and ``repr`` of it runs out of memory.
+
+The scenario's resolve pass (:mod:`afsnc_drake.model.validation`), the controller parameters
+(:mod:`afsnc_drake.config.params`) and the sweep (:mod:`afsnc_drake.studies.sweep`) all use these.
+"""
+
+import math
+import numbers
+import re
+
+import numpy as np
+
+from afsnc_drake.errors import ConfigError
+
+#: Longest text :func:`describe` returns.
+DESCRIBE_LIMIT = 60
+
+
+def describe(value, limit=DESCRIBE_LIMIT):
+    """A short, bounded description of ``value`` for an error message, in YAML's words
+    (``null``, ``true``): containers are described element by element only until
+    ``limit`` characters are used, so a value of any size (or sharing) costs O(limit).
+
+    Args:
+        value: anything.
+        limit: the most characters returned (about).
+    """
+    parts = []
+    _describe_into(value, parts, [limit], 0)
+    text = "".join(parts)
+    return text if len(text) <= limit + 3 else text[:limit] + "..."
+
+
+def _describe_into(value, parts, budget, depth):
+    if budget[0] <= 0:
+        parts.append("...")
+        return
+    if value is None:
+        text = "null"
+    elif isinstance(value, (bool, np.bool_)):
+        text = "true" if value else "false"
+    elif isinstance(value, (int, np.integer)):
+        value = int(value)
+        text = str(value) if abs(value) < 10**30 else f"an integer of {value.bit_length()} bits"
+    elif isinstance(value, (float, np.floating)):
+        text = f"{float(value):g}" if math.isfinite(value) else str(float(value))
+    elif isinstance(value, str):
+        text = repr(value[: budget[0]]) + ("..." if len(value) > budget[0] else "")
+    elif isinstance(value, np.ndarray):
+        if value.ndim == 0 and value.dtype.kind in "biuf":
+            return _describe_into(value.item(), parts, budget, depth)
+        if value.size <= 8 and value.ndim <= 1 and value.dtype.kind in "biuf":
+            return _describe_into(value.tolist(), parts, budget, depth)
+        text = f"an array of shape {value.shape}"
+    elif isinstance(value, (list, tuple)):
+        if depth >= 3:
+            text = f"a list of {len(value)}" if value else "[]"
+        else:
+            parts.append("[")
+            budget[0] -= 1
+            for i, item in enumerate(value):
+                if budget[0] <= 0:
+                    parts.append(f"... ({len(value)} items)")
+                    break
+                if i:
+                    parts.append(", ")
+                    budget[0] -= 2
+                _describe_into(item, parts, budget, depth + 1)
+            parts.append("]")
+            return
+    elif isinstance(value, dict):
+        if depth >= 3:
+            text = f"a mapping of {len(value)} keys"
+        else:
+            parts.append("{")
+            budget[0] -= 1
+            for i, (key, item) in enumerate(value.items()):
+                if budget[0] <= 0:
+                    parts.append(f"... ({len(value)} keys)")
+                    break
+                if i:
+                    parts.append(", ")
+                    budget[0] -= 2
+                _describe_into(key, parts, budget, depth + 1)
+                parts.append(": ")
+                budget[0] -= 2
+                _describe_into(item, parts, budget, depth + 1)
+            parts.append("}")
+            return
+    else:
+        text = f"a {type(value).__name__}"
+    parts.append(text)
+    budget[0] -= len(text)
+
+
+_PLAIN_KEY = re.compile(r"[A-Za-z0-9_.\-\[\]]{1,80}")
+
+
+def join_key(path, key):
+    """The field path of ``key`` under ``path``, or None when the key is not a plain name
+    (spaces, punctuation, control characters, very long): such a key is then named in
+    the message, and the error names ``path``.
+
+    Args:
+        path: the parent's field path ("" at the root).
+        key: the mapping key (from a YAML document: anything).
+    """
+    if isinstance(key, bool) or not isinstance(key, (str, int)):
+        return None
+    key = str(key)
+    if not _PLAIN_KEY.fullmatch(key):
+        return None
+    return f"{path}.{key}" if path else key
+
+
+def is_number(value):
+    """A real number (int or float, numpy scalars included), not a bool."""
+    if isinstance(value, (bool, np.bool_)):
+        return False
+    if isinstance(value, np.ndarray):
+        return value.ndim == 0 and value.dtype.kind in "iuf"
+    return isinstance(value, numbers.Real)
+
+
+def bounds_text(low=None, high=None, low_open=False, high_open=False):
+    """``> 0``, ``>= 0``, ``<= 1`` or ``in [0, 1]`` (None: no bound)."""
+    if low is not None and high is not None:
+        return f"in {'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}"
+    if low is not None:
+        return f"{'>' if low_open else '>='} {low:g}"
+    if high is not None:
+        return f"{'<' if high_open else '<='} {high:g}"
+    return "finite"
+
+
+def _outside(x, low, high, low_open, high_open):
+    """Whether any value of ``x`` (a float or an array) is outside the bounds."""
+    if low is not None:
+        below = (x <= low) if low_open else (x < low)
+        if np.any(below):
+            return True
+    if high is not None:
+        above = (x >= high) if high_open else (x > high)
+        if np.any(above):
+            return True
+    return False
+
+
+def number(value, path, low=None, high=None, low_open=False, high_open=False):
+    """A finite real number within the bounds.
+
+    Args:
+        value: the value to check.
+        path: the field path named in the error.
+        low: lower bound (None: none).
+        high: upper bound (None: none).
+        low_open: whether ``low`` itself is refused.
+        high_open: whether ``high`` itself is refused.
+
+    Returns:
+        The value as a float.
+
+    Raises:
+        ConfigError: not a number, not finite or out of bounds.
+    """
+    if not is_number(value):
+        raise ConfigError(path, f"must be a number, got {describe(value)}")
+    x = float(value)
+    if not math.isfinite(x):
+        raise ConfigError(path, f"must be finite, got {describe(x)}")
+    if _outside(x, low, high, low_open, high_open):
+        raise ConfigError(
+            path, f"must be {bounds_text(low, high, low_open, high_open)}, got {describe(x)}"
+        )
+    return x
+
+
+def period(value, path):
+    """A time period: a finite number of seconds > 0.
+
+    Args:
+        value: the value to check.
+        path: the field path named in the error.
+    """
+    if not is_number(value):
+        raise ConfigError(path, f"must be a number of seconds > 0, got {describe(value)}")
+    return number(value, path, low=0.0, low_open=True)
+
+
+def integer(value, path, low=None, high=None):
+    """An integer (a Python or numpy int; not a bool, not a float such as 2.0).
+
+    Args:
+        value: the value to check.
+        path: the field path named in the error.
+        low: smallest accepted value (None: none).
+        high: largest accepted value (None: none).
+
+    Returns:
+        The value as an int.
+    """
+    accepted = "an integer" + ("" if low is None and high is None else " " + bounds_text(low, high))
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise ConfigError(path, f"must be {accepted}, got {describe(value)}")
+    k = int(value)
+    if (low is not None and k < low) or (high is not None and k > high):
+        raise ConfigError(path, f"must be {accepted}, got {describe(k)}")
+    return k
+
+
+def seed(value, path):
+    """A random seed: an integer in [0, 2^32 - 1]."""
+    return integer(value, path, low=0, high=2**32 - 1)
+
+
+def boolean(value, path):
+    """``true`` or ``false`` (a bool or numpy bool)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ConfigError(path, f"must be true or false, got {describe(value)}")
+    return bool(value)
+
+
+def choice(value, path, options):
+    """One of ``options`` (strings).
+
+    Args:
+        value: the value to check.
+        path: the field path named in the error.
+        options: the accepted values.
+    """
+    if not isinstance(value, str) or value not in options:
+        raise ConfigError(path, f"must be one of {', '.join(options)}, got {describe(value)}")
+    return value
+
+
+def text(value, path, what="a string", allow_empty=True):
+    """A string.
+
+    Args:
+        value: the value to check.
+        path: the field path named in the error.
+        what: how the accepted value is called in the error.
+        allow_empty: whether ``""`` is accepted.
+    """
+    if not isinstance(value, str) or (not allow_empty and not value):
+        raise ConfigError(path, f"must be {what}, got {describe(value)}")
+    return value
+
+
+def instance(value, cls, path):
+    """``value`` itself when it is a ``cls`` (a dataclass of the scenario, say)."""
+    if not isinstance(value, cls):
+        raise ConfigError(path, f"must be a {cls.__name__}, got {describe(value)}")
+    return value
+
+
+def vector(
+    value,
+    size,
+    path,
+    what="each",
+    low=None,
+    high=None,
+    low_open=False,
+    high_open=False,
+    scalar=True,
+):
+    """A number (broadcast) or a flat list of ``size`` numbers, each finite and within the
+    bounds, as a read-only float array of shape ``(size,)``.
+
+    The shape is checked before any conversion, so a nested list (however large, however
+    shared) is refused after looking at its first levels only.
+
+    Args:
+        value: a number, a list or tuple of numbers, or a 0-d or 1-d numeric array.
+        size: the number of values wanted.
+        path: the field path named in the error.
+        what: what the ``size`` values are, for the error (``one per joint``).
+        low: lower bound of every value (None: none).
+        high: upper bound of every value (None: none).
+        low_open: whether ``low`` itself is refused.
+        high_open: whether ``high`` itself is refused.
+        scalar: whether one number (applied to all) is accepted.
+
+    Raises:
+        ConfigError: wrong shape or type, not finite or out of bounds.
+    """
+    accepted = (
+        f"a number or a list of {size} numbers ({what})"
+        if scalar
+        else f"a list of {size} numbers ({what})"
+    )
+    if is_number(value):
+        if not scalar:
+            raise ConfigError(path, f"must be {accepted}, got {describe(value)}")
+        arr = np.full(size, float(value))
+    elif isinstance(value, np.ndarray):
+        if value.ndim != 1 or value.dtype.kind not in "iuf":
+            raise ConfigError(path, f"must be {accepted}, got {describe(value)}")
+        if value.shape[0] != size:
+            raise ConfigError(path, f"must be {accepted}, got {value.shape[0]} values")
+        arr = value.astype(float)
+    elif isinstance(value, (list, tuple)):
+        if len(value) != size:
+            raise ConfigError(path, f"must be {accepted}, got {len(value)} values")
+        for item in value:
+            if not is_number(item):
+                raise ConfigError(path, f"must be {accepted}, got {describe(value)}")
+        arr = np.array([float(item) for item in value], dtype=float)
+    else:
+        raise ConfigError(path, f"must be {accepted}, got {describe(value)}")
+    if not np.isfinite(arr).all():
+        raise ConfigError(path, f"must be finite, got {describe(arr.tolist())}")
+    if _outside(arr, low, high, low_open, high_open):
+        raise ConfigError(
+            path,
+            f"must be {bounds_text(low, high, low_open, high_open)} ({what}), "
+            f"got {describe(arr.tolist())}",
+        )
+    arr.flags.writeable = False
+    return arr
+
+
+def per_joint(value, n, path, low=None, high=None, low_open=False, high_open=False):
+    """:func:`vector` with one value per joint of an n-joint arm.
+
+    Args:
+        value: a number or a list of n numbers.
+        n: the number of joints.
+        path: the field path named in the error.
+        low: lower bound (None: none).
+        high: upper bound (None: none).
+        low_open: whether ``low`` itself is refused.
+        high_open: whether ``high`` itself is refused.
+    """
+    return vector(value, n, path, "one per joint", low, high, low_open, high_open)
+
+
+def frozen(arr):
+    """A read-only float copy of ``arr`` (for the frozen dataclasses of resolved values)."""
+    out = np.array(arr, dtype=float)
+    out.flags.writeable = False
+    return out
+
+
+class InputWarning(UserWarning):
+    """An input that runs, but not as its file may suggest (a URDF effort limit that Drake
+    clamped the torque at, say). The command line prints it as one line
+    ``afsnc-drake: warning: <field>: <message>``.
+
+    Args:
+        field: the field path or option it is about.
+        message: what happened.
+    """
+
+    def __init__(self, field, message):
+        self.field = field
+        self.message = message
+        super().__init__(f"{field}: {message}")

@@ -1,0 +1,492 @@
+"""Controller parameters (THEORY.md section 4): one dataclass for the four kinds, with each
+kind's defaults, and validation that names the bad field."""
+
+import dataclasses
+import math
+import typing
+
+import numpy as np
+
+from afsnc_drake.config import checks
+from afsnc_drake.core.laws import LEAKAGE_MODES, SWITCHING_MODES
+from afsnc_drake.errors import ConfigError
+
+#: The controller kinds, in ladder order.
+CONTROLLER_KINDS = ("smc", "nnsmc", "nnsmac", "afsnc")
+
+#: Gains that may be given per joint (a list of n values) or as one scalar.
+PER_JOINT_FIELDS = ("k1", "k2", "lam", "phi1", "phi2", "r", "q_gain")
+
+
+def _gain(value):
+    return dataclasses.field(default_factory=lambda: np.array(float(value)))
+
+
+@dataclasses.dataclass
+class ControllerParams:
+    """Parameters of one controller (the "paper" preset by default).
+
+    Fields a kind does not use (for example ``phi2`` for SMC) are ignored by it.
+    ``k1`` ... ``q_gain`` accept a scalar or a list of n values (one per joint).
+
+    Attributes:
+        k1: proportional gain K1 on s (> 0). The paper's "C = diag{15, 15}".
+        k2: switching gain K2 (> 0); 35 for SMC, 1 for the others.
+        lam: slope Lambda of the linear surface (> 0).
+        phi1: linear gain of the fast surface (> 0).
+        phi2: power-term gain of the fast surface (> 0).
+        r: exponent of the fast surface (> 0); 3/5 gives the finite-time surface.
+        q_gain: learning rate Q of the weights (> 0).
+        num_centers: number of RBF nodes b (>= 1).
+        width: Gaussian width sigma (> 0).
+        c_span: the centres are spread over [-c_span, c_span] (>= 0).
+        xi0: initial (and rest) value of the adaptive gain (>= 0).
+        gamma_xi: adaptation rate of xi (>= 0); 0 holds xi constant.
+        sigma_xi: leakage of xi towards xi0 (>= 0).
+        xi_max: upper bound of xi (>= xi0).
+        switching: ``sign`` or ``saturation``.
+        boundary: boundary-layer width Phi (> 0), used with ``saturation``.
+        torque_limit: optional per-joint limit on |tau| (N m, > 0) that the controller
+            itself respects: it clips its output (THEORY.md section 10). None: no limit
+            of its own (the closed-loop builder then gives it ``faults.torque_limit``).
+        anti_windup: freeze the adaptation of a joint (and of xi) while its torque is
+            saturated in the direction of s (needs a torque limit).
+        leakage: ``none``, ``sigma`` (sigma-modification) or ``e`` (e-modification) of
+            the weight update.
+        sigma_w: leakage coefficient (>= 0; > 0 with ``sigma`` or ``e``).
+        w_max: optional per-joint bound (> 0) on the norm of each weight column: the
+            update projects the column back onto that ball.
+        dead_zone: per-joint width (>= 0): no adaptation of joint i while |s_i| <= it.
+        delay_compensation: samples of actuation delay the controller compensates
+            (integer >= 0; THEORY.md section 11); 0 keeps the laws of sections 4 and 10.
+        initial_weights: optional path of a ``weights.npz`` written by ``run`` to start
+            the RBF weights from (a warm start); None starts from zero weights.
+    """
+
+    k1: np.ndarray = _gain(15.0)
+    k2: np.ndarray = _gain(1.0)
+    lam: np.ndarray = _gain(20.0)
+    phi1: np.ndarray = _gain(20.0)
+    phi2: np.ndarray = _gain(3.0)
+    r: np.ndarray = _gain(0.6)
+    q_gain: np.ndarray = _gain(20.0)
+    num_centers: int = 12
+    width: float = math.sqrt(2.0)
+    c_span: float = 1.5
+    xi0: float = 10.0
+    gamma_xi: float = 0.0
+    sigma_xi: float = 0.0
+    xi_max: float = 100.0
+    switching: str = "sign"
+    boundary: float = 0.05
+    torque_limit: typing.Optional[np.ndarray] = None
+    anti_windup: bool = False
+    leakage: str = "none"
+    sigma_w: float = 0.0
+    w_max: typing.Optional[np.ndarray] = None
+    dead_zone: np.ndarray = _gain(0.0)
+    delay_compensation: int = 0
+    initial_weights: typing.Optional[str] = None
+
+
+def default_params(kind):
+    """The "paper" preset for one controller kind (K2 = 35 for SMC, 1 otherwise).
+
+    Args:
+        kind: one of :data:`CONTROLLER_KINDS`.
+    """
+    check_kind(kind)
+    params = ControllerParams()
+    if kind == "smc":
+        params.k2 = np.array(35.0)
+    return params
+
+
+def check_kind(kind, field="controller"):
+    """Raises ConfigError unless ``kind`` is one of :data:`CONTROLLER_KINDS`."""
+    if not isinstance(kind, str) or kind not in CONTROLLER_KINDS:
+        raise ConfigError(
+            field,
+            f"unknown controller kind {checks.describe(kind)}; accepted: "
+            f"{', '.join(CONTROLLER_KINDS)}",
+        )
+
+
+def _finite_scalar(value, path, low, inclusive=False):
+    """A finite number > ``low`` (>= with ``inclusive``): :func:`~.checks.number`."""
+    return checks.number(value, path, low=low, low_open=not inclusive)
+
+
+def per_joint(value, n, path, low=0.0, inclusive=False):
+    """Broadcasts a scalar or n-list to a read-only float array of length n, checking it
+    (:func:`afsnc_drake.config.checks.per_joint`, with this module's historical defaults).
+
+    Args:
+        value: scalar, list or array.
+        n: number of joints.
+        path: field path for the error message.
+        low: lower bound; values must be > low (>= low with ``inclusive``); -inf for none.
+        inclusive: whether ``low`` itself is accepted.
+
+    Raises:
+        ConfigError: wrong length, non-finite or out of range.
+    """
+    bounded = low is not None and np.isfinite(low)
+    return checks.per_joint(
+        value, n, path, low=low if bounded else None, low_open=bounded and not inclusive
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class ResolvedParams:
+    """ControllerParams checked and broadcast to n joints (arrays of length n)."""
+
+    k1: np.ndarray
+    k2: np.ndarray
+    lam: np.ndarray
+    phi1: np.ndarray
+    phi2: np.ndarray
+    r: np.ndarray
+    q_gain: np.ndarray
+    num_centers: int
+    width: float
+    c_span: float
+    xi0: float
+    gamma_xi: float
+    sigma_xi: float
+    xi_max: float
+    switching: str
+    boundary: float
+    torque_limit: typing.Optional[np.ndarray]
+    anti_windup: bool
+    leakage: str
+    sigma_w: float
+    w_max: typing.Optional[np.ndarray]
+    dead_zone: np.ndarray
+    delay_compensation: int
+    initial_weights: typing.Optional[str]
+
+
+def with_actuator_limit(params, limit):
+    """``params`` with the actuator's torque limit as its own when it has none (the
+    closed loop gives a controller ``faults.torque_limit`` that way, THEORY.md section 10).
+
+    Args:
+        params: a :class:`ControllerParams`.
+        limit: the actuator's per-joint limit, or None.
+
+    Returns:
+        ``params`` itself, or a copy with ``torque_limit = limit``.
+    """
+    if limit is None or getattr(params, "torque_limit", None) is not None:
+        return params
+    return dataclasses.replace(params, torque_limit=np.asarray(limit, dtype=float))
+
+
+#: Upper bound on ``delay_compensation`` (samples).
+MAX_DELAY_SAMPLES = 1000
+#: Upper bound on the number of RBF nodes b (the features are b x 5n per sample).
+MAX_CENTERS = 10_000
+
+
+def resolve_params(params, n, path="params", control_period=None):
+    """Validates ``params`` for an n-joint arm and broadcasts the per-joint gains.
+
+    Accepted (THEORY.md sections 4, 10, 11): ``k1 k2 lam phi1 phi2 r q_gain`` finite
+    and > 0, a number or one per joint; ``num_centers`` an integer in [1,
+    :data:`MAX_CENTERS`]; ``width``, ``boundary`` > 0; ``c_span``, ``xi0``,
+    ``gamma_xi``, ``sigma_xi`` >= 0; ``xi_max`` >= ``xi0``; ``switching`` sign or
+    saturation; ``torque_limit`` null or > 0 per joint; ``anti_windup`` a bool that needs
+    a limit; ``leakage`` none, sigma or e with ``sigma_w`` >= 0 (> 0 unless none);
+    ``w_max`` null or > 0 per joint; ``dead_zone`` >= 0 per joint;
+    ``delay_compensation`` an integer in [0, :data:`MAX_DELAY_SAMPLES`];
+    ``initial_weights`` null or an existing .npz whose arrays fit (see
+    :func:`check_initial_weights`). Given the control period T, also ``T q_gain_i sigma_w
+    < 2`` on every joint with ``leakage: sigma`` (the sampled leak multiplies W by
+    ``1 - T q sigma_w`` each sample: beyond 2 the weights grow without bound whatever the
+    run does; THEORY.md section 10).
+
+    Args:
+        params: a :class:`ControllerParams` (or a :class:`ResolvedParams`, which is checked
+            again the same way).
+        n: number of joints (>= 1).
+        path: prefix of field paths in error messages, e.g. ``controllers.afsnc``.
+        control_period: T in seconds, for the leak's bound (None: not checked).
+
+    Raises:
+        ConfigError: naming the first bad field and what is accepted.
+    """
+    if not isinstance(params, (ControllerParams, ResolvedParams)):
+        raise ConfigError(path, f"must be a ControllerParams, got {checks.describe(params)}")
+    out = {
+        f: checks.per_joint(getattr(params, f), n, f"{path}.{f}", low=0.0, low_open=True)
+        for f in PER_JOINT_FIELDS
+    }
+    out["num_centers"] = checks.integer(
+        params.num_centers, f"{path}.num_centers", low=1, high=MAX_CENTERS
+    )
+    out["width"] = checks.number(params.width, f"{path}.width", low=0.0, low_open=True)
+    if not 2.0 * out["width"] * out["width"] > 0.0:  # the features divide by 2 width^2
+        raise ConfigError(
+            f"{path}.width",
+            f"must be > 1e-154 (the features divide by 2 width^2, which is 0 below that), "
+            f"got {checks.describe(out['width'])}",
+        )
+    for name in ("c_span", "xi0", "gamma_xi", "sigma_xi", "xi_max"):
+        out[name] = checks.number(getattr(params, name), f"{path}.{name}", low=0.0)
+    if out["xi_max"] < out["xi0"]:
+        raise ConfigError(
+            f"{path}.xi_max", f"must be >= xi0 = {out['xi0']:g}, got {out['xi_max']:g}"
+        )
+    out["switching"] = checks.choice(params.switching, f"{path}.switching", SWITCHING_MODES)
+    out["boundary"] = checks.number(params.boundary, f"{path}.boundary", low=0.0, low_open=True)
+    out.update(_resolve_robust(params, n, path))
+    if control_period is not None and out["leakage"] == "sigma":
+        _check_sigma_leak(out, control_period, path)
+    if out["initial_weights"] is not None:
+        check_initial_weights(
+            out["initial_weights"], n, out["num_centers"], f"{path}.initial_weights"
+        )
+    return ResolvedParams(**out)
+
+
+def _check_sigma_leak(out, control_period, path):
+    """``T q_i sigma_w < 2`` on every joint: the sampled sigma-leak is stable."""
+    rate = control_period * out["q_gain"] * out["sigma_w"]
+    if np.any(rate >= 2.0):
+        i = int(np.argmax(rate))
+        raise ConfigError(
+            f"{path}.sigma_w",
+            f"with leakage: sigma, control_period * q_gain * sigma_w must be < 2 on every "
+            f"joint (each sample multiplies the weights by 1 - T q sigma_w, so beyond 2 they "
+            f"grow without bound); joint {i + 1}: {control_period:g} * {out['q_gain'][i]:g} "
+            f"* {out['sigma_w']:g} = {rate[i]:g}: take sigma_w < "
+            f"{2.0 / (control_period * out['q_gain'][i]):g}",
+        )
+
+
+def _optional_per_joint(value, n, path):
+    return None if value is None else checks.per_joint(value, n, path, low=0.0, low_open=True)
+
+
+def _resolve_robust(params, n, path):
+    """The fields of THEORY.md sections 10 and 11, checked."""
+    out = {"torque_limit": _optional_per_joint(params.torque_limit, n, f"{path}.torque_limit")}
+    out["anti_windup"] = checks.boolean(params.anti_windup, f"{path}.anti_windup")
+    if out["anti_windup"] and out["torque_limit"] is None:
+        raise ConfigError(
+            f"{path}.anti_windup",
+            "needs a torque limit: set torque_limit (or faults.torque_limit in a scenario)",
+        )
+    out["leakage"] = checks.choice(params.leakage, f"{path}.leakage", LEAKAGE_MODES)
+    out["sigma_w"] = checks.number(params.sigma_w, f"{path}.sigma_w", low=0.0)
+    if out["leakage"] != "none" and out["sigma_w"] == 0.0:
+        raise ConfigError(
+            f"{path}.sigma_w", f"must be > 0 with leakage: {out['leakage']} (0 leaks nothing)"
+        )
+    out["w_max"] = _optional_per_joint(params.w_max, n, f"{path}.w_max")
+    out["dead_zone"] = checks.per_joint(params.dead_zone, n, f"{path}.dead_zone", low=0.0)
+    out["delay_compensation"] = checks.integer(
+        params.delay_compensation, f"{path}.delay_compensation", low=0, high=MAX_DELAY_SAMPLES
+    )
+    w0 = params.initial_weights
+    if w0 is not None:
+        checks.text(w0, f"{path}.initial_weights", "a file path (a .npz)", allow_empty=False)
+    out["initial_weights"] = w0
+    return out
+
+
+# --- the parameter vector of a controller's Context (THEORY.md section 12) -------------------
+#: The fields of the numeric parameter vector, in order: (name, per_joint). Per-joint
+#: fields take n entries, the others one. Modes are numbers: ``switching`` 0 sign /
+#: 1 saturation, ``leakage`` 0 none / 1 sigma / 2 e, ``anti_windup`` 0 / 1; a missing
+#: ``torque_limit`` or ``w_max`` is inf. The compiled step (csrc/step.c) reads the same
+#: layout; tests/test_compiled_step.py checks that the two agree.
+PARAM_VECTOR_FIELDS = (
+    ("k1", True),
+    ("k2", True),
+    ("lam", True),
+    ("phi1", True),
+    ("phi2", True),
+    ("r", True),
+    ("q_gain", True),
+    ("dead_zone", True),
+    ("torque_limit", True),
+    ("w_max", True),
+    ("width", False),
+    ("c_span", False),
+    ("xi0", False),
+    ("gamma_xi", False),
+    ("sigma_xi", False),
+    ("xi_max", False),
+    ("switching", False),
+    ("boundary", False),
+    ("anti_windup", False),
+    ("leakage", False),
+    ("sigma_w", False),
+)
+#: Fields of :class:`ControllerParams` that shape a controller's state (or its file
+#: input) and so are fixed when it is built: they are not in the parameter vector.
+STRUCTURE_FIELDS = ("num_centers", "delay_compensation", "initial_weights")
+#: Fields of the parameter vector stored as numbers of their own kind (modes and flags).
+MODE_FIELDS = ("switching", "anti_windup", "leakage")
+#: The scalar real-valued fields of the parameter vector (one value for all joints).
+SCALAR_PARAM_FIELDS = tuple(
+    name for name, per_joint in PARAM_VECTOR_FIELDS if not per_joint and name not in MODE_FIELDS
+)
+
+
+def param_slices(n):
+    """Where each field of :data:`PARAM_VECTOR_FIELDS` sits in the vector for n joints.
+
+    Args:
+        n: number of joints.
+
+    Returns:
+        A dict name -> slice (per-joint fields) or int index (the others), and the size.
+    """
+    out, i = {}, 0
+    for name, per_joint_field in PARAM_VECTOR_FIELDS:
+        if per_joint_field:
+            out[name] = slice(i, i + n)
+            i += n
+        else:
+            out[name] = i
+            i += 1
+    return out, i
+
+
+def pack_params(resolved, n):
+    """The parameter vector of :class:`ResolvedParams` (see :data:`PARAM_VECTOR_FIELDS`).
+
+    Args:
+        resolved: ResolvedParams for n joints.
+        n: number of joints.
+
+    Returns:
+        A float array.
+    """
+    slices, size = param_slices(n)
+    vec = np.empty(size)
+    for name, where in slices.items():
+        value = getattr(resolved, name)
+        if name == "switching":
+            value = float(SWITCHING_MODES.index(value))
+        elif name == "leakage":
+            value = float(LEAKAGE_MODES.index(value))
+        elif name in ("torque_limit", "w_max") and value is None:
+            value = np.inf
+        vec[where] = value
+    return vec
+
+
+@dataclasses.dataclass(frozen=True)
+class GainView:
+    """The parameter vector read back by name (float or AutoDiffXd entries): the
+    per-joint fields as length-n arrays, the others as scalars; ``switching`` and
+    ``leakage`` as their names, ``anti_windup`` as a bool, a ``torque_limit`` or
+    ``w_max`` of all inf as None. See :func:`unpack_params`.
+    """
+
+    k1: object
+    k2: object
+    lam: object
+    phi1: object
+    phi2: object
+    r: object
+    q_gain: object
+    dead_zone: object
+    torque_limit: object
+    w_max: object
+    width: object
+    c_span: object
+    xi0: object
+    gamma_xi: object
+    sigma_xi: object
+    xi_max: object
+    switching: str
+    boundary: object
+    anti_windup: bool
+    leakage: str
+    sigma_w: object
+
+
+def _value(x):
+    """The float value of a float or an AutoDiffXd."""
+    return float(x.value()) if hasattr(x, "value") else float(x)
+
+
+def unpack_params(vec, n):
+    """Reads a parameter vector (floats or AutoDiffXd) by field.
+
+    Args:
+        vec: the vector (numpy array, float or object dtype).
+        n: number of joints.
+
+    Returns:
+        A :class:`GainView`.
+    """
+    slices, size = param_slices(n)
+    vec = np.asarray(vec)
+    if vec.shape != (size,):
+        raise ConfigError("parameters", f"must hold {size} values for {n} joints, got {vec.size}")
+    out = {name: vec[where] for name, where in slices.items()}
+    out["switching"] = SWITCHING_MODES[int(round(_value(out["switching"])))]
+    out["leakage"] = LEAKAGE_MODES[int(round(_value(out["leakage"])))]
+    out["anti_windup"] = _value(out["anti_windup"]) != 0.0
+    for name in ("torque_limit", "w_max"):
+        if all(np.isinf(_value(v)) for v in out[name]):
+            out[name] = None
+    return GainView(**out)
+
+
+def check_initial_weights(path_text, n, b, field):
+    """Checks a warm-start file (THEORY.md section 12): an existing ``.npz`` that numpy can
+    read without pickles; if it holds ``W``, a finite (b, n) array; if it holds
+    ``centers``, a finite (b, 5n) array (the run that wrote it had the same network).
+
+    Args:
+        path_text: the file's path.
+        n: number of joints.
+        b: the controller's ``num_centers``.
+        field: the field path named in errors.
+
+    Raises:
+        ConfigError: missing, not a .npz, unreadable, or arrays that do not fit.
+    """
+    import os
+    import zipfile
+
+    if not path_text.lower().endswith(".npz"):
+        raise ConfigError(
+            field,
+            "must name a .npz file (a weights.npz written by run), got "
+            f"{checks.describe(path_text)}",
+        )
+    if not os.path.isfile(path_text):
+        raise ConfigError(field, f"no file {checks.describe(path_text)}")
+    expected = {"W": (b, n), "centers": (b, 5 * n)}
+    try:
+        with np.load(path_text, allow_pickle=False) as data:
+            if not hasattr(data, "files"):
+                raise ValueError("it holds one array, not an .npz archive")
+            for name, shape in expected.items():
+                if name not in data.files:
+                    continue
+                arr = data[name]
+                if arr.shape != shape:
+                    raise ConfigError(
+                        field,
+                        f"{name} in {os.path.basename(path_text)} has shape {arr.shape}; this "
+                        f"controller needs {shape} (num_centers = {b}, {n} joints)",
+                    )
+                if arr.dtype.kind not in "iuf" or not np.all(np.isfinite(arr)):
+                    raise ConfigError(
+                        field, f"{name} in {os.path.basename(path_text)} is not all finite numbers"
+                    )
+    except ConfigError:
+        raise
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        raise ConfigError(
+            field, f"cannot read {os.path.basename(path_text)} as .npz: {str(exc)[:100]}"
+        ) from None

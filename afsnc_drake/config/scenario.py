@@ -1,0 +1,544 @@
+"""Scenario dataclasses (THEORY.md section 9), loaded from YAML with
+``pydrake.common.yaml.yaml_load_typed``. Every field is optional and defaults to the
+paper scenario; unknown keys are an error."""
+
+import dataclasses
+import math
+import os
+import typing
+from pathlib import Path
+
+import numpy as np
+import yaml
+from pydrake.common.yaml import yaml_load_typed
+
+from afsnc_drake.config.checks import describe, join_key
+from afsnc_drake.config.params import CONTROLLER_KINDS, ControllerParams, default_params
+from afsnc_drake.config.schema_check import check_document
+from afsnc_drake.errors import ConfigError
+
+PACKAGE_DIR = Path(__file__).resolve().parent.parent  # afsnc_drake/
+PRESET_DIR = PACKAGE_DIR / "scenarios"
+#: Built-in scenario names, each a YAML file shipped in ``afsnc_drake/scenarios``.
+PRESETS = ("paper", "paper-printed", "robust")
+
+
+def _vec(*values):
+    return dataclasses.field(default_factory=lambda: np.array(values, dtype=float))
+
+
+def _all_joints(value):
+    """A per-joint default that is the same on every joint: a scalar, so that it fits a
+    model with any number of joints."""
+    return dataclasses.field(default_factory=lambda: np.array(float(value)))
+
+
+@dataclasses.dataclass
+class PayloadChange:
+    """A payload change mid-run (THEORY.md section 13): from ``time`` on, the moving bodies
+    have the masses ``masses`` (kg, one per moving body, in model order, as
+    ``plant.masses``). The run advances in segments and sets the masses in the plant's
+    context at that time; the controllers are not told.
+
+    Attributes:
+        time: when the masses change (s, >= 0).
+        masses: the new mass of each moving body (kg, > 0).
+    """
+
+    time: float = 0.0
+    masses: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+
+
+@dataclasses.dataclass
+class PlantConfig:
+    """The simulated arm.
+
+    Attributes:
+        model: URDF path; relative paths resolve against the scenario file, then against
+            the package (so ``models/two_link_arm.urdf`` is the built-in arm).
+        gravity: magnitude of gravity (m/s^2), acting along -z.
+        masses: optional list overriding the mass (kg) of each moving body, in model order.
+        viscous_friction: Fv per joint (N m s/rad), scalar or list.
+        coulomb_friction: Fc per joint (N m), scalar or list.
+        time_step: 0 (the default) for a continuous plant; > 0 for a discrete
+            MultibodyPlant stepping at this period (s), as Drake's hardware station
+            uses (THEORY.md section 11). The control period need not be a multiple of it.
+        payload_change: optional :class:`PayloadChange`: new masses from a time on.
+    """
+
+    model: str = "models/two_link_arm.urdf"
+    gravity: float = 9.8
+    masses: typing.Optional[np.ndarray] = None
+    viscous_friction: np.ndarray = _all_joints(0.0)
+    coulomb_friction: np.ndarray = _all_joints(0.0)
+    time_step: float = 0.0
+    payload_change: typing.Optional[PayloadChange] = None
+
+
+@dataclasses.dataclass
+class InitialState:
+    """Initial joint positions q (rad) and velocities v (rad/s)."""
+
+    q: np.ndarray = _vec(0.09, -0.09)
+    v: np.ndarray = _all_joints(0.0)
+
+
+@dataclasses.dataclass
+class ReferenceConfig:
+    """``qd_i(t) = offset_i + amplitude_i sin(frequency_i t + phase_i)`` (THEORY.md section 2)."""
+
+    amplitude: np.ndarray = _all_joints(0.1)
+    frequency: np.ndarray = _all_joints(0.5)
+    phase: np.ndarray = _vec(math.pi / 2, 0.0)
+    offset: np.ndarray = _all_joints(0.0)
+
+
+@dataclasses.dataclass
+class MinimumJerk:
+    """A point-to-point minimum-jerk move (THEORY.md section 13): ``qd = start`` until
+    ``start_time``, then ``qd = start + (goal - start)(10 u^3 - 15 u^4 + 6 u^5)`` with
+    ``u = (t - start_time) / move_time``, then ``qd = goal``; velocity and acceleration
+    are zero at both ends (Flash & Hogan 1985). YAML: ``reference: !MinimumJerk {...}``.
+
+    Attributes:
+        start: joint positions at the start (rad), a number or one per joint.
+        goal: joint positions at the end of the move (rad), a number or one per joint.
+        start_time: when the move starts (s, >= 0).
+        move_time: how long it takes (s, > 0).
+    """
+
+    start: np.ndarray = _all_joints(0.0)
+    goal: np.ndarray = _all_joints(0.0)
+    start_time: float = 0.0
+    move_time: float = 1.0
+
+
+#: The reference kinds; untagged YAML (``reference: {amplitude: ...}``) is the sinusoid.
+Reference = typing.Union[ReferenceConfig, MinimumJerk]
+
+
+@dataclasses.dataclass
+class Sinusoidal:
+    """``lambda_d_i = offset_i + amplitude_i sin(frequency_i t + phase_i)`` (N m)."""
+
+    offset: np.ndarray = _all_joints(0.5)
+    amplitude: np.ndarray = _all_joints(0.4)
+    frequency: np.ndarray = _all_joints(1.0)
+    phase: np.ndarray = _vec(0.0, math.pi / 2)
+
+
+@dataclasses.dataclass
+class Uniform:
+    """Independent uniform values in [low, high), redrawn every ``period`` seconds."""
+
+    low: np.ndarray = _all_joints(0.0)
+    high: np.ndarray = _all_joints(1.0)
+    period: float = 0.005
+    seed: int = 0
+
+
+@dataclasses.dataclass
+class NoDisturbance:
+    """No disturbance."""
+
+
+@dataclasses.dataclass
+class Step:
+    """A step disturbance (THEORY.md section 13): ``lambda_d = before`` until ``time``,
+    ``after`` from ``time`` on (N m). YAML: ``disturbance: !Step {...}``.
+
+    Attributes:
+        before: the disturbance before the step, a number or one per joint.
+        after: the disturbance from ``time`` on, a number or one per joint.
+        time: when it steps (s, >= 0).
+    """
+
+    before: np.ndarray = _all_joints(0.0)
+    after: np.ndarray = _all_joints(1.0)
+    time: float = 1.0
+
+
+Disturbance = typing.Union[Sinusoidal, Uniform, NoDisturbance, Step]
+
+
+@dataclasses.dataclass
+class FaultsConfig:
+    """Actuator and sensor faults (THEORY.md section 9).
+
+    Attributes:
+        effectiveness: from ``fault_time`` on, applied torque = effectiveness * commanded.
+        fault_time: when the loss of effectiveness starts (s).
+        torque_limit: optional per-joint |tau| limit (saturation), at all times.
+        sensor_noise_std: optional per-coordinate std of noise on the fed-back [q, v].
+        seed: seed of the sensor noise.
+        actuation_delay: samples d (integer >= 0) by which the commanded torque reaches
+            the plant late: the torque computed at t_k acts from t_(k+d) (zero before
+            the first one arrives); one sample is what an LCM round trip to a real arm
+            costs (THEORY.md section 11). The logs keep the commanded torque.
+    """
+
+    effectiveness: np.ndarray = _all_joints(1.0)
+    fault_time: float = 0.0
+    torque_limit: typing.Optional[np.ndarray] = None
+    sensor_noise_std: typing.Optional[np.ndarray] = None
+    seed: int = 0
+    actuation_delay: int = 0
+
+
+def _params(kind):
+    return dataclasses.field(default_factory=lambda: default_params(kind))
+
+
+@dataclasses.dataclass
+class ControllersConfig:
+    """Parameters per controller kind; each kind has its own defaults."""
+
+    smc: ControllerParams = _params("smc")
+    nnsmc: ControllerParams = _params("nnsmc")
+    nnsmac: ControllerParams = _params("nnsmac")
+    afsnc: ControllerParams = _params("afsnc")
+
+
+#: Values of ``interface.kind``.
+INTERFACE_KINDS = ("direct", "lcm")
+
+
+@dataclasses.dataclass
+class InterfaceConfig:
+    """How the controller reaches the arm (THEORY.md section 11).
+
+    Attributes:
+        kind: ``direct`` (the controller's ports wired to the plant) or ``lcm`` (the
+            controller and a simulated iiwa on the two sides of an LCM bus, exchanging
+            Drake's ``lcmt_iiwa_status`` and torque-only ``lcmt_iiwa_command``).
+        lcm_url: the LCM URL with ``lcm``; ``memq://`` is in-process (no network).
+        watchdog: with ``lcm``, the longest gap between status messages (s) before the
+            controller commands zero torque and stops adapting.
+    """
+
+    kind: str = "direct"
+    lcm_url: str = "memq://"
+    watchdog: float = 0.05
+
+
+@dataclasses.dataclass
+class Scenario:
+    """A complete simulation set-up; the defaults are the paper scenario.
+
+    Attributes:
+        name: a label written into metrics.json (defaults to the file's stem).
+        duration: simulated time (s).
+        control_period: controller sampling period T (s).
+        plant: the arm.
+        initial_state: q(0), v(0).
+        reference: the desired trajectory: a sinusoid (untagged) or ``!MinimumJerk``.
+        disturbance: ``!Sinusoidal``, ``!Uniform``, ``!NoDisturbance`` or ``!Step``.
+        faults: actuator and sensor faults.
+        controllers: parameters per controller kind.
+        interface: how the controller reaches the arm (direct or through LCM).
+    """
+
+    name: str = "paper"
+    duration: float = 20.0
+    control_period: float = 0.005
+    plant: PlantConfig = dataclasses.field(default_factory=PlantConfig)
+    initial_state: InitialState = dataclasses.field(default_factory=InitialState)
+    reference: Reference = dataclasses.field(default_factory=ReferenceConfig)
+    disturbance: Disturbance = dataclasses.field(default_factory=Sinusoidal)
+    faults: FaultsConfig = dataclasses.field(default_factory=FaultsConfig)
+    controllers: ControllersConfig = dataclasses.field(default_factory=ControllersConfig)
+    interface: InterfaceConfig = dataclasses.field(default_factory=InterfaceConfig)
+
+
+#: Sections of a Scenario whose array fields hold one value per joint.
+PER_JOINT_SECTIONS = ("plant", "initial_state", "reference", "disturbance", "faults")
+
+
+def check_joint_counts(scenario, num_joints):
+    """Checks that every per-joint field of ``scenario`` is a scalar or has one value per
+    joint of the model, before anything is built.
+
+    A field left at a default that only fits the 2-joint paper arm (``initial_state.q``,
+    ``reference.phase``, the disturbance's ``phase``) is reported as such, so that the user
+    knows to set it for the model.
+
+    Args:
+        scenario: a :class:`Scenario`.
+        num_joints: n, the number of joints of the loaded model.
+
+    Raises:
+        ConfigError: naming the first field whose length does not match n.
+    """
+    n = int(num_joints)
+    for section in PER_JOINT_SECTIONS:
+        obj = getattr(scenario, section)
+        if not dataclasses.is_dataclass(obj):
+            continue
+        defaults = type(obj)()
+        for f in dataclasses.fields(obj):
+            if f.type is not np.ndarray:
+                continue
+            value = getattr(obj, f.name)
+            size = _list_size(value)
+            if size is None or size == n:
+                continue  # a number, or not a list (the resolve pass reports it)
+            path = f"{section}.{f.name}"
+            message = (
+                f"must be a number or a list of {n} numbers (one per joint of "
+                f"{Path(str(scenario.plant.model)).name}), got {size} values"
+            )
+            default = np.asarray(getattr(defaults, f.name))
+            if size == default.size and default.ndim == 1 and _equal(value, default):
+                message += (
+                    f"; {default.tolist()} is the default for the 2-joint paper "
+                    f"arm: set {path} in the scenario"
+                )
+            raise ConfigError(path, message)
+
+
+def _list_size(value):
+    """The length of a flat list or 1-d array, None for anything else (looked at without
+    converting, so a nested list of any size costs nothing)."""
+    if isinstance(value, np.ndarray):
+        return value.shape[0] if value.ndim == 1 else None
+    if isinstance(value, (list, tuple)):
+        return len(value)
+    return None
+
+
+def _equal(value, default):
+    try:
+        return bool(np.array_equal(np.asarray(value, dtype=float), default))
+    except (TypeError, ValueError):
+        return False
+
+
+def resolve_model_path(model, base_dir=None):
+    """Finds a URDF: absolute; else relative to ``base_dir`` (the scenario file's folder),
+    the working directory, then the package.
+
+    Raises:
+        ConfigError: ``plant.model`` names no existing file.
+    """
+    if not isinstance(model, (str, os.PathLike)) or not str(model):
+        raise ConfigError("plant.model", f"must be a URDF file path, got {describe(model)}")
+    model = str(model)
+    candidates = (
+        [Path(model)]
+        if os.path.isabs(model)
+        else [
+            *([Path(base_dir) / model] if base_dir is not None else []),
+            Path.cwd() / model,
+            PACKAGE_DIR / model,
+        ]
+    )
+    for path in candidates:
+        if path.is_file():
+            return str(path.resolve())
+    raise ConfigError(
+        "plant.model",
+        f"no model file {describe(str(model))} (looked in: "
+        f"{', '.join(describe(str(c), 120) for c in candidates)}); give a URDF path",
+    )
+
+
+#: Largest scenario or sweep file read (bytes): a scenario is a few hundred bytes, a sweep
+#: with a long grid a few kilobytes.
+MAX_DOCUMENT_BYTES = 1 << 20
+#: Deepest nesting of mappings and lists accepted in a document (a scenario nests 3 deep).
+MAX_DOCUMENT_DEPTH = 20
+
+
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader with the tagged mappings of ``pydrake.common.yaml``
+    (``!Uniform {...}`` -> a dict with ``_tag``)."""
+
+
+def _tagged(loader, tag, node):
+    result = loader.construct_mapping(node)
+    result["_tag"] = tag
+    return result
+
+
+_Loader.add_multi_constructor("", _tagged)
+_MERGE = "tag:yaml.org,2002:merge"
+
+
+def _check_nodes(node, what):
+    """Refuses duplicate keys (PyYAML keeps the last silently) and nesting deeper than
+    :data:`MAX_DOCUMENT_DEPTH`, naming the key's field path. Each node is visited once,
+    so aliases that share nodes cost nothing extra."""
+    seen = set()
+    stack = [(node, "", 0)]
+    while stack:
+        node, path, depth = stack.pop()
+        if id(node) in seen:
+            continue
+        seen.add(id(node))
+        if depth > MAX_DOCUMENT_DEPTH:
+            raise ConfigError(
+                path or what,
+                f"nested more than {MAX_DOCUMENT_DEPTH} levels deep (line "
+                f"{node.start_mark.line + 1}); a {what} file nests a few levels",
+            )
+        if isinstance(node, yaml.MappingNode):
+            keys = {}
+            for key_node, value_node in node.value:
+                if key_node.tag == _MERGE:
+                    stack.append((value_node, path, depth + 1))
+                    continue
+                key = key_node.value if isinstance(key_node, yaml.ScalarNode) else None
+                child = join_key(path, key) if key is not None else None
+                if key is not None and key in keys:
+                    line = key_node.start_mark.line + 1
+                    if child is None:  # not a plain name: said in the message
+                        raise ConfigError(
+                            path or what,
+                            f"the key {describe(key, 40)} appears twice in the same mapping "
+                            f"(lines {keys[key]} and {line}); give each key once",
+                        )
+                    raise ConfigError(
+                        child,
+                        f"appears twice in the same mapping (lines {keys[key]} and "
+                        f"{line}); give each key once",
+                    )
+                child = child or path
+                keys[key] = key_node.start_mark.line + 1
+                stack.append((value_node, child, depth + 1))
+        elif isinstance(node, yaml.SequenceNode):
+            for i, item in enumerate(node.value):
+                stack.append((item, f"{path}[{i}]", depth + 1))
+
+
+def read_document(path, what="scenario"):
+    """Reads a YAML scenario or sweep file untyped, refusing what PyYAML would accept
+    silently: duplicate keys, a file that holds nothing (empty or only comments), more than
+    one document, nesting deeper than a scenario needs, and files larger than
+    :data:`MAX_DOCUMENT_BYTES`. Private root keys (``_name``, for anchors) are dropped, as
+    ``pydrake.common.yaml.yaml_load`` does.
+
+    Args:
+        path: the file.
+        what: ``scenario`` or ``sweep``: the field named in errors about the whole file.
+
+    Returns:
+        (text, data): the file's text and the parsed value (dicts, lists, scalars; a tagged
+        mapping carries ``_tag``).
+
+    Raises:
+        ConfigError: any of the above, or a file that cannot be read or is not YAML.
+    """
+    path = Path(path)
+    try:
+        size = path.stat().st_size
+        if size > MAX_DOCUMENT_BYTES:
+            raise ConfigError(
+                what,
+                f"{path} holds {size} bytes; a {what} file is at most {MAX_DOCUMENT_BYTES} bytes",
+            )
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError:
+        raise ConfigError(what, f"{path} is not UTF-8 text") from None
+    except OSError as exc:
+        raise ConfigError(what, f"cannot read {path}: {exc.strerror or exc}") from None
+    loader = _Loader(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            raise ConfigError(
+                what,
+                f"{path} is empty (only comments or blank lines); write the fields to "
+                f"change, or {{}} for all the defaults",
+            )
+        _check_nodes(node, what)
+        data = loader.construct_document(node)
+    except ConfigError:
+        raise
+    except RecursionError:
+        raise ConfigError(what, f"{path} is nested too deeply to parse") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(what, f"{path} is not valid YAML: {_yaml_syntax_message(exc)}") from None
+    finally:
+        loader.dispose()
+    if isinstance(data, dict):
+        data = {k: v for k, v in data.items() if not (isinstance(k, str) and k.startswith("_"))}
+    return text, data
+
+
+def _resolve_relative(value, base_dir):
+    """An existing file named relative to ``base_dir`` (or the working folder), as an
+    absolute path; ``value`` unchanged if there is none (validation reports it)."""
+    if not isinstance(value, str) or not value or os.path.isabs(value):
+        return value
+    for candidate in (Path(base_dir) / value, Path.cwd() / value):
+        if candidate.is_file():
+            return str(candidate.resolve())
+    return value
+
+
+def load_scenario(name_or_path="paper"):
+    """Loads a built-in preset (``paper``, ``paper-printed``, ``robust``) or a YAML scenario
+    file.
+
+    Only the file's structure is checked here (unknown keys, types, duplicate keys, an
+    empty file): values are checked by :func:`~afsnc_drake.model.validation.resolve_scenario`.
+
+    Args:
+        name_or_path: a preset name or a path to a YAML file.
+
+    Returns:
+        A :class:`Scenario` whose ``plant.model`` (and any controller's
+        ``initial_weights``) is an absolute path when the file exists.
+
+    Raises:
+        ConfigError: unknown preset, missing file, bad YAML or unknown key.
+    """
+    if name_or_path is None:
+        name_or_path = "paper"
+    if not isinstance(name_or_path, (str, os.PathLike)):
+        raise ConfigError(
+            "scenario", f"must be a preset name or a file path, got {describe(name_or_path)}"
+        )
+    name_or_path = str(name_or_path)
+    if name_or_path in PRESETS:
+        path = PRESET_DIR / f"{name_or_path}.yaml"
+    else:
+        path = Path(name_or_path)
+        if not path.is_file():
+            raise ConfigError(
+                "scenario",
+                f"{describe(name_or_path)} is neither a preset "
+                f"({', '.join(PRESETS)}) nor an existing YAML file",
+            )
+    text, raw = read_document(path, "scenario")
+    check_document(raw, Scenario)  # unknown keys and wrong types, with field paths
+    try:
+        scenario = yaml_load_typed(schema=Scenario, data=text, defaults=Scenario(name=path.stem))
+    except ConfigError:
+        raise
+    except Exception as exc:  # what the structure check does not know about
+        raise ConfigError("scenario", f"{path}: {_yaml_message(exc)}") from None
+    model = scenario.plant.model
+    if isinstance(model, str) and model:
+        scenario.plant.model = resolve_model_path(model, path.parent)
+    for kind in CONTROLLER_KINDS:
+        params = getattr(scenario.controllers, kind)
+        params.initial_weights = _resolve_relative(params.initial_weights, path.parent)
+    return scenario
+
+
+def _yaml_message(exc):
+    text = str(exc).strip()[:2000].splitlines()
+    return " ".join(line.strip() for line in text)[:300] or type(exc).__name__
+
+
+def _yaml_syntax_message(exc):
+    """``line L, column C: problem (context)`` from a PyYAML error, else its text."""
+    mark = getattr(exc, "problem_mark", None)
+    problem = getattr(exc, "problem", None)
+    if mark is None or problem is None:
+        return _yaml_message(exc)
+    context = getattr(exc, "context", None)
+    return f"line {mark.line + 1}, column {mark.column + 1}: {problem}" + (
+        f" ({context})" if context else ""
+    )

@@ -1,0 +1,277 @@
+"""The two sides of the real-robot path, each alone in its own diagram and stepped one
+sample at a time: :class:`ControllerNode` (the controller behind the iiwa LCM interface,
+run by ``drive``) and :class:`SimRobotNode` (the simulated iiwa, run by ``sim-robot``);
+docs/HARDWARE.md.
+"""
+
+import dataclasses
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import (
+    DiagramBuilder,
+)
+from pydrake.systems.primitives import (
+    LogVectorOutput,
+)
+
+from afsnc_drake.config import checks
+from afsnc_drake.config.params import check_kind, per_joint, with_actuator_limit
+from afsnc_drake.loop.lcm_link import (
+    add_controller_io,
+    add_sim_iiwa,
+    collect_samples,
+    num_joints_of,
+)
+from afsnc_drake.model.plant import add_arm, add_external_force, apply_masses, make_plant
+from afsnc_drake.systems.controllers import (
+    make_controller,
+    parse_divergence,
+)
+from afsnc_drake.systems.delay import add_compensation
+from afsnc_drake.systems.sources import make_disturbance, make_reference, seed_random_sources
+
+
+class ControllerNode:
+    """The controller side alone, in its own diagram: the scenario's reference and
+    controller behind the iiwa LCM interface (:func:`add_controller_io`), on a DrakeLcm
+    whose messages the caller handles (``lcm.HandleSubscriptions``).
+
+    Each :meth:`sample` takes one control sample at t_k = k T with the status handled so
+    far and then publishes the command (``ForcedPublish``): the command answers the
+    status at once, so a robot that applies it at its next tick sees one sample of delay.
+    Every command is clipped to the controller's ``torque_limit`` (or
+    ``faults.torque_limit``), else to the URDF's effort limits.
+    Nothing is published until the gate has opened once (so a drake-iiwa-driver, which
+    aborts on a command in the first 0.25 s after its first status, gets none before it
+    sends valid status); from then on every sample publishes, zero torque while the gate
+    is closed.
+
+    Args:
+        scenario: a :class:`~afsnc_drake.config.scenario.Scenario` (validated here); its
+            ``interface.watchdog`` is the watchdog time.
+        controller: controller kind.
+        lcm: the DrakeLcm of the bus.
+        step: the controller's control step.
+        start_delay: seconds of valid status before the gate opens.
+        on_trip: see :class:`StatusWatchdog`.
+    """
+
+    def __init__(self, scenario, controller, lcm, step="auto", start_delay=0.0, on_trip=None):
+        from afsnc_drake.model.validation import validate_scenario
+
+        check_kind(controller)
+        validate_scenario(scenario)
+        self.scenario = scenario
+        self.kind = controller
+        self.T = T = checks.period(scenario.control_period, "control_period")
+        n = self.num_joints = num_joints_of(scenario)
+        builder = DiagramBuilder()
+        reference = builder.AddSystem(make_reference(scenario.reference, n))
+        params = with_actuator_limit(
+            getattr(scenario.controllers, controller), scenario.faults.torque_limit
+        )
+        ctrl = builder.AddNamedSystem(controller, make_controller(controller, n, params, T, step))
+        self.controller = ctrl
+        limit = ctrl.params.torque_limit
+        if limit is None:  # never command more than the model's effort limits
+            model = make_plant(dataclasses.replace(scenario.plant, masses=None))
+            limit = [
+                model.get_joint_actuator(i).effort_limit() for i in model.GetJointActuatorIndices()
+            ]
+        #: The per-joint limit of every command sent.
+        self.command_limit = np.asarray(limit, dtype=float)
+        self.io = add_controller_io(
+            builder,
+            lcm,
+            ctrl,
+            scenario.interface.watchdog,
+            command_period=None,
+            start_delay=start_delay,
+            on_trip=on_trip,
+            command_limit=self.command_limit,
+        )
+        builder.Connect(
+            reference.GetOutputPort("desired_state"), ctrl.GetInputPort("desired_state")
+        )
+        builder.Connect(
+            reference.GetOutputPort("desired_acceleration"),
+            ctrl.GetInputPort("desired_acceleration"),
+        )
+        self.compensator = add_compensation(builder, ctrl, scenario)
+        self.loggers = {
+            "state": LogVectorOutput(self.io.measured_state, builder, T),
+            "desired_state": LogVectorOutput(reference.GetOutputPort("desired_state"), builder, T),
+            "tau": LogVectorOutput(ctrl.GetOutputPort("generalized_force"), builder, T),
+            "diagnostics": LogVectorOutput(ctrl.GetOutputPort("diagnostics"), builder, T),
+        }
+        self.diagram = builder.Build()
+        self.diagram.set_name(f"drive_{controller}")
+        self.simulator = Simulator(self.diagram)
+        self.context = self.simulator.get_mutable_context()
+        self._gate_context = self.io.watchdog.GetMyContextFromRoot(self.context)
+        self._publisher_context = self.io.command_publisher.GetMyContextFromRoot(self.context)
+        self.k = -1
+        self.armed = False
+        #: The SimulationDiverged that ended a sample, if any.
+        self.divergence = None
+
+    @property
+    def time(self):
+        """The diagram time of the last sample, k T (None before the first)."""
+        return None if self.k < 0 else self.k * self.T
+
+    def enabled(self):
+        """Whether the gate is open now."""
+        return self.io.watchdog.GetOutputPort("enabled").Eval(self._gate_context)[0] >= 0.5
+
+    def sample(self, k=None):
+        """Takes the control samples up to t_k = k T (the next one by default; samples
+        skipped on the way reuse the status at hand) and publishes the command of the
+        last (once armed).
+
+        Args:
+            k: the sample to take (> the last one), or None for the next.
+
+        Returns:
+            True when a command was published.
+
+        Raises:
+            SimulationDiverged: the controller's divergence check ended the sample.
+        """
+        status = None
+        if self.k < 0:
+            self.simulator.Initialize()
+            self.k = 0 if k is None else max(int(k), 0)
+        else:
+            self.k = self.k + 1 if k is None else max(int(k), self.k + 1)
+        # Just past t_k: the controller's update at t_k is processed at the start of the
+        # step that leaves t_k.
+        status = self.simulator.AdvanceTo((self.k + 1e-6) * self.T)
+        if status.reason() == status.ReturnReason.kReachedTerminationCondition:
+            found = parse_divergence(status.return_time(), status.message())
+            if found is not None:
+                self.divergence = found
+                raise found
+        if not self.armed and self.enabled():
+            self.armed = True
+        if self.armed:
+            self.io.command_publisher.ForcedPublish(self._publisher_context)
+        return self.armed
+
+    def torque(self):
+        """The torque the controller holds now (the last command)."""
+        ctx = self.controller.GetMyContextFromRoot(self.context)
+        return self.controller.GetOutputPort("generalized_force").Eval(ctx).copy()
+
+    def watchdog_report(self):
+        """:meth:`StatusWatchdog.report` now."""
+        return self.io.watchdog.report(self._gate_context)
+
+    def logs(self):
+        """The logged arrays (``t``, ``q``, ``v`` as received, ``qd``, ``vd``, ``tau``,
+        ``s``, ``f_hat``, ``xi``; row k is t_k) of the samples taken, but the last."""
+        N = max(self.k - 1, 0)
+        return collect_samples(self.loggers, self.context, N, self.num_joints)
+
+
+class SimRobotNode:
+    """The simulated iiwa alone, in its own diagram (Drake's hardware_sim pattern): the
+    scenario's plant, disturbance and faults behind :func:`add_sim_iiwa`, on a DrakeLcm
+    whose messages the caller handles.
+
+    Each :meth:`sample` publishes the status at t_k (``ForcedPublish``) and simulates
+    [t_k, t_(k+1)) with the command handled so far: called once per period in real time
+    with the messages handled just before, the robot applies the command answering the
+    status of t_(k-1) over [t_k, t_(k+1)), as a real arm applies the last command at its
+    next tick. Zero torque until the first command (plus gravity compensation).
+
+    Args:
+        scenario: a :class:`~afsnc_drake.config.scenario.Scenario` (validated here).
+        lcm: the DrakeLcm of the bus.
+        gravity_compensation: see :func:`add_sim_iiwa`.
+    """
+
+    def __init__(self, scenario, lcm, gravity_compensation=True):
+        from afsnc_drake.model.validation import validate_scenario
+
+        validate_scenario(scenario)
+        self.scenario = scenario
+        self.T = T = checks.period(scenario.control_period, "control_period")
+        builder = DiagramBuilder()
+        plant, self.scene_graph = add_arm(builder, scenario.plant, scenario.plant.time_step)
+        self.plant = plant
+        n = self.num_joints = plant.num_velocities()
+        dist_diagram, random_sources = make_disturbance(scenario.disturbance, n)
+        disturbance = builder.AddSystem(dist_diagram)
+        add_external_force(builder, plant, disturbance.get_output_port(), scenario.plant)
+        self.robot = add_sim_iiwa(
+            builder,
+            lcm,
+            plant,
+            scenario.plant,
+            T,
+            faults=scenario.faults,
+            gravity_compensation=gravity_compensation,
+        )
+        self.random_sources = random_sources + self.robot.random_sources
+        self.loggers = {
+            "state": LogVectorOutput(plant.get_state_output_port(), builder, T),
+            "tau": LogVectorOutput(self.robot.commanded_torque, builder, T),
+            "tau_applied": LogVectorOutput(
+                self.robot.driver.GetOutputPort("actuation"), builder, T
+            ),
+        }
+        self.diagram = builder.Build()
+        self.diagram.set_name("sim_iiwa")
+        self.simulator = Simulator(self.diagram)
+        self.context = self.simulator.get_mutable_context()
+        init = scenario.initial_state
+        plant_context = plant.GetMyMutableContextFromRoot(self.context)
+        plant.SetPositions(plant_context, per_joint(init.q, n, "initial_state.q", low=-np.inf))
+        plant.SetVelocities(plant_context, per_joint(init.v, n, "initial_state.v", low=-np.inf))
+        apply_masses(plant, plant_context, scenario.plant.masses)
+        seed_random_sources(self.diagram, self.context, self.random_sources)
+        self._publisher_context = self.robot.status_publisher.GetMyContextFromRoot(self.context)
+        self.k = -1
+
+    def sample(self, publish=True):
+        """Publishes the status at t_k (:meth:`publish_status`) and simulates one period
+        (:meth:`advance`).
+
+        Args:
+            publish: False simulates the period without publishing (a status link that
+                has gone silent).
+        """
+        if publish:
+            self.publish_status()
+        self.advance()
+
+    def publish_status(self):
+        """Publishes the status of the current time t_k (initializing at the start)."""
+        if self.k < 0:
+            self.simulator.Initialize()
+            self.k = 0
+        self.robot.status_publisher.ForcedPublish(self._publisher_context)
+
+    def advance(self):
+        """Simulates [t_k, t_(k+1)) with the newest command handled so far."""
+        if self.k < 0:
+            self.simulator.Initialize()
+            self.k = 0
+        self.k += 1
+        self.simulator.AdvanceTo(self.k * self.T)
+
+    def state(self):
+        """The plant's state [q, v] now."""
+        return (
+            self.plant.get_state_output_port()
+            .Eval(self.plant.GetMyContextFromRoot(self.context))
+            .copy()
+        )
+
+    def logs(self):
+        """The logged arrays (``t``, ``q``, ``v``, ``tau`` = the received command,
+        ``tau_applied`` = the driver's actuation, gravity compensation included)."""
+        N = max(self.k - 1, 0)
+        return collect_samples(self.loggers, self.context, N, self.num_joints)

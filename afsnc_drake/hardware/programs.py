@@ -1,0 +1,549 @@
+"""The two real-time programs of the real-robot path (docs/HARDWARE.md): ``drive`` (the
+controller alone, against drake-iiwa-driver or ``sim-robot``) and ``sim-robot`` (the
+simulated iiwa alone, Drake's hardware_sim pattern), with their timing records.
+
+``drive`` is clocked by the robot: control sample k (t_k = k T on the diagram's clock) is
+taken as soon as a status message stamped ``utime >= utime_0 + k T`` (less a tenth of a
+period) arrives, and its command is published at once; if no such status comes within
+1.5 T of wall time, the sample is taken anyway with the status at hand (so the watchdog
+sees the silence and zero torque goes out). A robot that sends status faster than 1/T
+(drake-iiwa-driver ``--torque_only`` runs FRI at 1 ms) is subsampled.
+
+``sim-robot`` wakes every T of wall time, handles the commands that have arrived,
+publishes the status of t_k and simulates [t_k, t_(k+1)) with the newest command.
+"""
+
+import contextlib
+import dataclasses
+import gc
+import math
+import signal
+import sys
+import threading
+import time
+
+import numpy as np
+from drake import lcmt_iiwa_command, lcmt_iiwa_status
+from pydrake.lcm import DrakeLcm
+
+from afsnc_drake.core.metrics import compute_metrics
+from afsnc_drake.hardware.nodes import ControllerNode, SimRobotNode
+from afsnc_drake.loop.lcm_link import COMMAND_CHANNEL, STATUS_CHANNEL
+from afsnc_drake.systems.watchdog import status_is_valid
+
+#: A sample waits at most this many periods (wall clock) for its status.
+STATUS_WAIT_PERIODS = 1.5
+#: A status triggers sample k when stamped at least utime_0 + (k - this) T.
+TRIGGER_TOLERANCE = 0.1
+
+
+@contextlib.contextmanager
+def stop_on_signals():
+    """Turns SIGINT (Ctrl-C) and SIGTERM into a flag for the duration of the block (in
+    the main thread; elsewhere the flag only says False).
+
+    Yields:
+        A callable returning the signal number that asked to stop, or None.
+    """
+    state = {"signal": None}
+
+    def handler(signum, frame):
+        state["signal"] = signum
+
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            previous[sig] = signal.signal(sig, handler)
+    try:
+        yield lambda: state["signal"]
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+
+
+@contextlib.contextmanager
+def _gc_paused(pause):
+    """Python's cyclic garbage collector off for the block (after a collection and
+    ``gc.freeze``), when ``pause``."""
+    if not pause:
+        yield
+        return
+    was_enabled = gc.isenabled()
+    gc.collect()
+    gc.freeze()
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
+        if was_enabled:
+            gc.enable()
+
+
+class StatusClock:
+    """An own subscription to IIWA_STATUS that records when each new valid status (see
+    :func:`~afsnc_drake.systems.watchdog.status_is_valid`) arrives (``time.perf_counter``) and its
+    ``utime``; the Drake subscribers of the same bus get the same messages.
+
+    Args:
+        lcm: the DrakeLcm.
+        num_joints: n.
+        pump: the callable ``pump(timeout_millis)`` that handles messages (default
+            ``lcm.HandleSubscriptions``).
+    """
+
+    def __init__(self, lcm, num_joints, pump=None):
+        self._pump = pump if pump is not None else lcm.HandleSubscriptions
+        self._n = int(num_joints)
+        self.first_utime = None
+        self.utime = None
+        self.arrival = None
+        self.count = 0
+        self.pending = False
+        lcm.Subscribe(STATUS_CHANNEL, self._handle)
+
+    def _handle(self, data):
+        now = time.perf_counter()
+        msg = lcmt_iiwa_status.decode(data)
+        if not status_is_valid(msg, self._n) or msg.utime == self.utime:
+            return
+        if self.first_utime is None:
+            self.first_utime = msg.utime
+        self.utime = msg.utime
+        self.arrival = now
+        self.count += 1
+        self.pending = True
+
+    def wait(self, until_utime, timeout):
+        """Handles messages until a new status stamped at least ``until_utime`` (None:
+        any) has arrived, or ``timeout`` seconds (wall) have passed.
+
+        Returns:
+            True when such a status is pending.
+        """
+        deadline = time.perf_counter() + timeout
+        while True:
+            if self.pending and (until_utime is None or self.utime >= until_utime):
+                return True
+            remaining = deadline - time.perf_counter()
+            if remaining <= 0:
+                return False
+            self._pump(max(1, int(math.ceil(remaining * 1e3))))
+
+
+class CommandCounter:
+    """An own subscription to IIWA_COMMAND counting the commands and their arrival times.
+
+    Args:
+        lcm: the DrakeLcm.
+    """
+
+    def __init__(self, lcm):
+        self.count = 0
+        self.first = None
+        self.last = None
+        lcm.Subscribe(COMMAND_CHANNEL, self._handle)
+
+    def _handle(self, data):
+        now = time.perf_counter()
+        self.count += 1
+        if self.first is None:
+            self.first = now
+        self.last = now
+
+
+def _quantiles_ms(x):
+    x = np.asarray(x, dtype=float)
+    if x.size == 0:
+        return {"p50": None, "p99": None, "max": None}
+    return {
+        "p50": float(np.percentile(x, 50) * 1e3),
+        "p99": float(np.percentile(x, 99) * 1e3),
+        "max": float(x.max() * 1e3),
+    }
+
+
+def timing_summary(start, command, period):
+    """The real-time figures of a ``drive`` run.
+
+    Args:
+        start: (N,) wall time (s) each sample started: its status arrived (or its wait
+            timed out).
+        command: (N,) wall time (s) its command was published.
+        period: T (s).
+
+    Returns:
+        A dict: ``compute_ms`` (command - start) and ``jitter_ms`` (|interval between
+        consecutive commands - T|) as p50 / p99 / max, ``status_jitter_ms`` (the same of
+        the starts: the robot's share of the command jitter), ``missed_deadlines``
+        (samples whose command went out more than T after their start), ``samples``.
+    """
+    start = np.asarray(start, dtype=float)
+    command = np.asarray(command, dtype=float)
+    compute = command - start
+    return {
+        "samples": int(command.size),
+        "period_ms": period * 1e3,
+        "compute_ms": _quantiles_ms(compute),
+        "jitter_ms": _quantiles_ms(np.abs(np.diff(command) - period)),
+        "status_jitter_ms": _quantiles_ms(np.abs(np.diff(start) - period)),
+        "missed_deadlines": int(np.sum(compute > period)),
+    }
+
+
+def zero_torque_command(num_joints, utime=0):
+    """A torque-only ``lcmt_iiwa_command`` of zero torque."""
+    msg = lcmt_iiwa_command()
+    msg.utime = int(utime)
+    msg.num_joints = 0
+    msg.joint_position = []
+    msg.num_torques = int(num_joints)
+    msg.joint_torque = [0.0] * int(num_joints)
+    return msg
+
+
+@dataclasses.dataclass
+class DriveResult:
+    """What ``drive`` saw.
+
+    Attributes:
+        arrays: the log.npz arrays (received q, v; qd, vd; commanded tau; s, f_hat, xi).
+        timing: arrays of timing.npz (``start_s``, ``command_s``, ``sample``).
+        metrics: the metrics.json dict (tracking of the received state, the timing
+            summary, the watchdog report).
+    """
+
+    arrays: dict
+    timing: dict
+    metrics: dict
+
+    def save(self, out_dir):
+        """Writes ``log.npz``, ``timing.npz`` and ``metrics.json`` into ``out_dir``."""
+        from afsnc_drake.files.outputs import staged_folder, write_json, write_npz
+
+        with staged_folder(out_dir) as stage:
+            write_npz(stage / "log.npz", self.arrays)
+            write_npz(stage / "timing.npz", self.timing)
+            write_json(stage / "metrics.json", self.metrics)
+
+
+def _say(log, text):
+    if log is not None:
+        log(text)
+
+
+def drive(
+    scenario,
+    controller,
+    lcm_url,
+    duration=None,
+    step="auto",
+    start_guard=0.3,
+    lcm=None,
+    log=print,
+    warn=None,
+    stop=None,
+    pump=None,
+    disable_gc=True,
+):
+    """The controller alone, in real time, against a robot on ``lcm_url``: waits for its
+    status, then controls it for ``duration`` seconds (robot clock) or until stopped.
+
+    On leaving (the end, Ctrl-C / SIGTERM, an error) it publishes a zero-torque command.
+
+    Args:
+        scenario: the Scenario (reference, controller gains, ``interface.watchdog``).
+        controller: controller kind.
+        lcm_url: the LCM URL (ignored when ``lcm`` is given).
+        duration: seconds to control (None: ``scenario.duration``; inf: until stopped).
+        step: the controller's control step.
+        start_guard: seconds of valid status before the first command (drake-iiwa-driver
+            aborts on a command within 0.25 s of its first status).
+        lcm: optionally a DrakeLcm to use.
+        log: callable for progress lines (None: quiet).
+        warn: callable for deadline warnings (default: stderr).
+        stop: optionally a callable that returns True to stop (besides the signals).
+        pump: optionally the callable ``pump(timeout_millis)`` that handles the bus's
+            messages (default ``lcm.HandleSubscriptions``; :class:`LoopbackRobot` puts a
+            simulated robot on the same bus in the same process).
+        disable_gc: turn Python's cyclic garbage collector off while controlling (after
+            a collection and ``gc.freeze``; reference counting still frees everything
+            the loop makes): a full collection of what ``drive`` holds took 20 ms here,
+            four periods (docs/HARDWARE.md).
+
+    Returns:
+        A :class:`DriveResult` (also when stopped early).
+    """
+    if warn is None:
+
+        def warn(text):
+            print(text, file=sys.stderr, flush=True)
+
+    lcm = lcm if lcm is not None else DrakeLcm(lcm_url)
+    node = ControllerNode(scenario, controller, lcm, step, start_delay=start_guard)
+    n, T = node.num_joints, node.T
+    duration = float(scenario.duration if duration is None else duration)
+    clock = StatusClock(lcm, n, pump)
+    starts, commands, samples = [], [], []
+    misses = 0
+    wall0 = time.perf_counter()
+    url = lcm.get_lcm_url()
+    with stop_on_signals() as signalled, _gc_paused(disable_gc):
+
+        def stopped():
+            return signalled() is not None or (stop is not None and stop())
+
+        _say(
+            log,
+            f"drive: {controller} on scenario '{scenario.name}' (T = {T * 1e3:g} ms, "
+            f"watchdog {scenario.interface.watchdog:g} s): waiting for {STATUS_CHANNEL} "
+            f"on {url} (drake-iiwa-driver in torque-only mode, or afsnc-drake sim-robot); "
+            "Ctrl-C stops",
+        )
+        waited = 0.0
+        while not stopped() and not clock.wait(None, 1.0):
+            waited += 1.0
+            if waited % 5 == 0:
+                _say(log, f"drive: still waiting for {STATUS_CHANNEL} ({waited:.0f} s)")
+        try:
+            if clock.pending:
+                u0 = clock.first_utime
+                _say(
+                    log,
+                    f"drive: first status (utime {u0}); commands on {COMMAND_CHANNEL} from "
+                    f"{start_guard:g} s on (zero torque until then)",
+                )
+                armed_said = tripped_said = False
+                last_start = time.perf_counter()
+                while not stopped() and (node.k < 0 or (node.k + 1) * T <= duration + 1e-9):
+                    if node.k < 0:
+                        got, k_target = True, 0
+                    else:
+                        due = u0 + ((node.k + 1) - TRIGGER_TOLERANCE) * T * 1e6
+                        wait = last_start + STATUS_WAIT_PERIODS * T - time.perf_counter()
+                        got = clock.wait(due, max(wait, 0.0))
+                        k_target = None
+                        if got:
+                            k_target = int(math.floor((clock.utime - u0) / (T * 1e6) + 0.1))
+                    start = clock.arrival if got else time.perf_counter()
+                    clock.pending = False
+                    published = node.sample(k_target)
+                    end = time.perf_counter()
+                    last_start = start
+                    if published:
+                        starts.append(start)
+                        commands.append(end)
+                        samples.append(node.k)
+                        if not armed_said:
+                            armed_said = True
+                            _say(log, f"drive: gate open at t = {node.time:.3f} s: controlling")
+                        if end - start > T:
+                            misses += 1
+                            if misses <= 5 or misses % 100 == 0:
+                                warn(
+                                    f"afsnc-drake: drive: sample {node.k} missed its deadline: "
+                                    f"command {1e3 * (end - start):.2f} ms after its status "
+                                    f"(period {T * 1e3:g} ms; {misses} so far)"
+                                )
+                    if not tripped_said and node.watchdog_report()["tripped"]:
+                        tripped_said = True
+        finally:
+            if clock.count:
+                for _ in range(3):
+                    lcm.Publish(COMMAND_CHANNEL, zero_torque_command(n, 0).encode())
+    wall = time.perf_counter() - wall0
+    arrays = node.logs() if node.k >= 1 else {}
+    timing = {
+        "start_s": np.asarray(starts) - wall0,
+        "command_s": np.asarray(commands) - wall0,
+        "sample": np.asarray(samples, dtype=int),
+    }
+    metrics = {"controller": controller, "scenario": scenario.name, "lcm_url": url}
+    if arrays:
+        metrics.update(compute_metrics(arrays["t"], arrays["q"], arrays["qd"], arrays["tau"]))
+        metrics["samples"] = int(arrays["t"].size)
+    metrics.update(
+        wall_time_s=wall,
+        realtime_factor=(node.k * T / wall) if node.k > 0 else None,
+        control_step=node.controller.step,
+        status_messages=clock.count,
+        watchdog=node.watchdog_report() if node.k >= 0 else None,
+        timing=timing_summary(starts, commands, T),
+        stopped_by_signal=signal.Signals(signalled()).name if signalled() else None,
+    )
+    t = metrics["timing"]
+    if t["samples"]:
+        _say(
+            log,
+            f"drive: {t['samples']} commands; compute p50/p99/max "
+            f"{_fmt(t['compute_ms'])} ms, command-instant jitter p50/p99/max "
+            f"{_fmt(t['jitter_ms'])} ms, {t['missed_deadlines']} missed deadlines "
+            f"(period {T * 1e3:g} ms)",
+        )
+    report = metrics["watchdog"]
+    if report and report["tripped"]:
+        _say(
+            log,
+            f"drive: watchdog tripped at t = {report['trip_time']:.3f} s (last status at "
+            f"t = {report['last_status_time']:.3f} s): zero torque and no adaptation from then on",
+        )
+    if node.divergence is not None:
+        metrics["diverged"] = str(node.divergence)
+    return DriveResult(arrays, timing, metrics)
+
+
+def _fmt(q):
+    return " / ".join("-" if q[k] is None else f"{q[k]:.3f}" for k in ("p50", "p99", "max"))
+
+
+@dataclasses.dataclass
+class SimRobotResult:
+    """What ``sim-robot`` saw.
+
+    Attributes:
+        arrays: log.npz arrays (``t``, ``q``, ``v``, ``tau`` = the commanded torque
+            received, ``tau_applied`` = the actuation with gravity compensation).
+        metrics: the metrics.json dict.
+    """
+
+    arrays: dict
+    metrics: dict
+
+    def save(self, out_dir):
+        """Writes ``log.npz`` and ``metrics.json`` into ``out_dir``."""
+        from afsnc_drake.files.outputs import write_run
+
+        write_run(out_dir, self.arrays, self.metrics)
+
+
+def sim_robot(
+    scenario,
+    lcm_url,
+    duration=None,
+    gravity_compensation=True,
+    lcm=None,
+    log=print,
+    stop=None,
+):
+    """The simulated iiwa alone, in real time, on ``lcm_url``: publishes IIWA_STATUS
+    every control period and applies the newest IIWA_COMMAND (torque only).
+
+    Args:
+        scenario: the Scenario (plant, initial state, disturbance, faults).
+        lcm_url: the LCM URL (ignored when ``lcm`` is given).
+        duration: simulated seconds (None: ``scenario.duration``; inf: until stopped).
+        gravity_compensation: see :func:`~afsnc_drake.loop.lcm_link.add_sim_iiwa`.
+        lcm: optionally a DrakeLcm to use.
+        log: callable for progress lines (None: quiet).
+        stop: optionally a callable that returns True to stop.
+
+    Returns:
+        A :class:`SimRobotResult`.
+    """
+    lcm = lcm if lcm is not None else DrakeLcm(lcm_url)
+    node = SimRobotNode(scenario, lcm, gravity_compensation)
+    T = node.T
+    duration = float(scenario.duration if duration is None else duration)
+    counter = CommandCounter(lcm)
+    late = 0
+    url = lcm.get_lcm_url()
+    wall0 = time.perf_counter()
+    first_said = False
+    with stop_on_signals() as signalled:
+        _say(
+            log,
+            f"sim-robot: simulated arm {scenario.plant.model} ({node.num_joints} joints, "
+            f"gravity compensation {'on' if gravity_compensation else 'off'}): "
+            f"{STATUS_CHANNEL} every {T * 1e3:g} ms on {url}; waiting for {COMMAND_CHANNEL} "
+            "(torque only; zero torque until the first); Ctrl-C stops",
+        )
+        while signalled() is None and not (stop is not None and stop()):
+            k = max(node.k, 0)
+            if k * T > duration + 1e-9:
+                break
+            target = wall0 + k * T
+            now = time.perf_counter()
+            if target > now:
+                time.sleep(target - now)
+            elif now - target > T:
+                late += 1
+            lcm.HandleSubscriptions(0)
+            if counter.count and not first_said:
+                first_said = True
+                _say(log, f"sim-robot: first command at t = {k * T:.3f} s")
+            node.sample()
+    wall = time.perf_counter() - wall0
+    arrays = node.logs()
+    metrics = {
+        "scenario": scenario.name,
+        "lcm_url": url,
+        "samples": int(arrays["t"].size),
+        "commands_received": counter.count,
+        "first_command_s": None if counter.first is None else counter.first - wall0,
+        "peak_tau": np.max(np.abs(arrays["tau"]), axis=0).tolist() if arrays["tau"].size else [],
+        "peak_tau_applied": np.max(np.abs(arrays["tau_applied"]), axis=0).tolist()
+        if arrays["tau_applied"].size
+        else [],
+        "late_samples": late,
+        "wall_time_s": wall,
+        "gravity_compensation": bool(gravity_compensation),
+        "stopped_by_signal": signal.Signals(signalled()).name if signalled() else None,
+    }
+    _say(
+        log,
+        f"sim-robot: {metrics['samples']} samples, {counter.count} commands received, "
+        f"{late} samples late (> 1 period behind real time)",
+    )
+    return SimRobotResult(arrays, metrics)
+
+
+class LoopbackRobot:
+    """A simulated robot on the same in-process bus as ``drive``, for running ``drive``
+    against it in one process (``memq://``): a ``pump`` for :func:`drive` that, while it
+    waits, runs the robot on the wall clock as ``sim-robot`` does. At each tick t_k it
+    handles the commands that have arrived, publishes the status of t_k and returns, so
+    that ``drive`` answers at once; the period [t_k, t_(k+1)) is simulated at the next
+    call, before the answer is handled (the robot applies the command answering t_(k-1)
+    over [t_k, t_(k+1)), as a real arm does).
+
+    Args:
+        node: a :class:`~afsnc_drake.hardware.nodes.SimRobotNode` on ``lcm``.
+        lcm: the DrakeLcm both sides use.
+        stop_status_at: optionally a simulated time (s) from which the robot stops
+            publishing status (it keeps simulating), to exercise the watchdog.
+    """
+
+    def __init__(self, node, lcm, stop_status_at=None):
+        self.node = node
+        self._lcm = lcm
+        self._stop_at = stop_status_at
+        self._wall0 = None
+        self._published = False
+
+    def __call__(self, timeout_millis):
+        """Waits up to ``timeout_millis`` for messages, running the robot on time.
+
+        Returns:
+            The number of messages handled.
+        """
+        now = time.perf_counter()
+        if self._wall0 is None:
+            self._wall0 = now
+        deadline = now + timeout_millis * 1e-3
+        if self._published:  # simulate the period the last status opened
+            self.node.advance()
+            self._published = False
+        k = max(self.node.k, 0)
+        tick = self._wall0 + k * self.node.T
+        if tick > deadline:
+            time.sleep(max(deadline - time.perf_counter(), 0.0))
+            return self._lcm.HandleSubscriptions(0)
+        if tick > time.perf_counter():
+            time.sleep(tick - time.perf_counter())
+        handled = self._lcm.HandleSubscriptions(0)
+        if self._stop_at is not None and k * self.node.T >= self._stop_at:
+            self.node.advance()  # silent: no status
+        else:
+            self.node.publish_status()
+            self._published = True
+        return handled + self._lcm.HandleSubscriptions(0)

@@ -1,0 +1,521 @@
+"""The iiwa LCM link of the closed loop: a controller behind Drake's iiwa LCM interface,
+a simulated iiwa behind the same messages, with the start-up gate and the watchdog of
+:mod:`afsnc_drake.systems.watchdog` (THEORY.md section 11, docs/HARDWARE.md).
+
+Controller side (:func:`add_controller_io`)::
+
+    IIWA_STATUS -> LcmSubscriberSystem -> IiwaStatusReceiver -> [q, v] -> controller
+    IIWA_STATUS -> LcmSubscriberSystem (Python) -> StatusWatchdog -> controller.enabled
+    controller.generalized_force -> IiwaCommandSender (torque only) -> LcmPublisherSystem
+        -> IIWA_COMMAND
+
+Simulated robot (:func:`add_sim_iiwa`), Drake's SimIiwaDriver in torque-only mode (the
+commanded torque plus gravity compensation, clipped to the URDF's effort limits)::
+
+    IIWA_COMMAND -> LcmSubscriberSystem -> IiwaCommandReceiver -> [actuator faults]
+        -> SimIiwaDriver -> plant.actuation
+    plant.state -> SimIiwaDriver -> IiwaStatusSender -> LcmPublisherSystem -> IIWA_STATUS
+
+Three ways to run them:
+
+- :func:`add_lcm_closed_loop`: both sides in one diagram on one bus (``run`` with
+  ``interface: {kind: lcm}``); returns a :class:`~afsnc_drake.loop.diagram.ClosedLoop`, so
+  ``run_loop`` runs it. The robot publishes its status :data:`STATUS_LEAD` before each
+  control instant and the controller's command is published at the next one, so the
+  round trip costs one sample, as on a real arm.
+- :class:`~afsnc_drake.hardware.nodes.ControllerNode` /
+  :class:`~afsnc_drake.hardware.nodes.SimRobotNode`: each side alone in its own diagram,
+  stepped one sample at a time by the ``drive`` and ``sim-robot`` programs
+  (:mod:`afsnc_drake.hardware.programs`, in real time), or alternately in one process by tests.
+"""
+
+import dataclasses
+
+import numpy as np
+from drake import lcmt_iiwa_command, lcmt_iiwa_status
+from pydrake.lcm import DrakeLcm
+from pydrake.manipulation import (
+    IiwaCommandReceiver,
+    IiwaCommandSender,
+    IiwaControlMode,
+    IiwaDriver,
+    IiwaStatusReceiver,
+    IiwaStatusSender,
+    SimIiwaDriver,
+)
+from pydrake.multibody.tree import JointIndex
+from pydrake.systems.framework import (
+    TriggerType,
+)
+from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
+from pydrake.systems.primitives import (
+    Demultiplexer,
+    Gain,
+    Multiplexer,
+    Saturation,
+)
+
+from afsnc_drake.config import checks
+from afsnc_drake.config.params import check_kind, with_actuator_limit
+from afsnc_drake.core.kernel import resolve_step
+from afsnc_drake.loop.diagram import ClosedLoop, add_loop_loggers
+from afsnc_drake.model.plant import add_arm, add_external_force, make_plant
+from afsnc_drake.systems.controllers import (
+    make_controller,
+    split_controller_state,
+)
+from afsnc_drake.systems.delay import add_compensation
+from afsnc_drake.systems.faults import add_actuator_faults, add_sensor_noise
+from afsnc_drake.systems.sources import make_disturbance, make_reference
+from afsnc_drake.systems.watchdog import StatusWatchdog
+
+#: LCM channels, as drake-iiwa-driver and Drake's hardware_sim name them.
+STATUS_CHANNEL = "IIWA_STATUS"
+COMMAND_CHANNEL = "IIWA_COMMAND"
+#: In one diagram, the simulated robot publishes its status this long (s) before each
+#: control instant t_k, so that the message is delivered before the controller samples
+#: at t_k (a message published at t_k itself reaches the subscriber only after the
+#: discrete updates at t_k: the status would be a whole period old).
+STATUS_LEAD = 1e-6
+
+
+# --- the controller side -------------------------------------------------------------------
+@dataclasses.dataclass
+class ControllerIo:
+    """The LCM systems around a controller (:func:`add_controller_io`).
+
+    Attributes:
+        status_subscriber: LcmSubscriberSystem of IIWA_STATUS (C++ message).
+        status_receiver: IiwaStatusReceiver.
+        measured_state: the [q, v] output port the controller reads.
+        gate_subscriber: LcmSubscriberSystem of IIWA_STATUS (Python message).
+        watchdog: the StatusWatchdog.
+        command_sender: IiwaCommandSender (torque only).
+        command_publisher: LcmPublisherSystem of IIWA_COMMAND.
+    """
+
+    status_subscriber: object
+    status_receiver: object
+    measured_state: object
+    gate_subscriber: object
+    watchdog: object
+    command_sender: object
+    command_publisher: object
+
+
+def add_controller_io(
+    builder,
+    lcm,
+    controller,
+    watchdog,
+    command_period=None,
+    start_delay=0.0,
+    on_trip=None,
+    gate=True,
+    command_limit=None,
+):
+    """Adds the controller side of the iiwa LCM interface around ``controller``: status in
+    (``estimated_state``), the start-up gate and watchdog (``enabled``), torque-only
+    command out (``generalized_force``). The controller's ``desired_state`` (and
+    ``desired_acceleration``) are left for the caller.
+
+    Args:
+        builder: a DiagramBuilder holding ``controller``.
+        lcm: the LcmInterfaceSystem (messages handled by the simulator) or DrakeLcm
+            (handled by the caller) of the bus.
+        controller: a controller LeafSystem (n joints, period T) in ``builder``.
+        watchdog: the watchdog time (s).
+        command_period: publish the command periodically at this period (s, > 0: the
+            control period; never 0, which publishes at every integrator step), or None
+            to publish only when forced (``ForcedPublish``, as :class:`ControllerNode`
+            does right after each sample).
+        start_delay: see :class:`StatusWatchdog`.
+        on_trip: see :class:`StatusWatchdog`.
+        gate: False leaves the controller's ``enabled`` input unconnected (the watchdog
+            is still added, as a monitor): the unguarded set-up of docs/HARDWARE.md,
+            whose first sample sees the receiver's zeros. Only for demonstrations.
+        command_limit: optional per-joint |tau| limit (n values, N m): a Saturation
+            between the controller and the command sender, so that no command beyond it
+            leaves (the controller's logs keep its own torque).
+
+    Returns:
+        A :class:`ControllerIo`.
+    """
+    n = controller.num_joints
+    T = controller.control_period
+    status_sub = builder.AddNamedSystem(
+        "iiwa_status_subscriber",
+        LcmSubscriberSystem.Make(STATUS_CHANNEL, lcmt_iiwa_status, lcm, use_cpp_serializer=True),
+    )
+    receiver = builder.AddNamedSystem("iiwa_status_receiver", IiwaStatusReceiver(n))
+    builder.Connect(status_sub.get_output_port(), receiver.get_input_port())
+    mux = builder.AddNamedSystem("measured_state", Multiplexer([n, n]))
+    builder.Connect(receiver.get_position_measured_output_port(), mux.get_input_port(0))
+    builder.Connect(receiver.get_velocity_estimated_output_port(), mux.get_input_port(1))
+    builder.Connect(mux.get_output_port(), controller.GetInputPort("estimated_state"))
+
+    gate_sub = builder.AddNamedSystem(
+        "iiwa_status_gate_subscriber",
+        LcmSubscriberSystem.Make(STATUS_CHANNEL, lcmt_iiwa_status, lcm),
+    )
+    watchdog_system = builder.AddNamedSystem(
+        "status_watchdog", StatusWatchdog(n, T, watchdog, start_delay, on_trip)
+    )
+    builder.Connect(gate_sub.get_output_port(), watchdog_system.get_input_port())
+    if gate:
+        builder.Connect(
+            watchdog_system.GetOutputPort("enabled"), controller.GetInputPort("enabled")
+        )
+
+    sender = builder.AddNamedSystem(
+        "iiwa_command_sender", IiwaCommandSender(n, IiwaControlMode.kTorqueOnly)
+    )
+    torque = controller.GetOutputPort("generalized_force")
+    if command_limit is not None:
+        limit = np.broadcast_to(np.asarray(command_limit, dtype=float), (n,)).copy()
+        sat = builder.AddNamedSystem("command_limit", Saturation(-limit, limit))
+        builder.Connect(torque, sat.get_input_port())
+        torque = sat.get_output_port()
+    builder.Connect(torque, sender.get_torque_input_port())
+    publisher = builder.AddNamedSystem(
+        "iiwa_command_publisher",
+        _publisher(COMMAND_CHANNEL, lcmt_iiwa_command, lcm, command_period),
+    )
+    builder.Connect(sender.get_output_port(), publisher.get_input_port())
+    return ControllerIo(
+        status_sub, receiver, mux.get_output_port(), gate_sub, watchdog_system, sender, publisher
+    )
+
+
+def _publisher(channel, lcm_type, lcm, period, offset=0.0):
+    """A C++-serializer LcmPublisherSystem: periodic at ``period`` (> 0) or forced only
+    (None). Period 0 (publish at every step) is refused: it hung a simulation."""
+    if period is None:
+        return LcmPublisherSystem.Make(
+            channel,
+            lcm_type,
+            lcm,
+            use_cpp_serializer=True,
+            publish_triggers={TriggerType.kForced},
+        )
+    period = checks.period(period, "publish period")
+    return LcmPublisherSystem.Make(
+        channel,
+        lcm_type,
+        lcm,
+        publish_period=period,
+        use_cpp_serializer=True,
+        publish_offset=offset,
+    )
+
+
+# --- the simulated iiwa --------------------------------------------------------------------
+@dataclasses.dataclass
+class SimIiwa:
+    """The systems of the simulated robot (:func:`add_sim_iiwa`).
+
+    Attributes:
+        command_subscriber: LcmSubscriberSystem of IIWA_COMMAND.
+        command_receiver: IiwaCommandReceiver (torque only).
+        commanded_torque: the received torque's output port (before faults).
+        driver: Drake's SimIiwaDriver (torque only).
+        status_sender: IiwaStatusSender.
+        status_publisher: LcmPublisherSystem of IIWA_STATUS.
+        controller_plant: the driver's model of the arm (it must outlive the diagram).
+        random_sources: (RandomSource, seed) pairs of the sensor noise.
+    """
+
+    command_subscriber: object
+    command_receiver: object
+    commanded_torque: object
+    driver: object
+    status_sender: object
+    status_publisher: object
+    controller_plant: object
+    random_sources: list
+
+
+def arm_instance(plant):
+    """The model instance holding the arm's joints (the first joint's)."""
+    return plant.get_joint(JointIndex(0)).model_instance()
+
+
+def add_sim_iiwa(
+    builder,
+    lcm,
+    plant,
+    plant_config,
+    control_period,
+    faults=None,
+    gravity_compensation=True,
+    status_period=None,
+    status_offset=0.0,
+):
+    """Adds a simulated iiwa behind the iiwa LCM messages to ``builder``, on ``plant``
+    (already in ``builder``, finalized): IIWA_COMMAND (torque only) in, IIWA_STATUS out.
+
+    The robot is Drake's SimIiwaDriver in ``torque_only`` mode, as BuildIiwaControl
+    wires it: the applied torque is the commanded one plus gravity compensation from
+    the driver's model of the arm (``gravity_compensation``; a real iiwa in the
+    drake-iiwa-driver's torque mode compensates gravity itself), clipped to the model's
+    effort limits. The scenario's actuator faults act on the received torque before the
+    driver; its sensor noise on the state the status reports. As in BuildIiwaControl the
+    status reports the negated commanded and measured torques (the iiwa's convention).
+
+    Args:
+        builder: a DiagramBuilder holding ``plant``.
+        lcm: the bus (LcmInterfaceSystem or DrakeLcm).
+        plant: the simulated MultibodyPlant.
+        plant_config: its :class:`~afsnc_drake.config.scenario.PlantConfig` (the driver's model
+            is built from it: the URDF, without ``masses`` overrides).
+        control_period: T (s): the status period.
+        faults: :class:`~afsnc_drake.config.scenario.FaultsConfig` or None.
+        gravity_compensation: True (the default, as the real arm) adds the model's
+            gravity torque to the command; False applies the command alone (the
+            driver's model then has no gravity).
+        status_period: publish the status periodically at this period (s), or None to
+            publish only when forced (:class:`SimRobotNode`).
+        status_offset: the periodic publisher's offset (s).
+
+    Returns:
+        A :class:`SimIiwa`.
+    """
+    n = plant.num_velocities()
+    T = checks.period(control_period, "control_period")
+    model_config = dataclasses.replace(
+        plant_config,
+        masses=None,
+        gravity=plant_config.gravity if gravity_compensation else 0.0,
+    )
+    controller_plant = make_plant(model_config)
+    instance = arm_instance(plant)
+    driver = builder.AddNamedSystem(
+        "sim_iiwa_driver",
+        SimIiwaDriver(
+            IiwaDriver(control_mode="torque_only", lcm_status_period=T), controller_plant
+        ),
+    )
+    builder.Connect(plant.get_state_output_port(instance), driver.GetInputPort("state"))
+    builder.Connect(
+        plant.get_generalized_contact_forces_output_port(instance),
+        driver.GetInputPort("generalized_contact_forces"),
+    )
+    builder.Connect(driver.GetOutputPort("actuation"), plant.get_actuation_input_port(instance))
+
+    cmd_sub = builder.AddNamedSystem(
+        "iiwa_command_subscriber",
+        LcmSubscriberSystem.Make(COMMAND_CHANNEL, lcmt_iiwa_command, lcm, use_cpp_serializer=True),
+    )
+    receiver = builder.AddNamedSystem(
+        "iiwa_command_receiver", IiwaCommandReceiver(n, IiwaControlMode.kTorqueOnly)
+    )
+    builder.Connect(cmd_sub.get_output_port(), receiver.get_message_input_port())
+    demux = builder.AddNamedSystem("iiwa_state_demultiplexer", Demultiplexer([n, n]))
+    builder.Connect(plant.get_state_output_port(instance), demux.get_input_port())
+    builder.Connect(demux.get_output_port(0), receiver.get_position_measured_input_port())
+    torque = receiver.get_commanded_torque_output_port()
+    applied = torque if faults is None else add_actuator_faults(builder, torque, faults, n, T)
+    builder.Connect(applied, driver.GetInputPort("torque"))
+
+    random_sources = []
+    sender = builder.AddNamedSystem("iiwa_status_sender", IiwaStatusSender(n))
+    if faults is not None and faults.sensor_noise_std is not None:
+        measured, random_sources = add_sensor_noise(
+            builder, plant.get_state_output_port(instance), faults, n, T
+        )
+        noisy = builder.AddNamedSystem("measured_state_demultiplexer", Demultiplexer([n, n]))
+        builder.Connect(measured, noisy.get_input_port())
+        position, velocity = noisy.get_output_port(0), noisy.get_output_port(1)
+    else:
+        position, velocity = (
+            driver.GetOutputPort("position_measured"),
+            driver.GetOutputPort("velocity_estimated"),
+        )
+    builder.Connect(
+        driver.GetOutputPort("position_commanded"), sender.get_position_commanded_input_port()
+    )
+    builder.Connect(position, sender.get_position_measured_input_port())
+    builder.Connect(velocity, sender.get_velocity_estimated_input_port())
+    for name, port in (
+        ("torque_commanded", sender.get_torque_commanded_input_port()),
+        ("torque_measured", sender.get_torque_measured_input_port()),
+    ):
+        # Negative w.r.t. manipulation/README's conventions, as the real iiwa reports.
+        neg = builder.AddNamedSystem(f"negated_{name}", Gain(-1.0, n))
+        builder.Connect(driver.GetOutputPort(name), neg.get_input_port())
+        builder.Connect(neg.get_output_port(), port)
+    builder.Connect(
+        driver.GetOutputPort("torque_external"), sender.get_torque_external_input_port()
+    )
+    publisher = builder.AddNamedSystem(
+        "iiwa_status_publisher",
+        _publisher(STATUS_CHANNEL, lcmt_iiwa_status, lcm, status_period, status_offset),
+    )
+    builder.Connect(sender.get_output_port(), publisher.get_input_port())
+    return SimIiwa(
+        cmd_sub, receiver, torque, driver, sender, publisher, controller_plant, random_sources
+    )
+
+
+# --- both sides in one diagram (run / compare with interface.kind: lcm) --------------------
+@dataclasses.dataclass
+class LcmClosedLoop(ClosedLoop):
+    """A :class:`~afsnc_drake.loop.diagram.ClosedLoop` whose controller reaches the simulated
+    robot only through LCM messages (:func:`add_lcm_closed_loop`).
+
+    Attributes:
+        lcm: the LcmInterfaceSystem of the bus.
+        io: the controller side (:class:`ControllerIo`).
+        robot: the simulated robot (:class:`SimIiwa`).
+        compensator: the DelayCompensator in front of the controller, or None.
+    """
+
+    lcm: object = None
+    io: object = None
+    robot: object = None
+    compensator: object = None
+
+    def watchdog_report(self, context):
+        """The watchdog's report (:meth:`StatusWatchdog.report`) in the root ``context``."""
+        gate = self.io.watchdog
+        return gate.report(gate.GetMyContextFromRoot(context))
+
+
+def add_lcm_closed_loop(
+    builder,
+    scenario,
+    controller="afsnc",
+    step="auto",
+    lcm=None,
+    gravity_compensation=True,
+    gate=True,
+    status_lead=STATUS_LEAD,
+):
+    """Adds the closed loop of ``scenario`` with the controller and a simulated iiwa on the
+    two sides of one LCM bus (``scenario.interface.lcm_url``, in one process for
+    ``memq://``): the controller sees only IIWA_STATUS and sends only IIWA_COMMAND.
+
+    The same loggers as :func:`~afsnc_drake.loop.diagram.add_closed_loop` (``state`` is the
+    simulated plant's true state), so :func:`~afsnc_drake.loop.diagram.run_loop` runs it and
+    writes the same files. The controller gets the status :data:`STATUS_LEAD` before each
+    control instant and its command is published at the next instant: the torque
+    computed at t_k acts from t_(k+1) (one sample, as ``faults.actuation_delay: 1``);
+    before the first status (published at T - STATUS_LEAD) it commands zero torque.
+    ``controllers.<kind>.delay_compensation`` > 0 puts a
+    :class:`~afsnc_drake.systems.delay.DelayCompensator` in front of the controller.
+
+    Args:
+        builder: a DiagramBuilder.
+        scenario: a :class:`~afsnc_drake.config.scenario.Scenario` (validated here).
+        controller: controller kind.
+        step: the controller's control step.
+        lcm: optionally the DrakeLcm to use (default: a new one on
+            ``scenario.interface.lcm_url``).
+        gravity_compensation: the simulated robot compensates gravity, as a real iiwa
+            in torque mode does (see :func:`add_sim_iiwa`).
+        gate: see :func:`add_controller_io` (False only for demonstrations).
+        status_lead: how long before each control instant the robot publishes its status
+            (s, in [0, T)); 0 publishes at the instant itself, so the controller gets it
+            one period late (the round trip then costs two samples, docs/HARDWARE.md).
+
+    Returns:
+        An :class:`LcmClosedLoop` whose ``diagram`` is None until built.
+    """
+    from afsnc_drake.model.validation import check_unmodelled, resolve_against
+
+    check_kind(controller)
+    resolve_step(step)
+    check_unmodelled(scenario)  # before anything is added to the builder
+    T = checks.period(scenario.control_period, "control_period")
+    interface = scenario.interface
+    # The robot side (the model parsed once, into its plant, and the scenario resolved
+    # against it before anything else is added).
+    plant, scene_graph = add_arm(builder, scenario.plant, scenario.plant.time_step)
+    resolved = resolve_against(scenario, plant)
+    lcm_system = builder.AddNamedSystem(
+        "lcm", LcmInterfaceSystem(lcm if lcm is not None else DrakeLcm(interface.lcm_url))
+    )
+    n = plant.num_velocities()
+    plant.SetDefaultPositions(np.array(resolved.initial_state.q, dtype=float))
+    dist_diagram, random_sources = make_disturbance(scenario.disturbance, n)
+    disturbance = builder.AddSystem(dist_diagram)
+    add_external_force(builder, plant, disturbance.get_output_port(), scenario.plant)
+    robot = add_sim_iiwa(
+        builder,
+        lcm_system,
+        plant,
+        scenario.plant,
+        T,
+        faults=scenario.faults,
+        gravity_compensation=gravity_compensation,
+        status_period=T,
+        status_offset=(T - status_lead) if status_lead > 0 else 0.0,
+    )
+    # The controller side.
+    reference = builder.AddSystem(make_reference(scenario.reference, n))
+    params = with_actuator_limit(
+        getattr(scenario.controllers, controller), scenario.faults.torque_limit
+    )
+    ctrl = builder.AddNamedSystem(controller, make_controller(controller, n, params, T, step))
+    io = add_controller_io(
+        builder,
+        lcm_system,
+        ctrl,
+        interface.watchdog,
+        command_period=T,
+        gate=gate,
+        command_limit=ctrl.params.torque_limit,
+    )
+    builder.Connect(reference.GetOutputPort("desired_state"), ctrl.GetInputPort("desired_state"))
+    builder.Connect(
+        reference.GetOutputPort("desired_acceleration"), ctrl.GetInputPort("desired_acceleration")
+    )
+    compensator = add_compensation(builder, ctrl, scenario)
+    ctrl_state = split_controller_state(builder, ctrl)
+    loggers = add_loop_loggers(builder, plant, reference, ctrl_state, T)
+    return LcmClosedLoop(
+        None,
+        plant,
+        scene_graph,
+        ctrl,
+        reference,
+        disturbance,
+        loggers,
+        random_sources + robot.random_sources,
+        scenario,
+        controller,
+        resolved=resolved,
+        lcm=lcm_system,
+        io=io,
+        robot=robot,
+        compensator=compensator,
+    )
+
+
+# --- each side alone: the nodes of drive and sim-robot ---------------------------------------
+def num_joints_of(scenario):
+    return make_plant(dataclasses.replace(scenario.plant, masses=None)).num_velocities()
+
+
+def collect_samples(loggers, context, num_samples, num_joints):
+    """Log arrays in the layout of run_loop: row k is t_k; the controller's values at t_k
+    are the ones its logger recorded at t_(k+1) (a logger at t_k records the values from
+    before the update at t_k)."""
+    n = num_joints
+    logs = {k: lg.FindLog(context) for k, lg in loggers.items()}
+    data = {k: log.data().T for k, log in logs.items()}
+    N = num_samples
+    out = {"t": logs["state"].sample_times()[: N + 1].copy()}
+    state = data["state"][: N + 1]
+    out["q"], out["v"] = state[:, :n].copy(), state[:, n:].copy()
+    if "desired_state" in data:
+        desired = data["desired_state"][: N + 1]
+        out["qd"], out["vd"] = desired[:, :n].copy(), desired[:, n:].copy()
+    for key in ("tau", "tau_applied"):
+        if key in data:
+            out[key] = data[key][1 : N + 2].copy()
+    if "diagnostics" in data:  # [s, f_hat, xi, weight norms, qr_ddot]
+        diag = data["diagnostics"][1 : N + 2]
+        out["s"], out["f_hat"] = diag[:, :n].copy(), diag[:, n : 2 * n].copy()
+        out["xi"], out["w_norm"] = diag[:, 2 * n].copy(), diag[:, 2 * n + 1 : 3 * n + 1].copy()
+    return out

@@ -1,0 +1,175 @@
+"""The start-up gate and the watchdog of the real-robot path (THEORY.md section 11,
+docs/HARDWARE.md): which iiwa status messages count, and the system that enables the
+controller once statuses arrive and disables it when they stop.
+"""
+
+import math
+import sys
+
+import numpy as np
+from drake import lcmt_iiwa_status
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import (
+    BasicVector,
+    EventStatus,
+    LeafSystem,
+)
+
+from afsnc_drake.config import checks
+from afsnc_drake.errors import ConfigError
+
+
+# --- the start-up gate and the watchdog ---------------------------------------------------
+def status_is_valid(message, num_joints):
+    """True for a status message the controller may use: ``num_joints`` joints (a
+    default-constructed message, what a subscriber holds before the first one, has 0),
+    ``utime >= 0`` (drake-iiwa-driver sends -1 until its clock sync has converged, its
+    first 200 messages) and finite measured positions and velocities.
+
+    Args:
+        message: a ``drake.lcmt_iiwa_status``.
+        num_joints: n.
+    """
+    if message.num_joints != num_joints or message.utime < 0:
+        return False
+    q = message.joint_position_measured
+    v = message.joint_velocity_estimated
+    if len(q) != num_joints or len(v) != num_joints:
+        return False
+    return bool(np.all(np.isfinite(q)) and np.all(np.isfinite(v)))
+
+
+class StatusWatchdog(LeafSystem):
+    """The start-up gate and the watchdog (THEORY.md section 11), for a controller's
+    ``enabled`` input.
+
+    A status message is *new* when it is valid (:func:`status_is_valid`) and its
+    ``utime`` differs from the last valid one (drake-iiwa-driver and Drake's
+    IiwaStatusSender stamp every message with a new time). The controller is enabled from
+    the first new message on (plus ``start_delay``), and for good once no new message
+    has come for longer than ``watchdog`` seconds: the watchdog *trips*, the controller
+    then commands zero torque and does not adapt, and stays so (a status link that comes
+    back does not re-arm it: restart the controller).
+
+    ``enabled`` is computed from the message on the input when it is read (direct
+    feedthrough), so the controller's sample at t_k sees a message delivered at t_k.
+    The state is updated at every control instant (an initialization update at the start
+    and a periodic one).
+
+    Ports:
+        input: ``lcmt_iiwa_status`` (abstract): the message of an LcmSubscriberSystem
+            with the Python serializer (``LcmSubscriberSystem.Make(channel,
+            lcmt_iiwa_status, lcm)``).
+        outputs: ``enabled`` (1): 1.0 or 0.0. ``report`` (6): [new messages,
+            invalid messages, time of the first new one, time of the last new one,
+            tripped (0/1), time the watchdog tripped] (times NaN until they happen).
+
+    Args:
+        num_joints: n.
+        control_period: T (s), the update period.
+        watchdog: the longest gap between new messages (s) before it trips.
+        start_delay: how long after the first new message the gate opens (s, >= 0).
+        on_trip: optional callable ``(time, gap)`` called once when it trips; the default
+            prints one line to stderr.
+    """
+
+    COUNT, INVALID, FIRST, LAST, TRIPPED, TRIP_TIME, LAST_UTIME = range(7)
+
+    def __init__(self, num_joints, control_period, watchdog, start_delay=0.0, on_trip=None):
+        LeafSystem.__init__(self)
+        self._n = int(num_joints)
+        self._T = checks.period(control_period, "control_period")
+        self._watchdog = float(watchdog)
+        if not math.isfinite(self._watchdog) or self._watchdog <= 0:
+            raise ConfigError("interface.watchdog", f"must be > 0 s, got {watchdog!r}")
+        self._limit = self._watchdog * (1.0 + 1e-6)
+        self._start_delay = float(start_delay)
+        self._on_trip = on_trip if on_trip is not None else _print_trip
+        nan = math.nan
+        self._group = self.DeclareDiscreteState(BasicVector([0.0, 0.0, nan, nan, 0.0, nan, nan]))
+        self._in = self.DeclareAbstractInputPort(
+            "lcmt_iiwa_status", AbstractValue.Make(lcmt_iiwa_status())
+        )
+        self.DeclareVectorOutputPort("enabled", 1, self._calc_enabled)
+        self.DeclareVectorOutputPort("report", 6, self._calc_report)
+        self.DeclareInitializationDiscreteUpdateEvent(self._update)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._T, 0.0, self._update)
+        self.set_name("status_watchdog")
+
+    @property
+    def watchdog(self):
+        """The watchdog time (s)."""
+        return self._watchdog
+
+    def _current(self, context):
+        """The state as it would be after an update at the context's time."""
+        x = context.get_discrete_state(self._group).value().copy()
+        t = context.get_time()
+        msg = self._in.Eval(context)
+        if msg.num_joints != 0:  # a message has been delivered
+            if status_is_valid(msg, self._n):
+                if float(msg.utime) != x[self.LAST_UTIME]:
+                    x[self.COUNT] += 1
+                    x[self.LAST_UTIME] = float(msg.utime)
+                    x[self.LAST] = t
+                    if math.isnan(x[self.FIRST]):
+                        x[self.FIRST] = t
+            elif float(msg.utime) != x[self.LAST_UTIME]:
+                x[self.INVALID] += 1
+                x[self.LAST_UTIME] = float(msg.utime)
+        # (a relative tolerance: 0.065 - 0.045 is 0.020000000000000004 in binary)
+        if x[self.COUNT] > 0 and not x[self.TRIPPED] and t - x[self.LAST] > self._limit:
+            x[self.TRIPPED] = 1.0
+            x[self.TRIP_TIME] = t
+        return x
+
+    def _calc_enabled(self, context, output):
+        x = self._current(context)
+        on = (
+            x[self.COUNT] > 0
+            and not x[self.TRIPPED]
+            and context.get_time() - x[self.FIRST] >= self._start_delay * (1.0 - 1e-6)
+        )
+        output.SetAtIndex(0, 1.0 if on else 0.0)
+
+    def _calc_report(self, context, output):
+        output.SetFromVector(self._current(context)[:6])
+
+    def _update(self, context, discrete_state):
+        # Idempotent (a message is counted once, by its utime), so the periodic update at
+        # the start time may repeat the initialization update.
+        t = context.get_time()
+        old = context.get_discrete_state(self._group).value()
+        x = self._current(context)
+        if x[self.TRIPPED] and not old[self.TRIPPED]:
+            self._on_trip(t, t - x[self.LAST])
+        discrete_state.get_mutable_vector(self._group).SetFromVector(x)
+        return EventStatus.Succeeded()
+
+    def report(self, context):
+        """The report as a dict (``messages``, ``invalid_messages``, ``first_status_time``,
+        ``last_status_time``, ``tripped``, ``trip_time``; times None until they happen).
+
+        Args:
+            context: this system's context.
+        """
+        x = self._current(context)
+        t = [None if math.isnan(v) else float(v) for v in x]
+        return {
+            "messages": int(x[self.COUNT]),
+            "invalid_messages": int(x[self.INVALID]),
+            "first_status_time": t[self.FIRST],
+            "last_status_time": t[self.LAST],
+            "tripped": bool(x[self.TRIPPED]),
+            "trip_time": t[self.TRIP_TIME],
+            "watchdog_s": self._watchdog,
+        }
+
+
+def _print_trip(t, gap):
+    print(
+        f"afsnc-drake: watchdog: no status message for {gap:.3f} s at t = {t:.3f} s: "
+        "zero torque, adaptation frozen",
+        file=sys.stderr,
+        flush=True,
+    )

@@ -1,0 +1,275 @@
+"""The paper's Figures 2-6 from the logs of the four controllers (matplotlib, Agg).
+
+Every function takes ``logs``, a dict from controller kind to the arrays of its
+``log.npz`` (``t``, ``q``, ``v``, ``qd``, ``vd``, ``tau``, ``f_hat``, ``f``), in the
+order the curves are drawn, and writes one PNG atomically.
+"""
+
+import functools
+import io as _io
+
+import numpy as np
+
+from afsnc_drake.core.metrics import AVERAGE_S, moving_average  # noqa: F401  (re-exported)
+from afsnc_drake.files.outputs import write_bytes
+
+#: The figures ``compare`` draws (Figures 2-6 of the paper; the file names, THEORY.md
+#: section 9).
+FIGURES = (
+    "fig2_position.png",
+    "fig3_velocity.png",
+    "fig4_torque.png",
+    "fig5_error.png",
+    "fig6_f_estimate.png",
+)
+
+
+@functools.cache
+def pyplot():
+    """matplotlib.pyplot on the Agg backend, imported on first use (importing this module,
+    for :data:`FIGURES` or :data:`STYLE`, costs no matplotlib)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+#: Line colours and labels per controller kind (AFSNC drawn last, on top).
+STYLE = {
+    "smc": dict(color="tab:red", label="SMC"),
+    "nnsmc": dict(color="tab:green", label="NNSMC"),
+    "nnsmac": dict(color="tab:purple", label="NNSMAC"),
+    "afsnc": dict(color="tab:blue", label="AFSNC (proposed)"),
+}
+#: Length (s) of the zoomed right-hand column (the transient).
+ZOOM_S = 3.0
+
+
+def _save(fig, path):
+    buf = _io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    pyplot().close(fig)
+    write_bytes(path, buf.getvalue())
+
+
+def _two_joint_figure(logs, series, ylabel, title, path, reference=None, zoom_ylim=None):
+    """Rows: joints; columns: the whole run and its first ZOOM_S seconds.
+
+    Args:
+        logs: dict kind -> arrays of its log.npz.
+        series: function of one log giving the (N, n) array to draw.
+        ylabel: y-axis label; ``@`` stands for the joint number.
+        title: the figure's title.
+        path: the PNG file to write.
+        reference: optional function of a log giving the (N, n) reference (dashed).
+        zoom_ylim: optional function (logs, joint) -> (low, high) for the zoomed column.
+    """
+    n = next(iter(logs.values()))["q"].shape[1]
+    fig, axes = pyplot().subplots(
+        n, 2, figsize=(13, 3.4 * n), squeeze=False, gridspec_kw=dict(width_ratios=[2.2, 1])
+    )
+    for i in range(n):
+        for col, ax in enumerate(axes[i]):
+            if reference is not None:
+                any_log = next(iter(logs.values()))
+                ax.plot(
+                    any_log["t"],
+                    reference(any_log)[:, i],
+                    "k--",
+                    lw=1.6,
+                    label="reference",
+                    zorder=5,
+                )
+            for z, (kind, log) in enumerate(logs.items()):
+                style = STYLE.get(kind, dict(label=kind))
+                # SMC chatters over a wide band: draw it thin and light, underneath.
+                ax.plot(
+                    log["t"],
+                    series(log)[:, i],
+                    lw=0.8 if kind == "smc" else 1.3,
+                    alpha=0.55 if kind == "smc" else 0.95,
+                    zorder=1 + z,
+                    **style,
+                )
+            ax.grid(True, alpha=0.3)
+            ax.set_xlabel("time t (s)")
+            if col == 0:
+                ax.set_ylabel(ylabel.replace("@", str(i + 1)))
+                ax.set_title(f"({chr(97 + i)}) joint {i + 1}", loc="left")
+            else:
+                ax.set_xlim(0.0, ZOOM_S)
+                ax.set_title(f"joint {i + 1}: first {ZOOM_S:g} s", loc="left")
+                if zoom_ylim is not None:
+                    ax.set_ylim(*zoom_ylim(logs, i))
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.suptitle(title, fontsize=13, y=0.995)
+    fig.legend(
+        handles,
+        labels,
+        loc="upper center",
+        ncol=len(labels),
+        fontsize=10,
+        bbox_to_anchor=(0.5, 0.97),
+        frameon=False,
+    )
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    _save(fig, path)
+
+
+def _zoom_limits(series, t_end=ZOOM_S, margin=0.08):
+    """y-limits fitting the curves over [0, t_end].
+
+    Args:
+        series: function of one log giving the (N, n) array drawn.
+        t_end: end of the zoom window (s).
+        margin: padding, as a fraction of the range.
+    """
+
+    def limits(logs, i):
+        values = np.concatenate([series(log)[log["t"] <= t_end, i] for log in logs.values()])
+        lo, hi = float(np.min(values)), float(np.max(values))
+        pad = margin * max(hi - lo, 1e-9)
+        return lo - pad, hi + pad
+
+    return limits
+
+
+def figure_position(logs, path):
+    """Fig. 2: joint positions q_i and the reference qd_i (rad).
+
+    Args:
+        logs: dict kind -> arrays of its log.npz.
+        path: the PNG file to write.
+    """
+    _two_joint_figure(
+        logs,
+        lambda log: log["q"],
+        "position $q_@$ (rad)",
+        "Fig. 2: position tracking",
+        path,
+        reference=lambda log: log["qd"],
+        zoom_ylim=_zoom_limits(lambda log: log["q"]),
+    )
+
+
+def figure_velocity(logs, path):
+    """Fig. 3: joint velocities and the reference velocities (rad/s).
+
+    Args:
+        logs: dict kind -> arrays of its log.npz.
+        path: the PNG file to write.
+    """
+    _two_joint_figure(
+        logs,
+        lambda log: log["v"],
+        "velocity $\\dot q_@$ (rad/s)",
+        "Fig. 3: velocity tracking",
+        path,
+        reference=lambda log: log["vd"],
+        zoom_ylim=_zoom_limits(lambda log: log["v"]),
+    )
+
+
+def figure_torque(logs, path):
+    """Fig. 4: control torques tau_i (N m), as held over each period.
+
+    Args:
+        logs: dict kind -> arrays of its log.npz.
+        path: the PNG file to write.
+    """
+    _two_joint_figure(
+        logs, lambda log: log["tau"], "torque $\\tau_@$ (N m)", "Fig. 4: control input", path
+    )
+
+
+def figure_error(logs, path):
+    """Fig. 5: tracking error q_i - qd_i (rad), the paper's sign.
+
+    Args:
+        logs: dict kind -> arrays of its log.npz.
+        path: the PNG file to write.
+    """
+    _two_joint_figure(
+        logs,
+        lambda log: log["q"] - log["qd"],
+        "error $q_@ - q_{d,@}$ (rad)",
+        "Fig. 5: tracking error e = q - qd",
+        path,
+    )
+
+
+def figure_f_estimate(logs, path):
+    """Fig. 6: the true f_i(x) of eq. (15) and the network's estimate f_hat_i (N m), one
+    column per network controller (each has its own f: it depends on the surface).
+
+    Args:
+        logs: dict kind -> arrays of its log.npz.
+        path: the PNG file to write.
+    """
+    kinds = [k for k in logs if k != "smc"]
+    n = next(iter(logs.values()))["q"].shape[1]
+    fig, axes = pyplot().subplots(
+        n, len(kinds), figsize=(4.6 * len(kinds), 3.4 * n), squeeze=False, sharex=True
+    )
+    for j, kind in enumerate(kinds):
+        log = logs[kind]
+        style = STYLE.get(kind, dict(label=kind))
+        for i in range(n):
+            ax = axes[i, j]
+            f = log["f"][:, i]
+            ax.plot(log["t"], f, color="0.6", lw=0.6, label="true f(x), eq. (15)")
+            ax.plot(
+                log["t"],
+                moving_average(f, log["t"]),
+                color="k",
+                lw=1.1,
+                label=f"f(x), {AVERAGE_S:g} s moving average",
+            )
+            ax.plot(
+                log["t"],
+                log["f_hat"][:, i],
+                color=style.get("color"),
+                lw=1.6,
+                label="estimate $\\hat f(x)$",
+            )
+            # Scale to the estimate and the bulk of f (f of the fast surface has spikes).
+            values = np.concatenate([log["f_hat"][:, i], np.percentile(log["f"][:, i], [1, 99])])
+            lo, hi = float(values.min()), float(values.max())
+            pad = 0.1 * max(hi - lo, 1.0)
+            ax.set_ylim(lo - pad, hi + pad)
+            ax.grid(True, alpha=0.3)
+            ax.set_title(f"{style.get('label', kind)}: joint {i + 1}", loc="left")
+            if j == 0:
+                ax.set_ylabel(f"$f_{{{i + 1}}}$ (N m)")
+            if i == n - 1:
+                ax.set_xlabel("time t (s)")
+            ax.legend(loc="lower right", fontsize=8, framealpha=0.9)
+    fig.suptitle("Fig. 6: nonlinear function f(x) and its RBF estimate", fontsize=13)
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def make_figures(logs, out_dir):
+    """Writes the five figures into ``out_dir``.
+
+    Args:
+        logs: dict kind -> arrays of its log.npz (all four controllers, or a subset;
+            Fig. 6 needs at least one network controller).
+        out_dir: a pathlib.Path or str.
+
+    Returns:
+        The list of paths written.
+    """
+    from pathlib import Path
+
+    out_dir = Path(out_dir)
+    writers = (figure_position, figure_velocity, figure_torque, figure_error, figure_f_estimate)
+    paths = []
+    for name, writer in zip(FIGURES, writers):
+        if writer is figure_f_estimate and not any(k != "smc" for k in logs):
+            continue
+        writer(logs, out_dir / name)
+        paths.append(out_dir / name)
+    return paths
