@@ -8,11 +8,12 @@ import typing
 import numpy as np
 
 from afsnc_drake.config import checks
+from afsnc_drake.core.kinds import get_kind, kind_names
 from afsnc_drake.core.laws import LEAKAGE_MODES, SWITCHING_MODES
 from afsnc_drake.errors import ConfigError
 
-#: The controller kinds, in ladder order.
-CONTROLLER_KINDS = ("smc", "nnsmc", "nnsmac", "afsnc")
+#: The controller kinds, in ladder order (the registry's, :mod:`afsnc_drake.core.kinds`).
+CONTROLLER_KINDS = kind_names()
 
 #: Gains that may be given per joint (a list of n values) or as one scalar.
 PER_JOINT_FIELDS = ("k1", "k2", "lam", "phi1", "phi2", "r", "q_gain")
@@ -90,15 +91,16 @@ class ControllerParams:
 
 
 def default_params(kind):
-    """The "paper" preset for one controller kind (K2 = 35 for SMC, 1 otherwise).
+    """The "paper" preset for one controller kind (K2 = 35 for SMC, 1 otherwise): the
+    dataclass defaults with the kind's registry ``default_changes``.
 
     Args:
         kind: one of :data:`CONTROLLER_KINDS`.
     """
     check_kind(kind)
     params = ControllerParams()
-    if kind == "smc":
-        params.k2 = np.array(35.0)
+    for field, value in get_kind(kind).default_changes.items():
+        setattr(params, field, np.array(value))
     return params
 
 

@@ -25,6 +25,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from afsnc_drake.core import kernel
+from afsnc_drake.core.kinds import get_kind
 from afsnc_drake.core.surfaces import sig, sig_rate
 from afsnc_drake.model.plant import apply_masses, make_plant
 from afsnc_drake.model.rnea import inverse_dynamics, pack_tree, tree_model
@@ -61,14 +62,15 @@ def surface_coefficients(kind, params):
     """The surface of a controller as ``s = e_dot + a e + b sig(e)^r``.
 
     Args:
-        kind: controller kind; ``afsnc`` has the fast surface (a = phi1, b = phi2), the
-            others the linear one (a = Lambda, b = 0, r = 1).
+        kind: controller kind; a kind with the fast surface (``afsnc``: a = phi1,
+            b = phi2) or the linear one (a = Lambda, b = 0, r = 1), as its registry entry
+            says (:mod:`afsnc_drake.core.kinds`).
         params: its :class:`~afsnc_drake.config.params.ResolvedParams` (gains per joint).
 
     Returns:
         (a, b, r), arrays of length n.
     """
-    if kind == "afsnc":
+    if get_kind(kind).surface == "fast":
         return params.phi1, params.phi2, params.r
     n = len(params.lam)
     return params.lam, np.zeros(n), np.ones(n)

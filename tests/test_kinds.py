@@ -1,0 +1,109 @@
+"""The kind registry (afsnc_drake.core.kinds): the paper's four kinds as the paper defines
+them, malformed entries refused naming the field, and the tables that read it."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from afsnc_drake.config.params import CONTROLLER_KINDS, default_params
+from afsnc_drake.core import kinds
+from afsnc_drake.errors import ConfigError
+
+# The paper's Table (RMS of the tracking error, joint 1 / joint 2), typed from the paper.
+PAPER_TABLE = {
+    "smc": (0.0185, 0.0082),
+    "nnsmc": (0.0150, 0.0078),
+    "nnsmac": (0.0128, 0.0066),
+    "afsnc": (0.0087, 0.0045),
+}
+
+
+def test_the_paper_kinds_in_the_paper_order():
+    assert kinds.kind_names()[:4] == ("smc", "nnsmc", "nnsmac", "afsnc")
+    assert CONTROLLER_KINDS == kinds.kind_names()
+
+
+@pytest.mark.parametrize("name", list(PAPER_TABLE))
+def test_paper_rms_is_the_papers_table(name):
+    assert kinds.get_kind(name).paper_rms == PAPER_TABLE[name]
+
+
+def test_the_law_pieces_of_each_kind():
+    # THEORY.md section 4: SMC has no network; NNSMC a network, no adaptive gain; NNSMAC
+    # and AFSNC both; only AFSNC uses the fast surface; AFSNC is the proposed method.
+    table = {
+        name: (k.surface, k.uses_network, k.uses_adaptive_gain, k.proposed)
+        for name in PAPER_TABLE
+        for k in [kinds.get_kind(name)]
+    }
+    assert table == {
+        "smc": ("linear", False, False, False),
+        "nnsmc": ("linear", True, False, False),
+        "nnsmac": ("linear", True, True, False),
+        "afsnc": ("fast", True, True, True),
+    }
+
+
+def test_defaults_come_from_the_registry():
+    # The paper preset: K2 = 35 for SMC, 1 for the others (THEORY.md section 4).
+    assert float(default_params("smc").k2) == 35.0
+    for name in ("nnsmc", "nnsmac", "afsnc"):
+        assert float(default_params(name).k2) == 1.0
+    assert np.array_equal(default_params("smc").k1, default_params("afsnc").k1)
+
+
+def test_tunable_gains_are_fields_of_the_parameters():
+    fields = {f.name for f in dataclasses.fields(default_params("afsnc"))}
+    for name in kinds.kind_names():
+        assert set(kinds.get_kind(name).tunable) <= fields, name
+
+
+def _entry(**changes):
+    base = dict(
+        name="trial",
+        class_name="TrialController",
+        summary="A trial kind.",
+        label="TRIAL",
+        figure_label="TRIAL",
+        plot_color="tab:gray",
+        meshcat_rgba=(0.5, 0.5, 0.5, 1.0),
+        line_width=1.0,
+        line_alpha=1.0,
+        surface="linear",
+        uses_network=True,
+        uses_adaptive_gain=False,
+        tunable=("k1",),
+    )
+    base.update(changes)
+    return kinds.ControllerKind(**base)
+
+
+def test_an_unknown_surface_is_refused_naming_the_field():
+    with pytest.raises(ConfigError) as info:
+        _entry(surface="cubic")
+    assert info.value.field == "kinds.trial.surface"
+    assert "linear, fast" in info.value.message
+
+
+def test_an_adaptive_gain_without_a_network_is_refused():
+    with pytest.raises(ConfigError) as info:
+        _entry(uses_network=False, uses_adaptive_gain=True)
+    assert info.value.field == "kinds.trial.uses_adaptive_gain"
+
+
+def test_a_name_is_registered_once():
+    with pytest.raises(ConfigError) as info:
+        kinds.register(_entry(name="afsnc"))
+    assert info.value.field == "kinds.afsnc"
+    assert kinds.get_kind("afsnc").label == "AFSNC"  # the entry is unchanged
+
+
+def test_default_changes_cannot_be_edited():
+    with pytest.raises(TypeError):
+        kinds.get_kind("smc").default_changes["k2"] = 1.0  # type: ignore[index]
+
+
+def test_unknown_name_is_a_key_error():
+    with pytest.raises(KeyError):
+        kinds.get_kind("pid")
