@@ -189,14 +189,15 @@ def _params(kind):
     return dataclasses.field(default_factory=lambda: default_params(kind))
 
 
-@dataclasses.dataclass
-class ControllersConfig:
-    """Parameters per controller kind; each kind has its own defaults."""
-
-    smc: ControllerParams = _params("smc")
-    nnsmc: ControllerParams = _params("nnsmc")
-    nnsmac: ControllerParams = _params("nnsmac")
-    afsnc: ControllerParams = _params("afsnc")
+#: Parameters per controller kind, one field per kind of the registry
+#: (:mod:`afsnc_drake.core.kinds`: ``smc``, ``nnsmc``, ``nnsmac``, ``afsnc``), each a
+#: :class:`~afsnc_drake.config.params.ControllerParams` with its kind's defaults.
+ControllersConfig = dataclasses.make_dataclass(
+    "ControllersConfig",
+    [(kind, ControllerParams, _params(kind)) for kind in CONTROLLER_KINDS],
+    namespace={"__doc__": "Parameters per controller kind; each kind has its own defaults."},
+)
+ControllersConfig.__module__ = __name__  # (make_dataclass's module= is Python >= 3.12)
 
 
 #: Values of ``interface.kind``.
