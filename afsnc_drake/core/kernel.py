@@ -27,11 +27,14 @@ The compiled step runs for float controllers only; scalar-converted ones (AutoDi
 run the numpy step.
 """
 
+from __future__ import annotations
+
 import functools
 import hashlib
 import os
 import pathlib
 import warnings
+from typing import Literal
 
 from afsnc_drake.errors import ConfigError
 
@@ -65,7 +68,7 @@ step = getattr(_ext, "step", None)
 model_terms = getattr(_ext, "model_terms", None)
 
 
-def source_hash():
+def source_hash() -> str | None:
     """The hash setup.py compiles in (sha256 of the C source, 16 hex digits), or None
     when the source is not at hand (an installed package without it).
 
@@ -79,7 +82,7 @@ def source_hash():
 
 
 @functools.cache
-def unavailable_reason():
+def unavailable_reason() -> str | None:
     """Why the compiled step cannot run, or None when it can."""
     if _ext is None:
         return (
@@ -96,13 +99,13 @@ def unavailable_reason():
     return None
 
 
-def available():
+def available() -> bool:
     """True when the compiled step is installed and built from the current source."""
     return unavailable_reason() is None
 
 
 @functools.cache
-def _warn_stale_once():
+def _warn_stale_once() -> None:
     warnings.warn(
         f"afsnc_drake: not using the compiled control step: "
         f"{unavailable_reason()}; the numpy step runs instead",
@@ -110,7 +113,7 @@ def _warn_stale_once():
     )
 
 
-def resolve_step(step="auto", field="step"):
+def resolve_step(step: str = "auto", field: str = "step") -> Literal["compiled", "numpy"]:
     """What a controller built with ``step`` runs: ``"compiled"`` or ``"numpy"``.
 
     Args:

@@ -8,14 +8,19 @@ and the compiled step (csrc/step.c) is tested against. They also work on numpy o
 arrays of pydrake's AutoDiffXd (scalar conversion, THEORY.md section 12).
 """
 
+from __future__ import annotations
+
+from typing import Any
+
 import numpy as np
+import numpy.typing as npt
 
 SWITCHING_MODES = ("sign", "saturation")
 #: Leakage modes of the weight update (THEORY.md section 10).
 LEAKAGE_MODES = ("none", "sigma", "e")
 
 
-def switching(s, mode="sign", boundary=0.05):
+def switching(s: np.ndarray, mode: str = "sign", boundary: Any = 0.05) -> np.ndarray:
     """Switching function ``sgn(s)`` or the boundary layer ``sat(s / boundary)``.
 
     Args:
@@ -30,7 +35,14 @@ def switching(s, mode="sign", boundary=0.05):
     raise ValueError(f"switching must be one of {SWITCHING_MODES}, got {mode!r}")
 
 
-def sliding_torque(s, f_hat, k1, k2, xi, sw):
+def sliding_torque(
+    s: np.ndarray,
+    f_hat: npt.ArrayLike,
+    k1: npt.ArrayLike,
+    k2: npt.ArrayLike,
+    xi: Any,
+    sw: np.ndarray,
+) -> np.ndarray:
     """The torque all four controllers share: ``f_hat + (K1 + xi) s + K2 sw(s)``.
 
     SMC is the case f_hat = 0, xi = 0; NNSMC has xi = 0.
@@ -46,7 +58,9 @@ def sliding_torque(s, f_hat, k1, k2, xi, sw):
     return f_hat + (k1 + xi) * s + k2 * sw
 
 
-def xi_update(xi, s, gamma_xi, sigma_xi, xi0, xi_max, period):
+def xi_update(
+    xi: Any, s: np.ndarray, gamma_xi: Any, sigma_xi: Any, xi0: Any, xi_max: Any, period: float
+) -> Any:
     """One sampled step of the bounded adaptive gain:
     ``clip(xi + T (gamma ||s||^2 - sigma (xi - xi0)), 0, xi_max)``.
 
@@ -65,7 +79,7 @@ def xi_update(xi, s, gamma_xi, sigma_xi, xi0, xi_max, period):
     return min(max(xi_next, 0.0), xi_max)
 
 
-def clip_torque(tau_raw, limit):
+def clip_torque(tau_raw: np.ndarray, limit: npt.ArrayLike | None) -> np.ndarray:
     """The torque the controller outputs under its own limit (THEORY.md section 10, step
     1): ``clip(tau_raw, -limit, limit)``.
 
@@ -78,7 +92,9 @@ def clip_torque(tau_raw, limit):
     return np.clip(tau_raw, -np.asarray(limit), np.asarray(limit))
 
 
-def windup_frozen(tau_raw, s, limit, anti_windup):
+def windup_frozen(
+    tau_raw: np.ndarray, s: np.ndarray, limit: npt.ArrayLike | None, anti_windup: bool
+) -> npt.NDArray[np.bool_]:
     """The joints whose adaptation anti-windup freezes (THEORY.md section 10, step 2):
     those saturated in the direction of s, ``|tau_raw_i| > limit_i`` and
     ``s_i tau_raw_i > 0``.
@@ -98,7 +114,7 @@ def windup_frozen(tau_raw, s, limit, anti_windup):
     return np.asarray((np.abs(tau_raw) > limit) & (s * tau_raw > 0), dtype=bool)
 
 
-def leakage_rate(leakage, sigma_w, s):
+def leakage_rate(leakage: str, sigma_w: Any, s: np.ndarray) -> Any:
     """The leakage rate rho of the weight update (THEORY.md section 10, step 3): 0
     (``none``), ``sigma_w`` (``sigma``, sigma-modification) or ``sigma_w ||s||_2``
     (``e``, e-modification).
@@ -117,7 +133,9 @@ def leakage_rate(leakage, sigma_w, s):
     raise ValueError(f"leakage must be one of {LEAKAGE_MODES}, got {leakage!r}")
 
 
-def adapting_joints(s, dead_zone, frozen):
+def adapting_joints(
+    s: npt.ArrayLike, dead_zone: npt.ArrayLike, frozen: npt.ArrayLike
+) -> npt.NDArray[np.bool_]:
     """The joints whose weights adapt at this sample (THEORY.md section 10, step 3): not
     frozen by anti-windup and outside the dead zone, ``|s_i| > dead_zone_i``.
 

@@ -24,7 +24,10 @@ run does not fail: the error-controlled integrator shrinks its steps as the stat
 up and the run crawls (the paper-printed gains at T = 5 ms ran for minutes).
 """
 
+from __future__ import annotations
+
 import numpy as np
+import numpy.typing as npt
 
 #: |q| limit (rad).
 ANGLE_LIMIT = 1e3
@@ -44,8 +47,13 @@ MINIMUM_STEP = 1e-8
 
 
 def first_violation(
-    q, v, tau, angle_limit=ANGLE_LIMIT, velocity_limit=VELOCITY_LIMIT, torque_limit=TORQUE_LIMIT
-):
+    q: npt.ArrayLike,
+    v: npt.ArrayLike,
+    tau: npt.ArrayLike,
+    angle_limit: float = ANGLE_LIMIT,
+    velocity_limit: float = VELOCITY_LIMIT,
+    torque_limit: float = TORQUE_LIMIT,
+) -> tuple[int, str] | None:
     """The first non-finite or out-of-limit value among q, v and tau.
 
     Args:

@@ -3,13 +3,16 @@
 Every per-joint metric returns a list of n floats (or None entries where undefined).
 """
 
+from __future__ import annotations
+
 import numpy as np
+import numpy.typing as npt
 
 #: Start (s) of the "late" window of the metrics that THEORY.md section 5 takes over t >= 2 s.
 LATE_START = 2.0
 
 
-def rms(x, axis=0):
+def rms(x: npt.ArrayLike, axis: int = 0) -> npt.NDArray[np.float64]:
     """Root mean square along ``axis``.
 
     Args:
@@ -20,7 +23,9 @@ def rms(x, axis=0):
     return np.sqrt(np.mean(x * x, axis=axis))
 
 
-def rms_after(t, x, t0=LATE_START):
+def rms_after(
+    t: npt.ArrayLike, x: npt.ArrayLike, t0: float = LATE_START
+) -> npt.NDArray[np.float64]:
     """RMS of each column of ``x`` over the samples with ``t >= t0`` (NaN, written as
     null, when no sample is that late).
 
@@ -36,7 +41,7 @@ def rms_after(t, x, t0=LATE_START):
     return rms(late)
 
 
-def peak(x):
+def peak(x: npt.ArrayLike) -> np.ndarray:
     """max |x| per column.
 
     Args:
@@ -51,13 +56,17 @@ CONVERGENCE_TOL = 0.002
 HF_CUTOFF_HZ = 5.0
 
 
-def _late(t, x, t0=LATE_START):
+def _late(
+    t: npt.ArrayLike, x: npt.ArrayLike, t0: float = LATE_START
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     t = np.asarray(t, dtype=float)
     keep = t >= t0 - 1e-12
     return t[keep], np.asarray(x, dtype=float)[keep]
 
 
-def convergence_time(t, e, tol=CONVERGENCE_TOL):
+def convergence_time(
+    t: npt.ArrayLike, e: npt.ArrayLike, tol: float = CONVERGENCE_TOL
+) -> list[float | None]:
     """``t_c`` per joint: the first logged time after which ``|e_i| <= tol`` for the rest
     of the run; None where the last sample is outside the band.
 
@@ -71,7 +80,7 @@ def convergence_time(t, e, tol=CONVERGENCE_TOL):
     """
     t = np.asarray(t, dtype=float)
     outside = np.abs(np.atleast_2d(np.asarray(e, dtype=float).T).T) > tol
-    out = []
+    out: list[float | None] = []
     for column in outside.T:
         bad = np.flatnonzero(column)
         if bad.size == 0:
@@ -83,7 +92,9 @@ def convergence_time(t, e, tol=CONVERGENCE_TOL):
     return out
 
 
-def total_variation_rate(t, x, t0=LATE_START):
+def total_variation_rate(
+    t: npt.ArrayLike, x: npt.ArrayLike, t0: float = LATE_START
+) -> npt.NDArray[np.float64]:
     """``tv_per_s``: total variation of each column of ``x`` over ``t >= t0``, divided by
     the time span of those samples (the chattering measure of THEORY.md section 5).
 
@@ -102,7 +113,9 @@ def total_variation_rate(t, x, t0=LATE_START):
     return np.sum(np.abs(np.diff(xw, axis=0)), axis=0) / span
 
 
-def high_frequency_fraction(t, x, cutoff_hz=HF_CUTOFF_HZ, t0=LATE_START):
+def high_frequency_fraction(
+    t: npt.ArrayLike, x: npt.ArrayLike, cutoff_hz: float = HF_CUTOFF_HZ, t0: float = LATE_START
+) -> npt.NDArray[np.float64]:
     """``hf_fraction``: the share of the energy of ``x_i - mean(x_i)`` above ``cutoff_hz``,
     over ``t >= t0``, from the discrete Fourier transform of the (uniformly spaced)
     samples. 0 for a constant signal; NaN (null in JSON) with fewer than 2 samples
@@ -133,7 +146,9 @@ def high_frequency_fraction(t, x, cutoff_hz=HF_CUTOFF_HZ, t0=LATE_START):
     return np.divide(high, total, out=np.zeros_like(total), where=total > 0)
 
 
-def tracking_metrics(t, q, qd, tau):
+def tracking_metrics(
+    t: npt.ArrayLike, q: npt.ArrayLike, qd: npt.ArrayLike, tau: npt.ArrayLike
+) -> dict[str, list[float | None]]:
     """The basic metrics: ``rms``, ``rms_late`` of e = qd - q, and ``peak_tau``.
 
     Args:
@@ -150,7 +165,14 @@ def tracking_metrics(t, q, qd, tau):
     }
 
 
-def compute_metrics(t, q, qd, tau, f=None, f_hat=None):
+def compute_metrics(
+    t: npt.ArrayLike,
+    q: npt.ArrayLike,
+    qd: npt.ArrayLike,
+    tau: npt.ArrayLike,
+    f: npt.ArrayLike | None = None,
+    f_hat: npt.ArrayLike | None = None,
+) -> dict[str, list[float | None]]:
     """Every per-joint metric of THEORY.md section 5 from the logged arrays.
 
     ``rms``, ``rms_late``, ``t_c`` of e = qd - q; ``tv_per_s``, ``hf_fraction`` and
@@ -180,7 +202,7 @@ def compute_metrics(t, q, qd, tau, f=None, f_hat=None):
     return out
 
 
-def weight_norm_metrics(w_norm):
+def weight_norm_metrics(w_norm: npt.ArrayLike | None) -> dict[str, list[float] | None]:
     """``w_norm_final`` and ``w_norm_peak`` per joint (THEORY.md section 10): the norm of
     each joint's weights ||W_:,i||_2 at the last sample and its maximum over the run, so
     that drift and windup are visible.
@@ -203,7 +225,9 @@ AVERAGE_S = 0.1
 F_SETTLE_REL_TOL = 0.1
 
 
-def moving_average(x, t, window_s=AVERAGE_S):
+def moving_average(
+    x: np.ndarray, t: np.ndarray, window_s: float = AVERAGE_S
+) -> npt.NDArray[np.float64]:
     """Centred moving average of a uniformly sampled signal over ``window_s`` seconds
     (shorter windows at the ends).
 
@@ -218,7 +242,13 @@ def moving_average(x, t, window_s=AVERAGE_S):
     return np.convolve(x, kernel, mode="same") / np.convolve(np.ones_like(x), kernel, mode="same")
 
 
-def estimate_settling_time(t, f, f_hat, rel_tol=F_SETTLE_REL_TOL, window_s=AVERAGE_S):
+def estimate_settling_time(
+    t: np.ndarray,
+    f: npt.ArrayLike,
+    f_hat: npt.ArrayLike,
+    rel_tol: float = F_SETTLE_REL_TOL,
+    window_s: float | None = AVERAGE_S,
+) -> list[float | None]:
     """When the network's estimate settles: per joint, the first time after which
     ``|f_i - f_hat_i|`` stays within ``rel_tol`` times the RMS of f_i over t >= 2 s for
     the rest of the run (:func:`convergence_time` with that band), f being averaged over

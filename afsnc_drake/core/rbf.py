@@ -6,10 +6,15 @@ and the compiled step (csrc/step.c) is tested against. They also work on numpy o
 arrays of pydrake's AutoDiffXd (scalar conversion, THEORY.md section 12).
 """
 
+from __future__ import annotations
+
+from typing import Any
+
 import numpy as np
+import numpy.typing as npt
 
 
-def rbf_centers(num_centers, c_span, input_size):
+def rbf_centers(num_centers: int, c_span: Any, input_size: int) -> np.ndarray:
     """Centres of THEORY.md section 4: centre j has all ``input_size`` coordinates equal
     to ``linspace(-c_span, c_span, num_centers)[j]``.
 
@@ -24,7 +29,7 @@ def rbf_centers(num_centers, c_span, input_size):
     return np.repeat(np.asarray(center_levels(num_centers, c_span))[:, None], input_size, axis=1)
 
 
-def center_levels(num_centers, c_span):
+def center_levels(num_centers: int, c_span: Any) -> np.ndarray:
     """The levels ``linspace(-c_span, c_span, num_centers)`` (0 for one centre), computed
     as numpy's linspace does (``j * step - c_span``, the last one exactly ``c_span``) so
     that they are the same for a float and work for an AutoDiffXd ``c_span``.
@@ -44,7 +49,7 @@ def center_levels(num_centers, c_span):
     return levels
 
 
-def rbf_features(x, centers, width):
+def rbf_features(x: np.ndarray, centers: np.ndarray, width: Any) -> np.ndarray:
     """Gaussian features ``phi_j(x) = exp(-||x - mu_j||^2 / (2 sigma^2))``.
 
     Args:
@@ -59,12 +64,16 @@ def rbf_features(x, centers, width):
     return np.exp(-np.sum(d * d, axis=1) / (2.0 * width * width))
 
 
-def network_input(q, v, qd, vd, ad):
+def network_input(
+    q: npt.ArrayLike, v: npt.ArrayLike, qd: npt.ArrayLike, vd: npt.ArrayLike, ad: npt.ArrayLike
+) -> np.ndarray:
     """The input ``x = [q, q_dot, qd, qd_dot, qd_ddot]`` (5 n values)."""
     return np.concatenate([q, v, qd, vd, ad])
 
 
-def weight_update(W, phi, s, q_gain, period):
+def weight_update(
+    W: npt.ArrayLike, phi: np.ndarray, s: np.ndarray, q_gain: npt.ArrayLike, period: float
+) -> np.ndarray:
     """One sampled step of eq. (24): ``W + T phi s^T Q`` with Q = diag(q_gain).
 
     Args:
@@ -77,7 +86,16 @@ def weight_update(W, phi, s, q_gain, period):
     return W + period * np.outer(phi, s * q_gain)
 
 
-def adapt_weights(W, phi, s, q_gain, period, rho=0.0, adapting=None, w_max=None):
+def adapt_weights(
+    W: npt.ArrayLike,
+    phi: np.ndarray,
+    s: np.ndarray,
+    q_gain: npt.ArrayLike,
+    period: float,
+    rho: Any = 0.0,
+    adapting: npt.ArrayLike | None = None,
+    w_max: npt.ArrayLike | None = None,
+) -> np.ndarray:
     """One sampled step of the robust weight update of THEORY.md section 10:
 
     ``W_:,i + T q_i (phi s_i - rho W_:,i)`` for each joint i that adapts, ``W_:,i``
@@ -111,7 +129,7 @@ def adapt_weights(W, phi, s, q_gain, period, rho=0.0, adapting=None, w_max=None)
     return new
 
 
-def column_norms(W):
+def column_norms(W: npt.ArrayLike) -> np.ndarray:
     """The Euclidean norm of each column of W, ``||W_:,i||_2`` (n values): the size of
     joint i's weights (``w_norm`` in the logs, THEORY.md section 10).
 
@@ -126,7 +144,7 @@ def column_norms(W):
     return np.array([np.sqrt(x) if x > 0 else 0.0 * x for x in squares], dtype=object)
 
 
-def project_columns(W, w_max):
+def project_columns(W: npt.ArrayLike, w_max: npt.ArrayLike) -> np.ndarray:
     """Scales each column of W whose norm exceeds ``w_max_i`` down to norm ``w_max_i``
     (the projection onto the ball of radius w_max_i); other columns are unchanged.
 

@@ -14,9 +14,14 @@ bound rather than NaN. ``tests/test_stats.py`` checks them against
 ``scipy.stats.bootstrap`` and against the exact bootstrap distribution of a small sample.
 """
 
+from __future__ import annotations
+
 import math
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 #: Confidence level of every interval.
 CONFIDENCE = 0.95
@@ -24,7 +29,7 @@ CONFIDENCE = 0.95
 N_RESAMPLES = 4000
 
 
-def iqm(x, axis=-1):
+def iqm(x: npt.ArrayLike, axis: int = -1) -> float | npt.NDArray[np.float64]:
     """Interquartile mean: the mean of the values left after cutting ``floor(n / 4)``
     from each end of the sorted sample (as ``scipy.stats.trim_mean(x, 0.25)``).
 
@@ -45,7 +50,13 @@ def iqm(x, axis=-1):
         return np.mean(kept, axis=axis)
 
 
-def bootstrap_ci(x, statistic=iqm, confidence=CONFIDENCE, n_resamples=N_RESAMPLES, seed=0):
+def bootstrap_ci(
+    x: npt.ArrayLike,
+    statistic: Callable[..., Any] = iqm,
+    confidence: float = CONFIDENCE,
+    n_resamples: int = N_RESAMPLES,
+    seed: int = 0,
+) -> tuple[float, float]:
     """Percentile-bootstrap confidence interval of ``statistic`` over the sample ``x``.
 
     Args:
@@ -70,7 +81,7 @@ def bootstrap_ci(x, statistic=iqm, confidence=CONFIDENCE, n_resamples=N_RESAMPLE
     return (float(low), float(high))
 
 
-def wilson_interval(k, n, confidence=CONFIDENCE):
+def wilson_interval(k: float, n: int, confidence: float = CONFIDENCE) -> tuple[float, float]:
     """Wilson score interval of a proportion k / n (a failure rate).
 
     Args:
@@ -95,7 +106,9 @@ def wilson_interval(k, n, confidence=CONFIDENCE):
     return (low, high)
 
 
-def probability_of_improvement(a, b, confidence=CONFIDENCE):
+def probability_of_improvement(
+    a: npt.ArrayLike, b: npt.ArrayLike, confidence: float = CONFIDENCE
+) -> tuple[float, float, float]:
     """P(a < b) over paired samples (the same seeds): the share of seeds on which ``a`` is
     lower (better) than ``b``, ties counting one half, with the Wilson interval of that
     share (a paired sign test). Unlike a bootstrap over the pairs, whose interval
@@ -121,7 +134,7 @@ def probability_of_improvement(a, b, confidence=CONFIDENCE):
     return (p, low, high)
 
 
-def summarize(values, failures, seed=0):
+def summarize(values: npt.ArrayLike, failures: int, seed: int = 0) -> dict[str, Any]:
     """The statistics of one metric of one controller on one scenario.
 
     Args:

@@ -6,14 +6,19 @@ work on numpy object arrays of pydrake's AutoDiffXd (scalar conversion, THEORY.m
 12). Error convention: ``e = qd - q``, ``edot = qd_dot - q_dot``.
 """
 
+from __future__ import annotations
+
+from typing import Any
+
 import numpy as np
+import numpy.typing as npt
 
 #: Floor on |e| inside |e|^(r-1) when r < 1 (THEORY.md section 5), so that the derivative of
 #: sig(e)^r stays finite at e = 0.
 ABS_FLOOR = 1e-6
 
 
-def power(base, exponent):
+def power(base: npt.ArrayLike, exponent: npt.ArrayLike) -> np.ndarray:
     """``base ** exponent`` elementwise, for floats and for AutoDiffXd entries in either
     (pydrake has no AutoDiffXd ** AutoDiffXd): with an AutoDiffXd exponent the derivative
     ``base^r ln(base) dr`` is added (0 where base = 0, the limit for r > 0).
@@ -31,7 +36,7 @@ def power(base, exponent):
     ).reshape(base.shape)
 
 
-def _power_ad(b, r):
+def _power_ad(b: Any, r: Any) -> Any:
     if not hasattr(r, "derivatives"):
         return b ** float(r)
     autodiff = type(r)  # pydrake's AutoDiffXd, taken from the value: core imports no Drake
@@ -46,7 +51,7 @@ def _power_ad(b, r):
     return autodiff(vv, extra if d.size == 0 else d + extra)
 
 
-def sig(e, r):
+def sig(e: npt.ArrayLike, r: npt.ArrayLike) -> np.ndarray:
     """Signed power ``sig(e)^r = |e|^r * sgn(e)``, elementwise (``sig(0) = 0``).
 
     Args:
@@ -56,7 +61,7 @@ def sig(e, r):
     return power(np.abs(e), r) * np.sign(e)
 
 
-def sig_rate(e, edot, r):
+def sig_rate(e: npt.ArrayLike, edot: npt.ArrayLike, r: float | np.ndarray) -> np.ndarray:
     """Time derivative of sig(e)^r: ``r |e|^(r-1) edot``.
 
     For r < 1, |e| is floored at :data:`ABS_FLOOR` inside |e|^(r-1) (THEORY.md section 5).
@@ -71,7 +76,7 @@ def sig_rate(e, edot, r):
     return r * power(mag, r - 1.0) * edot
 
 
-def linear_surface(e, edot, lam):
+def linear_surface(e: np.ndarray, edot: np.ndarray, lam: npt.ArrayLike) -> np.ndarray:
     """Linear sliding surface ``s = edot + lam * e``.
 
     Args:
@@ -82,7 +87,9 @@ def linear_surface(e, edot, lam):
     return edot + lam * e
 
 
-def fast_surface(e, edot, phi1, phi2, r):
+def fast_surface(
+    e: np.ndarray, edot: np.ndarray, phi1: npt.ArrayLike, phi2: npt.ArrayLike, r: npt.ArrayLike
+) -> np.ndarray:
     """Fast sliding surface of eq. (6): ``s = edot + phi1 e + phi2 sig(e)^r``.
 
     Args:

@@ -15,7 +15,10 @@ Sample k, with the weights W_k and the gain xi_k of the state:
 5. xi_(k+1) by the bounded gain update, unchanged while any joint is frozen.
 """
 
+from __future__ import annotations
+
 import dataclasses
+from typing import Any
 
 import numpy as np
 
@@ -63,7 +66,19 @@ class Sample:
     frozen: np.ndarray
 
 
-def control_update(gains, x_state, x_desired, accel, W, xi, period, *, fast, network, adaptive):
+def control_update(
+    gains: Any,
+    x_state: np.ndarray,
+    x_desired: np.ndarray,
+    accel: np.ndarray,
+    W: np.ndarray,
+    xi: Any,
+    period: float,
+    *,
+    fast: bool,
+    network: bool,
+    adaptive: bool,
+) -> Sample:
     """One sample of a controller.
 
     Args:
