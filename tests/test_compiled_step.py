@@ -33,7 +33,8 @@ from afsnc_drake.core.limits import ANGLE_LIMIT, TORQUE_LIMIT, VELOCITY_LIMIT
 from afsnc_drake.core.update import control_update
 from afsnc_drake.errors import ConfigError
 from afsnc_drake.loop.diagram import build_closed_loop, run_loop
-from afsnc_drake.systems.controllers import make_controller, parse_divergence
+from afsnc_drake.systems.controller_state import parse_divergence
+from afsnc_drake.systems.controllers import make_controller
 
 T = 0.005
 OUTPUTS = ("generalized_force", "sliding_surface", "nn_estimate", "adaptive_gain", "rbf_weights")

@@ -12,6 +12,7 @@ import afsnc_drake.systems.controllers as controllers
 from afsnc_drake.config.scenario import load_scenario
 from afsnc_drake.errors import ConfigError, SimulationDiverged
 from afsnc_drake.loop.diagram import build_closed_loop, run_loop
+from afsnc_drake.systems.controller_state import parse_divergence
 from afsnc_drake.systems.controllers import AfsncController
 
 T = 0.005
@@ -82,7 +83,7 @@ def _stopped(ctrl, x, xd):
     status = sim.AdvanceTo(0.1)
     assert status.reason() == status.reason().kReachedTerminationCondition
     assert ctx.get_time() == 0.0  # the first sample found it
-    return controllers.parse_divergence(status.return_time(), status.message())
+    return parse_divergence(status.return_time(), status.message())
 
 
 @pytest.mark.parametrize("step", ["numpy", "compiled"])

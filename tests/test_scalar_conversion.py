@@ -3,6 +3,8 @@ AutoDiffXd, the gradient of a short run's cost through AutoDiff equals a finite
 difference, Linearize works on a controller, and conversions or linearizations that
 cannot work raise a Python error."""
 
+import sys
+
 import numpy as np
 import pytest
 from pydrake.autodiffutils import AutoDiffXd
@@ -142,3 +144,17 @@ def test_the_quick_module_lookup_is_undone_after_the_import():
     method = controllers.AfsncController.ToScalarType
     assert method._scope.__name__ == "pydrake.systems.scalar_conversion"
     assert controllers.AfsncController_[AutoDiffXd].__module__ == "afsnc_drake.systems.controllers"
+
+
+def test_the_quick_module_lookup_is_undone_on_an_error_too():
+    # The swap lasts only while the with-block runs, however it ends.
+    from pydrake.common import cpp_template
+
+    from afsnc_drake.systems.template_lookup import quick_module_lookup
+
+    original = cpp_template._get_module_from_stack
+    with pytest.raises(KeyError), quick_module_lookup():
+        assert cpp_template._get_module_from_stack is not original
+        assert cpp_template._get_module_from_stack(1) is sys.modules[__name__]
+        raise KeyError("inside")
+    assert cpp_template._get_module_from_stack is original

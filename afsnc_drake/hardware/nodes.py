@@ -24,10 +24,8 @@ from afsnc_drake.loop.lcm_link import (
     num_joints_of,
 )
 from afsnc_drake.model.plant import add_arm, add_external_force, apply_masses, make_plant
-from afsnc_drake.systems.controllers import (
-    make_controller,
-    parse_divergence,
-)
+from afsnc_drake.systems.controller_state import parse_divergence
+from afsnc_drake.systems.controllers import make_controller
 from afsnc_drake.systems.delay import add_compensation
 from afsnc_drake.systems.sources import make_disturbance, make_reference, seed_random_sources
 

@@ -31,11 +31,8 @@ from afsnc_drake.model.validation import (
     map_run_error,
     resolve_against,
 )
-from afsnc_drake.systems.controllers import (
-    make_controller,
-    parse_divergence,
-    split_controller_state,
-)
+from afsnc_drake.systems.controller_state import parse_divergence, split_controller_state
+from afsnc_drake.systems.controllers import make_controller
 from afsnc_drake.systems.delay import add_compensation
 from afsnc_drake.systems.faults import add_actuator_faults, add_sensor_noise
 from afsnc_drake.systems.monitor import DivergenceMonitor
@@ -226,7 +223,8 @@ def compute_true_f(loop, result, ad, params=None):
 def add_loop_loggers(builder, plant, reference, ctrl_state, period):
     """The loggers of a closed loop, sampled at the control period: the plant's state, the
     reference, the commanded torque and the controller's diagnostics [s, f_hat, xi, weight
-    norms] (the outputs 0 and 1 of :func:`~afsnc_drake.systems.controllers.split_controller_state`),
+    norms] (the outputs 0 and 1 of
+    :func:`~afsnc_drake.systems.controller_state.split_controller_state`),
     and qd_ddot. f(x) of eq. (15) is computed after the run from these logs
     (:func:`compute_true_f`): as a Python system in the loop it cost more than the
     controller.

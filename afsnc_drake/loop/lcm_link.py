@@ -60,10 +60,8 @@ from afsnc_drake.config.params import check_kind, with_actuator_limit
 from afsnc_drake.core.kernel import resolve_step
 from afsnc_drake.loop.diagram import ClosedLoop, add_loop_loggers
 from afsnc_drake.model.plant import add_arm, add_external_force, make_plant
-from afsnc_drake.systems.controllers import (
-    make_controller,
-    split_controller_state,
-)
+from afsnc_drake.systems.controller_state import split_controller_state
+from afsnc_drake.systems.controllers import make_controller
 from afsnc_drake.systems.delay import add_compensation
 from afsnc_drake.systems.faults import add_actuator_faults, add_sensor_noise
 from afsnc_drake.systems.sources import make_disturbance, make_reference

@@ -33,7 +33,8 @@ Ports:
         ``rbf_weights`` W_(k+1) (b n, row-major (b, n)), the weights the next sample uses;
         ``weight_norms`` ||W_(k+1),:,i||_2 (n); ``diagnostics`` [s, f_hat, xi, weight
         norms] (3n + 1) in one vector; ``controller_state``, the whole state (what the
-        closed loop reads, through a Demultiplexer: :func:`split_controller_state`).
+        closed loop reads, through a Demultiplexer:
+        :func:`~afsnc_drake.systems.controller_state.split_controller_state`).
 
 The sample has two implementations: the compiled one (C, :mod:`afsnc_drake.core.kernel`), the
 default for float controllers when it is installed, and the numpy one
@@ -41,7 +42,6 @@ default for float controllers when it is installed, and the numpy one
 (``ToAutoDiffXd``) run.
 """
 
-import contextlib
 import sys
 
 import numpy as np
@@ -51,7 +51,6 @@ from pydrake.systems.framework import (
     EventStatus,
     LeafSystem_,
 )
-from pydrake.systems.primitives import Demultiplexer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from afsnc_drake.config import checks
@@ -71,7 +70,13 @@ from afsnc_drake.core import kernel as _kernel
 from afsnc_drake.core.limits import ANGLE_LIMIT, TORQUE_LIMIT, VELOCITY_LIMIT, first_violation
 from afsnc_drake.core.rbf import column_norms, rbf_centers
 from afsnc_drake.core.update import control_update
-from afsnc_drake.errors import ConfigError, SimulationDiverged
+from afsnc_drake.errors import ConfigError
+from afsnc_drake.systems.controller_state import (
+    divergence_message,
+    load_weights_file,
+    state_layout,
+)
+from afsnc_drake.systems.template_lookup import quick_module_lookup
 
 # EventStatus is a value type (Drake copies it): one instance serves all updates.
 _SUCCEEDED = EventStatus.Succeeded()
@@ -90,56 +95,6 @@ def _values(x):
     if x.dtype != object:
         return x
     return np.array([v.value() if hasattr(v, "value") else float(v) for v in x.ravel()])
-
-
-def divergence_message(joint, message):
-    """The termination message a controller gives when it stops a run (joint 0-based);
-    :func:`parse_divergence` reads it back."""
-    return f"joint {joint + 1}: {message}"
-
-
-def parse_divergence(time, message):
-    """The :class:`~afsnc_drake.errors.SimulationDiverged` of a termination message of
-    :func:`divergence_message`, or None for another message."""
-    head, _, rest = message.partition(": ")
-    if not head.startswith("joint ") or not head[6:].isdigit():
-        return None
-    return SimulationDiverged(time, int(head[6:]) - 1, rest)
-
-
-def load_weights_file(path, num_centers, num_joints, field="initial_weights"):
-    """Reads the weights of a ``weights.npz`` that ``run`` wrote (array ``W``, (b, n)).
-
-    Args:
-        path: the file.
-        num_centers: b of the controller that starts from them.
-        num_joints: n.
-        field: the field named in errors.
-
-    Returns:
-        The (b, n) float array.
-
-    Raises:
-        ConfigError: a missing or unreadable file, no ``W``, the wrong shape, non-finite.
-    """
-    try:
-        with np.load(path) as data:
-            if "W" not in data.files:
-                raise ConfigError(field, f"{path} holds no array W (a weights.npz of run)")
-            W = np.array(data["W"], dtype=float)
-    except ConfigError:
-        raise
-    except Exception as exc:
-        raise ConfigError(field, f"cannot read {path}: {str(exc).splitlines()[0][:200]}") from None
-    if W.shape != (num_centers, num_joints):
-        raise ConfigError(
-            field,
-            f"{path} holds weights of shape {W.shape}; this controller has "
-            f"num_centers = {num_centers} and {num_joints} joints",
-        )
-    if not np.all(np.isfinite(W)):
-        raise ConfigError(field, f"{path} holds non-finite weights")
-    return W
 
 
 class SlidingModeControllerBase:
@@ -550,53 +505,6 @@ class SlidingModeControllerBase:
         return _SUCCEEDED
 
 
-def state_layout(n, b):
-    """Where each part of a controller's state vector sits (n joints, b centres): a dict
-    name -> slice of ``generalized_force`` (tau), ``sliding_surface``, ``nn_estimate``,
-    ``adaptive_gain`` (the xi used), ``weight_norms``, ``diagnostics`` (s, f_hat, xi,
-    weight norms), ``rbf_weights`` (W), ``learned`` (W and xi) and ``xi`` (the next
-    sample's xi; an int).
-
-    Args:
-        n: number of joints.
-        b: number of RBF centres.
-    """
-    w0 = 4 * n + 1
-    return {
-        "generalized_force": slice(0, n),
-        "sliding_surface": slice(n, 2 * n),
-        "nn_estimate": slice(2 * n, 3 * n),
-        "adaptive_gain": slice(3 * n, 3 * n + 1),
-        "weight_norms": slice(3 * n + 1, 4 * n + 1),
-        "diagnostics": slice(n, 4 * n + 1),
-        "rbf_weights": slice(w0, w0 + b * n),
-        "learned": slice(w0, w0 + b * n + 1),
-        "xi": w0 + b * n,
-    }
-
-
-def split_controller_state(builder, controller):
-    """Adds a Demultiplexer (C++) that splits the controller's ``controller_state`` into
-    [torque (n), diagnostics (3n + 1), learned (b n + 1)]: the closed loop takes the
-    torque and the logged diagnostics from it with no Python at each evaluation (the
-    controller's own ``generalized_force`` and ``diagnostics`` ports compute the same
-    slices in Python).
-
-    Args:
-        builder: the DiagramBuilder holding ``controller``.
-        controller: a controller.
-
-    Returns:
-        The Demultiplexer (outputs 0, 1, 2).
-    """
-    n, b = controller.num_joints, controller.num_centers
-    demux = builder.AddNamedSystem(
-        f"{controller.get_name()}_state", Demultiplexer([n, 3 * n + 1, b * n + 1])
-    )
-    builder.Connect(controller.GetOutputPort("controller_state"), demux.get_input_port())
-    return demux
-
-
 _KIND_ATTRIBUTES = {
     "smc": dict(SURFACE="linear", USES_NETWORK=False, USES_ADAPTIVE_GAIN=False),
     "nnsmc": dict(SURFACE="linear", USES_NETWORK=True, USES_ADAPTIVE_GAIN=False),
@@ -655,30 +563,6 @@ def _template(kind, template_name):
     )(instantiate)
 
 
-@contextlib.contextmanager
-def _quick_module_lookup():
-    """Drake finds the module that defines a template (and each of the two template
-    methods it adds per scalar type) with ``inspect.stack()``, which reads the source of
-    every frame on the stack: about 10 ms a call, 0.1 s of the package's import for the
-    four templates (measured). While the templates are defined, the same lookup is done
-    from the frame's globals, as ``inspect.getmodule`` would find it."""
-    from pydrake.common import cpp_template
-
-    original = getattr(cpp_template, "_get_module_from_stack", None)
-    if original is None:  # another Drake: leave it as it is
-        yield
-        return
-
-    def module_of_frame(frame=2):
-        return sys.modules[sys._getframe(frame).f_globals["__name__"]]
-
-    cpp_template._get_module_from_stack = module_of_frame
-    try:
-        yield
-    finally:
-        cpp_template._get_module_from_stack = original
-
-
 def _autodiff():
     from pydrake.autodiffutils import AutoDiffXd
 
@@ -686,7 +570,7 @@ def _autodiff():
 
 
 #: The controller templates (``SmcController_[AutoDiffXd]`` is the AutoDiffXd one).
-with _quick_module_lookup():
+with quick_module_lookup():
     SmcController_ = _template("smc", "SmcController_")
     NnsmcController_ = _template("nnsmc", "NnsmcController_")
     NnsmacController_ = _template("nnsmac", "NnsmacController_")
