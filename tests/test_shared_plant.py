@@ -13,7 +13,8 @@ from pydrake.systems.primitives import ConstantVectorSource
 from afsnc_drake.config.scenario import PlantConfig
 from afsnc_drake.errors import ConfigError
 from afsnc_drake.model.plant import add_arm_model, check_fully_actuated_instance
-from afsnc_drake.views.meshcat import add_arm_view, start_meshcat
+from afsnc_drake.views.arm_view import add_arm_view
+from afsnc_drake.views.meshcat import start_meshcat
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "iiwa_shared_plant.py"
 

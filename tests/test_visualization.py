@@ -372,7 +372,7 @@ def test_add_arm_view_draws_only_what_is_asked(ghost, tip_paths):
     from pydrake.systems.framework import DiagramBuilder
 
     from afsnc_drake.loop.diagram import add_closed_loop
-    from afsnc_drake.views.meshcat import add_arm_view
+    from afsnc_drake.views.arm_view import add_arm_view
 
     meshcat = start_meshcat()
     builder = DiagramBuilder()
