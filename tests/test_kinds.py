@@ -107,3 +107,19 @@ def test_default_changes_cannot_be_edited():
 def test_unknown_name_is_a_key_error():
     with pytest.raises(KeyError):
         kinds.get_kind("pid")
+
+
+def test_each_controller_class_is_its_registry_entry():
+    from afsnc_drake.systems import controllers
+
+    for name in kinds.kind_names():
+        info = kinds.get_kind(name)
+        cls = controllers.CONTROLLER_CLASSES[name]
+        assert getattr(controllers, info.class_name) is cls
+        assert (cls.KIND, cls.SURFACE, cls.USES_NETWORK, cls.USES_ADAPTIVE_GAIN) == (
+            name,
+            info.surface,
+            info.uses_network,
+            info.uses_adaptive_gain,
+        )
+        assert cls.__doc__.startswith(info.summary)

@@ -67,6 +67,7 @@ from afsnc_drake.config.params import (
     unpack_params,
 )
 from afsnc_drake.core import kernel as _kernel
+from afsnc_drake.core.kinds import get_kind
 from afsnc_drake.core.limits import ANGLE_LIMIT, TORQUE_LIMIT, VELOCITY_LIMIT, first_violation
 from afsnc_drake.core.rbf import column_norms, rbf_centers
 from afsnc_drake.core.update import control_update
@@ -505,22 +506,6 @@ class SlidingModeControllerBase:
         return _SUCCEEDED
 
 
-_KIND_ATTRIBUTES = {
-    "smc": dict(SURFACE="linear", USES_NETWORK=False, USES_ADAPTIVE_GAIN=False),
-    "nnsmc": dict(SURFACE="linear", USES_NETWORK=True, USES_ADAPTIVE_GAIN=False),
-    "nnsmac": dict(SURFACE="linear", USES_NETWORK=True, USES_ADAPTIVE_GAIN=True),
-    "afsnc": dict(SURFACE="fast", USES_NETWORK=True, USES_ADAPTIVE_GAIN=True),
-}
-_DOCS = {
-    "smc": "Sliding-mode control: ``tau = K1 s + K2 sw(s)`` on the linear surface.",
-    "nnsmc": "Neural-network SMC: ``tau = f_hat + K1 s + K2 sw(s)`` on the linear surface.",
-    "nnsmac": "Neural-network sliding-mode adaptive control: "
-    "``tau = f_hat + (K1 + xi) s + K2 sw(s)`` on the linear surface.",
-    "afsnc": "Adaptive fast sliding neural control (the paper's method): "
-    "``tau = f_hat + (K1 + xi) s + K2 sw(s)`` on the fast surface of eq. (6).",
-}
-
-
 def _no_derivatives(self, context, derivatives):
     """No continuous state: nothing to compute (see ``_NANOBIND``)."""
 
@@ -534,7 +519,15 @@ _NANOBIND = type(LeafSystem_[float]).__module__ == "nanobind"
 
 
 def _template(kind, template_name):
-    attributes = dict(_KIND_ATTRIBUTES[kind], KIND=kind)
+    """The TemplateSystem of one registered kind: its law pieces and the first line of its
+    docstring come from the kind's registry entry (:mod:`afsnc_drake.core.kinds`)."""
+    info = get_kind(kind)
+    attributes = dict(
+        SURFACE=info.surface,
+        USES_NETWORK=info.uses_network,
+        USES_ADAPTIVE_GAIN=info.uses_adaptive_gain,
+        KIND=kind,
+    )
 
     def instantiate(T):
         def _construct(
@@ -552,7 +545,7 @@ def _template(kind, template_name):
         def _construct_copy(self, other, converter=None):
             _construct(self, *other._copy_args(), converter=converter)
 
-        doc = _DOCS[kind] + "\n\n" + SlidingModeControllerBase.__doc__.split("\n\n", 1)[1]
+        doc = info.summary + "\n\n" + SlidingModeControllerBase.__doc__.split("\n\n", 1)[1]
         body = dict(attributes, _construct=_construct, _construct_copy=_construct_copy, __doc__=doc)
         if _NANOBIND:
             body["DoCalcTimeDerivatives"] = _no_derivatives
@@ -569,35 +562,30 @@ def _autodiff():
     return AutoDiffXd
 
 
-#: The controller templates (``SmcController_[AutoDiffXd]`` is the AutoDiffXd one).
+#: The controller template of each registered kind (``AfsncController_``;
+#: ``AfsncController_[AutoDiffXd]`` is the AutoDiffXd system), also a module attribute
+#: named ``<class_name>_`` after the kind's registry entry.
+CONTROLLER_TEMPLATES = {}
+#: The float controller class of each kind (``AfsncController``, ``SmcController``, ...),
+#: also a module attribute named after the kind's ``class_name``.
+CONTROLLER_CLASSES = {}
 with quick_module_lookup():
-    SmcController_ = _template("smc", "SmcController_")
-    NnsmcController_ = _template("nnsmc", "NnsmcController_")
-    NnsmacController_ = _template("nnsmac", "NnsmacController_")
-    AfsncController_ = _template("afsnc", "AfsncController_")
-    # Both scalar types instantiated here (Drake instantiates on first use), while the
-    # module lookup is quick.
-    SmcController = SmcController_[None]
-    NnsmcController = NnsmcController_[None]
-    NnsmacController = NnsmacController_[None]
-    AfsncController = AfsncController_[None]
-    for _template_system in (SmcController_, NnsmcController_, NnsmacController_, AfsncController_):
+    for _kind in CONTROLLER_KINDS:
+        _name = get_kind(_kind).class_name
+        _template_system = _template(_kind, _name + "_")
+        CONTROLLER_TEMPLATES[_kind] = globals()[_name + "_"] = _template_system
+        CONTROLLER_CLASSES[_kind] = globals()[_name] = _template_system[None]
+        # Both scalar types instantiated here (Drake instantiates on first use), while the
+        # module lookup is quick.
         _template_system[_autodiff()]
-
-CONTROLLER_CLASSES = {
-    "smc": SmcController,
-    "nnsmc": NnsmcController,
-    "nnsmac": NnsmacController,
-    "afsnc": AfsncController,
-}
-assert tuple(CONTROLLER_CLASSES) == CONTROLLER_KINDS
+del _kind, _name, _template_system
 
 
 def make_controller(kind, num_joints, params=None, control_period=0.005, step="auto"):
     """Builds the controller of one kind.
 
     Args:
-        kind: ``smc``, ``nnsmc``, ``nnsmac`` or ``afsnc``.
+        kind: a registered kind (:data:`~afsnc_drake.config.params.CONTROLLER_KINDS`).
         num_joints: n.
         params: ControllerParams, or None for the kind's defaults.
         control_period: T in seconds.
