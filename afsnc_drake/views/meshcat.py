@@ -30,7 +30,8 @@ from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from afsnc_drake.config.params import check_kind
+from afsnc_drake.config.params import CONTROLLER_KINDS, check_kind
+from afsnc_drake.core.kinds import get_kind
 from afsnc_drake.errors import ConfigError
 from afsnc_drake.model.plant import moving_bodies
 from afsnc_drake.views.arm_view import (
@@ -44,14 +45,9 @@ from afsnc_drake.views.labels import set_label
 
 #: Meshcat binds here unless told otherwise: loopback only.
 DEFAULT_HOST = "localhost"
-#: Colour of each controller's arm in a comparison (matplotlib's tab10 red, purple,
-#: blue, green).
-CONTROLLER_COLORS = {
-    "smc": Rgba(0.84, 0.15, 0.16, 1.0),
-    "nnsmc": Rgba(0.58, 0.40, 0.74, 1.0),
-    "nnsmac": Rgba(0.12, 0.47, 0.71, 1.0),
-    "afsnc": Rgba(0.17, 0.63, 0.17, 1.0),
-}
+#: Colour of each controller's arm in a comparison (the registry's ``meshcat_rgba``:
+#: matplotlib's tab10 red, purple, blue, green for the paper's four).
+CONTROLLER_COLORS = {kind: Rgba(*get_kind(kind).meshcat_rgba) for kind in CONTROLLER_KINDS}
 
 
 def start_meshcat(host=DEFAULT_HOST, port=None):
