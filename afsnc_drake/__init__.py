@@ -45,7 +45,7 @@ _EXPORTS = {
     "PRESETS": "afsnc_drake.config.scenario",
     "Scenario": "afsnc_drake.config.scenario",
     "load_scenario": "afsnc_drake.config.scenario",
-    "validate_scenario": "afsnc_drake.model.validation",
+    "validate_scenario": "afsnc_drake.model.resolve",
 }
 
 __all__ = list(_EXPORTS)
@@ -63,7 +63,7 @@ if TYPE_CHECKING:  # the same names, for type checkers and IDEs
         run_loop,
         simulate,
     )
-    from afsnc_drake.model.validation import validate_scenario
+    from afsnc_drake.model.resolve import validate_scenario
     from afsnc_drake.systems.controllers import (
         AfsncController,
         NnsmacController,

@@ -16,7 +16,7 @@ from afsnc_drake.cli.app import main
 from afsnc_drake.config.params import default_params
 from afsnc_drake.config.scenario import load_scenario
 from afsnc_drake.errors import ConfigError
-from afsnc_drake.model.validation import validate_scenario
+from afsnc_drake.model.resolve import validate_scenario
 from afsnc_drake.studies.evaluate import (
     _fingerprint,
     check_held_out,

@@ -20,7 +20,7 @@ from afsnc_drake.config.scenario import (
 )
 from afsnc_drake.errors import ConfigError
 from afsnc_drake.loop.diagram import build_closed_loop, run_loop
-from afsnc_drake.model.validation import validate_scenario
+from afsnc_drake.model.resolve import validate_scenario
 from afsnc_drake.systems.sources import make_disturbance, make_reference
 
 

@@ -9,8 +9,9 @@ import pytest
 from bad_inputs import BAD_INPUTS, alias_bomb, try_bad_input
 
 from afsnc_drake import ConfigError, simulate
+from afsnc_drake.config.resolved import ResolvedScenario
 from afsnc_drake.config.scenario import Scenario, Uniform, load_scenario
-from afsnc_drake.model.validation import ResolvedScenario, validate_scenario
+from afsnc_drake.model.resolve import validate_scenario
 
 REFUSED = [c for c in BAD_INPUTS if c.expect == 2]
 WARNED = [c for c in BAD_INPUTS if c.expect == 0]

@@ -336,7 +336,7 @@ def wants_meshcat(args):
         ConfigError: an option that needs ``--meshcat`` without it, a rate or port out of
             range, or a replay file that cannot be written (checked before the run).
     """
-    from afsnc_drake.model.validation import validate_output_file
+    from afsnc_drake.config.paths import validate_output_file
 
     if args.replay is not None:
         validate_output_file(args.replay, "--replay", (".html", ".htm"))
@@ -455,7 +455,7 @@ def _format_row(values):
 
 def _warn_limits(resolved, result, kind):
     """Warns (one line each) where a run went beyond the URDF's limits."""
-    from afsnc_drake.model.validation import limit_warnings
+    from afsnc_drake.config.run_checks import limit_warnings
 
     for warning in limit_warnings(resolved.model, result, kind):
         warnings.warn(warning, stacklevel=2)
@@ -463,10 +463,11 @@ def _warn_limits(resolved, result, kind):
 
 def cmd_run(args):
     """``afsnc-drake run``: one controller on one scenario."""
+    from afsnc_drake.config.paths import validate_output_folder
     from afsnc_drake.config.scenario import load_scenario
     from afsnc_drake.files.outputs import RUN_FILES, save_or_rescue
     from afsnc_drake.loop.diagram import build_closed_loop, run_checked
-    from afsnc_drake.model.validation import resolve_scenario, validate_output_folder
+    from afsnc_drake.model.resolve import resolve_scenario
 
     visual = wants_meshcat(args)
     validate_output_folder(args.out, files=RUN_FILES)
@@ -512,9 +513,10 @@ def cmd_compare(args):
     """``afsnc-drake compare``: the four controllers on one scenario, table and figures."""
     import time
 
+    from afsnc_drake.config.paths import validate_output_folder
     from afsnc_drake.config.scenario import load_scenario
     from afsnc_drake.files.outputs import save_or_rescue
-    from afsnc_drake.model.validation import resolve_scenario, validate_output_folder
+    from afsnc_drake.model.resolve import resolve_scenario
     from afsnc_drake.studies.compare import comparison_files, run_comparison, write_comparison
 
     visual = wants_meshcat(args)
@@ -648,8 +650,9 @@ def _real_robot_setup(args):
     """The scenario, LCM URL and checked options of ``drive`` / ``sim-robot``."""
     import math
 
+    from afsnc_drake.config.paths import validate_output_folder
     from afsnc_drake.config.scenario import load_scenario
-    from afsnc_drake.model.validation import validate_output_folder, validate_scenario
+    from afsnc_drake.model.resolve import validate_scenario
 
     scenario = load_scenario(args.scenario)
     validate_scenario(scenario)

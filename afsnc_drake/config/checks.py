@@ -6,8 +6,9 @@ accepted, and formats the offending value with :func:`describe`, which never for
 unbounded value: YAML aliases can make a list of lists that holds 10^9 numbers in a few
 bytes of memory (a "billion laughs"), and ``repr`` of it runs out of memory.
 
-The scenario's resolve pass (:mod:`afsnc_drake.model.validation`), the controller parameters
-(:mod:`afsnc_drake.config.params`) and the sweep (:mod:`afsnc_drake.studies.sweep`) all use these.
+The scenario's resolve pass (:mod:`afsnc_drake.config.resolve`, :mod:`afsnc_drake.model.resolve`),
+the controller parameters (:mod:`afsnc_drake.config.params`) and the sweep
+(:mod:`afsnc_drake.studies.sweep`) all use these.
 """
 
 import math

@@ -481,7 +481,7 @@ def load_scenario(name_or_path="paper"):
     file.
 
     Only the file's structure is checked here (unknown keys, types, duplicate keys, an
-    empty file): values are checked by :func:`~afsnc_drake.model.validation.resolve_scenario`.
+    empty file): values are checked by :func:`~afsnc_drake.model.resolve.resolve_scenario`.
 
     Args:
         name_or_path: a preset name or a path to a YAML file.

@@ -58,7 +58,7 @@ class ControllerNode:
     """
 
     def __init__(self, scenario, controller, lcm, step="auto", start_delay=0.0, on_trip=None):
-        from afsnc_drake.model.validation import validate_scenario
+        from afsnc_drake.model.resolve import validate_scenario
 
         check_kind(controller)
         validate_scenario(scenario)
@@ -193,7 +193,7 @@ class SimRobotNode:
     """
 
     def __init__(self, scenario, lcm, gravity_compensation=True):
-        from afsnc_drake.model.validation import validate_scenario
+        from afsnc_drake.model.resolve import validate_scenario
 
         validate_scenario(scenario)
         self.scenario = scenario

@@ -19,18 +19,16 @@ from pydrake.systems.primitives import LogVectorOutput, MatrixGain
 
 from afsnc_drake.config import checks
 from afsnc_drake.config.params import check_kind, with_actuator_limit
+from afsnc_drake.config.resolve import check_unmodelled
+from afsnc_drake.config.resolved import ResolvedScenario
+from afsnc_drake.config.run_checks import map_run_error
 from afsnc_drake.config.scenario import Scenario
 from afsnc_drake.core.kernel import resolve_step
 from afsnc_drake.core.limits import MINIMUM_STEP, first_violation
 from afsnc_drake.core.metrics import compute_metrics, weight_norm_metrics
 from afsnc_drake.errors import ConfigError, SimulationDiverged
 from afsnc_drake.model.plant import add_arm, add_external_force, apply_masses
-from afsnc_drake.model.validation import (
-    ResolvedScenario,
-    check_unmodelled,
-    map_run_error,
-    resolve_against,
-)
+from afsnc_drake.model.resolve import resolve_against
 from afsnc_drake.systems.controllers import (
     make_controller,
     parse_divergence,
@@ -66,7 +64,7 @@ class ClosedLoop:
         f_model: the model f(x) is computed from after a run: the loop's own ``plant``
             in a context of its own, built on first use
             (:func:`~afsnc_drake.model.true_dynamics.make_model`).
-        resolved: the :class:`~afsnc_drake.model.validation.ResolvedScenario` the loop was
+        resolved: the :class:`~afsnc_drake.config.resolved.ResolvedScenario` the loop was
             built from (q(0), v(0) and the mass overrides of
             :func:`set_initial_conditions` come from it).
     """
@@ -95,7 +93,7 @@ def add_closed_loop(builder, scenario, controller="afsnc", step="auto"):
     Use this to embed the loop in a larger diagram (e.g. add a MeshcatVisualizer on the
     returned scene graph before building).
 
-    The scenario is resolved once (:func:`~afsnc_drake.model.validation.resolve_against`): the
+    The scenario is resolved once (:func:`~afsnc_drake.model.resolve.resolve_against`): the
     fields that need no model are checked first, then the model is parsed into the
     diagram's own plant (the only parse of a run) and every other field is checked against
     that plant before anything else is added. The sources, faults and friction are built
@@ -104,7 +102,7 @@ def add_closed_loop(builder, scenario, controller="afsnc", step="auto"):
     Args:
         builder: a DiagramBuilder.
         scenario: a :class:`~afsnc_drake.config.scenario.Scenario`, or a
-            :class:`~afsnc_drake.model.validation.ResolvedScenario` (resolved again against
+            :class:`~afsnc_drake.config.resolved.ResolvedScenario` (resolved again against
             the new plant: that costs no parse, and the file may have changed since).
         controller: controller kind (``smc``, ``nnsmc``, ``nnsmac``, ``afsnc``).
         step: the controller's control step, ``"auto"``, ``"compiled"`` or ``"numpy"``
@@ -271,7 +269,7 @@ def build_closed_loop(scenario, controller="afsnc", step="auto"):
 
     Args:
         scenario: a :class:`~afsnc_drake.config.scenario.Scenario` (or a
-            :class:`~afsnc_drake.model.validation.ResolvedScenario`).
+            :class:`~afsnc_drake.config.resolved.ResolvedScenario`).
         controller: controller kind.
         step: the controller's control step (see :func:`add_closed_loop`).
 
@@ -373,7 +371,7 @@ class SimulationResult:
 
 def num_samples(scenario):
     """Number of control intervals N = duration / T, validated (the duration must be a
-    whole number of periods: :func:`~afsnc_drake.model.validation.check_unmodelled`)."""
+    whole number of periods: :func:`~afsnc_drake.config.resolve.check_unmodelled`)."""
     if isinstance(scenario, ResolvedScenario):
         return scenario.num_samples
     T = checks.period(scenario.control_period, "control_period")
@@ -593,7 +591,7 @@ def _collect(loop, context, N):
 def run_checked(loop, simulator=None, **kwargs):
     """:func:`run_loop`, with a Drake error that a scenario field causes (one the checks up
     front did not foresee) raised as a ConfigError naming that field
-    (:func:`~afsnc_drake.model.validation.map_run_error`) instead of a traceback.
+    (:func:`~afsnc_drake.config.run_checks.map_run_error`) instead of a traceback.
 
     Args:
         loop: a built ClosedLoop.
@@ -615,7 +613,7 @@ def simulate(scenario=None, controller="afsnc", step="auto"):
 
     Args:
         scenario: a :class:`~afsnc_drake.config.scenario.Scenario` (or a
-            :class:`~afsnc_drake.model.validation.ResolvedScenario`), a preset name or a YAML
+            :class:`~afsnc_drake.config.resolved.ResolvedScenario`), a preset name or a YAML
             path (None: the paper scenario).
         controller: ``smc``, ``nnsmc``, ``nnsmac`` or ``afsnc``.
         step: the controller's control step (see :func:`add_closed_loop`).

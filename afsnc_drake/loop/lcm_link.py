@@ -421,7 +421,8 @@ def add_lcm_closed_loop(
     Returns:
         An :class:`LcmClosedLoop` whose ``diagram`` is None until built.
     """
-    from afsnc_drake.model.validation import check_unmodelled, resolve_against
+    from afsnc_drake.config.resolve import check_unmodelled
+    from afsnc_drake.model.resolve import resolve_against
 
     check_kind(controller)
     resolve_step(step)

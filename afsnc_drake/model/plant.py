@@ -14,6 +14,7 @@ from pydrake.systems.framework import LeafSystem
 from pydrake.systems.primitives import Gain
 
 from afsnc_drake.config import checks
+from afsnc_drake.config.resolve import resolve_friction
 from afsnc_drake.config.scenario import resolve_model_path
 from afsnc_drake.errors import ConfigError
 
@@ -231,7 +232,7 @@ def make_plant(plant_config, time_step=0.0):
 
     Args:
         plant_config: :class:`~afsnc_drake.config.scenario.PlantConfig` (or the resolved plant
-            section, :class:`~afsnc_drake.model.validation.ResolvedPlant`).
+            section, :class:`~afsnc_drake.config.resolved.ResolvedPlant`).
         time_step: 0 for a continuous plant.
     """
     plant = MultibodyPlant(time_step)
@@ -299,7 +300,7 @@ def add_arm(builder, plant_config, time_step=0.0):
     Args:
         builder: a DiagramBuilder.
         plant_config: :class:`~afsnc_drake.config.scenario.PlantConfig` (or the resolved plant
-            section, :class:`~afsnc_drake.model.validation.ResolvedPlant`).
+            section, :class:`~afsnc_drake.config.resolved.ResolvedPlant`).
         time_step: 0 (default) for the continuous plant of THEORY.md section 1.
 
     Returns:
@@ -389,11 +390,9 @@ def add_external_force(builder, plant, disturbance_port, plant_config):
         plant: the arm's MultibodyPlant.
         disturbance_port: the output port of lambda_d (n).
         plant_config: the resolved plant section
-            (:class:`~afsnc_drake.model.validation.ResolvedPlant`, friction per joint) or a
+            (:class:`~afsnc_drake.config.resolved.ResolvedPlant`, friction per joint) or a
             :class:`~afsnc_drake.config.scenario.PlantConfig` (resolved here).
     """
-    from afsnc_drake.model.validation import resolve_friction
-
     n = plant.num_velocities()
     fv, fc = resolve_friction(plant_config, n)
     if not fv.any() and not fc.any():

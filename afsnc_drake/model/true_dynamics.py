@@ -24,6 +24,7 @@ skew-symmetric, and the one printed in the paper's appendix),
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from afsnc_drake.config.resolve import resolve_friction
 from afsnc_drake.core import kernel
 from afsnc_drake.core.surfaces import sig, sig_rate
 from afsnc_drake.model.plant import apply_masses, make_plant
@@ -197,7 +198,7 @@ def make_model(plant_config, plant=None):
 
     Args:
         plant_config: the resolved plant section
-            (:class:`~afsnc_drake.model.validation.ResolvedPlant`) or the scenario's
+            (:class:`~afsnc_drake.config.resolved.ResolvedPlant`) or the scenario's
             :class:`~afsnc_drake.config.scenario.PlantConfig`.
         plant: a finalized MultibodyPlant of that model to use (the closed loop's own:
             its dynamics are evaluated in a separate context, so the model is not parsed
@@ -206,8 +207,6 @@ def make_model(plant_config, plant=None):
     Returns:
         (plant, context, viscous_friction, coulomb_friction), the last two of length n.
     """
-    from afsnc_drake.model.validation import resolve_friction
-
     if plant is None:
         plant = make_plant(plant_config)
     context = plant.CreateDefaultContext()

@@ -58,7 +58,7 @@ def run_comparison(scenario, kinds=CONTROLLER_KINDS, progress=None, started=None
         kinds: the controller kinds, in order.
         progress: optional callable receiving one line of text per controller.
         started: optional callable receiving the
-            :class:`~afsnc_drake.model.validation.ResolvedScenario` once it is checked, before
+            :class:`~afsnc_drake.config.resolved.ResolvedScenario` once it is checked, before
             the first run.
 
     Returns:

@@ -118,7 +118,7 @@ def check_suite(cfg):
         ConfigError: naming the first bad field.
     """
     from afsnc_drake.config.scenario import load_scenario
-    from afsnc_drake.model.validation import validate_scenario
+    from afsnc_drake.model.resolve import validate_scenario
 
     if not cfg.scenarios:
         raise ConfigError("scenarios", "must list at least one scenario")

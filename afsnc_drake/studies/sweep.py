@@ -394,7 +394,7 @@ def check_sweep_options(args):
         args: the parsed arguments (``out``, ``workers``, ``backend``, ``scheduler``,
             ``run_timeout``, ``worker_memory``, ``worker_timeout``).
     """
-    from afsnc_drake.model.validation import validate_output_folder
+    from afsnc_drake.config.paths import validate_output_folder
 
     validate_output_folder(args.out)
     if args.workers is not None:
@@ -483,7 +483,7 @@ class Study:
 
     Attributes:
         config: the configuration as plain data (what workers get).
-        resolved: the :class:`~afsnc_drake.model.validation.ResolvedScenario` of the scenario
+        resolved: the :class:`~afsnc_drake.config.resolved.ResolvedScenario` of the scenario
             with the sweep's duration.
         files: role -> {"path", "sha256"} of every file the study reads.
         study_id: a hash of the configuration and the files' hashes.
@@ -512,7 +512,7 @@ def _study(cfg):
     if cached is not None and cached.config == config:
         return cached
     from afsnc_drake.config.scenario import PRESET_DIR, PRESETS
-    from afsnc_drake.model.validation import resolve_scenario
+    from afsnc_drake.model.resolve import resolve_scenario
 
     scenario = _load_base(config)
     resolved = resolve_scenario(scenario)
@@ -588,7 +588,7 @@ def _with_value(scenario, kind, key, value):
 def _resolve_for(scenario, kind, resolved):
     """The run's controller and disturbance resolved (the sections a parameter sets)."""
     from afsnc_drake.config.params import resolve_params, with_actuator_limit
-    from afsnc_drake.model.validation import resolve_disturbance
+    from afsnc_drake.config.resolve import resolve_disturbance
 
     n = resolved.num_joints
     params = with_actuator_limit(getattr(scenario.controllers, kind), resolved.faults.torque_limit)

@@ -244,7 +244,7 @@ def check_tune(cfg):
         ConfigError: naming the first bad field.
     """
     from afsnc_drake.config.scenario import load_scenario
-    from afsnc_drake.model.validation import validate_scenario
+    from afsnc_drake.model.resolve import validate_scenario
 
     for name, low in (("budget", 1), ("batch", 1), ("startup_trials", 0), ("seed", 0)):
         value = getattr(cfg, name)

@@ -30,7 +30,8 @@ from pydrake.systems.primitives import (
     ZeroOrderHold,
 )
 
-from afsnc_drake.model.validation import ResolvedFaults, resolve_faults
+from afsnc_drake.config.resolve import resolve_faults
+from afsnc_drake.config.resolved import ResolvedFaults
 
 
 class EffectivenessFault(LeafSystem):
@@ -117,7 +118,7 @@ def add_actuator_faults(builder, force_port, faults, num_joints, period):
     Args:
         builder: a DiagramBuilder.
         force_port: the commanded generalized force (n).
-        faults: the resolved section (:class:`~afsnc_drake.model.validation.ResolvedFaults`),
+        faults: the resolved section (:class:`~afsnc_drake.config.resolved.ResolvedFaults`),
             or a :class:`~afsnc_drake.config.scenario.FaultsConfig` (resolved here).
         num_joints: n.
         period: the control period T (s), the delay's sample period.
@@ -152,7 +153,7 @@ def add_sensor_noise(builder, state_port, faults, num_joints, period):
     Args:
         builder: a DiagramBuilder.
         state_port: the true plant state [q, v] (2n).
-        faults: the resolved section (:class:`~afsnc_drake.model.validation.ResolvedFaults`),
+        faults: the resolved section (:class:`~afsnc_drake.config.resolved.ResolvedFaults`),
             or a :class:`~afsnc_drake.config.scenario.FaultsConfig` (resolved here).
         num_joints: n.
         period: how often the noise is redrawn (s): the control period.

@@ -20,15 +20,14 @@ from pydrake.systems.primitives import (
 from pydrake.trajectories import PiecewisePolynomial
 
 from afsnc_drake.config.params import per_joint
-from afsnc_drake.config.scenario import MinimumJerk, Step
-from afsnc_drake.model.validation import (
+from afsnc_drake.config.resolve import resolve_disturbance, resolve_reference
+from afsnc_drake.config.resolved import (
     ResolvedNoDisturbance,
     ResolvedReference,
     ResolvedSinusoidal,
     ResolvedUniform,
-    resolve_disturbance,
-    resolve_reference,
 )
+from afsnc_drake.config.scenario import MinimumJerk, Step
 
 
 def _sine_plus_offset(builder, amplitude, frequency, phase, offset):
@@ -50,7 +49,7 @@ def make_reference(reference_config, num_joints, field="reference"):
 
     Args:
         reference_config: the resolved reference
-            (:class:`~afsnc_drake.model.validation.ResolvedReference`), or a
+            (:class:`~afsnc_drake.config.resolved.ResolvedReference`), or a
             :class:`~afsnc_drake.config.scenario.ReferenceConfig` (resolved here).
         num_joints: n.
         field: path for error messages.
@@ -82,7 +81,7 @@ def make_disturbance(disturbance_config, num_joints, field="disturbance"):
 
     Args:
         disturbance_config: the resolved disturbance
-            (:class:`~afsnc_drake.model.validation.ResolvedSinusoidal`, ``ResolvedUniform`` or
+            (:class:`~afsnc_drake.config.resolved.ResolvedSinusoidal`, ``ResolvedUniform`` or
             ``ResolvedNoDisturbance``, or a ``!Step``), or the scenario's ``Sinusoidal``,
             ``Uniform``, ``NoDisturbance`` or ``Step`` (resolved here).
         num_joints: n.

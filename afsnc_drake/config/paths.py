@@ -1,0 +1,75 @@
+"""The checks of the output paths a command is given (``--out``, ``--replay``), run before
+the command runs so that a path that cannot receive its results fails up front with one
+:class:`~afsnc_drake.errors.ConfigError` naming the option."""
+
+import os
+from pathlib import Path
+
+from afsnc_drake.config import checks
+from afsnc_drake.errors import ConfigError
+
+
+def validate_output_folder(out_dir, field="--out", files=()):
+    """Checks, before a run, that its results can be written to ``out_dir``: a non-empty
+    path, not an existing file, whose nearest existing ancestor is a writable folder, and
+    in which none of ``files`` (the names the command writes) is a folder.
+
+    Args:
+        out_dir: the output folder (need not exist yet).
+        field: the option named in the error.
+        files: relative paths of the files the command will write there.
+
+    Raises:
+        ConfigError: ``out_dir`` cannot receive the results.
+    """
+    if out_dir is None or not str(out_dir).strip():
+        raise ConfigError(field, "must name a folder, got an empty path")
+    path = Path(out_dir)
+    if path.exists() and not path.is_dir():
+        raise ConfigError(field, f"{out_dir} is a file; give a folder (created if missing)")
+    ancestor = path.absolute()
+    while not ancestor.exists():
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise ConfigError(field, f"{ancestor} is a file, so {out_dir} cannot be created")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise ConfigError(field, f"cannot write into {ancestor}")
+    for name in files:
+        target = path / name
+        if target.is_dir():
+            raise ConfigError(
+                field, f"{target} is a folder, where the file {name} is to be written"
+            )
+        for parent in Path(name).parents:
+            if str(parent) != "." and (path / parent).exists() and not (path / parent).is_dir():
+                raise ConfigError(field, f"{path / parent} is a file, where a folder is needed")
+
+
+def validate_output_file(path, field, suffixes=None):
+    """Checks, before a run, that a file can be written at ``path``: a non-empty path with
+    one of ``suffixes``, not a folder, in an existing writable folder.
+
+    Args:
+        path: the file to be written.
+        field: the option named in the error.
+        suffixes: accepted endings (lower case), or None for any.
+
+    Raises:
+        ConfigError: the file cannot be written there.
+    """
+    if path is None or not str(path).strip():
+        raise ConfigError(field, "must name a file, got an empty path")
+    p = Path(path)
+    if suffixes and not str(path).lower().endswith(tuple(suffixes)):
+        raise ConfigError(
+            field, f"must be a {' or '.join(suffixes)} file name, got {checks.describe(str(path))}"
+        )
+    if p.is_dir():
+        raise ConfigError(field, f"{path} is a folder; give a file name")
+    parent = p.absolute().parent
+    if not parent.is_dir():
+        raise ConfigError(field, f"the folder {parent} does not exist; create it first")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ConfigError(field, f"cannot write into {parent}")
+    if p.exists() and not os.access(p, os.W_OK):
+        raise ConfigError(field, f"{path} exists and is not writable")
