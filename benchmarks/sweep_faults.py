@@ -77,7 +77,7 @@ if os.environ.get("AFSNC_FAULT_HOOK"):
 
     _diagram.run_loop = run_loop
 
-    import afsnc_drake.studies.sweep as _sweep
+    import afsnc_drake.studies.sweep.dask_backend as _sweep
 
     if hasattr(_sweep, "run_isolated"):  # on Dask, the run goes to a child of the worker
         _run_isolated = _sweep.run_isolated

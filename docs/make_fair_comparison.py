@@ -29,18 +29,16 @@ from afsnc_drake.config.params import CONTROLLER_KINDS
 from afsnc_drake.config.scenario import load_scenario
 from afsnc_drake.files.outputs import write_text
 from afsnc_drake.studies.compare import LABELS
-from afsnc_drake.studies.evaluate import (
+from afsnc_drake.studies.evaluate import cell, failures, fmt, run_evaluate
+from afsnc_drake.studies.evaluate_suite import (
     CONVERGE_BY,
     F_CONVERGE_BY,
     PAPER_ORDER,
-    cell,
-    failures,
-    fmt,
     load_suite,
-    run_evaluate,
 )
 from afsnc_drake.studies.runs import DESCRIPTIONS
-from afsnc_drake.studies.tune import load_tune, run_tune
+from afsnc_drake.studies.tune import run_tune
+from afsnc_drake.studies.tune_config import load_tune
 
 TUNE = ROOT / "scenarios" / "fair" / "tune.yaml"
 SUITE = ROOT / "scenarios" / "fair" / "suite.yaml"
@@ -90,8 +88,8 @@ def _share(triple):
 
 def gains_section(cfg, best, best_yaml):
     """The tuned gains: multipliers, objective values, absolute gains on each arm."""
-    from afsnc_drake.studies.evaluate import load_gains
-    from afsnc_drake.studies.tune import tuned_scenario
+    from afsnc_drake.studies.evaluate_suite import load_gains
+    from afsnc_drake.studies.tune_best import tuned_scenario
 
     multipliers, _ = load_gains(best_yaml)
     paper = load_scenario("paper")
@@ -624,7 +622,7 @@ def notes(table, best):
 
 
 def _finished_runs(out):
-    from afsnc_drake.studies.sweep import read_results
+    from afsnc_drake.studies.sweep.results import read_results
 
     return sum(
         len({r["id"] for r in read_results(f)[0]}) for f in Path(out).glob("*/results.jsonl")

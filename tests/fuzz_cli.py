@@ -37,7 +37,7 @@ import numpy as np
 from hypothesis import strategies as st
 
 from afsnc_drake.config.scenario import Scenario
-from afsnc_drake.studies.sweep import SweepConfig
+from afsnc_drake.studies.sweep.config import SweepConfig
 
 #: Seconds a document may take (a run, a comparison or a small sweep).
 BOUND = 60.0

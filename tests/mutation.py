@@ -9,7 +9,7 @@ Run from the repository root, after ``pip install -e ".[test,mutation]"``::
 
 mutmut's settings (the modules it mutates, what it leaves out, the test files each
 mutant may run) are in ``[tool.mutmut]`` of pyproject.toml; this script adds the scope
-below (which functions of diagram.py and sweep.py count) and prints the score per module:
+below (which functions of diagram.py and sweep/summary.py count) and prints the score per module:
 killed / (all mutants in scope), where a timeout counts as killed and a mutant no selected
 test reaches ("no tests") as survived.
 """
@@ -57,9 +57,9 @@ SCOPE = {
     ],
     # The sweep summary.
     "sweep": [
-        "afsnc_drake.studies.sweep.x_summarize__mutmut_*",
-        "afsnc_drake.studies.sweep.x_write_summary__mutmut_*",
-        "afsnc_drake.studies.sweep.x__fmt__mutmut_*",
+        "afsnc_drake.studies.sweep.summary.x_summarize__mutmut_*",
+        "afsnc_drake.studies.sweep.summary.x_write_summary__mutmut_*",
+        "afsnc_drake.studies.sweep.summary.x__fmt__mutmut_*",
     ],
 }
 

@@ -2,7 +2,7 @@
 
 :func:`hook_env` writes a ``sitecustomize`` module (Python imports it at the start of every
 process whose path holds it: the sweep command and each of its workers) that wraps
-``afsnc_drake.studies.sweep.run_one`` as ``AFSNC_TEST_FAULT`` says:
+``afsnc_drake.studies.sweep.worker.run_one`` as ``AFSNC_TEST_FAULT`` says:
 
 - ``kill:<id>``: the worker running run ``<id>`` kills itself with SIGKILL, every time;
 - ``kill-once:<id>``: only the first time (a marker file in ``AFSNC_TEST_DIR`` remembers);
@@ -23,7 +23,7 @@ if _fault:
     import signal
     import time
 
-    import afsnc_drake.studies.sweep as _sweep
+    import afsnc_drake.studies.sweep.worker as _sweep
 
     _run_one = _sweep.run_one
 

@@ -17,16 +17,16 @@ from afsnc_drake.config.params import default_params
 from afsnc_drake.config.scenario import load_scenario
 from afsnc_drake.errors import ConfigError
 from afsnc_drake.model.validation import validate_scenario
-from afsnc_drake.studies.evaluate import (
+from afsnc_drake.studies.evaluate import paper_claims, run_evaluate
+from afsnc_drake.studies.evaluate_suite import (
     _fingerprint,
     check_held_out,
     load_gains,
     load_suite,
-    paper_claims,
-    run_evaluate,
 )
-from afsnc_drake.studies.sweep import read_results
-from afsnc_drake.studies.tune import load_tune, read_trials, run_tune
+from afsnc_drake.studies.sweep.results import read_results
+from afsnc_drake.studies.tune import read_trials, run_tune
+from afsnc_drake.studies.tune_config import load_tune
 
 FAIR = ROOT / "scenarios" / "fair"
 

@@ -35,7 +35,7 @@ def test_scenario_documents_keep_the_contract(text, command):
 
 @pytest.fixture
 def sweeps_in_process(monkeypatch):
-    import afsnc_drake.studies.sweep as sweep
+    import afsnc_drake.studies.sweep.run as sweep
 
     real = sweep.run_sweep
     monkeypatch.setattr(sweep, "run_sweep", lambda *a, **k: real(*a, **k, in_process=True))

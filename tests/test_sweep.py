@@ -20,16 +20,16 @@ from afsnc_drake import simulate
 from afsnc_drake.cli.app import main
 from afsnc_drake.config.scenario import load_scenario
 from afsnc_drake.errors import ConfigError
-from afsnc_drake.studies.sweep import (
+from afsnc_drake.studies.sweep.config import (
     MANIFEST,
     RESULTS,
     SKIPPED,
     expand_runs,
-    load_sweep,
     parameter_points,
-    read_results,
-    run_sweep,
 )
+from afsnc_drake.studies.sweep.results import read_results
+from afsnc_drake.studies.sweep.run import run_sweep
+from afsnc_drake.studies.sweep.study import load_sweep
 
 TINY = """
 scenario: paper
@@ -108,13 +108,13 @@ def test_a_sweep_run_equals_a_direct_simulation(tmp_path):
 def test_a_reused_diagram_keeps_the_actuators_torque_limit(tmp_path):
     # The second point reuses the first's diagram (only k1 differs, set by set_params): its
     # controller must still get faults.torque_limit as its own limit, as a build gives it.
-    from afsnc_drake.studies import sweep
+    from afsnc_drake.studies.sweep import worker
 
     (tmp_path / "s.yaml").write_text("duration: 0.1\nfaults: {torque_limit: [20.0, 8.0]}\n")
     text = "scenario: s.yaml\ncontrollers: [nnsmc]\ngrid: {controller.k1: [10, 20]}\n"
-    sweep._CACHE.clear()
+    worker._CACHE.clear()
     _serial(load_sweep(_write(tmp_path, text)), tmp_path / "out")
-    ((loop, _),) = sweep._CACHE.values()  # one structure: one diagram for both points
+    ((loop, _),) = worker._CACHE.values()  # one structure: one diagram for both points
     records = {r["point"]["controller.k1"]: r for r in _records(tmp_path / "out")}
     # Both points' commanded torques stay within the limit (the controller clips them):
     # the paper's first sample alone asks for 38 N m on joint 2 with K1 = 20.
@@ -201,10 +201,10 @@ def test_results_are_not_overwritten_without_resume(tmp_path):
 
 
 def test_two_sweeps_never_share_an_output_folder(tmp_path):
-    from afsnc_drake.studies.sweep import _lock
+    from afsnc_drake.studies.common import lock_folder
 
     (tmp_path / "out").mkdir()
-    held = _lock(tmp_path / "out")  # as if another sweep were running there
+    held = lock_folder(tmp_path / "out")  # as if another sweep were running there
     try:
         with pytest.raises(ConfigError, match="another sweep"):
             _serial(load_sweep(_write(tmp_path, TINY)), tmp_path / "out")

@@ -11,13 +11,10 @@ from repo_scripts import ROOT
 from afsnc_drake import simulate
 from afsnc_drake.config.scenario import load_scenario
 from afsnc_drake.errors import ConfigError
-from afsnc_drake.studies.sweep import (
-    expand_runs,
-    load_sweep,
-    parameter_points,
-    read_results,
-    run_sweep,
-)
+from afsnc_drake.studies.sweep.config import expand_runs, parameter_points
+from afsnc_drake.studies.sweep.results import read_results
+from afsnc_drake.studies.sweep.run import run_sweep
+from afsnc_drake.studies.sweep.study import load_sweep
 
 
 def _write(tmp_path, text, name="sweep.yaml"):

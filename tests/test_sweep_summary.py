@@ -17,14 +17,10 @@ from scopes import module_unless_mutating
 
 from afsnc_drake.config.scenario import load_scenario
 from afsnc_drake.loop.diagram import add_closed_loop, run_loop
-from afsnc_drake.studies.sweep import (
-    expand_runs,
-    load_sweep,
-    parameter_points,
-    run_sweep,
-    summarize,
-    write_summary,
-)
+from afsnc_drake.studies.sweep.config import expand_runs, parameter_points
+from afsnc_drake.studies.sweep.run import run_sweep
+from afsnc_drake.studies.sweep.study import load_sweep
+from afsnc_drake.studies.sweep.summary import summarize, write_summary
 
 STATS = ("rms_median", "rms_mean", "rms_p95", "rms_max")
 

@@ -561,7 +561,8 @@ def cmd_compare(args):
 def _compare_in_meshcat(args, scenario):
     """The four controllers of ``compare`` drawn side by side in one Meshcat view (and one
     replay); returns (the :class:`~afsnc_drake.studies.compare.Comparison`, the replay writer)."""
-    from afsnc_drake.studies.compare import Comparison, _pair
+    from afsnc_drake.studies.compare import Comparison
+    from afsnc_drake.studies.compare import format_pair as _pair
 
     def progress(kind, result):
         if isinstance(result, SimulationDiverged):
@@ -582,14 +583,10 @@ def _compare_in_meshcat(args, scenario):
 
 def cmd_sweep(args):
     """``afsnc-drake sweep``: a parallel, resumable sweep."""
-    from afsnc_drake.studies.sweep import (
-        RESULTS,
-        check_sweep_options,
-        count_runs,
-        load_sweep,
-        read_results,
-        run_sweep,
-    )
+    from afsnc_drake.studies.sweep.config import RESULTS, check_sweep_options, count_runs
+    from afsnc_drake.studies.sweep.results import read_results
+    from afsnc_drake.studies.sweep.run import run_sweep
+    from afsnc_drake.studies.sweep.study import load_sweep
 
     check_sweep_options(args)
     if args.backend == "dask":
@@ -705,7 +702,8 @@ def cmd_sim_robot(args):
 
 def cmd_tune(args):
     """``afsnc-drake tune``: equal-budget tuning of every controller (THEORY.md section 13)."""
-    from afsnc_drake.studies.tune import BEST_YAML, kinds_of, load_tune, run_tune
+    from afsnc_drake.studies.tune import run_tune
+    from afsnc_drake.studies.tune_config import BEST_YAML, kinds_of, load_tune
 
     cfg = load_tune(args.tune_file)
     kinds = kinds_of(cfg)
@@ -745,7 +743,8 @@ def cmd_tune(args):
 
 def cmd_evaluate(args):
     """``afsnc-drake evaluate``: held-out scenarios, N seeds, intervals (THEORY.md section 13)."""
-    from afsnc_drake.studies.evaluate import load_suite, run_evaluate, suite_kinds
+    from afsnc_drake.studies.evaluate import run_evaluate
+    from afsnc_drake.studies.evaluate_suite import load_suite, suite_kinds
 
     suite = load_suite(args.suite_file)
     print(
@@ -867,7 +866,7 @@ def run_command(func, args):
     Returns:
         The exit status.
     """
-    from afsnc_drake.studies.sweep import SweepError
+    from afsnc_drake.studies.sweep.config import SweepError
 
     try:
         with _one_line_warnings():

@@ -6,6 +6,7 @@ import json
 import os
 import shutil
 import tempfile
+import typing
 from pathlib import Path
 
 import numpy as np
@@ -32,13 +33,15 @@ def _atomic_write(path, write):
         raise
 
 
-def _jsonable(x):
+def jsonable(x: typing.Any) -> typing.Any:
+    """``x`` with numpy arrays and scalars, tuples and non-finite floats made JSON-able
+    (nested dicts and lists included): what the output files and the sweep records hold."""
     if isinstance(x, dict):
-        return {k: _jsonable(v) for k, v in x.items()}
+        return {k: jsonable(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
+        return [jsonable(v) for v in x]
     if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
+        return jsonable(x.tolist())
     if isinstance(x, (np.floating, float)):
         x = float(x)
         return x if np.isfinite(x) else None
@@ -49,7 +52,7 @@ def _jsonable(x):
 
 def write_json(path, obj):
     """Writes ``obj`` as indented JSON (numpy values converted, non-finite as null)."""
-    text = json.dumps(_jsonable(obj), indent=2) + "\n"
+    text = json.dumps(jsonable(obj), indent=2) + "\n"
     _atomic_write(path, lambda f: f.write(text.encode()))
 
 

@@ -10,6 +10,7 @@ Writes into the output folder::
 
 import dataclasses
 import time
+import typing
 from pathlib import Path
 
 from afsnc_drake.config.params import CONTROLLER_KINDS
@@ -87,7 +88,7 @@ def run_comparison(scenario, kinds=CONTROLLER_KINDS, progress=None, started=None
         if progress:
             m = results[kind].metrics
             progress(
-                f"  {kind:7s} rms {_pair(m['rms'])} rad   "
+                f"  {kind:7s} rms {format_pair(m['rms'])} rad   "
                 f"({time.perf_counter() - wall0:.1f} s, {m['control_step']} step)"
             )
     return Comparison(scenario, results, diverged)
@@ -97,7 +98,8 @@ def _num(x, fmt="{:.4f}"):
     return "-" if x is None or x != x else fmt.format(x)
 
 
-def _pair(values, fmt="{:.4f}"):
+def format_pair(values: typing.Iterable, fmt: str = "{:.4f}") -> str:
+    """Per-joint values as ``a / b / ...`` in ``fmt`` (``-`` for a missing or NaN one)."""
     return " / ".join(_num(v, fmt) for v in values)
 
 
@@ -158,10 +160,10 @@ def format_table(comparison):
             continue
         m = comparison.results[kind].metrics
         lines.append(
-            f"| {LABELS.get(kind, kind)} | {_pair(m['rms_late'], '{:.2e}')} | "
-            f"{_pair(m['t_c'], '{:.3f}')} | {_pair(m['tv_per_s'], '{:.1f}')} | "
-            f"{_pair(m['hf_fraction'], '{:.3f}')} | {_pair(m['peak_tau'], '{:.1f}')} | "
-            f"{_pair(m['f_error_rms'], '{:.3f}')} | {m['wall_time_s']:.2f} |"
+            f"| {LABELS.get(kind, kind)} | {format_pair(m['rms_late'], '{:.2e}')} | "
+            f"{format_pair(m['t_c'], '{:.3f}')} | {format_pair(m['tv_per_s'], '{:.1f}')} | "
+            f"{format_pair(m['hf_fraction'], '{:.3f}')} | {format_pair(m['peak_tau'], '{:.1f}')} | "
+            f"{format_pair(m['f_error_rms'], '{:.3f}')} | {m['wall_time_s']:.2f} |"
         )
     lines.append("")
     return "\n".join(lines)

@@ -6,7 +6,7 @@ startup_trials: 10              # random trials before TPE
 sampler: tpe
 seed: 0
 relative_range: 4.0             # every tuned gain: its scenario value x [1/4, 4], log-uniform
-space:                          # the gains of each law (THEORY.md section 4); see afsnc_drake/studies/tune.py
+space:                          # the gains of each law (THEORY.md section 4); see afsnc_drake/studies/tune_config.py
   smc: [k1, k2, lam]
   nnsmc: [k1, k2, lam, q_gain]
   nnsmac: [k1, k2, lam, q_gain]

@@ -1,0 +1,216 @@
+"""The evaluation suite (see :mod:`afsnc_drake.studies.evaluate`): its schema
+(:class:`SuiteConfig`) and checks (:func:`load_suite`), the gain sets and the paper's
+claims it tests, the tuned gains as multipliers (:func:`load_gains`) and the check that
+the evaluation's seeds and scenarios are held out from the tune (:func:`check_held_out`)."""
+
+import dataclasses
+import json
+import math
+import typing
+from pathlib import Path
+
+import numpy as np
+
+from afsnc_drake.config.params import CONTROLLER_KINDS, ControllerParams, check_kind
+from afsnc_drake.errors import ConfigError
+from afsnc_drake.studies.common import config_json, resolve_scenario_name
+from afsnc_drake.studies.runs import DESCRIPTIONS
+
+MANIFEST = "evaluate.json"
+#: The gain sets: each scenario's own gains, and the tuned ones.
+GAIN_SETS = ("paper", "tuned")
+#: The metrics of the table, in order.
+METRICS = tuple(DESCRIPTIONS)
+#: Metrics that only the network controllers have.
+NETWORK_METRICS = ("f_error_rms", "f_settle")
+#: The paper's RMS ranking, worst first (THEORY.md section 7).
+PAPER_ORDER = ("smc", "nnsmc", "nnsmac", "afsnc")
+#: The paper's convergence claims (s).
+CONVERGE_BY = 1.6
+F_CONVERGE_BY = 2.0
+
+
+@dataclasses.dataclass
+class SuiteConfig:
+    """A suite file (see the module docstring).
+
+    Attributes:
+        scenarios: presets or scenario YAML paths (relative to the suite file).
+        first_seed: the first evaluation seed.
+        initial_q_std: std (rad) of the per-seed perturbation of q(0).
+        duration: optional override of every scenario's duration (s).
+        controllers: the controller kinds evaluated.
+    """
+
+    scenarios: typing.List[str] = dataclasses.field(default_factory=lambda: ["paper"])
+    first_seed: int = 1000
+    initial_q_std: float = 0.0
+    duration: typing.Optional[float] = None
+    controllers: typing.List[str] = dataclasses.field(
+        default_factory=lambda: list(CONTROLLER_KINDS)
+    )
+
+
+def load_suite(path):
+    """Loads and checks a suite file; scenario paths become absolute.
+
+    Args:
+        path: the suite YAML file.
+
+    Returns:
+        A :class:`SuiteConfig`.
+
+    Raises:
+        ConfigError: bad YAML, unknown keys, a scenario that does not load or validate.
+    """
+    from pydrake.common.yaml import yaml_load_typed
+
+    from afsnc_drake.config.scenario import _yaml_message
+
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError("suite", f"no suite file {str(path)!r}")
+    try:
+        cfg = yaml_load_typed(
+            schema=SuiteConfig, data=path.read_text() or "{}", defaults=SuiteConfig()
+        )
+    except Exception as exc:
+        raise ConfigError(f"suite {path}", _yaml_message(exc)) from None
+    cfg.scenarios = [resolve_scenario_name(s, path.parent) for s in cfg.scenarios]
+    check_suite(cfg)
+    return cfg
+
+
+def check_suite(cfg):
+    """Checks a :class:`SuiteConfig` (every scenario loads and validates).
+
+    Raises:
+        ConfigError: naming the first bad field.
+    """
+    from afsnc_drake.config.scenario import load_scenario
+    from afsnc_drake.model.validation import validate_scenario
+
+    if not cfg.scenarios:
+        raise ConfigError("scenarios", "must list at least one scenario")
+    if len(set(cfg.scenarios)) != len(cfg.scenarios):
+        raise ConfigError("scenarios", "lists a scenario twice")
+    if isinstance(cfg.first_seed, bool) or cfg.first_seed < 0:
+        raise ConfigError("first_seed", f"must be an integer >= 0, got {cfg.first_seed}")
+    if not (math.isfinite(cfg.initial_q_std) and cfg.initial_q_std >= 0):
+        raise ConfigError("initial_q_std", f"must be >= 0, got {cfg.initial_q_std}")
+    if cfg.duration is not None and not (math.isfinite(cfg.duration) and cfg.duration > 0):
+        raise ConfigError("duration", f"must be a number of seconds > 0, got {cfg.duration}")
+    if not cfg.controllers or len(set(cfg.controllers)) != len(cfg.controllers):
+        raise ConfigError("controllers", "must list distinct controller kinds (at least one)")
+    for i, kind in enumerate(cfg.controllers):
+        check_kind(kind, f"controllers[{i}]")
+    for i, name in enumerate(cfg.scenarios):
+        try:
+            validate_scenario(load_scenario(name))
+        except ConfigError as exc:
+            raise ConfigError(f"scenarios[{i}]", f"{name}: {exc}") from None
+
+
+def suite_kinds(cfg):
+    """The evaluated kinds in ladder order."""
+    return [k for k in CONTROLLER_KINDS if k in cfg.controllers]
+
+
+# --- the tuned gains ------------------------------------------------------------------------
+def _same(a, b):
+    if a is None or b is None:
+        return a is None and b is None
+    if isinstance(a, (str, bool)) or isinstance(b, (str, bool)):
+        return a == b
+    return np.array_equal(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
+
+
+def load_gains(path):
+    """The multipliers of a gains file (see the module docstring).
+
+    Args:
+        path: a scenario YAML holding tuned gains (``tune``'s ``best.yaml``).
+
+    Returns:
+        (multipliers, meta): kind -> {field: multiplier} for the gains that differ from
+        the base scenario's, and the parsed ``best.json`` beside it (or None).
+
+    Raises:
+        ConfigError: the file does not load, a non-gain field differs, or a gain's ratio
+            differs between joints.
+    """
+    from afsnc_drake.config.scenario import load_scenario
+    from afsnc_drake.studies.tune_config import TUNABLE_FIELDS
+
+    path = Path(path)
+    best = load_scenario(path)
+    meta_path = path.with_suffix(".json")
+    meta = json.loads(meta_path.read_text()) if meta_path.is_file() else None
+    base_name = meta["gains_scenario"] if meta else "paper"
+    base = load_scenario(base_name)
+    multipliers = {}
+    for kind in CONTROLLER_KINDS:
+        bp, pp = getattr(best.controllers, kind), getattr(base.controllers, kind)
+        for f in dataclasses.fields(ControllerParams):
+            bv, pv = getattr(bp, f.name), getattr(pp, f.name)
+            if _same(bv, pv):
+                continue
+            where = f"--gains {path}: controllers.{kind}.{f.name}"
+            if f.name not in TUNABLE_FIELDS:
+                raise ConfigError(
+                    where, f"differs from {base_name}'s; evaluate transfers tunable gains only"
+                )
+            pv = np.asarray(pv, dtype=float)
+            ratio = np.asarray(bv, dtype=float) / np.where(pv > 0, pv, np.nan)
+            ratio = np.broadcast_to(ratio, np.broadcast_shapes(ratio.shape, (1,)))
+            if not (np.all(np.isfinite(ratio)) and np.allclose(ratio, ratio[0], rtol=1e-9)):
+                raise ConfigError(
+                    where,
+                    f"must be {base_name}'s value times one multiplier > 0 (the same on every "
+                    f"joint), got {np.asarray(bv).tolist()} against {pv.tolist()}",
+                )
+            multipliers.setdefault(kind, {})[f.name] = float(ratio[0])
+    return multipliers, meta
+
+
+def tuned_point(multipliers):
+    """The sweep point that applies the multipliers to a scenario's own gains."""
+    return {
+        f"scale.controllers.{kind}.{g}": m
+        for kind, fields in multipliers.items()
+        for g, m in fields.items()
+    }
+
+
+def _fingerprint(name):
+    from afsnc_drake.config.scenario import load_scenario
+
+    d = config_json(load_scenario(name))
+    d.pop("name")
+    d.pop("duration")
+    return json.dumps(d, sort_keys=True)
+
+
+def check_held_out(suite, seeds, meta):
+    """Checks that no suite scenario and no seed was used in tuning.
+
+    Args:
+        suite: the :class:`SuiteConfig`.
+        seeds: the evaluation seeds.
+        meta: the ``best.json`` of the tune (None: nothing to check).
+
+    Raises:
+        ConfigError: a suite scenario is a training scenario, or a seed a training seed.
+    """
+    if meta is None:
+        return
+    training = meta["training"]
+    prints = {_fingerprint(s): s for s in training["scenarios"]}
+    for i, name in enumerate(suite.scenarios):
+        if name in training["scenarios"] or _fingerprint(name) in prints:
+            raise ConfigError(
+                f"scenarios[{i}]", f"{name} was a training scenario of the tune: not held out"
+            )
+    shared = sorted(set(seeds) & set(training["seeds"]))
+    if shared:
+        raise ConfigError("--seeds", f"seeds {shared} were training seeds of the tune")

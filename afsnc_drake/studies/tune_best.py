@@ -1,0 +1,147 @@
+"""The outcome of a tune: the best trial of each controller (:func:`best_trials`), the
+tuned scenario (:func:`tuned_scenario`) written as ``best.yaml`` with ``best.json`` and the
+history figure ``tuning.png`` (:func:`write_best`)."""
+
+import copy
+import math
+from pathlib import Path
+
+import numpy as np
+
+from afsnc_drake.studies.common import config_json
+from afsnc_drake.studies.tune_config import BEST_JSON, BEST_YAML, kinds_of
+
+
+# --- the best gains -------------------------------------------------------------------------
+def best_trials(cfg, done):
+    """Per kind, the trial of lowest value (the first of equals) and the first trial (the
+    scenario gains)."""
+    out = {}
+    for kind in kinds_of(cfg):
+        mine = [t for t in done if t["controller"] == kind]
+        if mine:
+            best = min(mine, key=lambda t: (t["value"], t["number"]))
+            out[kind] = {"best": best, "first": min(mine, key=lambda t: t["number"])}
+    return out
+
+
+def tuned_scenario(base, multipliers):
+    """``base`` (a Scenario) with each controller's gains multiplied.
+
+    Args:
+        base: a Scenario.
+        multipliers: kind -> {field: multiplier}.
+
+    Returns:
+        A new Scenario.
+    """
+    sc = copy.deepcopy(base)
+    for kind, fields in multipliers.items():
+        params = getattr(sc.controllers, kind)
+        for g, m in fields.items():
+            setattr(params, g, np.asarray(getattr(params, g), dtype=float) * float(m))
+    return sc
+
+
+def scenario_yaml(sc, header=""):
+    """A scenario as YAML that :func:`~afsnc_drake.config.scenario.load_scenario` reads (the
+    model path relative to the package when it is one of the package's models)."""
+    from pydrake.common.yaml import yaml_dump_typed
+
+    from afsnc_drake.config.scenario import PACKAGE_DIR, Scenario
+
+    sc = copy.deepcopy(sc)
+    model = Path(sc.plant.model)
+    try:
+        sc.plant.model = str(model.resolve().relative_to(PACKAGE_DIR))
+    except ValueError:
+        pass
+    return header + yaml_dump_typed(sc, schema=Scenario)
+
+
+def write_best(cfg, out, done):
+    """Writes ``best.yaml``, ``best.json`` and ``tuning.png`` from the finished trials.
+
+    Returns:
+        kind -> {"number", "value", "params", "first_value"}.
+    """
+    from afsnc_drake.config.scenario import load_scenario
+    from afsnc_drake.files.outputs import write_json, write_text
+
+    out = Path(out)
+    chosen = best_trials(cfg, done)
+    multipliers = {k: v["best"]["params"] for k, v in chosen.items()}
+    base = load_scenario(cfg.gains_scenario)
+    tuned = tuned_scenario(base, multipliers)
+    tuned.name = f"{base.name}-tuned"
+    budget_line = (
+        f"# budget {cfg.budget} trials per controller ({cfg.sampler}, seed {cfg.seed}); "
+        f"multipliers in [1/{cfg.relative_range:g}, {cfg.relative_range:g}] of each gain\n"
+    )
+    lines = [
+        f"# Tuned gains (afsnc-drake tune, THEORY.md section 13) on {cfg.gains_scenario}.\n",
+        budget_line,
+    ]
+    for kind, v in chosen.items():
+        b = v["best"]
+        mult = ", ".join(f"{g} x{m:.3f}" for g, m in b["params"].items())
+        lines.append(
+            f"# {kind}: trial {b['number']}, objective {b['value']:.4f} "
+            f"(its scenario gains: {v['first']['value']:.4f}); {mult}\n"
+        )
+    write_text(out / BEST_YAML, scenario_yaml(tuned, "".join(lines)))
+    summary = {
+        kind: {
+            "number": v["best"]["number"],
+            "value": v["best"]["value"],
+            "params": v["best"]["params"],
+            "terms": v["best"]["terms"],
+            "first_value": v["first"]["value"],
+            "trials": sum(t["controller"] == kind for t in done),
+            "at_bound": [
+                g
+                for g, m in v["best"]["params"].items()
+                if abs(math.log(m)) > 0.98 * math.log(cfg.relative_range)
+            ],
+        }
+        for kind, v in chosen.items()
+    }
+    write_json(
+        out / BEST_JSON,
+        {
+            "gains_scenario": cfg.gains_scenario,
+            "budget": cfg.budget,
+            "relative_range": cfg.relative_range,
+            "space": cfg.space,
+            "training": config_json(cfg)["training"],
+            "objective": config_json(cfg)["objective"],
+            "controllers": summary,
+        },
+    )
+    _plot_history(out / "tuning.png", cfg, done)
+    return summary
+
+
+def _plot_history(path, cfg, done):
+    from afsnc_drake.studies.compare import LABELS
+    from afsnc_drake.views.plots import STYLE, _save, pyplot
+
+    plt = pyplot()
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for kind in kinds_of(cfg):
+        mine = sorted((t for t in done if t["controller"] == kind), key=lambda t: t["number"])
+        if not mine:
+            continue
+        x = [t["number"] for t in mine]
+        y = [t["value"] for t in mine]
+        color = STYLE[kind]["color"]
+        ax.plot(x, y, ".", color=color, alpha=0.4)
+        ax.plot(x, np.minimum.accumulate(y), "-", color=color, label=LABELS[kind])
+    ax.set_yscale("log")
+    ax.set_xlabel("trial")
+    ax.set_ylabel("objective (lower is better)")
+    ax.set_title(f"Tuning: {cfg.budget} trials per controller; best so far (line)")
+    ax.legend()
+    fig.tight_layout()
+    _save(fig, path)

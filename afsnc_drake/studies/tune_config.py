@@ -1,0 +1,238 @@
+"""The tune file (see :mod:`afsnc_drake.studies.tune`): its schema (:class:`TuneConfig`),
+the file names of a tune folder, the tunable gains and their default search space, and
+the checks of a tune (:func:`load_tune`, :func:`check_tune`)."""
+
+import copy
+import dataclasses
+import math
+import typing
+from pathlib import Path
+
+import numpy as np
+
+from afsnc_drake.config.params import CONTROLLER_KINDS, check_kind
+from afsnc_drake.errors import ConfigError
+from afsnc_drake.studies.common import resolve_scenario_name
+
+MANIFEST = "tune.json"
+TRIALS = "trials.jsonl"
+BEST_YAML = "best.yaml"
+BEST_JSON = "best.json"
+ROUNDS = "rounds"
+
+#: Controller fields a tune may scale (numbers > 0 in every training scenario).
+TUNABLE_FIELDS = (
+    "k1",
+    "k2",
+    "lam",
+    "phi1",
+    "phi2",
+    "r",
+    "q_gain",
+    "width",
+    "c_span",
+    "xi0",
+    "xi_max",
+    "boundary",
+)
+#: The gains each controller's law uses (THEORY.md section 4), tuned by default: the
+#: surface and torque gains and the learning rate. Not tuned: the exponent r (the theory
+#: fixes it), the network's structure (b, sigma, c_span: the same for the three network
+#: controllers), and xi0: with xi constant (the paper's simulation) it only adds to K1,
+#: which is tuned.
+DEFAULT_SPACE = {
+    "smc": ["k1", "k2", "lam"],
+    "nnsmc": ["k1", "k2", "lam", "q_gain"],
+    "nnsmac": ["k1", "k2", "lam", "q_gain"],
+    "afsnc": ["k1", "k2", "phi1", "phi2", "q_gain"],
+}
+SAMPLERS = ("tpe", "random")
+#: The shortest training run: chattering is measured over t >= 2 s.
+MIN_DURATION = 3.0
+
+
+@dataclasses.dataclass
+class ObjectiveConfig:
+    """The objective of one run (see the module docstring); the same for every controller.
+
+    Attributes:
+        rms_scale: RMS tracking error (rad) that counts 1.
+        torque_weight: weight of the RMS-torque term.
+        torque_scale: RMS torque (N m) that counts 1 before weighting.
+        chattering_weight: weight of the chattering term.
+        chattering_scale: total variation of torque per second (N m/s) that counts 1.
+        failure_cost: cost of a run that diverges or fails (and the cap of any run's J).
+    """
+
+    rms_scale: float = 0.01
+    torque_weight: float = 0.1
+    torque_scale: float = 10.0
+    chattering_weight: float = 0.1
+    chattering_scale: float = 1000.0
+    failure_cost: float = 100.0
+
+
+@dataclasses.dataclass
+class TrainingConfig:
+    """Where the trials run.
+
+    Attributes:
+        scenarios: presets or scenario YAML paths (relative to the tune file).
+        seeds: the seeds of every trial (as a sweep's seeds).
+        duration: optional override of each scenario's duration (s, >= 3).
+        initial_q_std: std (rad) of the per-seed perturbation of q(0).
+    """
+
+    scenarios: typing.List[str] = dataclasses.field(default_factory=lambda: ["paper"])
+    seeds: typing.List[int] = dataclasses.field(default_factory=lambda: [0])
+    duration: typing.Optional[float] = None
+    initial_q_std: float = 0.0
+
+
+@dataclasses.dataclass
+class TuneConfig:
+    """A tune file (see the module docstring).
+
+    Attributes:
+        budget: trials per controller.
+        batch: trials per controller per round.
+        startup_trials: random trials before TPE.
+        sampler: ``tpe`` or ``random``.
+        seed: seed of the samplers.
+        relative_range: the multipliers are log-uniform in [1 / it, it].
+        space: controller kind -> the fields tuned.
+        training: the training scenarios and seeds.
+        objective: the objective's weights and scales.
+        gains_scenario: the scenario whose tuned gains ``best.yaml`` holds.
+    """
+
+    budget: int = 64
+    batch: int = 8
+    startup_trials: int = 10
+    sampler: str = "tpe"
+    seed: int = 0
+    relative_range: float = 4.0
+    # (list, not typing.List, inside the Dict: yaml_load_typed cannot instantiate typing.List)
+    space: typing.Dict[str, list[str]] = dataclasses.field(
+        default_factory=lambda: copy.deepcopy(DEFAULT_SPACE)
+    )
+    training: TrainingConfig = dataclasses.field(default_factory=TrainingConfig)
+    objective: ObjectiveConfig = dataclasses.field(default_factory=ObjectiveConfig)
+    gains_scenario: str = "paper"
+
+
+def load_tune(path):
+    """Loads and checks a tune file; scenario paths become absolute.
+
+    Args:
+        path: the tune YAML file.
+
+    Returns:
+        A :class:`TuneConfig`.
+
+    Raises:
+        ConfigError: bad YAML, unknown keys or values out of range, naming the field.
+    """
+    from pydrake.common.yaml import yaml_load_typed
+
+    from afsnc_drake.config.scenario import _yaml_message
+
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError("tune", f"no tune file {str(path)!r}")
+    # yaml_load_typed merges a mapping into its default: start from an empty space, so
+    # that a file's space replaces DEFAULT_SPACE instead of adding to it.
+    try:
+        cfg = yaml_load_typed(
+            schema=TuneConfig,
+            data=path.read_text() or "{}",
+            defaults=dataclasses.replace(TuneConfig(), space={}),
+        )
+    except Exception as exc:
+        raise ConfigError(f"tune {path}", _yaml_message(exc)) from None
+    if not cfg.space:
+        cfg.space = copy.deepcopy(DEFAULT_SPACE)
+    cfg.training.scenarios = [resolve_scenario_name(s, path.parent) for s in cfg.training.scenarios]
+    cfg.gains_scenario = resolve_scenario_name(cfg.gains_scenario, path.parent)
+    check_tune(cfg)
+    return cfg
+
+
+def _positive(value, field):
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise ConfigError(field, f"must be a finite number > 0, got {value!r}")
+
+
+def check_tune(cfg):
+    """Checks a :class:`TuneConfig`, including that every training scenario loads and
+    validates and that every tuned gain is > 0 in it (a multiplier cannot move a 0).
+
+    Raises:
+        ConfigError: naming the first bad field.
+    """
+    from afsnc_drake.config.scenario import load_scenario
+    from afsnc_drake.model.validation import validate_scenario
+
+    for name, low in (("budget", 1), ("batch", 1), ("startup_trials", 0), ("seed", 0)):
+        value = getattr(cfg, name)
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise ConfigError(name, f"must be an integer >= {low}, got {value!r}")
+    if cfg.sampler not in SAMPLERS:
+        raise ConfigError("sampler", f"must be one of {', '.join(SAMPLERS)}, got {cfg.sampler!r}")
+    if not (math.isfinite(cfg.relative_range) and cfg.relative_range > 1):
+        raise ConfigError("relative_range", f"must be a number > 1, got {cfg.relative_range}")
+    if not cfg.space:
+        raise ConfigError("space", "must name at least one controller kind")
+    for kind, fields in cfg.space.items():
+        check_kind(kind, f"space.{kind}")
+        if not fields or len(set(fields)) != len(fields):
+            raise ConfigError(f"space.{kind}", "must list distinct gains (at least one)")
+        for field in fields:
+            if field not in TUNABLE_FIELDS:
+                raise ConfigError(
+                    f"space.{kind}",
+                    f"cannot tune {field!r}; accepted: {', '.join(TUNABLE_FIELDS)}",
+                )
+    tr = cfg.training
+    if not tr.scenarios:
+        raise ConfigError("training.scenarios", "must list at least one scenario")
+    if not tr.seeds or any(s < 0 for s in tr.seeds) or len(set(tr.seeds)) != len(tr.seeds):
+        raise ConfigError("training.seeds", "must be distinct integers >= 0 (at least one)")
+    if tr.duration is not None and not (math.isfinite(tr.duration) and tr.duration >= MIN_DURATION):
+        raise ConfigError(
+            "training.duration",
+            f"must be >= {MIN_DURATION:g} s (chattering is measured over t >= 2 s), "
+            f"got {tr.duration}",
+        )
+    if not (math.isfinite(tr.initial_q_std) and tr.initial_q_std >= 0):
+        raise ConfigError("training.initial_q_std", f"must be >= 0, got {tr.initial_q_std}")
+    for name in ("rms_scale", "torque_scale", "chattering_scale", "failure_cost"):
+        _positive(float(getattr(cfg.objective, name)), f"objective.{name}")
+    for name in ("torque_weight", "chattering_weight"):
+        w = float(getattr(cfg.objective, name))
+        if not (math.isfinite(w) and w >= 0):
+            raise ConfigError(f"objective.{name}", f"must be a finite number >= 0, got {w}")
+    for i, name in enumerate(tr.scenarios + [cfg.gains_scenario]):
+        field = f"training.scenarios[{i}]" if i < len(tr.scenarios) else "gains_scenario"
+        try:
+            sc = load_scenario(name)
+            validate_scenario(sc)
+        except ConfigError as exc:
+            raise ConfigError(field, f"{name}: {exc}") from None
+        duration = tr.duration if tr.duration is not None else sc.duration
+        if i < len(tr.scenarios) and duration < MIN_DURATION:
+            raise ConfigError(field, f"runs {duration:g} s: a training run needs >= 3 s")
+        for kind, fields in cfg.space.items():
+            params = getattr(sc.controllers, kind)
+            for g in fields:
+                value = np.asarray(getattr(params, g), dtype=float)
+                if not np.all(value > 0):
+                    raise ConfigError(
+                        f"space.{kind}",
+                        f"{g} is {value.tolist()} in {name}: only gains > 0 can be scaled",
+                    )
+
+
+def kinds_of(cfg):
+    """The tuned controller kinds, in ladder order."""
+    return [k for k in CONTROLLER_KINDS if k in cfg.space]
