@@ -212,25 +212,3 @@ def read_log(path):
     """Reads a log.npz into a dict of arrays."""
     with np.load(path) as data:
         return {k: data[k] for k in data.files}
-
-
-def read_jsonl(path, repair=False):
-    """Reads a journal of one JSON object per line (e.g. ``trials.jsonl``); a trailing
-    partial line (an interrupted write) is dropped, and with ``repair`` cut from the file.
-
-    Args:
-        path: the file (missing: no records).
-        repair: truncate the file after its last complete line.
-
-    Returns:
-        The list of records.
-    """
-    path = Path(path)
-    if not path.exists():
-        return []
-    data = path.read_bytes()
-    end = data.rfind(b"\n") + 1
-    if repair and end < len(data):
-        with open(path, "r+b") as f:
-            f.truncate(end)
-    return [json.loads(line) for line in data[:end].decode().splitlines() if line.strip()]
