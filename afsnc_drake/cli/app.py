@@ -57,7 +57,7 @@ def run_command(func, args):
     Returns:
         The exit status.
     """
-    from afsnc_drake.studies.sweep import SweepError
+    from afsnc_drake.studies.sweep.config import SweepError
 
     try:
         with _one_line_warnings():
