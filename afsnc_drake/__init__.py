@@ -31,12 +31,12 @@ _EXPORTS = {
     "SmcController": "afsnc_drake.systems.controllers",
     "SlidingModeControllerBase": "afsnc_drake.systems.controllers",
     "make_controller": "afsnc_drake.systems.controllers",
-    "ClosedLoop": "afsnc_drake.loop.diagram",
-    "SimulationResult": "afsnc_drake.loop.diagram",
-    "add_closed_loop": "afsnc_drake.loop.diagram",
-    "build_closed_loop": "afsnc_drake.loop.diagram",
-    "run_loop": "afsnc_drake.loop.diagram",
-    "simulate": "afsnc_drake.loop.diagram",
+    "ClosedLoop": "afsnc_drake.loop.parts",
+    "SimulationResult": "afsnc_drake.loop.simulation",
+    "add_closed_loop": "afsnc_drake.loop.assembly",
+    "build_closed_loop": "afsnc_drake.loop.assembly",
+    "run_loop": "afsnc_drake.loop.simulation",
+    "simulate": "afsnc_drake.loop.simulation",
     "ConfigError": "afsnc_drake.errors",
     "SimulationDiverged": "afsnc_drake.errors",
     "CONTROLLER_KINDS": "afsnc_drake.config.params",
@@ -55,14 +55,9 @@ if TYPE_CHECKING:  # the same names, for type checkers and IDEs
     from afsnc_drake.config.params import CONTROLLER_KINDS, ControllerParams, default_params
     from afsnc_drake.config.scenario import PRESETS, Scenario, load_scenario
     from afsnc_drake.errors import ConfigError, SimulationDiverged
-    from afsnc_drake.loop.diagram import (
-        ClosedLoop,
-        SimulationResult,
-        add_closed_loop,
-        build_closed_loop,
-        run_loop,
-        simulate,
-    )
+    from afsnc_drake.loop.assembly import add_closed_loop, build_closed_loop
+    from afsnc_drake.loop.parts import ClosedLoop
+    from afsnc_drake.loop.simulation import SimulationResult, run_loop, simulate
     from afsnc_drake.model.validation import validate_scenario
     from afsnc_drake.systems.controllers import (
         AfsncController,

@@ -62,12 +62,9 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, ZeroOrderHold
 
 from afsnc_drake.config.scenario import Sinusoidal, load_scenario
-from afsnc_drake.loop.diagram import (
-    build_closed_loop,
-    num_samples,
-    run_loop,
-    set_initial_conditions,
-)
+from afsnc_drake.loop.assembly import build_closed_loop, set_initial_conditions
+from afsnc_drake.loop.parts import num_samples
+from afsnc_drake.loop.simulation import run_loop
 from afsnc_drake.model.models_gen import write_point_mass_arm
 from afsnc_drake.model.plant import add_arm, add_external_force, make_plant
 from afsnc_drake.systems.sources import make_disturbance, make_reference
@@ -263,7 +260,7 @@ def replay_case(scenario):
     """The floor of a Python controller with this structure: the AFSNC LeafSystem (same
     ports, state groups and events) whose update only writes the torque a real AFSNC run
     computed at that sample (no monitor)."""
-    import afsnc_drake.loop.diagram as D
+    import afsnc_drake.loop.parts as P
     from afsnc_drake.systems import controllers as C
 
     ref = run_loop(build_closed_loop(scenario, "afsnc"))
@@ -276,14 +273,14 @@ def replay_case(scenario):
             discrete_state.get_mutable_value(self._group)[: self._n] = table[k]
             return C._SUCCEEDED
 
-    make = D.make_controller
-    D.make_controller = lambda kind, n, params, period, step: ReplayController(
+    make = P.make_controller
+    P.make_controller = lambda kind, n, params, period, step: ReplayController(
         n, params, period, "numpy"
     )
     try:
         return NoMonitorCase(scenario, "afsnc")
     finally:
-        D.make_controller = make
+        P.make_controller = make
 
 
 def integrator_counts(simulator):

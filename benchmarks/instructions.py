@@ -51,7 +51,8 @@ if case == "import-pydrake":
     gc.freeze()  # as below, so that the two end alike
     sys.exit(0)
 import afsnc_drake as ad
-from afsnc_drake.loop.diagram import build_closed_loop, run_loop
+from afsnc_drake.loop.assembly import build_closed_loop
+from afsnc_drake.loop.simulation import run_loop
 import benchmark  # both sides import the same modules: the 'import' case
 from pydrake.systems.analysis import Simulator
 gc.collect()

@@ -20,7 +20,7 @@ had not ended after the timeout (it is then killed). The faults:
 
 Faults that must strike one particular run are injected by a ``sitecustomize`` module put
 first on ``PYTHONPATH`` (so that it runs in every process of the sweep, workers included):
-it wraps ``afsnc_drake.loop.diagram.run_loop`` and acts on runs whose controller gain k1 is
+it wraps ``afsnc_drake.loop.simulation.run_loop`` and acts on runs whose controller gain k1 is
 666 (kill the process that runs it), 777 (allocate past RLIMIT_AS) or 999 (raise), and on
 Dask kills the Dask worker process itself for k1 = 555. The code under test
 is not changed, so the same cases measure older code: ``--pythonpath DIR`` imports
@@ -56,9 +56,9 @@ import psutil
 HOOK = """
 import os
 if os.environ.get("AFSNC_FAULT_HOOK"):
-    import afsnc_drake.loop.diagram as _diagram
+    import afsnc_drake.loop.simulation as _simulation
 
-    _run_loop = _diagram.run_loop
+    _run_loop = _simulation.run_loop
 
     def run_loop(loop, *args, **kwargs):
         k1 = float(loop.controller.params.k1[0])
@@ -75,7 +75,7 @@ if os.environ.get("AFSNC_FAULT_HOOK"):
             raise RuntimeError("injected failure")
         return _run_loop(loop, *args, **kwargs)
 
-    _diagram.run_loop = run_loop
+    _simulation.run_loop = run_loop
 
     import afsnc_drake.studies.sweep as _sweep
 
@@ -89,14 +89,14 @@ if os.environ.get("AFSNC_FAULT_HOOK"):
 
         _sweep.run_isolated = run_isolated
     else:  # older code ran the run in the Dask worker
-        _run_loop_555 = _diagram.run_loop
+        _run_loop_555 = _simulation.run_loop
 
         def run_loop(loop, *args, **kwargs):
             if float(loop.controller.params.k1[0]) == 555.0:
                 os.kill(os.getpid(), 9)
             return _run_loop_555(loop, *args, **kwargs)
 
-        _diagram.run_loop = run_loop
+        _simulation.run_loop = run_loop
 """
 
 BASE = "scenario: paper\ncontrollers: [smc]\n"

@@ -20,10 +20,12 @@ import time
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
-import afsnc_drake.loop.diagram as D
+import afsnc_drake.loop.parts as P
 import afsnc_drake.systems.controllers as C
 from afsnc_drake.config.scenario import load_scenario
 from afsnc_drake.errors import SimulationDiverged
+from afsnc_drake.loop.assembly import build_closed_loop
+from afsnc_drake.loop.simulation import run_loop
 
 _clock = time.perf_counter
 
@@ -64,12 +66,12 @@ class TimerOnly(C.AfsncController):
 
 def build(cls, step):
     """The paper loop with ``cls`` as its AFSNC controller."""
-    make = D.make_controller
-    D.make_controller = lambda kind, n, params, period, _step: cls(n, params, period, step)
+    make = P.make_controller
+    P.make_controller = lambda kind, n, params, period, _step: cls(n, params, period, step)
     try:
-        loop = D.build_closed_loop(load_scenario("paper"), "afsnc")
+        loop = build_closed_loop(load_scenario("paper"), "afsnc")
     finally:
-        D.make_controller = make
+        P.make_controller = make
     return loop, Simulator(loop.diagram)
 
 
@@ -84,7 +86,7 @@ def measure(repeats):
         for name, (loop, sim) in loops.items():
             _Acc.total, _Acc.count = 0.0, 0
             try:
-                D.run_loop(loop, sim, true_f=False)
+                run_loop(loop, sim, true_f=False)
             except SimulationDiverged:
                 pass  # the timer-only loop has no controller
             per_update[name].append(_Acc.total / _Acc.count * 1e6)

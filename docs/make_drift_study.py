@@ -123,7 +123,7 @@ def paper_task_from(result, kind, variant):
         variant: the variant name.
     """
     from afsnc_drake.config.scenario import load_scenario
-    from afsnc_drake.loop.diagram import simulate
+    from afsnc_drake.loop.simulation import simulate
 
     with tempfile.TemporaryDirectory() as folder:
         path = os.path.join(folder, "weights.npz")
@@ -148,7 +148,8 @@ def run_hold(job):
         paper task from the short and the full hold's weights.
     """
     from afsnc_drake.core.metrics import rms_after
-    from afsnc_drake.loop.diagram import build_closed_loop, run_loop
+    from afsnc_drake.loop.assembly import build_closed_loop
+    from afsnc_drake.loop.simulation import run_loop
 
     kind, variant, duration = job
     sc = _apply(drift_scenario(duration), kind, variant)

@@ -17,7 +17,7 @@ from pydrake.lcm import DrakeLcm
 
 from afsnc_drake.config.scenario import load_scenario
 from afsnc_drake.hardware.nodes import ControllerNode, SimRobotNode
-from afsnc_drake.loop.diagram import build_closed_loop
+from afsnc_drake.loop.assembly import build_closed_loop
 
 OUT = REPO / "docs" / "figures"
 

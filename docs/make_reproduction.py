@@ -98,7 +98,7 @@ def probe_printed_5ms():
     finish before the blow-up stalls the integrator): peak |q|, |tau| and |v| per joint,
     or None when the divergence monitor stops even this short run."""
     from afsnc_drake.errors import SimulationDiverged
-    from afsnc_drake.loop.diagram import simulate
+    from afsnc_drake.loop.simulation import simulate
 
     sc = load_scenario(ROOT / "scenarios" / "paper_printed_5ms.yaml")
     sc.duration = PROBE_S

@@ -384,7 +384,7 @@ def generated_test_summary(result):
 def divergence_table():
     """The paper-printed gains (r = 5/3, phi2 = 3000) at their 0.5 ms and at 5 ms."""
     from afsnc_drake.config.scenario import load_scenario
-    from afsnc_drake.loop.diagram import simulate
+    from afsnc_drake.loop.simulation import simulate
 
     rows = ["| scenario | T | result |", "| --- | --- | --- |"]
     for T in (0.0005, 0.005):
@@ -427,7 +427,7 @@ def leakage_bound_table(cases=LEAKAGE_BOUND_CASES):
         cases: (controller, leakage, sigma_w, limit, duration) tuples.
     """
     from afsnc_drake.config.scenario import load_scenario
-    from afsnc_drake.loop.diagram import simulate
+    from afsnc_drake.loop.simulation import simulate
 
     rows = [
         "| controller | leakage | sigma_w | torque limit (N m) | run | T q sigma_w (sigma) or "
@@ -641,7 +641,7 @@ def run_fault(fault, controller, base="paper", settings=None):
         and ``anti_windup`` (whether it was on).
     """
     from afsnc_drake.core.metrics import rms_after
-    from afsnc_drake.loop.diagram import simulate
+    from afsnc_drake.loop.simulation import simulate
 
     scenario = fault_scenario(fault, base)
     params = getattr(scenario.controllers, controller)

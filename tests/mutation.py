@@ -9,7 +9,7 @@ Run from the repository root, after ``pip install -e ".[test,mutation]"``::
 
 mutmut's settings (the modules it mutates, what it leaves out, the test files each
 mutant may run) are in ``[tool.mutmut]`` of pyproject.toml; this script adds the scope
-below (which functions of diagram.py and sweep.py count) and prints the score per module:
+below (which functions of loop/simulation.py and sweep.py count) and prints the score per module:
 killed / (all mutants in scope), where a timeout counts as killed and a mutant no selected
 test reaches ("no tests") as survived.
 """
@@ -51,9 +51,9 @@ SCOPE = {
     "metrics": ["afsnc_drake.core.metrics.*"],
     "outputs": ["afsnc_drake.files.outputs.*"],
     # The log writing: SimulationResult (arrays, save) and _collect.
-    "diagram": [
-        "afsnc_drake.loop.diagram.xǁSimulationResultǁ*",
-        "afsnc_drake.loop.diagram.x__collect__mutmut_*",
+    "simulation": [
+        "afsnc_drake.loop.simulation.xǁSimulationResultǁ*",
+        "afsnc_drake.loop.simulation.x__collect__mutmut_*",
     ],
     # The sweep summary.
     "sweep": [

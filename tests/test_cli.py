@@ -67,12 +67,12 @@ def test_every_interface_for_meshcat_is_warned_about_in_one_line(tmp_path, capsy
 
 
 def test_an_unexpected_error_is_one_line_with_exit_1(tmp_path, capsys, monkeypatch):
-    from afsnc_drake.loop import diagram
+    from afsnc_drake.loop import simulation
 
     def broken(*args, **kwargs):
         raise KeyError("a bug")
 
-    monkeypatch.setattr(diagram, "run_loop", broken)
+    monkeypatch.setattr(simulation, "run_loop", broken)
     path = tmp_path / "s.yaml"
     path.write_text("duration: 0.05\n")
     assert main(["run", str(path), "--out", str(tmp_path / "o")]) == 1
@@ -84,7 +84,7 @@ def test_an_unexpected_error_is_one_line_with_exit_1(tmp_path, capsys, monkeypat
 
 
 def test_a_drake_error_during_a_run_is_mapped_to_its_field(tmp_path, capsys, monkeypatch):
-    from afsnc_drake.loop import diagram
+    from afsnc_drake.loop import simulation
 
     def fails_like_drake(*args, **kwargs):
         raise RuntimeError(
@@ -92,7 +92,7 @@ def test_a_drake_error_during_a_run_is_mapped_to_its_field(tmp_path, capsys, mon
             "to body link2 is not positive-definite."
         )
 
-    monkeypatch.setattr(diagram, "run_loop", fails_like_drake)
+    monkeypatch.setattr(simulation, "run_loop", fails_like_drake)
     path = tmp_path / "s.yaml"
     path.write_text("duration: 0.05\n")
     assert main(["run", str(path), "--out", str(tmp_path / "o")]) == 2

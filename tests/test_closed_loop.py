@@ -16,7 +16,7 @@ from afsnc_drake.config.scenario import (
     Scenario,
     Sinusoidal,
 )
-from afsnc_drake.loop.diagram import add_closed_loop, set_initial_conditions
+from afsnc_drake.loop.assembly import add_closed_loop, set_initial_conditions
 
 T = 0.005
 
@@ -135,7 +135,8 @@ def test_paper_rms_matches_independent_implementation(kind):
 
 
 def test_run_without_true_f_keeps_every_other_result():
-    from afsnc_drake.loop.diagram import build_closed_loop, run_loop
+    from afsnc_drake.loop.assembly import build_closed_loop
+    from afsnc_drake.loop.simulation import run_loop
 
     loop = build_closed_loop(short_scenario(2.5), "afsnc")
     full = run_loop(loop)

@@ -32,7 +32,8 @@ from afsnc_drake.core import kernel
 from afsnc_drake.core.limits import ANGLE_LIMIT, TORQUE_LIMIT, VELOCITY_LIMIT
 from afsnc_drake.core.update import control_update
 from afsnc_drake.errors import ConfigError
-from afsnc_drake.loop.diagram import build_closed_loop, run_loop
+from afsnc_drake.loop.assembly import build_closed_loop
+from afsnc_drake.loop.simulation import run_loop
 from afsnc_drake.systems.controllers import make_controller, parse_divergence
 
 T = 0.005

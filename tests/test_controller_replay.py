@@ -35,7 +35,8 @@ from afsnc_drake.core.rbf import (
 )
 from afsnc_drake.core.surfaces import fast_surface, linear_surface
 from afsnc_drake.errors import ConfigError
-from afsnc_drake.loop.diagram import build_closed_loop, run_loop
+from afsnc_drake.loop.assembly import build_closed_loop
+from afsnc_drake.loop.simulation import run_loop
 
 
 def replay(kind, params, n, T, t, q, v, qd, vd, ad):

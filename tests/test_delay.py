@@ -13,7 +13,8 @@ from afsnc_drake.config.scenario import (
     PlantConfig,
     load_scenario,
 )
-from afsnc_drake.loop.diagram import add_closed_loop, run_loop
+from afsnc_drake.loop.assembly import add_closed_loop
+from afsnc_drake.loop.simulation import run_loop
 from afsnc_drake.model.plant import make_plant
 from afsnc_drake.systems.delay import (
     DelayCompensator,

@@ -11,7 +11,8 @@ from pydrake.systems.analysis import Simulator
 import afsnc_drake.systems.controllers as controllers
 from afsnc_drake.config.scenario import load_scenario
 from afsnc_drake.errors import ConfigError, SimulationDiverged
-from afsnc_drake.loop.diagram import build_closed_loop, run_loop
+from afsnc_drake.loop.assembly import build_closed_loop
+from afsnc_drake.loop.simulation import run_loop
 from afsnc_drake.systems.controllers import AfsncController
 
 T = 0.005

@@ -13,7 +13,8 @@ from afsnc_drake.cli.app import main
 from afsnc_drake.config.params import default_params, pack_params, resolve_params, unpack_params
 from afsnc_drake.core.rbf import rbf_centers, rbf_features
 from afsnc_drake.errors import ConfigError
-from afsnc_drake.loop.diagram import build_closed_loop, run_loop
+from afsnc_drake.loop.assembly import build_closed_loop
+from afsnc_drake.loop.simulation import run_loop
 
 
 def _scenario(duration=0.5):

@@ -9,12 +9,8 @@ import afsnc_drake as ad
 from afsnc_drake.cli.app import main
 from afsnc_drake.config.scenario import FaultsConfig, Scenario, Uniform, load_scenario
 from afsnc_drake.core.limits import first_violation
-from afsnc_drake.loop.diagram import (
-    build_closed_loop,
-    reset_context,
-    run_loop,
-    set_initial_conditions,
-)
+from afsnc_drake.loop.assembly import build_closed_loop, set_initial_conditions
+from afsnc_drake.loop.simulation import reset_context, run_loop
 
 G, L1, L2 = 9.8, 1.0, 1.0
 

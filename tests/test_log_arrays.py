@@ -249,7 +249,8 @@ def test_simulation_result_names_its_controller_and_scenario():
 def test_arrays_leave_out_f_when_it_was_not_computed():
     from conftest import short_scenario
 
-    from afsnc_drake.loop.diagram import build_closed_loop, run_loop
+    from afsnc_drake.loop.assembly import build_closed_loop
+    from afsnc_drake.loop.simulation import run_loop
 
     result = run_loop(build_closed_loop(short_scenario(0.05), "smc"), true_f=False)
     assert list(result.arrays()) == ["t", "q", "v", "qd", "vd", "tau", "s", "f_hat", "xi", "w_norm"]

@@ -11,7 +11,8 @@ import afsnc_drake.model.plant as plant_module
 from afsnc_drake.cli.app import main
 from afsnc_drake.config.scenario import ReferenceConfig, load_scenario
 from afsnc_drake.errors import ConfigError
-from afsnc_drake.loop.diagram import build_closed_loop, run_loop
+from afsnc_drake.loop.assembly import build_closed_loop
+from afsnc_drake.loop.simulation import run_loop
 from afsnc_drake.model.plant import make_plant
 from afsnc_drake.model.true_dynamics import surface_coefficients, true_f_samples
 from afsnc_drake.model.validation import resolve_reference, resolve_scenario

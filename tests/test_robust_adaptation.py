@@ -13,7 +13,8 @@ from pydrake.systems.analysis import Simulator
 
 from afsnc_drake.config.params import default_params
 from afsnc_drake.config.scenario import PRESETS, Uniform, load_scenario
-from afsnc_drake.loop.diagram import build_closed_loop, reset_context, run_loop, simulate
+from afsnc_drake.loop.assembly import build_closed_loop
+from afsnc_drake.loop.simulation import reset_context, run_loop, simulate
 from afsnc_drake.model.validation import validate_scenario
 
 ROOT = Path(__file__).resolve().parent.parent

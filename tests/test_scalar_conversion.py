@@ -10,7 +10,8 @@ from pydrake.systems.analysis import Simulator, Simulator_
 
 import afsnc_drake as ad
 from afsnc_drake.errors import ConfigError
-from afsnc_drake.loop.diagram import build_closed_loop, linearize, reset_context
+from afsnc_drake.loop.assembly import build_closed_loop
+from afsnc_drake.loop.simulation import linearize, reset_context
 
 T = 0.005
 X = np.array([0.09, -0.09, 0.0, 0.0])

@@ -19,7 +19,8 @@ from afsnc_drake.config.scenario import (
     load_scenario,
 )
 from afsnc_drake.errors import ConfigError
-from afsnc_drake.loop.diagram import build_closed_loop, run_loop
+from afsnc_drake.loop.assembly import build_closed_loop
+from afsnc_drake.loop.simulation import run_loop
 from afsnc_drake.model.validation import validate_scenario
 from afsnc_drake.systems.sources import make_disturbance, make_reference
 

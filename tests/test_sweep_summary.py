@@ -16,7 +16,8 @@ from pydrake.systems.primitives import LogVectorOutput
 from scopes import module_unless_mutating
 
 from afsnc_drake.config.scenario import load_scenario
-from afsnc_drake.loop.diagram import add_closed_loop, run_loop
+from afsnc_drake.loop.assembly import add_closed_loop
+from afsnc_drake.loop.simulation import run_loop
 from afsnc_drake.studies.sweep import (
     expand_runs,
     load_sweep,

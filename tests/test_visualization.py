@@ -13,7 +13,7 @@ from meshcat_html import animation_tracks, commands
 from afsnc_drake.cli.app import main
 from afsnc_drake.config.scenario import resolve_model_path
 from afsnc_drake.errors import ConfigError
-from afsnc_drake.loop.diagram import simulate
+from afsnc_drake.loop.simulation import simulate
 from afsnc_drake.views.meshcat import (
     CONTROLLER_COLORS,
     simulate_in_meshcat,
@@ -284,17 +284,17 @@ def test_watch_example_runs_and_writes_its_replay(tmp_path):
 
 def _diverge_for(kind, monkeypatch):
     """Makes run_loop raise SimulationDiverged for controller ``kind`` only."""
-    import afsnc_drake.loop.diagram as diagram
+    import afsnc_drake.loop.simulation as simulation
     from afsnc_drake.errors import SimulationDiverged
 
-    real = diagram.run_loop
+    real = simulation.run_loop
 
     def run_loop(loop, simulator=None):
         if loop.kind == kind:
             raise SimulationDiverged(0.125, 1, "|q| exceeded the bound")
         return real(loop, simulator)
 
-    monkeypatch.setattr(diagram, "run_loop", run_loop)
+    monkeypatch.setattr(simulation, "run_loop", run_loop)
 
 
 def test_keep_going_records_a_diverged_run_and_runs_the_rest(monkeypatch):
@@ -371,7 +371,7 @@ def test_add_arm_view_draws_only_what_is_asked(ghost, tip_paths):
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
 
-    from afsnc_drake.loop.diagram import add_closed_loop
+    from afsnc_drake.loop.assembly import add_closed_loop
     from afsnc_drake.views.meshcat import add_arm_view
 
     meshcat = start_meshcat()

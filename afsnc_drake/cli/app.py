@@ -465,7 +465,8 @@ def cmd_run(args):
     """``afsnc-drake run``: one controller on one scenario."""
     from afsnc_drake.config.scenario import load_scenario
     from afsnc_drake.files.outputs import RUN_FILES, save_or_rescue
-    from afsnc_drake.loop.diagram import build_closed_loop, run_checked
+    from afsnc_drake.loop.assembly import build_closed_loop
+    from afsnc_drake.loop.simulation import run_checked
     from afsnc_drake.model.validation import resolve_scenario, validate_output_folder
 
     visual = wants_meshcat(args)

@@ -19,7 +19,7 @@ commanded torque plus gravity compensation, clipped to the URDF's effort limits)
 Three ways to run them:
 
 - :func:`add_lcm_closed_loop`: both sides in one diagram on one bus (``run`` with
-  ``interface: {kind: lcm}``); returns a :class:`~afsnc_drake.loop.diagram.ClosedLoop`, so
+  ``interface: {kind: lcm}``); returns a :class:`~afsnc_drake.loop.parts.ClosedLoop`, so
   ``run_loop`` runs it. The robot publishes its status :data:`STATUS_LEAD` before each
   control instant and the controller's command is published at the next one, so the
   round trip costs one sample, as on a real arm.
@@ -56,14 +56,12 @@ from pydrake.systems.primitives import (
 )
 
 from afsnc_drake.config import checks
-from afsnc_drake.config.params import check_kind, with_actuator_limit
+from afsnc_drake.config.params import check_kind
 from afsnc_drake.core.kernel import resolve_step
-from afsnc_drake.loop.diagram import ClosedLoop, add_loop_loggers
+from afsnc_drake.loop.parts import ClosedLoop, add_controller, add_loop_loggers
 from afsnc_drake.model.plant import add_arm, add_external_force, make_plant
-from afsnc_drake.systems.controllers import (
-    make_controller,
-    split_controller_state,
-)
+from afsnc_drake.model.validation import check_unmodelled, resolve_against
+from afsnc_drake.systems.controllers import split_controller_state
 from afsnc_drake.systems.delay import add_compensation
 from afsnc_drake.systems.faults import add_actuator_faults, add_sensor_noise
 from afsnc_drake.systems.sources import make_disturbance, make_reference
@@ -360,7 +358,7 @@ def add_sim_iiwa(
 # --- both sides in one diagram (run / compare with interface.kind: lcm) --------------------
 @dataclasses.dataclass
 class LcmClosedLoop(ClosedLoop):
-    """A :class:`~afsnc_drake.loop.diagram.ClosedLoop` whose controller reaches the simulated
+    """A :class:`~afsnc_drake.loop.parts.ClosedLoop` whose controller reaches the simulated
     robot only through LCM messages (:func:`add_lcm_closed_loop`).
 
     Attributes:
@@ -395,8 +393,8 @@ def add_lcm_closed_loop(
     two sides of one LCM bus (``scenario.interface.lcm_url``, in one process for
     ``memq://``): the controller sees only IIWA_STATUS and sends only IIWA_COMMAND.
 
-    The same loggers as :func:`~afsnc_drake.loop.diagram.add_closed_loop` (``state`` is the
-    simulated plant's true state), so :func:`~afsnc_drake.loop.diagram.run_loop` runs it and
+    The same loggers as :func:`~afsnc_drake.loop.assembly.add_closed_loop` (``state`` is
+    the simulated plant's true state), so :func:`~afsnc_drake.loop.simulation.run_loop` runs it and
     writes the same files. The controller gets the status :data:`STATUS_LEAD` before each
     control instant and its command is published at the next instant: the torque
     computed at t_k acts from t_(k+1) (one sample, as ``faults.actuation_delay: 1``);
@@ -421,8 +419,6 @@ def add_lcm_closed_loop(
     Returns:
         An :class:`LcmClosedLoop` whose ``diagram`` is None until built.
     """
-    from afsnc_drake.model.validation import check_unmodelled, resolve_against
-
     check_kind(controller)
     resolve_step(step)
     check_unmodelled(scenario)  # before anything is added to the builder
@@ -453,10 +449,9 @@ def add_lcm_closed_loop(
     )
     # The controller side.
     reference = builder.AddSystem(make_reference(scenario.reference, n))
-    params = with_actuator_limit(
-        getattr(scenario.controllers, controller), scenario.faults.torque_limit
+    ctrl = add_controller(
+        builder, controller, scenario.controllers, scenario.faults.torque_limit, n, T, step
     )
-    ctrl = builder.AddNamedSystem(controller, make_controller(controller, n, params, T, step))
     io = add_controller_io(
         builder,
         lcm_system,

@@ -5,7 +5,7 @@ one :class:`~afsnc_drake.errors.ConfigError` naming the field path and what is a
 never a traceback from deep inside Drake or numpy, a silent NaN, a hang or a half-written
 file.
 
-:func:`resolve_scenario` is called by :func:`afsnc_drake.loop.diagram.add_closed_loop` with the
+:func:`resolve_scenario` is called by :func:`afsnc_drake.loop.assembly.add_closed_loop` with the
 diagram's own plant (the model is parsed once per run: into that plant, and validated
 against it before anything else is added); :func:`validate_scenario` is the same on a
 standalone plant. Both check all four controllers' parameters, not only the one about to

@@ -64,7 +64,8 @@ def run_comparison(scenario, kinds=CONTROLLER_KINDS, progress=None, started=None
     Returns:
         A :class:`Comparison`.
     """
-    from afsnc_drake.loop.diagram import build_closed_loop, run_checked
+    from afsnc_drake.loop.assembly import build_closed_loop
+    from afsnc_drake.loop.simulation import run_checked
 
     kinds = list(kinds)
     results, diverged = {}, {}

@@ -56,7 +56,7 @@ def run_metrics(result):
     """The sweep hook: the extra per-joint metrics of one finished run.
 
     Args:
-        result: the run's :class:`~afsnc_drake.loop.diagram.SimulationResult`.
+        result: the run's :class:`~afsnc_drake.loop.simulation.SimulationResult`.
 
     Returns:
         A dict of per-joint lists (see the module docstring).

@@ -678,7 +678,7 @@ def _structure_key(sc, kind, params):
 
 
 def _get_loop(sc, kind, params):
-    from afsnc_drake.loop.diagram import build_closed_loop
+    from afsnc_drake.loop.assembly import build_closed_loop
 
     key = _structure_key(sc, kind, params)
     hit = _CACHE.pop(key, None)
@@ -709,7 +709,7 @@ def run_one(cfg_json, run):
         cfg_json: the sweep config as plain data (:func:`_config_json`).
         run: one item of :func:`expand_runs`.
     """
-    from afsnc_drake.loop import diagram
+    from afsnc_drake.loop import simulation
 
     t0 = time.perf_counter()
     record = {
@@ -760,7 +760,7 @@ def run_one(cfg_json, run):
             # Without true_f only tracking metrics are kept; f is of use only beside a
             # network's estimate.
             true_f = bool(cfg_json.get("true_f")) and loop.controller.USES_NETWORK
-            result = diagram.run_checked(loop, simulator, true_f=true_f)
+            result = simulation.run_checked(loop, simulator, true_f=true_f)
         m = result.metrics
         finite = bool(np.all(np.isfinite(result.q)) and np.all(np.isfinite(result.tau)))
         keys = ("rms", "rms_late", "peak_tau", "wall_time_s", "control_step")
@@ -839,7 +839,7 @@ def _child_main(tasks, results, parent_pid, settings):
 
             limit = int(settings["memory_mb"] * 2**20)
             resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
-        from afsnc_drake.loop import diagram  # noqa: F401  (imported once, before the first run)
+        from afsnc_drake.loop import simulation  # noqa: F401  (imported once, before the first run)
 
         results.send(("ready", os.getpid()))
     except MemoryError:

@@ -1,6 +1,6 @@
 """Actuator and sensor faults of the scenario's ``faults`` section (THEORY.md section 9).
 
-Wiring added by :func:`afsnc_drake.loop.diagram.add_closed_loop` (each stage only when the
+Wiring added by :func:`afsnc_drake.loop.assembly.add_closed_loop` (each stage only when the
 scenario asks for it)::
 
     controller.generalized_force (commanded tau, what the logs hold)

@@ -11,7 +11,7 @@ from afsnc_drake.errors import SimulationDiverged
 
 
 class DivergenceMonitor:
-    """Watches a :class:`~afsnc_drake.loop.diagram.ClosedLoop` during a simulation.
+    """Watches a :class:`~afsnc_drake.loop.parts.ClosedLoop` during a simulation.
 
     Use :meth:`attach` on a Simulator of ``loop.diagram``; after ``AdvanceTo`` returns,
     call :meth:`raise_if_diverged`. The monitor ends the run with

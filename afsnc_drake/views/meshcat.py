@@ -260,7 +260,7 @@ def add_arm_view(
 
     Args:
         builder: the DiagramBuilder holding the plant.
-        loop: a :class:`~afsnc_drake.loop.diagram.ClosedLoop` not yet built, or None to name
+        loop: a :class:`~afsnc_drake.loop.parts.ClosedLoop` not yet built, or None to name
             the parts below instead.
         meshcat: a :class:`pydrake.geometry.Meshcat` (see :func:`start_meshcat`).
         plant: (without ``loop``) the MultibodyPlant; it may hold other models too.
@@ -648,7 +648,7 @@ class MeshcatRun:
         kind: the controller kind.
         loop: the built ClosedLoop.
         view: its :class:`ArmView`.
-        result: the :class:`~afsnc_drake.loop.diagram.SimulationResult` (None if the run
+        result: the :class:`~afsnc_drake.loop.simulation.SimulationResult` (None if the run
             diverged).
         error: the :class:`~afsnc_drake.errors.SimulationDiverged` of a run that
             diverged, else None.
@@ -691,7 +691,7 @@ def simulate_in_meshcat(
     are several, coloured per controller with a label.
 
     Each controller runs in its own diagram, exactly as
-    :func:`~afsnc_drake.loop.diagram.simulate` runs it (the visualizers only read ports), so
+    :func:`~afsnc_drake.loop.simulation.simulate` runs it (the visualizers only read ports), so
     the logged results do not depend on the drawing.
 
     Args:
@@ -713,7 +713,8 @@ def simulate_in_meshcat(
         A list of :class:`MeshcatRun`, one per controller, in order.
     """
     from afsnc_drake.errors import SimulationDiverged
-    from afsnc_drake.loop.diagram import add_closed_loop, run_checked
+    from afsnc_drake.loop.assembly import add_closed_loop
+    from afsnc_drake.loop.simulation import run_checked
 
     rate = _check_rate(rate)
     controllers = list(controllers)

@@ -1,0 +1,135 @@
+"""What the direct and the LCM closed loops share: the :class:`ClosedLoop` handles, the
+controller of a loop with the actuator's torque limit (:func:`add_controller`), the
+loggers (:func:`add_loop_loggers`) and the number of samples of a run (:func:`num_samples`).
+"""
+
+import dataclasses
+
+from pydrake.systems.primitives import LogVectorOutput
+
+from afsnc_drake.config import checks
+from afsnc_drake.config.params import with_actuator_limit
+from afsnc_drake.config.scenario import Scenario
+from afsnc_drake.model.validation import ResolvedScenario, check_unmodelled
+from afsnc_drake.systems.controllers import make_controller
+
+
+@dataclasses.dataclass
+class ClosedLoop:
+    """Handles to a built closed loop.
+
+    Attributes:
+        diagram: the root Diagram.
+        plant: the simulated MultibodyPlant.
+        scene_graph: its SceneGraph.
+        controller: the controller LeafSystem.
+        reference: the reference Diagram (``desired_state``, ``desired_acceleration``).
+        disturbance: the disturbance Diagram (``disturbance``).
+        loggers: VectorLogSinks by signal name (``state``, ``desired_state``, ``tau``,
+            ``diagnostics`` (the controller's [s, f_hat, xi, weight norms]),
+            ``desired_acceleration``); f is computed after the run from these
+            (:func:`~afsnc_drake.loop.assembly.compute_true_f`).
+        random_sources: (RandomSource, seed) pairs to seed in each new context.
+        scenario: the Scenario it was built from.
+        kind: the controller kind.
+        f_model: the model f(x) is computed from after a run: the loop's own ``plant``
+            in a context of its own, built on first use
+            (:func:`~afsnc_drake.model.true_dynamics.make_model`).
+        resolved: the :class:`~afsnc_drake.model.validation.ResolvedScenario` the loop was
+            built from (q(0), v(0) and the mass overrides of
+            :func:`~afsnc_drake.loop.assembly.set_initial_conditions` come from it).
+    """
+
+    diagram: object
+    plant: object
+    scene_graph: object
+    controller: object
+    reference: object
+    disturbance: object
+    loggers: dict
+    random_sources: list
+    scenario: Scenario
+    kind: str
+    f_model: object = None
+    resolved: ResolvedScenario = None
+
+    @property
+    def num_joints(self):
+        return self.plant.num_velocities()
+
+
+def add_controller(
+    builder,
+    kind: str,
+    controllers,
+    actuator_limit,
+    num_joints: int,
+    control_period: float,
+    step: str = "auto",
+):
+    """Adds the controller of a closed loop to ``builder``, named ``kind``: a controller
+    without a torque limit of its own respects the actuator's (THEORY.md section 10,
+    :func:`~afsnc_drake.config.params.with_actuator_limit`). The direct loop, the LCM loop
+    and the controller node all add theirs here.
+
+    Args:
+        builder: a DiagramBuilder.
+        kind: controller kind (``smc``, ``nnsmc``, ``nnsmac``, ``afsnc``).
+        controllers: the scenario's ``controllers`` section (its ``kind`` field is used).
+        actuator_limit: ``faults.torque_limit`` (per-joint, N m), or None.
+        num_joints: n.
+        control_period: T (s).
+        step: the controller's control step (:mod:`afsnc_drake.core.kernel`).
+
+    Returns:
+        The controller LeafSystem, in ``builder``.
+    """
+    params = with_actuator_limit(getattr(controllers, kind), actuator_limit)
+    return builder.AddNamedSystem(
+        kind, make_controller(kind, num_joints, params, control_period, step)
+    )
+
+
+def add_loop_loggers(builder, plant, reference, ctrl_state, period):
+    """The loggers of a closed loop, sampled at the control period: the plant's state, the
+    reference, the commanded torque and the controller's diagnostics [s, f_hat, xi, weight
+    norms] (the outputs 0 and 1 of :func:`~afsnc_drake.systems.controllers.split_controller_state`),
+    and qd_ddot. f(x) of eq. (15) is computed after the run from these logs
+    (:func:`~afsnc_drake.loop.assembly.compute_true_f`): as a Python system in the loop it
+    cost more than the controller.
+
+    Args:
+        builder: the DiagramBuilder.
+        plant: the arm's MultibodyPlant.
+        reference: the reference source (``desired_state``, ``desired_acceleration``).
+        ctrl_state: the controller's state Demultiplexer.
+        period: the control period T.
+
+    Returns:
+        A dict name -> VectorLogSink (named ``log_<name>``).
+    """
+    loggers = {
+        "state": LogVectorOutput(plant.get_state_output_port(), builder, period),
+        "desired_state": LogVectorOutput(reference.GetOutputPort("desired_state"), builder, period),
+        "tau": LogVectorOutput(ctrl_state.get_output_port(0), builder, period),
+        "diagnostics": LogVectorOutput(ctrl_state.get_output_port(1), builder, period),
+        "desired_acceleration": LogVectorOutput(
+            reference.GetOutputPort("desired_acceleration"), builder, period
+        ),
+    }
+    for name, logger in loggers.items():
+        logger.set_name(f"log_{name}")
+    return loggers
+
+
+def num_samples(scenario):
+    """Number of control intervals N = duration / T, validated (the duration must be a
+    whole number of periods: :func:`~afsnc_drake.model.validation.check_unmodelled`)."""
+    if isinstance(scenario, ResolvedScenario):
+        return scenario.num_samples
+    T = checks.period(scenario.control_period, "control_period")
+    duration = checks.period(scenario.duration, "duration")
+    N = int(round(duration / T))
+    if N < 1 or abs(duration / T - N) > 1e-9 * max(1.0, duration / T):
+        check_unmodelled(scenario)  # raises the full message
+    return N
