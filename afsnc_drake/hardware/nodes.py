@@ -16,18 +16,16 @@ from pydrake.systems.primitives import (
 )
 
 from afsnc_drake.config import checks
-from afsnc_drake.config.params import check_kind, per_joint, with_actuator_limit
+from afsnc_drake.config.params import check_kind, per_joint
 from afsnc_drake.loop.lcm_link import (
     add_controller_io,
     add_sim_iiwa,
     collect_samples,
     num_joints_of,
 )
+from afsnc_drake.loop.parts import add_controller
 from afsnc_drake.model.plant import add_arm, add_external_force, apply_masses, make_plant
-from afsnc_drake.systems.controllers import (
-    make_controller,
-    parse_divergence,
-)
+from afsnc_drake.systems.controllers import parse_divergence
 from afsnc_drake.systems.delay import add_compensation
 from afsnc_drake.systems.sources import make_disturbance, make_reference, seed_random_sources
 
@@ -68,10 +66,9 @@ class ControllerNode:
         n = self.num_joints = num_joints_of(scenario)
         builder = DiagramBuilder()
         reference = builder.AddSystem(make_reference(scenario.reference, n))
-        params = with_actuator_limit(
-            getattr(scenario.controllers, controller), scenario.faults.torque_limit
+        ctrl = add_controller(
+            builder, controller, scenario.controllers, scenario.faults.torque_limit, n, T, step
         )
-        ctrl = builder.AddNamedSystem(controller, make_controller(controller, n, params, T, step))
         self.controller = ctrl
         limit = ctrl.params.torque_limit
         if limit is None:  # never command more than the model's effort limits
