@@ -4,8 +4,6 @@ run by ``drive``) and :class:`SimRobotNode` (the simulated iiwa, run by ``sim-ro
 docs/HARDWARE.md.
 """
 
-import dataclasses
-
 import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import (
@@ -17,17 +15,36 @@ from pydrake.systems.primitives import (
 
 from afsnc_drake.config import checks
 from afsnc_drake.config.params import check_kind, per_joint
-from afsnc_drake.loop.lcm_link import (
-    add_controller_io,
-    add_sim_iiwa,
-    collect_samples,
-    num_joints_of,
-)
-from afsnc_drake.loop.parts import add_controller
-from afsnc_drake.model.plant import add_arm, add_external_force, apply_masses, make_plant
+from afsnc_drake.loop.lcm_link import add_controller_side, add_robot_side
+from afsnc_drake.loop.parts import add_resolved_arm
+from afsnc_drake.model.plant import apply_masses, make_plant
+from afsnc_drake.model.validation import check_unmodelled, resolve_against
 from afsnc_drake.systems.controllers import parse_divergence
-from afsnc_drake.systems.delay import add_compensation
-from afsnc_drake.systems.sources import make_disturbance, make_reference, seed_random_sources
+from afsnc_drake.systems.sources import seed_random_sources
+
+
+def collect_samples(loggers, context, num_samples, num_joints):
+    """Log arrays in the layout of run_loop: row k is t_k; the controller's values at t_k
+    are the ones its logger recorded at t_(k+1) (a logger at t_k records the values from
+    before the update at t_k)."""
+    n = num_joints
+    logs = {k: lg.FindLog(context) for k, lg in loggers.items()}
+    data = {k: log.data().T for k, log in logs.items()}
+    N = num_samples
+    out = {"t": logs["state"].sample_times()[: N + 1].copy()}
+    state = data["state"][: N + 1]
+    out["q"], out["v"] = state[:, :n].copy(), state[:, n:].copy()
+    if "desired_state" in data:
+        desired = data["desired_state"][: N + 1]
+        out["qd"], out["vd"] = desired[:, :n].copy(), desired[:, n:].copy()
+    for key in ("tau", "tau_applied"):
+        if key in data:
+            out[key] = data[key][1 : N + 2].copy()
+    if "diagnostics" in data:  # [s, f_hat, xi, weight norms, qr_ddot]
+        diag = data["diagnostics"][1 : N + 2]
+        out["s"], out["f_hat"] = diag[:, :n].copy(), diag[:, n : 2 * n].copy()
+        out["xi"], out["w_norm"] = diag[:, 2 * n].copy(), diag[:, 2 * n + 1 : 3 * n + 1].copy()
+    return out
 
 
 class ControllerNode:
@@ -56,46 +73,40 @@ class ControllerNode:
     """
 
     def __init__(self, scenario, controller, lcm, step="auto", start_delay=0.0, on_trip=None):
-        from afsnc_drake.model.validation import validate_scenario
-
         check_kind(controller)
-        validate_scenario(scenario)
+        # The checks of validate_scenario, on the one parse of the model (the effort limits
+        # are read from it too).
+        check_unmodelled(scenario)
+        model = make_plant(scenario.plant)
+        resolve_against(scenario, model)
         self.scenario = scenario
         self.kind = controller
         self.T = T = checks.period(scenario.control_period, "control_period")
-        n = self.num_joints = num_joints_of(scenario)
+        n = self.num_joints = model.num_velocities()
         builder = DiagramBuilder()
-        reference = builder.AddSystem(make_reference(scenario.reference, n))
-        ctrl = add_controller(
-            builder, controller, scenario.controllers, scenario.faults.torque_limit, n, T, step
-        )
-        self.controller = ctrl
-        limit = ctrl.params.torque_limit
-        if limit is None:  # never command more than the model's effort limits
-            model = make_plant(dataclasses.replace(scenario.plant, masses=None))
-            limit = [
-                model.get_joint_actuator(i).effort_limit() for i in model.GetJointActuatorIndices()
-            ]
-        #: The per-joint limit of every command sent.
-        self.command_limit = np.asarray(limit, dtype=float)
-        self.io = add_controller_io(
+        # Without a torque limit, never command more than the model's effort limits.
+        effort = [
+            model.get_joint_actuator(i).effort_limit() for i in model.GetJointActuatorIndices()
+        ]
+        side = add_controller_side(
             builder,
             lcm,
-            ctrl,
-            scenario.interface.watchdog,
+            scenario,
+            controller,
+            n,
+            T,
+            step,
             command_period=None,
             start_delay=start_delay,
             on_trip=on_trip,
-            command_limit=self.command_limit,
+            effort_limit=effort,
         )
-        builder.Connect(
-            reference.GetOutputPort("desired_state"), ctrl.GetInputPort("desired_state")
-        )
-        builder.Connect(
-            reference.GetOutputPort("desired_acceleration"),
-            ctrl.GetInputPort("desired_acceleration"),
-        )
-        self.compensator = add_compensation(builder, ctrl, scenario)
+        self.controller = ctrl = side.controller
+        reference = side.reference
+        #: The per-joint limit of every command sent.
+        self.command_limit = side.command_limit
+        self.io = side.io
+        self.compensator = side.compensator
         self.loggers = {
             "state": LogVectorOutput(self.io.measured_state, builder, T),
             "desired_state": LogVectorOutput(reference.GetOutputPort("desired_state"), builder, T),
@@ -190,28 +201,18 @@ class SimRobotNode:
     """
 
     def __init__(self, scenario, lcm, gravity_compensation=True):
-        from afsnc_drake.model.validation import validate_scenario
-
-        validate_scenario(scenario)
+        check_unmodelled(scenario)  # (then the model is parsed once, into the plant)
         self.scenario = scenario
         self.T = T = checks.period(scenario.control_period, "control_period")
         builder = DiagramBuilder()
-        plant, self.scene_graph = add_arm(builder, scenario.plant, scenario.plant.time_step)
+        plant, self.scene_graph, _ = add_resolved_arm(builder, scenario)
         self.plant = plant
         n = self.num_joints = plant.num_velocities()
-        dist_diagram, random_sources = make_disturbance(scenario.disturbance, n)
-        disturbance = builder.AddSystem(dist_diagram)
-        add_external_force(builder, plant, disturbance.get_output_port(), scenario.plant)
-        self.robot = add_sim_iiwa(
-            builder,
-            lcm,
-            plant,
-            scenario.plant,
-            T,
-            faults=scenario.faults,
-            gravity_compensation=gravity_compensation,
+        side = add_robot_side(
+            builder, lcm, scenario, plant, T, gravity_compensation=gravity_compensation
         )
-        self.random_sources = random_sources + self.robot.random_sources
+        self.robot = side.robot
+        self.random_sources = side.random_sources
         self.loggers = {
             "state": LogVectorOutput(plant.get_state_output_port(), builder, T),
             "tau": LogVectorOutput(self.robot.commanded_torque, builder, T),

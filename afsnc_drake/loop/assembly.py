@@ -19,9 +19,9 @@ from afsnc_drake.config import checks
 from afsnc_drake.config.params import check_kind
 from afsnc_drake.core.kernel import resolve_step
 from afsnc_drake.loop.lcm_link import add_lcm_closed_loop
-from afsnc_drake.loop.parts import ClosedLoop, add_controller, add_loop_loggers
-from afsnc_drake.model.plant import add_arm, add_external_force, apply_masses
-from afsnc_drake.model.validation import ResolvedScenario, check_unmodelled, resolve_against
+from afsnc_drake.loop.parts import ClosedLoop, add_controller, add_loop_loggers, add_resolved_arm
+from afsnc_drake.model.plant import add_external_force, apply_masses
+from afsnc_drake.model.validation import ResolvedScenario, check_unmodelled
 from afsnc_drake.systems.controllers import split_controller_state
 from afsnc_drake.systems.delay import add_compensation
 from afsnc_drake.systems.faults import add_actuator_faults, add_sensor_noise
@@ -62,12 +62,10 @@ def add_closed_loop(builder, scenario, controller="afsnc", step="auto"):
     check_unmodelled(source)  # before anything is added to the builder
     if source.interface.kind == "lcm":  # through LCM messages only (THEORY.md section 11)
         return add_lcm_closed_loop(builder, source, controller, step)
-    plant, scene_graph = add_arm(builder, source.plant, float(source.plant.time_step))
-    resolved = resolve_against(source, plant)
+    # q(0) is the plant's default positions: SetDefaultContext and SetRandomContext keep it.
+    plant, scene_graph, resolved = add_resolved_arm(builder, source)
     T = resolved.control_period
     n = resolved.num_joints
-    # q(0) as the plant's default positions: SetDefaultContext and SetRandomContext keep it.
-    plant.SetDefaultPositions(np.array(resolved.initial_state.q, dtype=float))
 
     reference = builder.AddSystem(make_reference(resolved.reference, n))
     dist_diagram, random_sources = make_disturbance(resolved.disturbance, n)

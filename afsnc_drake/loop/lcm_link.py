@@ -27,6 +27,9 @@ Three ways to run them:
   :class:`~afsnc_drake.hardware.nodes.SimRobotNode`: each side alone in its own diagram,
   stepped one sample at a time by the ``drive`` and ``sim-robot`` programs
   (:mod:`afsnc_drake.hardware.programs`, in real time), or alternately in one process by tests.
+
+Both build the two sides of a scenario with the same functions: :func:`add_controller_side`
+and :func:`add_robot_side` (on the plant of :func:`~afsnc_drake.loop.parts.add_resolved_arm`).
 """
 
 import dataclasses
@@ -57,10 +60,11 @@ from pydrake.systems.primitives import (
 
 from afsnc_drake.config import checks
 from afsnc_drake.config.params import check_kind
+from afsnc_drake.config.scenario import Scenario
 from afsnc_drake.core.kernel import resolve_step
-from afsnc_drake.loop.parts import ClosedLoop, add_controller, add_loop_loggers
-from afsnc_drake.model.plant import add_arm, add_external_force, make_plant
-from afsnc_drake.model.validation import check_unmodelled, resolve_against
+from afsnc_drake.loop.parts import ClosedLoop, add_controller, add_loop_loggers, add_resolved_arm
+from afsnc_drake.model.plant import add_external_force, make_plant
+from afsnc_drake.model.validation import check_unmodelled
 from afsnc_drake.systems.controllers import split_controller_state
 from afsnc_drake.systems.delay import add_compensation
 from afsnc_drake.systems.faults import add_actuator_faults, add_sensor_noise
@@ -355,6 +359,154 @@ def add_sim_iiwa(
     )
 
 
+# --- the two sides of a scenario (the LCM loop and the nodes) -------------------------------
+@dataclasses.dataclass
+class ControllerSide:
+    """The controller side of a scenario behind the iiwa LCM interface
+    (:func:`add_controller_side`).
+
+    Attributes:
+        reference: the reference Diagram (``desired_state``, ``desired_acceleration``).
+        controller: the controller LeafSystem.
+        io: its LCM systems (:class:`ControllerIo`).
+        compensator: the DelayCompensator in front of the controller, or None.
+        command_limit: the per-joint limit of every command sent (an array), or None.
+    """
+
+    reference: object
+    controller: object
+    io: ControllerIo
+    compensator: object
+    command_limit: object
+
+
+def add_controller_side(
+    builder,
+    lcm,
+    scenario: Scenario,
+    kind: str,
+    num_joints: int,
+    control_period: float,
+    step: str = "auto",
+    command_period=None,
+    gate: bool = True,
+    start_delay: float = 0.0,
+    on_trip=None,
+    effort_limit=None,
+) -> ControllerSide:
+    """Adds the controller side of ``scenario`` to ``builder``: its reference, the
+    controller (:func:`~afsnc_drake.loop.parts.add_controller`, with the actuator's torque
+    limit), the iiwa LCM systems around it (:func:`add_controller_io`) and the delay
+    compensation (``controllers.<kind>.delay_compensation`` > 0). Every command is clipped
+    to the controller's ``torque_limit``, else to ``effort_limit`` (if given).
+
+    Args:
+        builder: a DiagramBuilder.
+        lcm: the bus (LcmInterfaceSystem or DrakeLcm).
+        scenario: a :class:`~afsnc_drake.config.scenario.Scenario`, already checked.
+        kind: controller kind.
+        num_joints: n.
+        control_period: T (s).
+        step: the controller's control step.
+        command_period: see :func:`add_controller_io`.
+        gate: see :func:`add_controller_io`.
+        start_delay: see :class:`~afsnc_drake.systems.watchdog.StatusWatchdog`.
+        on_trip: see :class:`~afsnc_drake.systems.watchdog.StatusWatchdog`.
+        effort_limit: the per-joint limit of the commands when the controller has no
+            torque limit (the model's effort limits), or None for none.
+
+    Returns:
+        A :class:`ControllerSide`.
+    """
+    n, T = num_joints, control_period
+    reference = builder.AddSystem(make_reference(scenario.reference, n))
+    ctrl = add_controller(
+        builder, kind, scenario.controllers, scenario.faults.torque_limit, n, T, step
+    )
+    limit = ctrl.params.torque_limit
+    if limit is None:
+        limit = effort_limit
+    command_limit = None if limit is None else np.asarray(limit, dtype=float)
+    io = add_controller_io(
+        builder,
+        lcm,
+        ctrl,
+        scenario.interface.watchdog,
+        command_period=command_period,
+        start_delay=start_delay,
+        on_trip=on_trip,
+        gate=gate,
+        command_limit=command_limit,
+    )
+    builder.Connect(reference.GetOutputPort("desired_state"), ctrl.GetInputPort("desired_state"))
+    builder.Connect(
+        reference.GetOutputPort("desired_acceleration"), ctrl.GetInputPort("desired_acceleration")
+    )
+    compensator = add_compensation(builder, ctrl, scenario)
+    return ControllerSide(reference, ctrl, io, compensator, command_limit)
+
+
+@dataclasses.dataclass
+class RobotSide:
+    """The simulated robot of a scenario on its plant (:func:`add_robot_side`).
+
+    Attributes:
+        disturbance: the disturbance Diagram (``disturbance``).
+        robot: the simulated iiwa (:class:`SimIiwa`).
+        random_sources: (RandomSource, seed) pairs of the disturbance and the sensor noise.
+    """
+
+    disturbance: object
+    robot: SimIiwa
+    random_sources: list
+
+
+def add_robot_side(
+    builder,
+    lcm,
+    scenario: Scenario,
+    plant,
+    control_period: float,
+    gravity_compensation: bool = True,
+    status_period=None,
+    status_offset: float = 0.0,
+) -> RobotSide:
+    """Adds the simulated robot of ``scenario`` on ``plant`` (in ``builder``, from
+    :func:`~afsnc_drake.loop.parts.add_resolved_arm`): the disturbance and friction force
+    on the plant, and the simulated iiwa behind the LCM messages (:func:`add_sim_iiwa`,
+    with the scenario's faults).
+
+    Args:
+        builder: a DiagramBuilder holding ``plant``.
+        lcm: the bus (LcmInterfaceSystem or DrakeLcm).
+        scenario: a :class:`~afsnc_drake.config.scenario.Scenario`, already checked.
+        plant: the simulated MultibodyPlant.
+        control_period: T (s).
+        gravity_compensation: see :func:`add_sim_iiwa`.
+        status_period: see :func:`add_sim_iiwa`.
+        status_offset: see :func:`add_sim_iiwa`.
+
+    Returns:
+        A :class:`RobotSide`.
+    """
+    n = plant.num_velocities()
+    dist_diagram, random_sources = make_disturbance(scenario.disturbance, n)
+    disturbance = builder.AddSystem(dist_diagram)
+    add_external_force(builder, plant, disturbance.get_output_port(), scenario.plant)
+    robot = add_sim_iiwa(
+        builder,
+        lcm,
+        plant,
+        scenario.plant,
+        control_period,
+        faults=scenario.faults,
+        gravity_compensation=gravity_compensation,
+        status_period=status_period,
+        status_offset=status_offset,
+    )
+    return RobotSide(disturbance, robot, random_sources + robot.random_sources)
+
+
 # --- both sides in one diagram (run / compare with interface.kind: lcm) --------------------
 @dataclasses.dataclass
 class LcmClosedLoop(ClosedLoop):
@@ -426,91 +578,41 @@ def add_lcm_closed_loop(
     interface = scenario.interface
     # The robot side (the model parsed once, into its plant, and the scenario resolved
     # against it before anything else is added).
-    plant, scene_graph = add_arm(builder, scenario.plant, scenario.plant.time_step)
-    resolved = resolve_against(scenario, plant)
+    plant, scene_graph, resolved = add_resolved_arm(builder, scenario)
     lcm_system = builder.AddNamedSystem(
         "lcm", LcmInterfaceSystem(lcm if lcm is not None else DrakeLcm(interface.lcm_url))
     )
     n = plant.num_velocities()
-    plant.SetDefaultPositions(np.array(resolved.initial_state.q, dtype=float))
-    dist_diagram, random_sources = make_disturbance(scenario.disturbance, n)
-    disturbance = builder.AddSystem(dist_diagram)
-    add_external_force(builder, plant, disturbance.get_output_port(), scenario.plant)
-    robot = add_sim_iiwa(
+    arm = add_robot_side(
         builder,
         lcm_system,
+        scenario,
         plant,
-        scenario.plant,
         T,
-        faults=scenario.faults,
         gravity_compensation=gravity_compensation,
         status_period=T,
         status_offset=(T - status_lead) if status_lead > 0 else 0.0,
     )
     # The controller side.
-    reference = builder.AddSystem(make_reference(scenario.reference, n))
-    ctrl = add_controller(
-        builder, controller, scenario.controllers, scenario.faults.torque_limit, n, T, step
+    side = add_controller_side(
+        builder, lcm_system, scenario, controller, n, T, step, command_period=T, gate=gate
     )
-    io = add_controller_io(
-        builder,
-        lcm_system,
-        ctrl,
-        interface.watchdog,
-        command_period=T,
-        gate=gate,
-        command_limit=ctrl.params.torque_limit,
-    )
-    builder.Connect(reference.GetOutputPort("desired_state"), ctrl.GetInputPort("desired_state"))
-    builder.Connect(
-        reference.GetOutputPort("desired_acceleration"), ctrl.GetInputPort("desired_acceleration")
-    )
-    compensator = add_compensation(builder, ctrl, scenario)
-    ctrl_state = split_controller_state(builder, ctrl)
-    loggers = add_loop_loggers(builder, plant, reference, ctrl_state, T)
+    ctrl_state = split_controller_state(builder, side.controller)
+    loggers = add_loop_loggers(builder, plant, side.reference, ctrl_state, T)
     return LcmClosedLoop(
         None,
         plant,
         scene_graph,
-        ctrl,
-        reference,
-        disturbance,
+        side.controller,
+        side.reference,
+        arm.disturbance,
         loggers,
-        random_sources + robot.random_sources,
+        arm.random_sources,
         scenario,
         controller,
         resolved=resolved,
         lcm=lcm_system,
-        io=io,
-        robot=robot,
-        compensator=compensator,
+        io=side.io,
+        robot=arm.robot,
+        compensator=side.compensator,
     )
-
-
-# --- each side alone: the nodes of drive and sim-robot ---------------------------------------
-def num_joints_of(scenario):
-    return make_plant(dataclasses.replace(scenario.plant, masses=None)).num_velocities()
-
-
-def collect_samples(loggers, context, num_samples, num_joints):
-    """Log arrays in the layout of run_loop: row k is t_k; the controller's values at t_k
-    are the ones its logger recorded at t_(k+1) (a logger at t_k records the values from
-    before the update at t_k)."""
-    n = num_joints
-    logs = {k: lg.FindLog(context) for k, lg in loggers.items()}
-    data = {k: log.data().T for k, log in logs.items()}
-    N = num_samples
-    out = {"t": logs["state"].sample_times()[: N + 1].copy()}
-    state = data["state"][: N + 1]
-    out["q"], out["v"] = state[:, :n].copy(), state[:, n:].copy()
-    if "desired_state" in data:
-        desired = data["desired_state"][: N + 1]
-        out["qd"], out["vd"] = desired[:, :n].copy(), desired[:, n:].copy()
-    for key in ("tau", "tau_applied"):
-        if key in data:
-            out[key] = data[key][1 : N + 2].copy()
-    if "diagnostics" in data:  # [s, f_hat, xi, weight norms, qr_ddot]
-        diag = data["diagnostics"][1 : N + 2]
-        out["s"], out["f_hat"] = diag[:, :n].copy(), diag[:, n : 2 * n].copy()
-        out["xi"], out["w_norm"] = diag[:, 2 * n].copy(), diag[:, 2 * n + 1 : 3 * n + 1].copy()
-    return out

@@ -1,16 +1,20 @@
-"""What the direct and the LCM closed loops share: the :class:`ClosedLoop` handles, the
-controller of a loop with the actuator's torque limit (:func:`add_controller`), the
-loggers (:func:`add_loop_loggers`) and the number of samples of a run (:func:`num_samples`).
+"""What the direct and the LCM closed loops (and the nodes of the real-robot path) share:
+the :class:`ClosedLoop` handles, the arm parsed once and the scenario resolved against it
+(:func:`add_resolved_arm`), the controller with the actuator's torque limit
+(:func:`add_controller`), the loggers (:func:`add_loop_loggers`) and the number of samples
+of a run (:func:`num_samples`).
 """
 
 import dataclasses
 
+import numpy as np
 from pydrake.systems.primitives import LogVectorOutput
 
 from afsnc_drake.config import checks
 from afsnc_drake.config.params import with_actuator_limit
 from afsnc_drake.config.scenario import Scenario
-from afsnc_drake.model.validation import ResolvedScenario, check_unmodelled
+from afsnc_drake.model.plant import add_arm
+from afsnc_drake.model.validation import ResolvedScenario, check_unmodelled, resolve_against
 from afsnc_drake.systems.controllers import make_controller
 
 
@@ -56,6 +60,31 @@ class ClosedLoop:
     @property
     def num_joints(self):
         return self.plant.num_velocities()
+
+
+def add_resolved_arm(builder, scenario: Scenario):
+    """Adds the arm of ``scenario`` to ``builder`` (the model parsed once, into the
+    diagram's own plant), resolves the scenario against that plant before anything else is
+    added, and makes q(0) the plant's default positions (SetDefaultContext and
+    SetRandomContext keep it).
+
+    Args:
+        builder: a DiagramBuilder.
+        scenario: a :class:`~afsnc_drake.config.scenario.Scenario` whose fields that need no
+            model have been checked (:func:`~afsnc_drake.model.validation.check_unmodelled`).
+
+    Returns:
+        (plant, scene_graph, resolved): the finalized MultibodyPlant, its SceneGraph and the
+        :class:`~afsnc_drake.model.validation.ResolvedScenario`.
+
+    Raises:
+        ConfigError: any bad field of ``scenario``, naming it. Only the plant (and its
+            SceneGraph) has been added to ``builder`` then.
+    """
+    plant, scene_graph = add_arm(builder, scenario.plant, float(scenario.plant.time_step))
+    resolved = resolve_against(scenario, plant)
+    plant.SetDefaultPositions(np.array(resolved.initial_state.q, dtype=float))
+    return plant, scene_graph, resolved
 
 
 def add_controller(
