@@ -32,7 +32,7 @@ from one_link import one_link_scenario, write_one_link
 import afsnc_drake as ad
 from afsnc_drake.config.scenario import load_scenario
 from afsnc_drake.loop.assembly import add_closed_loop
-from afsnc_drake.loop.lcm_link import STATUS_LEAD, add_lcm_closed_loop
+from afsnc_drake.loop.lcm_loop import STATUS_LEAD, add_lcm_closed_loop
 from afsnc_drake.loop.simulation import run_loop
 from afsnc_drake.model.gains import mass_matrix
 from afsnc_drake.model.plant import make_plant, moving_bodies

@@ -19,7 +19,7 @@ from afsnc_drake.config.scenario import load_scenario
 from afsnc_drake.core.metrics import rms
 from afsnc_drake.hardware.nodes import ControllerNode, SimRobotNode
 from afsnc_drake.loop.assembly import build_closed_loop
-from afsnc_drake.loop.lcm_link import STATUS_LEAD, LcmClosedLoop, add_lcm_closed_loop
+from afsnc_drake.loop.lcm_loop import STATUS_LEAD, LcmClosedLoop, add_lcm_closed_loop
 from afsnc_drake.loop.simulation import run_loop
 from afsnc_drake.systems.watchdog import StatusWatchdog, status_is_valid
 

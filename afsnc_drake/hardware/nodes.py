@@ -15,7 +15,7 @@ from pydrake.systems.primitives import (
 
 from afsnc_drake.config import checks
 from afsnc_drake.config.params import check_kind, per_joint
-from afsnc_drake.loop.lcm_link import add_controller_side, add_robot_side
+from afsnc_drake.loop.lcm_loop import add_controller_side, add_robot_side
 from afsnc_drake.loop.parts import add_resolved_arm
 from afsnc_drake.model.plant import apply_masses, make_plant
 from afsnc_drake.model.validation import check_unmodelled, resolve_against

@@ -8,7 +8,7 @@ Wiring (THEORY.md sections 1-5)::
     disturbance ──▶ -(lambda_d + F(v)) ──▶ plant.applied_generalized_force
 
 Loggers (VectorLogSink) sample at the control period. A scenario with
-``interface.kind: lcm`` is assembled by :func:`~afsnc_drake.loop.lcm_link.add_lcm_closed_loop`.
+``interface.kind: lcm`` is assembled by :func:`~afsnc_drake.loop.lcm_loop.add_lcm_closed_loop`.
 """
 
 import numpy as np
@@ -18,7 +18,7 @@ from pydrake.systems.primitives import MatrixGain
 from afsnc_drake.config import checks
 from afsnc_drake.config.params import check_kind
 from afsnc_drake.core.kernel import resolve_step
-from afsnc_drake.loop.lcm_link import add_lcm_closed_loop
+from afsnc_drake.loop.lcm_loop import add_lcm_closed_loop
 from afsnc_drake.loop.parts import ClosedLoop, add_controller, add_loop_loggers, add_resolved_arm
 from afsnc_drake.model.plant import add_external_force, apply_masses
 from afsnc_drake.model.validation import ResolvedScenario, check_unmodelled

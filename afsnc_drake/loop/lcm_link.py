@@ -1,6 +1,6 @@
-"""The iiwa LCM link of the closed loop: a controller behind Drake's iiwa LCM interface,
-a simulated iiwa behind the same messages, with the start-up gate and the watchdog of
-:mod:`afsnc_drake.systems.watchdog` (THEORY.md section 11, docs/HARDWARE.md).
+"""The iiwa LCM link: the Drake systems around a controller behind Drake's iiwa LCM
+interface, and a simulated iiwa behind the same messages, with the start-up gate and the
+watchdog of :mod:`afsnc_drake.systems.watchdog` (THEORY.md section 11, docs/HARDWARE.md).
 
 Controller side (:func:`add_controller_io`)::
 
@@ -16,27 +16,14 @@ commanded torque plus gravity compensation, clipped to the URDF's effort limits)
         -> SimIiwaDriver -> plant.actuation
     plant.state -> SimIiwaDriver -> IiwaStatusSender -> LcmPublisherSystem -> IIWA_STATUS
 
-Three ways to run them:
-
-- :func:`add_lcm_closed_loop`: both sides in one diagram on one bus (``run`` with
-  ``interface: {kind: lcm}``); returns a :class:`~afsnc_drake.loop.parts.ClosedLoop`, so
-  ``run_loop`` runs it. The robot publishes its status :data:`STATUS_LEAD` before each
-  control instant and the controller's command is published at the next one, so the
-  round trip costs one sample, as on a real arm.
-- :class:`~afsnc_drake.hardware.nodes.ControllerNode` /
-  :class:`~afsnc_drake.hardware.nodes.SimRobotNode`: each side alone in its own diagram,
-  stepped one sample at a time by the ``drive`` and ``sim-robot`` programs
-  (:mod:`afsnc_drake.hardware.programs`, in real time), or alternately in one process by tests.
-
-Both build the two sides of a scenario with the same functions: :func:`add_controller_side`
-and :func:`add_robot_side` (on the plant of :func:`~afsnc_drake.loop.parts.add_resolved_arm`).
+:mod:`afsnc_drake.loop.lcm_loop` builds the two sides of a scenario from these, both in
+one diagram or each alone.
 """
 
 import dataclasses
 
 import numpy as np
 from drake import lcmt_iiwa_command, lcmt_iiwa_status
-from pydrake.lcm import DrakeLcm
 from pydrake.manipulation import (
     IiwaCommandReceiver,
     IiwaCommandSender,
@@ -50,7 +37,7 @@ from pydrake.multibody.tree import JointIndex
 from pydrake.systems.framework import (
     TriggerType,
 )
-from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
+from pydrake.systems.lcm import LcmPublisherSystem, LcmSubscriberSystem
 from pydrake.systems.primitives import (
     Demultiplexer,
     Gain,
@@ -59,26 +46,13 @@ from pydrake.systems.primitives import (
 )
 
 from afsnc_drake.config import checks
-from afsnc_drake.config.params import check_kind
-from afsnc_drake.config.scenario import Scenario
-from afsnc_drake.core.kernel import resolve_step
-from afsnc_drake.loop.parts import ClosedLoop, add_controller, add_loop_loggers, add_resolved_arm
-from afsnc_drake.model.plant import add_external_force, make_plant
-from afsnc_drake.model.validation import check_unmodelled
-from afsnc_drake.systems.controllers import split_controller_state
-from afsnc_drake.systems.delay import add_compensation
+from afsnc_drake.model.plant import make_plant
 from afsnc_drake.systems.faults import add_actuator_faults, add_sensor_noise
-from afsnc_drake.systems.sources import make_disturbance, make_reference
 from afsnc_drake.systems.watchdog import StatusWatchdog
 
 #: LCM channels, as drake-iiwa-driver and Drake's hardware_sim name them.
 STATUS_CHANNEL = "IIWA_STATUS"
 COMMAND_CHANNEL = "IIWA_COMMAND"
-#: In one diagram, the simulated robot publishes its status this long (s) before each
-#: control instant t_k, so that the message is delivered before the controller samples
-#: at t_k (a message published at t_k itself reaches the subscriber only after the
-#: discrete updates at t_k: the status would be a whole period old).
-STATUS_LEAD = 1e-6
 
 
 # --- the controller side -------------------------------------------------------------------
@@ -356,263 +330,4 @@ def add_sim_iiwa(
     builder.Connect(sender.get_output_port(), publisher.get_input_port())
     return SimIiwa(
         cmd_sub, receiver, torque, driver, sender, publisher, controller_plant, random_sources
-    )
-
-
-# --- the two sides of a scenario (the LCM loop and the nodes) -------------------------------
-@dataclasses.dataclass
-class ControllerSide:
-    """The controller side of a scenario behind the iiwa LCM interface
-    (:func:`add_controller_side`).
-
-    Attributes:
-        reference: the reference Diagram (``desired_state``, ``desired_acceleration``).
-        controller: the controller LeafSystem.
-        io: its LCM systems (:class:`ControllerIo`).
-        compensator: the DelayCompensator in front of the controller, or None.
-        command_limit: the per-joint limit of every command sent (an array), or None.
-    """
-
-    reference: object
-    controller: object
-    io: ControllerIo
-    compensator: object
-    command_limit: object
-
-
-def add_controller_side(
-    builder,
-    lcm,
-    scenario: Scenario,
-    kind: str,
-    num_joints: int,
-    control_period: float,
-    step: str = "auto",
-    command_period=None,
-    gate: bool = True,
-    start_delay: float = 0.0,
-    on_trip=None,
-    effort_limit=None,
-) -> ControllerSide:
-    """Adds the controller side of ``scenario`` to ``builder``: its reference, the
-    controller (:func:`~afsnc_drake.loop.parts.add_controller`, with the actuator's torque
-    limit), the iiwa LCM systems around it (:func:`add_controller_io`) and the delay
-    compensation (``controllers.<kind>.delay_compensation`` > 0). Every command is clipped
-    to the controller's ``torque_limit``, else to ``effort_limit`` (if given).
-
-    Args:
-        builder: a DiagramBuilder.
-        lcm: the bus (LcmInterfaceSystem or DrakeLcm).
-        scenario: a :class:`~afsnc_drake.config.scenario.Scenario`, already checked.
-        kind: controller kind.
-        num_joints: n.
-        control_period: T (s).
-        step: the controller's control step.
-        command_period: see :func:`add_controller_io`.
-        gate: see :func:`add_controller_io`.
-        start_delay: see :class:`~afsnc_drake.systems.watchdog.StatusWatchdog`.
-        on_trip: see :class:`~afsnc_drake.systems.watchdog.StatusWatchdog`.
-        effort_limit: the per-joint limit of the commands when the controller has no
-            torque limit (the model's effort limits), or None for none.
-
-    Returns:
-        A :class:`ControllerSide`.
-    """
-    n, T = num_joints, control_period
-    reference = builder.AddSystem(make_reference(scenario.reference, n))
-    ctrl = add_controller(
-        builder, kind, scenario.controllers, scenario.faults.torque_limit, n, T, step
-    )
-    limit = ctrl.params.torque_limit
-    if limit is None:
-        limit = effort_limit
-    command_limit = None if limit is None else np.asarray(limit, dtype=float)
-    io = add_controller_io(
-        builder,
-        lcm,
-        ctrl,
-        scenario.interface.watchdog,
-        command_period=command_period,
-        start_delay=start_delay,
-        on_trip=on_trip,
-        gate=gate,
-        command_limit=command_limit,
-    )
-    builder.Connect(reference.GetOutputPort("desired_state"), ctrl.GetInputPort("desired_state"))
-    builder.Connect(
-        reference.GetOutputPort("desired_acceleration"), ctrl.GetInputPort("desired_acceleration")
-    )
-    compensator = add_compensation(builder, ctrl, scenario)
-    return ControllerSide(reference, ctrl, io, compensator, command_limit)
-
-
-@dataclasses.dataclass
-class RobotSide:
-    """The simulated robot of a scenario on its plant (:func:`add_robot_side`).
-
-    Attributes:
-        disturbance: the disturbance Diagram (``disturbance``).
-        robot: the simulated iiwa (:class:`SimIiwa`).
-        random_sources: (RandomSource, seed) pairs of the disturbance and the sensor noise.
-    """
-
-    disturbance: object
-    robot: SimIiwa
-    random_sources: list
-
-
-def add_robot_side(
-    builder,
-    lcm,
-    scenario: Scenario,
-    plant,
-    control_period: float,
-    gravity_compensation: bool = True,
-    status_period=None,
-    status_offset: float = 0.0,
-) -> RobotSide:
-    """Adds the simulated robot of ``scenario`` on ``plant`` (in ``builder``, from
-    :func:`~afsnc_drake.loop.parts.add_resolved_arm`): the disturbance and friction force
-    on the plant, and the simulated iiwa behind the LCM messages (:func:`add_sim_iiwa`,
-    with the scenario's faults).
-
-    Args:
-        builder: a DiagramBuilder holding ``plant``.
-        lcm: the bus (LcmInterfaceSystem or DrakeLcm).
-        scenario: a :class:`~afsnc_drake.config.scenario.Scenario`, already checked.
-        plant: the simulated MultibodyPlant.
-        control_period: T (s).
-        gravity_compensation: see :func:`add_sim_iiwa`.
-        status_period: see :func:`add_sim_iiwa`.
-        status_offset: see :func:`add_sim_iiwa`.
-
-    Returns:
-        A :class:`RobotSide`.
-    """
-    n = plant.num_velocities()
-    dist_diagram, random_sources = make_disturbance(scenario.disturbance, n)
-    disturbance = builder.AddSystem(dist_diagram)
-    add_external_force(builder, plant, disturbance.get_output_port(), scenario.plant)
-    robot = add_sim_iiwa(
-        builder,
-        lcm,
-        plant,
-        scenario.plant,
-        control_period,
-        faults=scenario.faults,
-        gravity_compensation=gravity_compensation,
-        status_period=status_period,
-        status_offset=status_offset,
-    )
-    return RobotSide(disturbance, robot, random_sources + robot.random_sources)
-
-
-# --- both sides in one diagram (run / compare with interface.kind: lcm) --------------------
-@dataclasses.dataclass
-class LcmClosedLoop(ClosedLoop):
-    """A :class:`~afsnc_drake.loop.parts.ClosedLoop` whose controller reaches the simulated
-    robot only through LCM messages (:func:`add_lcm_closed_loop`).
-
-    Attributes:
-        lcm: the LcmInterfaceSystem of the bus.
-        io: the controller side (:class:`ControllerIo`).
-        robot: the simulated robot (:class:`SimIiwa`).
-        compensator: the DelayCompensator in front of the controller, or None.
-    """
-
-    lcm: object = None
-    io: object = None
-    robot: object = None
-    compensator: object = None
-
-    def watchdog_report(self, context):
-        """The watchdog's report (:meth:`StatusWatchdog.report`) in the root ``context``."""
-        gate = self.io.watchdog
-        return gate.report(gate.GetMyContextFromRoot(context))
-
-
-def add_lcm_closed_loop(
-    builder,
-    scenario,
-    controller="afsnc",
-    step="auto",
-    lcm=None,
-    gravity_compensation=True,
-    gate=True,
-    status_lead=STATUS_LEAD,
-):
-    """Adds the closed loop of ``scenario`` with the controller and a simulated iiwa on the
-    two sides of one LCM bus (``scenario.interface.lcm_url``, in one process for
-    ``memq://``): the controller sees only IIWA_STATUS and sends only IIWA_COMMAND.
-
-    The same loggers as :func:`~afsnc_drake.loop.assembly.add_closed_loop` (``state`` is
-    the simulated plant's true state), so :func:`~afsnc_drake.loop.simulation.run_loop` runs it and
-    writes the same files. The controller gets the status :data:`STATUS_LEAD` before each
-    control instant and its command is published at the next instant: the torque
-    computed at t_k acts from t_(k+1) (one sample, as ``faults.actuation_delay: 1``);
-    before the first status (published at T - STATUS_LEAD) it commands zero torque.
-    ``controllers.<kind>.delay_compensation`` > 0 puts a
-    :class:`~afsnc_drake.systems.delay.DelayCompensator` in front of the controller.
-
-    Args:
-        builder: a DiagramBuilder.
-        scenario: a :class:`~afsnc_drake.config.scenario.Scenario` (validated here).
-        controller: controller kind.
-        step: the controller's control step.
-        lcm: optionally the DrakeLcm to use (default: a new one on
-            ``scenario.interface.lcm_url``).
-        gravity_compensation: the simulated robot compensates gravity, as a real iiwa
-            in torque mode does (see :func:`add_sim_iiwa`).
-        gate: see :func:`add_controller_io` (False only for demonstrations).
-        status_lead: how long before each control instant the robot publishes its status
-            (s, in [0, T)); 0 publishes at the instant itself, so the controller gets it
-            one period late (the round trip then costs two samples, docs/HARDWARE.md).
-
-    Returns:
-        An :class:`LcmClosedLoop` whose ``diagram`` is None until built.
-    """
-    check_kind(controller)
-    resolve_step(step)
-    check_unmodelled(scenario)  # before anything is added to the builder
-    T = checks.period(scenario.control_period, "control_period")
-    interface = scenario.interface
-    # The robot side (the model parsed once, into its plant, and the scenario resolved
-    # against it before anything else is added).
-    plant, scene_graph, resolved = add_resolved_arm(builder, scenario)
-    lcm_system = builder.AddNamedSystem(
-        "lcm", LcmInterfaceSystem(lcm if lcm is not None else DrakeLcm(interface.lcm_url))
-    )
-    n = plant.num_velocities()
-    arm = add_robot_side(
-        builder,
-        lcm_system,
-        scenario,
-        plant,
-        T,
-        gravity_compensation=gravity_compensation,
-        status_period=T,
-        status_offset=(T - status_lead) if status_lead > 0 else 0.0,
-    )
-    # The controller side.
-    side = add_controller_side(
-        builder, lcm_system, scenario, controller, n, T, step, command_period=T, gate=gate
-    )
-    ctrl_state = split_controller_state(builder, side.controller)
-    loggers = add_loop_loggers(builder, plant, side.reference, ctrl_state, T)
-    return LcmClosedLoop(
-        None,
-        plant,
-        scene_graph,
-        side.controller,
-        side.reference,
-        arm.disturbance,
-        loggers,
-        arm.random_sources,
-        scenario,
-        controller,
-        resolved=resolved,
-        lcm=lcm_system,
-        io=side.io,
-        robot=arm.robot,
-        compensator=side.compensator,
     )
