@@ -17,9 +17,12 @@ Both build the sides with the same functions (the robot's on the plant of
 """
 
 import dataclasses
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from pydrake.lcm import DrakeLcm
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.lcm import LcmInterfaceSystem
 
 from afsnc_drake.config import checks
@@ -63,18 +66,18 @@ class ControllerSide:
 
 
 def add_controller_side(
-    builder,
-    lcm,
+    builder: DiagramBuilder,
+    lcm: object,
     scenario: Scenario,
     kind: str,
     num_joints: int,
     control_period: float,
     step: str = "auto",
-    command_period=None,
+    command_period: float | None = None,
     gate: bool = True,
     start_delay: float = 0.0,
-    on_trip=None,
-    effort_limit=None,
+    on_trip: Callable | None = None,
+    effort_limit: Sequence[float] | None = None,
 ) -> ControllerSide:
     """Adds the controller side of ``scenario`` to ``builder``: its reference, the
     controller (:func:`~afsnc_drake.loop.parts.add_controller`, with the actuator's torque
@@ -145,13 +148,13 @@ class RobotSide:
 
 
 def add_robot_side(
-    builder,
-    lcm,
+    builder: DiagramBuilder,
+    lcm: object,
     scenario: Scenario,
-    plant,
+    plant: MultibodyPlant,
     control_period: float,
     gravity_compensation: bool = True,
-    status_period=None,
+    status_period: float | None = None,
     status_offset: float = 0.0,
 ) -> RobotSide:
     """Adds the simulated robot of ``scenario`` on ``plant`` (in ``builder``, from

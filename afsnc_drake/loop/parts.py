@@ -6,8 +6,11 @@ of a run (:func:`num_samples`).
 """
 
 import dataclasses
+from collections.abc import Sequence
 
 import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
 
 from afsnc_drake.config import checks
@@ -62,7 +65,9 @@ class ClosedLoop:
         return self.plant.num_velocities()
 
 
-def add_resolved_arm(builder, scenario: Scenario):
+def add_resolved_arm(
+    builder: DiagramBuilder, scenario: Scenario
+) -> tuple[MultibodyPlant, object, ResolvedScenario]:
     """Adds the arm of ``scenario`` to ``builder`` (the model parsed once, into the
     diagram's own plant), resolves the scenario against that plant before anything else is
     added, and makes q(0) the plant's default positions (SetDefaultContext and
@@ -88,14 +93,14 @@ def add_resolved_arm(builder, scenario: Scenario):
 
 
 def add_controller(
-    builder,
+    builder: DiagramBuilder,
     kind: str,
-    controllers,
-    actuator_limit,
+    controllers: object,
+    actuator_limit: float | Sequence[float] | None,
     num_joints: int,
     control_period: float,
     step: str = "auto",
-):
+) -> LeafSystem:
     """Adds the controller of a closed loop to ``builder``, named ``kind``: a controller
     without a torque limit of its own respects the actuator's (THEORY.md section 10,
     :func:`~afsnc_drake.config.params.with_actuator_limit`). The direct loop, the LCM loop
