@@ -49,8 +49,9 @@ def collect_samples(loggers, context, num_samples, num_joints):
 
 class ControllerNode:
     """The controller side alone, in its own diagram: the scenario's reference and
-    controller behind the iiwa LCM interface (:func:`add_controller_io`), on a DrakeLcm
-    whose messages the caller handles (``lcm.HandleSubscriptions``).
+    controller behind the iiwa LCM interface
+    (:func:`~afsnc_drake.loop.lcm_loop.add_controller_side`), on a DrakeLcm whose messages
+    the caller handles (``lcm.HandleSubscriptions``).
 
     Each :meth:`sample` takes one control sample at t_k = k T with the status handled so
     far and then publishes the command (``ForcedPublish``): the command answers the
@@ -69,7 +70,7 @@ class ControllerNode:
         lcm: the DrakeLcm of the bus.
         step: the controller's control step.
         start_delay: seconds of valid status before the gate opens.
-        on_trip: see :class:`StatusWatchdog`.
+        on_trip: see :class:`~afsnc_drake.systems.watchdog.StatusWatchdog`.
     """
 
     def __init__(self, scenario, controller, lcm, step="auto", start_delay=0.0, on_trip=None):
@@ -173,7 +174,7 @@ class ControllerNode:
         return self.controller.GetOutputPort("generalized_force").Eval(ctx).copy()
 
     def watchdog_report(self):
-        """:meth:`StatusWatchdog.report` now."""
+        """:meth:`~afsnc_drake.systems.watchdog.StatusWatchdog.report` now."""
         return self.io.watchdog.report(self._gate_context)
 
     def logs(self):
@@ -185,8 +186,9 @@ class ControllerNode:
 
 class SimRobotNode:
     """The simulated iiwa alone, in its own diagram (Drake's hardware_sim pattern): the
-    scenario's plant, disturbance and faults behind :func:`add_sim_iiwa`, on a DrakeLcm
-    whose messages the caller handles.
+    scenario's plant, disturbance and faults behind the simulated iiwa
+    (:func:`~afsnc_drake.loop.lcm_loop.add_robot_side`), on a DrakeLcm whose messages the
+    caller handles.
 
     Each :meth:`sample` publishes the status at t_k (``ForcedPublish``) and simulates
     [t_k, t_(k+1)) with the command handled so far: called once per period in real time
@@ -197,7 +199,7 @@ class SimRobotNode:
     Args:
         scenario: a :class:`~afsnc_drake.config.scenario.Scenario` (validated here).
         lcm: the DrakeLcm of the bus.
-        gravity_compensation: see :func:`add_sim_iiwa`.
+        gravity_compensation: see :func:`~afsnc_drake.loop.lcm_link.add_sim_iiwa`.
     """
 
     def __init__(self, scenario, lcm, gravity_compensation=True):
