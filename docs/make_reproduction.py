@@ -26,7 +26,13 @@ ROOT = Path(__file__).resolve().parents[1]
 
 from afsnc_drake.config.params import CONTROLLER_KINDS
 from afsnc_drake.config.scenario import load_scenario
-from afsnc_drake.core.metrics import LATE_START, estimate_settling_time, rms_after
+from afsnc_drake.core.metrics import (
+    AVERAGE_S,
+    LATE_START,
+    estimate_settling_time,
+    moving_average,
+    rms_after,
+)
 from afsnc_drake.files.outputs import write_text
 from afsnc_drake.studies.compare import (
     LABELS,
@@ -35,7 +41,7 @@ from afsnc_drake.studies.compare import (
     run_comparison,
     write_comparison,
 )
-from afsnc_drake.views.plots import AVERAGE_S, FIGURES, moving_average
+from afsnc_drake.views.plots import FIGURES
 
 #: Sensitivity scenarios (files in scenarios/) and what each changes.
 SENSITIVITY = [
@@ -98,7 +104,7 @@ def probe_printed_5ms():
     finish before the blow-up stalls the integrator): peak |q|, |tau| and |v| per joint,
     or None when the divergence monitor stops even this short run."""
     from afsnc_drake.errors import SimulationDiverged
-    from afsnc_drake.loop.diagram import simulate
+    from afsnc_drake.loop.simulation import simulate
 
     sc = load_scenario(ROOT / "scenarios" / "paper_printed_5ms.yaml")
     sc.duration = PROBE_S

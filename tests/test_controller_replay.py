@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from afsnc_drake import make_controller
 from afsnc_drake.config.params import resolve_params, with_actuator_limit
 from afsnc_drake.config.scenario import load_scenario
 from afsnc_drake.core.laws import (
@@ -35,7 +34,9 @@ from afsnc_drake.core.rbf import (
 )
 from afsnc_drake.core.surfaces import fast_surface, linear_surface
 from afsnc_drake.errors import ConfigError
-from afsnc_drake.loop.diagram import build_closed_loop, run_loop
+from afsnc_drake.loop.assembly import build_closed_loop
+from afsnc_drake.loop.simulation import run_loop
+from afsnc_drake.systems.controllers import make_controller
 
 
 def replay(kind, params, n, T, t, q, v, qd, vd, ad):

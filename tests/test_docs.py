@@ -78,7 +78,8 @@ def test_api_reference_builds(tmp_path):
             "AfsncController",
             "SlidingModeControllerBase",
         ],
-        "afsnc_drake/loop/diagram": ["add_closed_loop", "run_loop", "simulate", "SimulationResult"],
+        "afsnc_drake/loop/assembly": ["add_closed_loop", "build_closed_loop"],
+        "afsnc_drake/loop/simulation": ["run_loop", "simulate", "SimulationResult"],
         "afsnc_drake/config/scenario": ["Scenario", "load_scenario"],
         "afsnc_drake/config/params": ["ControllerParams"],
         "afsnc_drake/errors": ["ConfigError", "SimulationDiverged"],
@@ -111,7 +112,8 @@ def test_theory_has_the_numbered_sections():
 def test_theory_scenario_example_loads(tmp_path):
     # The scenario YAML of THEORY.md section 9 is a valid scenario (its field names and
     # defaults follow the code).
-    from afsnc_drake import load_scenario, validate_scenario
+    from afsnc_drake.config.scenario import load_scenario
+    from afsnc_drake.model.resolve import validate_scenario
 
     block = re.search(r"```yaml\n(duration:.*?)```", THEORY.read_text(), flags=re.DOTALL)
     assert block, "THEORY.md section 9 has no scenario YAML block"

@@ -5,8 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from afsnc_drake import load_scenario
-from afsnc_drake.config.scenario import Uniform
+from afsnc_drake.config.scenario import Uniform, load_scenario
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 

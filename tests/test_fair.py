@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 from repo_scripts import ROOT
 
-from afsnc_drake import simulate
 from afsnc_drake.cli.app import main
 from afsnc_drake.config.params import default_params
 from afsnc_drake.config.scenario import load_scenario
 from afsnc_drake.errors import ConfigError
+from afsnc_drake.loop.simulation import simulate
 from afsnc_drake.model.resolve import validate_scenario
 from afsnc_drake.studies.evaluate import paper_claims, run_evaluate
 from afsnc_drake.studies.evaluate_suite import (

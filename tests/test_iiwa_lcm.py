@@ -1,7 +1,8 @@
 """The real-robot path through Drake's iiwa LCM interface (afsnc_drake.systems.watchdog,
-afsnc_drake.loop.lcm_link, afsnc_drake.hardware.nodes, afsnc_drake.hardware.programs;
-docs/HARDWARE.md): the start-up gate and watchdog, the loop through LCM messages on memq://,
-the drive and sim-robot building blocks against each other, and the commands."""
+afsnc_drake.loop.lcm_link, afsnc_drake.loop.lcm_loop, afsnc_drake.hardware.nodes,
+afsnc_drake.hardware.programs; docs/HARDWARE.md): the start-up gate and watchdog, the loop
+through LCM messages on memq://, the drive and sim-robot building blocks against each
+other, and the commands."""
 
 from pathlib import Path
 
@@ -18,8 +19,9 @@ from afsnc_drake.cli.app import main
 from afsnc_drake.config.scenario import load_scenario
 from afsnc_drake.core.metrics import rms
 from afsnc_drake.hardware.nodes import ControllerNode, SimRobotNode
-from afsnc_drake.loop.diagram import build_closed_loop, run_loop
-from afsnc_drake.loop.lcm_link import STATUS_LEAD, LcmClosedLoop, add_lcm_closed_loop
+from afsnc_drake.loop.assembly import build_closed_loop
+from afsnc_drake.loop.lcm_loop import STATUS_LEAD, LcmClosedLoop, add_lcm_closed_loop
+from afsnc_drake.loop.simulation import run_loop
 from afsnc_drake.systems.watchdog import StatusWatchdog, status_is_valid
 
 REPO = Path(__file__).resolve().parents[1]

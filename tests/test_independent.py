@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 from independent_spec import Spec, spec_rms
 
-from afsnc_drake import load_scenario, simulate
+from afsnc_drake.config.scenario import load_scenario
+from afsnc_drake.loop.simulation import simulate
 
 DURATION = 1.0
 RTOL = 2e-5

@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 from sweep_hooks import hook_env
 
-from afsnc_drake import simulate
 from afsnc_drake.cli.app import main
 from afsnc_drake.config.scenario import load_scenario
 from afsnc_drake.errors import ConfigError
+from afsnc_drake.loop.simulation import simulate
 from afsnc_drake.studies.sweep.config import (
     MANIFEST,
     RESULTS,

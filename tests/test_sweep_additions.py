@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from repo_scripts import ROOT
 
-from afsnc_drake import simulate
 from afsnc_drake.config.scenario import load_scenario
 from afsnc_drake.errors import ConfigError
+from afsnc_drake.loop.simulation import simulate
 from afsnc_drake.studies.sweep.config import expand_runs, parameter_points
 from afsnc_drake.studies.sweep.results import read_results
 from afsnc_drake.studies.sweep.run import run_sweep

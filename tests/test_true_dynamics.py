@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from conftest import short_scenario
 
-from afsnc_drake import simulate
 from afsnc_drake.config.params import default_params, resolve_params
 from afsnc_drake.config.scenario import PlantConfig
+from afsnc_drake.loop.simulation import simulate
 from afsnc_drake.model.plant import apply_masses, make_plant
 from afsnc_drake.model.true_dynamics import (
     TrueDynamics,

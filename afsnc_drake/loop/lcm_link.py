@@ -1,6 +1,6 @@
-"""The iiwa LCM link of the closed loop: a controller behind Drake's iiwa LCM interface,
-a simulated iiwa behind the same messages, with the start-up gate and the watchdog of
-:mod:`afsnc_drake.systems.watchdog` (THEORY.md section 11, docs/HARDWARE.md).
+"""The iiwa LCM link: the Drake systems around a controller behind Drake's iiwa LCM
+interface, and a simulated iiwa behind the same messages, with the start-up gate and the
+watchdog of :mod:`afsnc_drake.systems.watchdog` (THEORY.md section 11, docs/HARDWARE.md).
 
 Controller side (:func:`add_controller_io`)::
 
@@ -16,24 +16,14 @@ commanded torque plus gravity compensation, clipped to the URDF's effort limits)
         -> SimIiwaDriver -> plant.actuation
     plant.state -> SimIiwaDriver -> IiwaStatusSender -> LcmPublisherSystem -> IIWA_STATUS
 
-Three ways to run them:
-
-- :func:`add_lcm_closed_loop`: both sides in one diagram on one bus (``run`` with
-  ``interface: {kind: lcm}``); returns a :class:`~afsnc_drake.loop.diagram.ClosedLoop`, so
-  ``run_loop`` runs it. The robot publishes its status :data:`STATUS_LEAD` before each
-  control instant and the controller's command is published at the next one, so the
-  round trip costs one sample, as on a real arm.
-- :class:`~afsnc_drake.hardware.nodes.ControllerNode` /
-  :class:`~afsnc_drake.hardware.nodes.SimRobotNode`: each side alone in its own diagram,
-  stepped one sample at a time by the ``drive`` and ``sim-robot`` programs
-  (:mod:`afsnc_drake.hardware.programs`, in real time), or alternately in one process by tests.
+:mod:`afsnc_drake.loop.lcm_loop` builds the two sides of a scenario from these, both in
+one diagram or each alone.
 """
 
 import dataclasses
 
 import numpy as np
 from drake import lcmt_iiwa_command, lcmt_iiwa_status
-from pydrake.lcm import DrakeLcm
 from pydrake.manipulation import (
     IiwaCommandReceiver,
     IiwaCommandSender,
@@ -47,7 +37,7 @@ from pydrake.multibody.tree import JointIndex
 from pydrake.systems.framework import (
     TriggerType,
 )
-from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
+from pydrake.systems.lcm import LcmPublisherSystem, LcmSubscriberSystem
 from pydrake.systems.primitives import (
     Demultiplexer,
     Gain,
@@ -56,25 +46,13 @@ from pydrake.systems.primitives import (
 )
 
 from afsnc_drake.config import checks
-from afsnc_drake.config.params import check_kind, with_actuator_limit
-from afsnc_drake.core.kernel import resolve_step
-from afsnc_drake.loop.diagram import ClosedLoop, add_loop_loggers
-from afsnc_drake.model.plant import add_arm, add_external_force, make_plant
-from afsnc_drake.systems.controller_state import split_controller_state
-from afsnc_drake.systems.controllers import make_controller
-from afsnc_drake.systems.delay import add_compensation
+from afsnc_drake.model.plant import make_plant
 from afsnc_drake.systems.faults import add_actuator_faults, add_sensor_noise
-from afsnc_drake.systems.sources import make_disturbance, make_reference
 from afsnc_drake.systems.watchdog import StatusWatchdog
 
 #: LCM channels, as drake-iiwa-driver and Drake's hardware_sim name them.
 STATUS_CHANNEL = "IIWA_STATUS"
 COMMAND_CHANNEL = "IIWA_COMMAND"
-#: In one diagram, the simulated robot publishes its status this long (s) before each
-#: control instant t_k, so that the message is delivered before the controller samples
-#: at t_k (a message published at t_k itself reaches the subscriber only after the
-#: discrete updates at t_k: the status would be a whole period old).
-STATUS_LEAD = 1e-6
 
 
 # --- the controller side -------------------------------------------------------------------
@@ -353,168 +331,3 @@ def add_sim_iiwa(
     return SimIiwa(
         cmd_sub, receiver, torque, driver, sender, publisher, controller_plant, random_sources
     )
-
-
-# --- both sides in one diagram (run / compare with interface.kind: lcm) --------------------
-@dataclasses.dataclass
-class LcmClosedLoop(ClosedLoop):
-    """A :class:`~afsnc_drake.loop.diagram.ClosedLoop` whose controller reaches the simulated
-    robot only through LCM messages (:func:`add_lcm_closed_loop`).
-
-    Attributes:
-        lcm: the LcmInterfaceSystem of the bus.
-        io: the controller side (:class:`ControllerIo`).
-        robot: the simulated robot (:class:`SimIiwa`).
-        compensator: the DelayCompensator in front of the controller, or None.
-    """
-
-    lcm: object = None
-    io: object = None
-    robot: object = None
-    compensator: object = None
-
-    def watchdog_report(self, context):
-        """The watchdog's report (:meth:`StatusWatchdog.report`) in the root ``context``."""
-        gate = self.io.watchdog
-        return gate.report(gate.GetMyContextFromRoot(context))
-
-
-def add_lcm_closed_loop(
-    builder,
-    scenario,
-    controller="afsnc",
-    step="auto",
-    lcm=None,
-    gravity_compensation=True,
-    gate=True,
-    status_lead=STATUS_LEAD,
-):
-    """Adds the closed loop of ``scenario`` with the controller and a simulated iiwa on the
-    two sides of one LCM bus (``scenario.interface.lcm_url``, in one process for
-    ``memq://``): the controller sees only IIWA_STATUS and sends only IIWA_COMMAND.
-
-    The same loggers as :func:`~afsnc_drake.loop.diagram.add_closed_loop` (``state`` is the
-    simulated plant's true state), so :func:`~afsnc_drake.loop.diagram.run_loop` runs it and
-    writes the same files. The controller gets the status :data:`STATUS_LEAD` before each
-    control instant and its command is published at the next instant: the torque
-    computed at t_k acts from t_(k+1) (one sample, as ``faults.actuation_delay: 1``);
-    before the first status (published at T - STATUS_LEAD) it commands zero torque.
-    ``controllers.<kind>.delay_compensation`` > 0 puts a
-    :class:`~afsnc_drake.systems.delay.DelayCompensator` in front of the controller.
-
-    Args:
-        builder: a DiagramBuilder.
-        scenario: a :class:`~afsnc_drake.config.scenario.Scenario` (validated here).
-        controller: controller kind.
-        step: the controller's control step.
-        lcm: optionally the DrakeLcm to use (default: a new one on
-            ``scenario.interface.lcm_url``).
-        gravity_compensation: the simulated robot compensates gravity, as a real iiwa
-            in torque mode does (see :func:`add_sim_iiwa`).
-        gate: see :func:`add_controller_io` (False only for demonstrations).
-        status_lead: how long before each control instant the robot publishes its status
-            (s, in [0, T)); 0 publishes at the instant itself, so the controller gets it
-            one period late (the round trip then costs two samples, docs/HARDWARE.md).
-
-    Returns:
-        An :class:`LcmClosedLoop` whose ``diagram`` is None until built.
-    """
-    from afsnc_drake.config.resolve import check_unmodelled
-    from afsnc_drake.model.resolve import resolve_against
-
-    check_kind(controller)
-    resolve_step(step)
-    check_unmodelled(scenario)  # before anything is added to the builder
-    T = checks.period(scenario.control_period, "control_period")
-    interface = scenario.interface
-    # The robot side (the model parsed once, into its plant, and the scenario resolved
-    # against it before anything else is added).
-    plant, scene_graph = add_arm(builder, scenario.plant, scenario.plant.time_step)
-    resolved = resolve_against(scenario, plant)
-    lcm_system = builder.AddNamedSystem(
-        "lcm", LcmInterfaceSystem(lcm if lcm is not None else DrakeLcm(interface.lcm_url))
-    )
-    n = plant.num_velocities()
-    plant.SetDefaultPositions(np.array(resolved.initial_state.q, dtype=float))
-    dist_diagram, random_sources = make_disturbance(scenario.disturbance, n)
-    disturbance = builder.AddSystem(dist_diagram)
-    add_external_force(builder, plant, disturbance.get_output_port(), scenario.plant)
-    robot = add_sim_iiwa(
-        builder,
-        lcm_system,
-        plant,
-        scenario.plant,
-        T,
-        faults=scenario.faults,
-        gravity_compensation=gravity_compensation,
-        status_period=T,
-        status_offset=(T - status_lead) if status_lead > 0 else 0.0,
-    )
-    # The controller side.
-    reference = builder.AddSystem(make_reference(scenario.reference, n))
-    params = with_actuator_limit(
-        getattr(scenario.controllers, controller), scenario.faults.torque_limit
-    )
-    ctrl = builder.AddNamedSystem(controller, make_controller(controller, n, params, T, step))
-    io = add_controller_io(
-        builder,
-        lcm_system,
-        ctrl,
-        interface.watchdog,
-        command_period=T,
-        gate=gate,
-        command_limit=ctrl.params.torque_limit,
-    )
-    builder.Connect(reference.GetOutputPort("desired_state"), ctrl.GetInputPort("desired_state"))
-    builder.Connect(
-        reference.GetOutputPort("desired_acceleration"), ctrl.GetInputPort("desired_acceleration")
-    )
-    compensator = add_compensation(builder, ctrl, scenario)
-    ctrl_state = split_controller_state(builder, ctrl)
-    loggers = add_loop_loggers(builder, plant, reference, ctrl_state, T)
-    return LcmClosedLoop(
-        None,
-        plant,
-        scene_graph,
-        ctrl,
-        reference,
-        disturbance,
-        loggers,
-        random_sources + robot.random_sources,
-        scenario,
-        controller,
-        resolved=resolved,
-        lcm=lcm_system,
-        io=io,
-        robot=robot,
-        compensator=compensator,
-    )
-
-
-# --- each side alone: the nodes of drive and sim-robot ---------------------------------------
-def num_joints_of(scenario):
-    return make_plant(dataclasses.replace(scenario.plant, masses=None)).num_velocities()
-
-
-def collect_samples(loggers, context, num_samples, num_joints):
-    """Log arrays in the layout of run_loop: row k is t_k; the controller's values at t_k
-    are the ones its logger recorded at t_(k+1) (a logger at t_k records the values from
-    before the update at t_k)."""
-    n = num_joints
-    logs = {k: lg.FindLog(context) for k, lg in loggers.items()}
-    data = {k: log.data().T for k, log in logs.items()}
-    N = num_samples
-    out = {"t": logs["state"].sample_times()[: N + 1].copy()}
-    state = data["state"][: N + 1]
-    out["q"], out["v"] = state[:, :n].copy(), state[:, n:].copy()
-    if "desired_state" in data:
-        desired = data["desired_state"][: N + 1]
-        out["qd"], out["vd"] = desired[:, :n].copy(), desired[:, n:].copy()
-    for key in ("tau", "tau_applied"):
-        if key in data:
-            out[key] = data[key][1 : N + 2].copy()
-    if "diagnostics" in data:  # [s, f_hat, xi, weight norms, qr_ddot]
-        diag = data["diagnostics"][1 : N + 2]
-        out["s"], out["f_hat"] = diag[:, :n].copy(), diag[:, n : 2 * n].copy()
-        out["xi"], out["w_norm"] = diag[:, 2 * n].copy(), diag[:, 2 * n + 1 : 3 * n + 1].copy()
-    return out

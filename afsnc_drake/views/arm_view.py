@@ -205,7 +205,7 @@ def add_arm_view(
 
     Args:
         builder: the DiagramBuilder holding the plant.
-        loop: a :class:`~afsnc_drake.loop.diagram.ClosedLoop` not yet built, or None to name
+        loop: a :class:`~afsnc_drake.loop.parts.ClosedLoop` not yet built, or None to name
             the parts below instead.
         meshcat: a :class:`pydrake.geometry.Meshcat` (see
             :func:`~afsnc_drake.views.meshcat.start_meshcat`).
