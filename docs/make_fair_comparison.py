@@ -27,8 +27,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 from afsnc_drake.config.params import CONTROLLER_KINDS
 from afsnc_drake.config.scenario import load_scenario
+from afsnc_drake.core.kinds import get_kind
 from afsnc_drake.files.outputs import write_text
-from afsnc_drake.studies.compare import LABELS
 from afsnc_drake.studies.evaluate import cell, failures, fmt, run_evaluate
 from afsnc_drake.studies.evaluate_suite import (
     CONVERGE_BY,
@@ -39,6 +39,9 @@ from afsnc_drake.studies.evaluate_suite import (
 from afsnc_drake.studies.runs import DESCRIPTIONS
 from afsnc_drake.studies.tune import run_tune
 from afsnc_drake.studies.tune_config import load_tune
+
+#: Table labels, from the kind registry.
+LABELS = {k: get_kind(k).label for k in CONTROLLER_KINDS}
 
 TUNE = ROOT / "scenarios" / "fair" / "tune.yaml"
 SUITE = ROOT / "scenarios" / "fair" / "suite.yaml"

@@ -26,15 +26,10 @@ ROOT = Path(__file__).resolve().parents[1]
 
 from afsnc_drake.config.params import CONTROLLER_KINDS
 from afsnc_drake.config.scenario import load_scenario
+from afsnc_drake.core.kinds import get_kind, paper_kinds
 from afsnc_drake.core.metrics import LATE_START, estimate_settling_time, rms_after
 from afsnc_drake.files.outputs import write_text
-from afsnc_drake.studies.compare import (
-    LABELS,
-    PAPER_RMS,
-    format_table,
-    run_comparison,
-    write_comparison,
-)
+from afsnc_drake.studies.compare import format_table, run_comparison, write_comparison
 from afsnc_drake.views.plots import AVERAGE_S, FIGURES, moving_average
 
 #: Sensitivity scenarios (files in scenarios/) and what each changes.
@@ -56,7 +51,10 @@ SENSITIVITY = [
 ]
 #: Tolerance of the estimate's settling time in the Fig. 6 claim, relative to RMS(f_i).
 F_REL_TOL = 0.1
-PAPER_ORDER = ("smc", "nnsmc", "nnsmac", "afsnc")  # the paper: RMS decreasing
+PAPER_ORDER = paper_kinds()  # the paper: RMS decreasing
+#: Table labels and the paper's Table, from the kind registry.
+LABELS = {k: get_kind(k).label for k in CONTROLLER_KINDS}
+PAPER_RMS = {k: get_kind(k).paper_rms for k in PAPER_ORDER}
 
 
 def _f(x, fmt="{:.4f}"):

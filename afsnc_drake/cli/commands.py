@@ -9,6 +9,7 @@ import warnings
 from afsnc_drake.cli.messages import PROG, _adopt_dask_logging
 from afsnc_drake.cli.viewer import run_in_meshcat, wants_meshcat
 from afsnc_drake.config.params import CONTROLLER_KINDS
+from afsnc_drake.core.kinds import get_kind
 from afsnc_drake.errors import SimulationDiverged
 
 
@@ -64,7 +65,7 @@ def cmd_run(args):
         f"{m['wall_time_s']:.2f} s wall ({m['realtime_factor']:.0f}x real time, "
         f"{m['control_step']} step)"
     )
-    weights = ", weights.npz" if args.controller != "smc" else ""
+    weights = ", weights.npz" if get_kind(args.controller).uses_network else ""
     print(f"wrote {args.out}/log.npz, metrics.json{weights}")
     _warn_limits(resolved, result, args.controller)
     if save_replay is not None:

@@ -104,6 +104,17 @@ def get_kind(name: str) -> ControllerKind:
     return _REGISTRY[name]
 
 
+def paper_kinds() -> tuple[str, ...]:
+    """The kinds the paper reports (an RMS in its Table), in the paper's order: its RMS
+    ranking, worst first (THEORY.md section 7)."""
+    return tuple(name for name, kind in _REGISTRY.items() if kind.paper_rms is not None)
+
+
+def proposed_kind() -> str:
+    """The paper's proposed method (``afsnc``): the kind its claims are about."""
+    return next(name for name, kind in _REGISTRY.items() if kind.proposed)
+
+
 # --- the paper's four kinds (the paper's order: its ranking, worst first) -------------------
 register(
     ControllerKind(

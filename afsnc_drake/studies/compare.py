@@ -14,18 +14,10 @@ import typing
 from pathlib import Path
 
 from afsnc_drake.config.params import CONTROLLER_KINDS
+from afsnc_drake.core.kinds import get_kind
 from afsnc_drake.errors import SimulationDiverged
 from afsnc_drake.files.outputs import staged_folder, write_json, write_text
 from afsnc_drake.views.plots import FIGURES
-
-#: The paper's Table: RMS of the tracking error (rad), joint 1 and joint 2 (THEORY.md section 7).
-PAPER_RMS = {
-    "smc": (0.0185, 0.0082),
-    "nnsmc": (0.0150, 0.0078),
-    "nnsmac": (0.0128, 0.0066),
-    "afsnc": (0.0087, 0.0045),
-}
-LABELS = {"smc": "SMC", "nnsmc": "NNSMC", "nnsmac": "NNSMAC", "afsnc": "AFSNC"}
 
 
 @dataclasses.dataclass
@@ -124,7 +116,7 @@ def format_table(comparison):
     ]
     kinds = [k for k in CONTROLLER_KINDS if k in comparison.results or k in comparison.diverged]
     for kind in kinds:
-        paper = PAPER_RMS.get(kind, (None, None))
+        paper = get_kind(kind).paper_rms or (None, None)
         if kind in comparison.results:
             ours = comparison.results[kind].metrics["rms"]
             cells = [
@@ -135,7 +127,7 @@ def format_table(comparison):
             ]
         else:
             cells = ["diverged", _num(paper[0]), "diverged", _num(paper[1])]
-        lines.append(f"| {LABELS.get(kind, kind)} | " + " | ".join(cells) + " |")
+        lines.append(f"| {get_kind(kind).label} | " + " | ".join(cells) + " |")
     lines += [
         "",
         "## Other metrics (THEORY.md section 5)",
@@ -154,13 +146,13 @@ def format_table(comparison):
         if kind not in comparison.results:
             exc = comparison.diverged[kind]
             lines.append(
-                f"| {LABELS.get(kind, kind)} | diverged at t = {exc.time:.4f} s, "
+                f"| {get_kind(kind).label} | diverged at t = {exc.time:.4f} s, "
                 f"joint {exc.joint + 1} | | | | | | |"
             )
             continue
         m = comparison.results[kind].metrics
         lines.append(
-            f"| {LABELS.get(kind, kind)} | {format_pair(m['rms_late'], '{:.2e}')} | "
+            f"| {get_kind(kind).label} | {format_pair(m['rms_late'], '{:.2e}')} | "
             f"{format_pair(m['t_c'], '{:.3f}')} | {format_pair(m['tv_per_s'], '{:.1f}')} | "
             f"{format_pair(m['hf_fraction'], '{:.3f}')} | {format_pair(m['peak_tau'], '{:.1f}')} | "
             f"{format_pair(m['f_error_rms'], '{:.3f}')} | {m['wall_time_s']:.2f} |"

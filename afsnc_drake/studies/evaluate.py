@@ -37,10 +37,10 @@ from pathlib import Path
 
 import numpy as np
 
+from afsnc_drake.core.kinds import get_kind, proposed_kind
 from afsnc_drake.core.stats import iqm, probability_of_improvement, summarize, wilson_interval
 from afsnc_drake.errors import ConfigError
 from afsnc_drake.studies.common import config_json, lock_folder, start_dask, stop_dask
-from afsnc_drake.studies.compare import LABELS
 from afsnc_drake.studies.evaluate_suite import (
     CONVERGE_BY,
     F_CONVERGE_BY,
@@ -247,7 +247,7 @@ def build_table(suite, seeds, records, multipliers):
             for kind in kinds:
                 res[kind] = {}
                 for metric in METRICS:
-                    if metric in NETWORK_METRICS and kind == "smc":
+                    if metric in NETWORK_METRICS and not get_kind(kind).uses_network:
                         continue
                     values = _values(records[label], kind, p, metric, seeds)
                     finished = [v for v in values if v is not None]
@@ -344,10 +344,11 @@ def paper_claims(table):
                     },
                     "verdict": _verdict(steps),
                 }
-            if "afsnc" in kinds:
-                others = [k for k in kinds if k != "afsnc"]
-                best = [p_better(table, label, gs, "rms", "afsnc", k) for k in others]
-                c["afsnc_best"] = {
+            proposed = proposed_kind()  # the claims are about the paper's method
+            if proposed in kinds:
+                others = [k for k in kinds if k != proposed]
+                best = [p_better(table, label, gs, "rms", proposed, k) for k in others]
+                c[f"{proposed}_best"] = {
                     "pairs": dict(zip(others, best)),
                     "verdict": _verdict(best),
                 }
@@ -357,7 +358,7 @@ def paper_claims(table):
                     for k in kinds
                     if "f_settle" in res[k]
                 }
-                chat = [p_better(table, label, gs, "tv_per_s", "afsnc", k) for k in others]
+                chat = [p_better(table, label, gs, "tv_per_s", proposed, k) for k in others]
                 c["chattering"] = {"pairs": dict(zip(others, chat)), "verdict": _verdict(chat)}
     return out
 
@@ -426,7 +427,7 @@ def metric_table(table, metric):
             for gs in sets:
                 e = by_set[gs][kind][metric]
                 cells += [cell(e, metric), failures(e), fmt(e["worst"], metric)]
-            lines.append(f"| {label} | {LABELS[kind]} | " + " | ".join(cells) + " |")
+            lines.append(f"| {label} | {get_kind(kind).label} | " + " | ".join(cells) + " |")
     return lines
 
 
@@ -477,14 +478,16 @@ def claims_table(table):
         for gs in sets:
             c = by_set[gs]
             order = (
-                " > ".join(LABELS[k] for k in c["ranking"]["observed"]) if "ranking" in c else "-"
+                " > ".join(get_kind(k).label for k in c["ranking"]["observed"])
+                if "ranking" in c
+                else "-"
             )
             cells += [
                 order,
                 c.get("ranking", {}).get("verdict", "-"),
-                c.get("afsnc_best", {}).get("verdict", "-"),
-                _share_text(c.get("converges", {}).get("afsnc")),
-                _share_text(c.get("f_hat", {}).get("afsnc")),
+                c.get(f"{proposed_kind()}_best", {}).get("verdict", "-"),
+                _share_text(c.get("converges", {}).get(proposed_kind())),
+                _share_text(c.get("f_hat", {}).get(proposed_kind())),
                 c.get("chattering", {}).get("verdict", "-"),
             ]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
@@ -555,7 +558,7 @@ def plot_metrics(table, out):
                         ms=5,
                         capsize=2,
                         lw=1,
-                        label=f"{LABELS[kind]} ({gs} gains)",
+                        label=f"{get_kind(kind).label} ({gs} gains)",
                     )
                     for pos in never:
                         ax.annotate(

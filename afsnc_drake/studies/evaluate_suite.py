@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from afsnc_drake.config.params import CONTROLLER_KINDS, ControllerParams, check_kind
+from afsnc_drake.core.kinds import paper_kinds
 from afsnc_drake.errors import ConfigError
 from afsnc_drake.studies.common import config_json, resolve_scenario_name
 from afsnc_drake.studies.runs import DESCRIPTIONS
@@ -24,7 +25,7 @@ METRICS = tuple(DESCRIPTIONS)
 #: Metrics that only the network controllers have.
 NETWORK_METRICS = ("f_error_rms", "f_settle")
 #: The paper's RMS ranking, worst first (THEORY.md section 7).
-PAPER_ORDER = ("smc", "nnsmc", "nnsmac", "afsnc")
+PAPER_ORDER = paper_kinds()
 #: The paper's convergence claims (s).
 CONVERGE_BY = 1.6
 F_CONVERGE_BY = 2.0

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from afsnc_drake.core.kinds import get_kind
 from afsnc_drake.studies.common import config_json
 from afsnc_drake.studies.tune_config import BEST_JSON, BEST_YAML, kinds_of
 
@@ -123,7 +124,6 @@ def write_best(cfg, out, done):
 
 
 def _plot_history(path, cfg, done):
-    from afsnc_drake.studies.compare import LABELS
     from afsnc_drake.views.plots import STYLE, _save, pyplot
 
     plt = pyplot()
@@ -137,7 +137,7 @@ def _plot_history(path, cfg, done):
         y = [t["value"] for t in mine]
         color = STYLE[kind]["color"]
         ax.plot(x, y, ".", color=color, alpha=0.4)
-        ax.plot(x, np.minimum.accumulate(y), "-", color=color, label=LABELS[kind])
+        ax.plot(x, np.minimum.accumulate(y), "-", color=color, label=get_kind(kind).label)
     ax.set_yscale("log")
     ax.set_xlabel("trial")
     ax.set_ylabel("objective (lower is better)")

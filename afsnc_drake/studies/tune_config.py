@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from afsnc_drake.config.params import CONTROLLER_KINDS, check_kind
+from afsnc_drake.core.kinds import get_kind
 from afsnc_drake.errors import ConfigError
 from afsnc_drake.studies.common import resolve_scenario_name
 
@@ -40,12 +41,8 @@ TUNABLE_FIELDS = (
 #: fixes it), the network's structure (b, sigma, c_span: the same for the three network
 #: controllers), and xi0: with xi constant (the paper's simulation) it only adds to K1,
 #: which is tuned.
-DEFAULT_SPACE = {
-    "smc": ["k1", "k2", "lam"],
-    "nnsmc": ["k1", "k2", "lam", "q_gain"],
-    "nnsmac": ["k1", "k2", "lam", "q_gain"],
-    "afsnc": ["k1", "k2", "phi1", "phi2", "q_gain"],
-}
+#: Each kind's are its registry entry's ``tunable`` gains.
+DEFAULT_SPACE = {kind: list(get_kind(kind).tunable) for kind in CONTROLLER_KINDS}
 SAMPLERS = ("tpe", "random")
 #: The shortest training run: chattering is measured over t >= 2 s.
 MIN_DURATION = 3.0

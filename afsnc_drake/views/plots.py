@@ -10,6 +10,8 @@ import io as _io
 
 import numpy as np
 
+from afsnc_drake.config.params import CONTROLLER_KINDS
+from afsnc_drake.core.kinds import get_kind
 from afsnc_drake.core.metrics import AVERAGE_S, moving_average  # noqa: F401  (re-exported)
 from afsnc_drake.files.outputs import write_bytes
 
@@ -36,12 +38,11 @@ def pyplot():
     return plt
 
 
-#: Line colours and labels per controller kind (AFSNC drawn last, on top).
+#: Line colours and labels per controller kind (the registry's ``plot_color`` and
+#: ``figure_label``; AFSNC drawn last, on top).
 STYLE = {
-    "smc": dict(color="tab:red", label="SMC"),
-    "nnsmc": dict(color="tab:green", label="NNSMC"),
-    "nnsmac": dict(color="tab:purple", label="NNSMAC"),
-    "afsnc": dict(color="tab:blue", label="AFSNC (proposed)"),
+    kind: dict(color=get_kind(kind).plot_color, label=get_kind(kind).figure_label)
+    for kind in CONTROLLER_KINDS
 }
 #: Length (s) of the zoomed right-hand column (the transient).
 ZOOM_S = 3.0
@@ -84,12 +85,12 @@ def _two_joint_figure(logs, series, ylabel, title, path, reference=None, zoom_yl
                 )
             for z, (kind, log) in enumerate(logs.items()):
                 style = STYLE.get(kind, dict(label=kind))
-                # SMC chatters over a wide band: draw it thin and light, underneath.
+                # SMC chatters over a wide band: the registry draws it thin and light.
                 ax.plot(
                     log["t"],
                     series(log)[:, i],
-                    lw=0.8 if kind == "smc" else 1.3,
-                    alpha=0.55 if kind == "smc" else 0.95,
+                    lw=get_kind(kind).line_width,
+                    alpha=get_kind(kind).line_alpha,
                     zorder=1 + z,
                     **style,
                 )
@@ -208,7 +209,7 @@ def figure_f_estimate(logs, path):
         logs: dict kind -> arrays of its log.npz.
         path: the PNG file to write.
     """
-    kinds = [k for k in logs if k != "smc"]
+    kinds = [k for k in logs if get_kind(k).uses_network]
     n = next(iter(logs.values()))["q"].shape[1]
     fig, axes = pyplot().subplots(
         n, len(kinds), figsize=(4.6 * len(kinds), 3.4 * n), squeeze=False, sharex=True
@@ -268,7 +269,7 @@ def make_figures(logs, out_dir):
     writers = (figure_position, figure_velocity, figure_torque, figure_error, figure_f_estimate)
     paths = []
     for name, writer in zip(FIGURES, writers):
-        if writer is figure_f_estimate and not any(k != "smc" for k in logs):
+        if writer is figure_f_estimate and not any(get_kind(k).uses_network for k in logs):
             continue
         writer(logs, out_dir / name)
         paths.append(out_dir / name)
