@@ -123,3 +123,54 @@ def test_each_controller_class_is_its_registry_entry():
             info.uses_adaptive_gain,
         )
         assert cls.__doc__.startswith(info.summary)
+
+
+# A kind that reuses existing law pieces is its registry entry and nothing else: registered
+# in a fresh process before the package is used, it is a controller, a scenario section,
+# a row of compare's table and a command-line choice. Its law is AFSNC's (resp. NNSMC's),
+# so its runs must equal that kind's bit for bit (the same law gives the same run).
+NEW_KIND = """
+import dataclasses, json, sys
+import numpy as np
+from afsnc_drake.core import kinds
+
+base = kinds.get_kind(sys.argv[1])
+kinds.register(dataclasses.replace(
+    base, name="twin", class_name="TwinController", label="TWIN", figure_label="twin",
+    paper_rms=None, proposed=False))
+
+import afsnc_drake as ad
+from afsnc_drake.config.scenario import Scenario
+from afsnc_drake.studies.compare import format_table, run_comparison
+
+scenario = dataclasses.replace(Scenario(), duration=0.3)
+comparison = run_comparison(scenario, kinds=(base.name, "twin"))
+a, b = comparison.results[base.name], comparison.results["twin"]
+print(json.dumps({
+    "same": all(np.array_equal(getattr(a, k), getattr(b, k)) for k in ("q", "tau", "s", "xi")),
+    "moved": float(np.abs(b.tau).max()),
+    "row": [line for line in format_table(comparison).splitlines() if "TWIN" in line][:1],
+    "section": hasattr(Scenario().controllers, "twin"),
+    "class": type(ad.make_controller("twin", 2)).__name__,
+}))
+"""
+
+
+@pytest.mark.parametrize("base", ["afsnc", "nnsmc"])
+def test_a_new_kind_is_one_registry_entry(base):
+    import json
+    import subprocess
+    import sys
+
+    out = subprocess.run(
+        [sys.executable, "-c", NEW_KIND, base],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
+    )
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    assert got["same"] and got["moved"] > 0
+    assert got["row"] and got["row"][0].startswith("| TWIN | ")
+    assert got["section"]
+    assert got["class"].startswith("TwinController")
