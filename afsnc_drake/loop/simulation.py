@@ -10,6 +10,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from afsnc_drake.config.run_checks import map_run_error
+from afsnc_drake.core.kinds import get_kind
 from afsnc_drake.core.limits import MINIMUM_STEP, first_violation
 from afsnc_drake.core.metrics import compute_metrics, weight_norm_metrics
 from afsnc_drake.errors import ConfigError, SimulationDiverged
@@ -79,7 +80,8 @@ class SimulationResult:
         controllers, ``out_dir/weights.npz`` (all or none)."""
         from afsnc_drake.files.outputs import write_run
 
-        weights = self.weights_file() if self.metrics.get("controller") != "smc" else None
+        has_network = get_kind(self.controller).uses_network
+        weights = self.weights_file() if has_network else None
         write_run(out_dir, self.arrays(), self.metrics, weights)
 
 
