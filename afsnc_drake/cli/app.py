@@ -38,15 +38,17 @@ in :mod:`afsnc_drake.cli.viewer`, the one-line output in :mod:`afsnc_drake.cli.m
 this module keeps :func:`main` and :func:`run_command`.
 """
 
+import argparse
 import os
 import sys
+from collections.abc import Callable, Sequence
 
-from afsnc_drake.cli.messages import PROG, _one_line, _one_line_warnings
+from afsnc_drake.cli.messages import PROG, one_line, one_line_warnings
 from afsnc_drake.cli.parser import build_parser
 from afsnc_drake.errors import ConfigError, SimulationDiverged
 
 
-def run_command(func, args):
+def run_command(func: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> int:
     """Runs one subcommand under the command line's contract (see the module docstring):
     the one place where errors become an exit status and one line on stderr.
 
@@ -60,16 +62,16 @@ def run_command(func, args):
     from afsnc_drake.studies.sweep.config import SweepError
 
     try:
-        with _one_line_warnings():
+        with one_line_warnings():
             return func(args)
     except ConfigError as exc:
-        print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)
+        print(f"{PROG}: error: {one_line(exc)}", file=sys.stderr)
         return 2
     except SimulationDiverged as exc:
-        print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)
+        print(f"{PROG}: error: {one_line(exc)}", file=sys.stderr)
         return 3
     except SweepError as exc:
-        print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)
+        print(f"{PROG}: error: {one_line(exc)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
@@ -81,14 +83,14 @@ def run_command(func, args):
         if os.environ.get("AFSNC_DRAKE_TRACEBACK"):
             raise
         print(
-            f"{PROG}: internal error: {type(exc).__name__}: {_one_line(exc, 300)} (please "
+            f"{PROG}: internal error: {type(exc).__name__}: {one_line(exc, 300)} (please "
             "report it; AFSNC_DRAKE_TRACEBACK=1 shows the traceback)",
             file=sys.stderr,
         )
         return 1
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``afsnc-drake`` console script.
 
     Args:

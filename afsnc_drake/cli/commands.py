@@ -6,7 +6,7 @@ inside each handler, so that ``afsnc-drake --help`` stays quick."""
 import sys
 import warnings
 
-from afsnc_drake.cli.messages import PROG, _adopt_dask_logging
+from afsnc_drake.cli.messages import PROG, adopt_dask_logging
 from afsnc_drake.cli.viewer import run_in_meshcat, wants_meshcat
 from afsnc_drake.config.params import CONTROLLER_KINDS
 from afsnc_drake.core.kinds import get_kind
@@ -128,14 +128,13 @@ def cmd_compare(args):
 def _compare_in_meshcat(args, scenario):
     """The four controllers of ``compare`` drawn side by side in one Meshcat view (and one
     replay); returns (the :class:`~afsnc_drake.studies.compare.Comparison`, the replay writer)."""
-    from afsnc_drake.studies.compare import Comparison
-    from afsnc_drake.studies.compare import format_pair as _pair
+    from afsnc_drake.studies.compare import Comparison, format_pair
 
     def progress(kind, result):
         if isinstance(result, SimulationDiverged):
             print(f"  {kind:7s} DIVERGED: {result}", flush=True)
         else:
-            print(f"  {kind:7s} rms {_pair(result.metrics['rms'])} rad", flush=True)
+            print(f"  {kind:7s} rms {format_pair(result.metrics['rms'])} rad", flush=True)
 
     runs, save_replay = run_in_meshcat(
         args, scenario, CONTROLLER_KINDS, on_result=progress, keep_going=True
@@ -157,7 +156,7 @@ def cmd_sweep(args):
 
     check_sweep_options(args)
     if args.backend == "dask":
-        _adopt_dask_logging()
+        adopt_dask_logging()
     cfg = load_sweep(args.sweep_file)
     print(
         f"sweep {args.sweep_file}: {count_runs(cfg)} runs ({', '.join(cfg.controllers)}) -> "
