@@ -149,6 +149,7 @@ def _compare_in_meshcat(args, scenario):
 
 def cmd_sweep(args):
     """``afsnc-drake sweep``: a parallel, resumable sweep."""
+    from afsnc_drake.studies.common import RunnerOptions
     from afsnc_drake.studies.sweep.config import RESULTS, check_sweep_options, count_runs
     from afsnc_drake.studies.sweep.results import read_results
     from afsnc_drake.studies.sweep.run import run_sweep
@@ -168,10 +169,7 @@ def cmd_sweep(args):
             cfg,
             args.out,
             resume=args.resume,
-            workers=args.workers,
-            backend=args.backend,
-            scheduler=args.scheduler,
-            progress=not args.no_progress,
+            options=RunnerOptions.from_args(args),
             run_timeout=args.run_timeout,
             worker_memory_mb=args.worker_memory,
             worker_timeout=args.worker_timeout,
@@ -209,6 +207,7 @@ def cmd_sweep(args):
 
 def cmd_tune(args):
     """``afsnc-drake tune``: equal-budget tuning of every controller (THEORY.md section 13)."""
+    from afsnc_drake.studies.common import RunnerOptions
     from afsnc_drake.studies.tune import run_tune
     from afsnc_drake.studies.tune_config import BEST_YAML, kinds_of, load_tune
 
@@ -225,10 +224,7 @@ def cmd_tune(args):
             cfg,
             args.out,
             resume=args.resume,
-            workers=args.workers,
-            backend=args.backend,
-            scheduler=args.scheduler,
-            progress=not args.no_progress,
+            options=RunnerOptions.from_args(args),
         )
     except KeyboardInterrupt:
         print(
@@ -250,6 +246,7 @@ def cmd_tune(args):
 
 def cmd_evaluate(args):
     """``afsnc-drake evaluate``: held-out scenarios, N seeds, intervals (THEORY.md section 13)."""
+    from afsnc_drake.studies.common import RunnerOptions
     from afsnc_drake.studies.evaluate import run_evaluate
     from afsnc_drake.studies.evaluate_suite import load_suite, suite_kinds
 
@@ -268,10 +265,7 @@ def cmd_evaluate(args):
             gains=args.gains,
             num_seeds=args.seeds,
             resume=args.resume,
-            workers=args.workers,
-            backend=args.backend,
-            scheduler=args.scheduler,
-            progress=not args.no_progress,
+            options=RunnerOptions.from_args(args),
             figures=not args.no_figures,
         )
     except KeyboardInterrupt:

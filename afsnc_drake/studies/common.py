@@ -1,14 +1,20 @@
 """What the studies (sweep, tune, evaluate) share: the configuration as plain data and its
-hash input (:func:`config_json`), the exclusive lock of an output folder
-(:func:`lock_folder`), a scenario named relative to a study file
-(:func:`resolve_scenario_name`), the local Dask cluster of a study (:func:`start_local_cluster`,
-:func:`start_dask`, :func:`stop_dask`) and the one reader of their JSON-lines journals
+hash input (:func:`config_json`), how a study runs its runs (:class:`RunnerOptions`) and
+what it holds while it runs (:func:`study_session`: the exclusive lock of its output folder,
+:func:`lock_folder`, its local Dask cluster, :func:`start_local_cluster`, :func:`start_dask`,
+:func:`stop_dask`, and its progress bar), a scenario named relative to a study file
+(:func:`resolve_scenario_name`) and the one reader of their JSON-lines journals
 (:func:`read_journal`: ``results.jsonl`` of a sweep, ``trials.jsonl`` of a tune)."""
 
+from __future__ import annotations
+
+import argparse
+import contextlib
 import dataclasses
 import json
 import os
 import typing
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -23,11 +29,12 @@ def config_json(cfg: typing.Any) -> typing.Any:
     """``cfg`` (a dataclass, dict or value, possibly nested, with numpy arrays) as plain
     JSON-able data: what workers get and what a study's id hashes."""
 
-    def conv(x):
+    def conv(x: typing.Any) -> typing.Any:
         if isinstance(x, np.ndarray):
             return x.tolist()
         if dataclasses.is_dataclass(x):
-            return {k: conv(v) for k, v in dataclasses.asdict(x).items()}
+            fields = dataclasses.asdict(typing.cast(typing.Any, x))
+            return {k: conv(v) for k, v in fields.items()}
         if isinstance(x, dict):
             return {k: conv(v) for k, v in x.items()}
         return x
@@ -102,6 +109,135 @@ def stop_dask(cluster: typing.Optional[tuple]) -> None:
     if cluster is not None:
         cluster[1].close()
         cluster[0].close()
+
+
+@dataclasses.dataclass(frozen=True)
+class RunnerOptions:
+    """How a study (a sweep, a tune, an evaluation) runs its runs: the options
+    ``--workers``, ``--backend``, ``--scheduler`` and ``--no-progress`` that ``sweep``,
+    ``tune`` and ``evaluate`` share (checked by the sweep that runs them,
+    :func:`~afsnc_drake.studies.sweep.run.run_sweep`).
+
+    Attributes:
+        workers: worker processes (None: one per CPU).
+        backend: ``local`` (worker processes) or ``dask`` (Dask distributed).
+        scheduler: a Dask scheduler's address; None with ``dask`` starts a LocalCluster.
+        progress: show a tqdm progress bar.
+    """
+
+    workers: int | None = None
+    backend: str = "local"
+    scheduler: str | None = None
+    progress: bool = True
+
+    @classmethod
+    def from_args(cls, args: argparse.Namespace) -> RunnerOptions:
+        """The options of a parsed command line (``--workers``, ``--backend``,
+        ``--scheduler``, ``--no-progress``)."""
+        return cls(
+            workers=args.workers,
+            backend=args.backend,
+            scheduler=args.scheduler,
+            progress=not args.no_progress,
+        )
+
+    @classmethod
+    def of(
+        cls,
+        options: RunnerOptions | None,
+        workers: int | None = None,
+        backend: str = "local",
+        scheduler: str | None = None,
+        progress: bool = True,
+    ) -> RunnerOptions:
+        """The options of a study function that takes them either as ``options`` or as
+        the keywords ``workers``, ``backend``, ``scheduler`` and ``progress`` (their
+        defaults: the defaults of this class).
+
+        Raises:
+            TypeError: ``options`` and a keyword other than its default, both given.
+        """
+        keywords = cls(workers, backend, scheduler, progress)
+        if options is None:
+            return keywords
+        if keywords != cls():
+            raise TypeError("pass options= or workers/backend/scheduler/progress, not both")
+        return options
+
+
+class StudySession:
+    """What a study holds while it runs (made by :func:`study_session`): the lock of its
+    output folder, the local Dask cluster its sweeps share (:meth:`start_cluster`) and its
+    progress bar (:meth:`progress_bar`); :meth:`close` closes them (the bar, the cluster,
+    then the lock).
+
+    Attributes:
+        options: the study's :class:`RunnerOptions`.
+        scheduler: the Dask scheduler the study's sweeps use (``options.scheduler``, or
+            the address of the cluster :meth:`start_cluster` started; None: none).
+    """
+
+    def __init__(self, lock: typing.IO, options: RunnerOptions) -> None:
+        self.options = options
+        self.scheduler = options.scheduler
+        self._lock = lock
+        self._cluster: tuple | None = None
+        self._bar: typing.Any = None
+
+    def start_cluster(self) -> None:
+        """With the ``dask`` backend and no scheduler, starts one LocalCluster of
+        ``options.workers`` for all the study's sweeps (:func:`start_dask`); otherwise
+        nothing.
+
+        Raises:
+            ConfigError: naming ``--backend`` when dask is not installed.
+        """
+        if self.options.backend == "dask" and self.scheduler is None:
+            self.scheduler, self._cluster = start_dask(self.options.workers)
+
+    def sweep_options(self) -> RunnerOptions:
+        """The options of each sweep the study runs: its workers and backend, the
+        session's scheduler and no progress bar of their own."""
+        return dataclasses.replace(self.options, scheduler=self.scheduler, progress=False)
+
+    def progress_bar(self, total: int, unit: str, desc: str, initial: int = 0) -> typing.Any:
+        """The study's tqdm progress bar on stderr (closed by :meth:`close`), or None
+        without ``options.progress``."""
+        if self.options.progress:
+            import sys
+
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=total, initial=initial, unit=unit, file=sys.stderr, desc=desc)
+        return self._bar
+
+    def close(self) -> None:
+        """Closes the progress bar, then the cluster (:func:`stop_dask`), then frees the
+        lock (freed even if closing the others fails)."""
+        try:
+            if self._bar is not None:
+                self._bar.close()
+            stop_dask(self._cluster)
+        finally:
+            self._lock.close()
+
+
+@contextlib.contextmanager
+def study_session(out: Path, options: RunnerOptions) -> Iterator[StudySession]:
+    """Creates the folder ``out`` and locks it (:func:`lock_folder`) for the ``with``
+    block, in which the study may start its cluster and progress bar (a
+    :class:`StudySession`); they are closed when the block ends, however it ends.
+
+    Raises:
+        ConfigError: naming ``--out`` when another study holds the lock.
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    session = StudySession(lock_folder(out), options)
+    try:
+        yield session
+    finally:
+        session.close()
 
 
 def read_journal(

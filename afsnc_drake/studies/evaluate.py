@@ -31,7 +31,6 @@ them. The paper's claims are judged with paired probabilities of improvement ove
 
 import json
 import math
-import sys
 import time
 from pathlib import Path
 
@@ -40,7 +39,7 @@ import numpy as np
 from afsnc_drake.core.kinds import get_kind, proposed_kind
 from afsnc_drake.core.stats import iqm, probability_of_improvement, summarize, wilson_interval
 from afsnc_drake.errors import ConfigError
-from afsnc_drake.studies.common import config_json, lock_folder, start_dask, stop_dask
+from afsnc_drake.studies.common import RunnerOptions, config_json, study_session
 from afsnc_drake.studies.evaluate_suite import (
     CONVERGE_BY,
     F_CONVERGE_BY,
@@ -101,6 +100,7 @@ def run_evaluate(
     scheduler=None,
     progress=True,
     figures=True,
+    options=None,
 ):
     """Runs (or resumes) the evaluation and writes ``table.json``, ``table.md`` and the
     figures into ``out``.
@@ -116,6 +116,8 @@ def run_evaluate(
         scheduler: Dask scheduler address (None with ``dask``: one LocalCluster for all).
         progress: show a tqdm progress bar (runs).
         figures: draw one figure per metric.
+        options: ``workers``, ``backend``, ``scheduler`` and ``progress`` as one
+            :class:`~afsnc_drake.studies.common.RunnerOptions` (instead of the keywords).
 
     Returns:
         The table (the content of ``table.json``).
@@ -125,6 +127,7 @@ def run_evaluate(
     from afsnc_drake.studies.sweep.results import read_results
     from afsnc_drake.studies.sweep.run import run_sweep
 
+    options = RunnerOptions.of(options, workers, backend, scheduler, progress)
     if isinstance(num_seeds, bool) or not isinstance(num_seeds, int) or num_seeds < 2:
         raise ConfigError(
             "--seeds", f"must be an integer >= 2 (intervals need a sample), got {num_seeds!r}"
@@ -140,12 +143,8 @@ def run_evaluate(
         "multipliers": multipliers,
     }
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    lock = lock_folder(out)
-    cluster = None
-    bar = None
     t0 = time.perf_counter()
-    try:
+    with study_session(out, options) as session:
         if resume and (out / MANIFEST).exists():
             if json.loads((out / MANIFEST).read_text()) != json.loads(json.dumps(manifest)):
                 raise ConfigError(
@@ -156,34 +155,17 @@ def run_evaluate(
                 "--out", f"{out} holds an evaluation: pass --resume to continue it, or a new folder"
             )
         write_json(out / MANIFEST, manifest)
-        if backend == "dask" and scheduler is None:
-            scheduler, cluster = start_dask(workers)
+        session.start_cluster()
         sets = len(sweeps[0][1].points)
         per_sweep = sets * len(suite_kinds(suite)) * len(seeds)
-        if progress:
-            from tqdm import tqdm
-
-            bar = tqdm(total=per_sweep * len(sweeps), unit="run", file=sys.stderr, desc="evaluate")
+        bar = session.progress_bar(per_sweep * len(sweeps), "run", "evaluate")
         records = {}
         for label, cfg in sweeps:
             folder = out / "runs" / label
-            run_sweep(
-                cfg,
-                folder,
-                resume=True,
-                workers=workers,
-                backend=backend,
-                scheduler=scheduler,
-                progress=False,
-            )
+            run_sweep(cfg, folder, resume=True, options=session.sweep_options())
             records[label] = read_results(folder / RESULTS)[0]
             if bar is not None:
                 bar.update(per_sweep)
-    finally:
-        if bar is not None:
-            bar.close()
-        stop_dask(cluster)
-        lock.close()
     table = build_table(suite, seeds, records, multipliers)
     table["meta"].update(
         gains=manifest["gains"],

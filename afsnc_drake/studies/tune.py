@@ -62,7 +62,6 @@ finished runs are not run again.
 
 import json
 import math
-import sys
 import time
 from pathlib import Path
 
@@ -70,7 +69,7 @@ import numpy as np
 
 from afsnc_drake.config.params import CONTROLLER_KINDS
 from afsnc_drake.errors import ConfigError
-from afsnc_drake.studies.common import config_json, lock_folder, read_journal, start_dask, stop_dask
+from afsnc_drake.studies.common import RunnerOptions, config_json, read_journal, study_session
 from afsnc_drake.studies.runs import HOOK, reduce_metric
 from afsnc_drake.studies.tune_best import write_best
 from afsnc_drake.studies.tune_config import MANIFEST, ROUNDS, TRIALS, check_tune, kinds_of
@@ -270,6 +269,7 @@ def run_tune(
     scheduler=None,
     progress=True,
     max_rounds=None,
+    options=None,
 ):
     """Runs (or resumes) a tune and writes its trials and best gains into ``out``.
 
@@ -284,6 +284,8 @@ def run_tune(
         progress: show a tqdm progress bar (trials).
         max_rounds: stop after this many rounds in this call (None: until the budget is
             spent); for tests of resuming.
+        options: ``workers``, ``backend``, ``scheduler`` and ``progress`` as one
+            :class:`~afsnc_drake.studies.common.RunnerOptions` (instead of the keywords).
 
     Returns:
         A dict: ``trials`` (finished), ``rounds_now``, ``wall_time_s``, ``best`` (kind ->
@@ -297,31 +299,18 @@ def run_tune(
         raise ConfigError(
             "tune", "needs Optuna, the optional extra: pip install 'afsnc_drake[tune]'"
         ) from None
+    options = RunnerOptions.of(options, workers, backend, scheduler, progress)
     check_tune(cfg)
     kinds = kinds_of(cfg)
     cfg_json = config_json(cfg)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    lock = lock_folder(out)
-    cluster = None
-    bar = None
     t0 = time.perf_counter()
     rounds_now = 0
-    try:
+    with study_session(out, options) as session:
         out = _prepare(out, cfg_json, resume)
-        if backend == "dask" and scheduler is None:
-            scheduler, cluster = start_dask(workers)
+        session.start_cluster()
         total = cfg.budget * len(kinds)
-        if progress:
-            from tqdm import tqdm
-
-            bar = tqdm(
-                total=total,
-                initial=len(read_trials(out)),
-                unit="trial",
-                file=sys.stderr,
-                desc="tune",
-            )
+        bar = session.progress_bar(total, "trial", "tune", initial=len(read_trials(out)))
         while max_rounds is None or rounds_now < max_rounds:
             done = read_trials(out)
             rounds = _read_rounds(out)
@@ -345,17 +334,12 @@ def run_tune(
                 from afsnc_drake.files.outputs import write_json
 
                 write_json(_round_dir(out, index) / "round.json", rnd)
-            _run_round(cfg, out, rnd, told, workers, backend, scheduler, run_sweep)
+            _run_round(cfg, out, rnd, told, session.sweep_options(), run_sweep)
             rounds_now += 1
             if bar is not None:
                 bar.n = len(read_trials(out))
                 bar.set_postfix_str(_best_line(cfg, read_trials(out)))
                 bar.refresh()
-    finally:
-        if bar is not None:
-            bar.close()
-        stop_dask(cluster)
-        lock.close()
     done = read_trials(out)
     complete = all(sum(t["controller"] == k for t in done) >= cfg.budget for k in kinds)
     best = write_best(cfg, out, done) if done else {}
@@ -368,7 +352,7 @@ def run_tune(
     }
 
 
-def _run_round(cfg, out, rnd, told, workers, backend, scheduler, run_sweep):
+def _run_round(cfg, out, rnd, told, options, run_sweep):
     """Runs a round's sweeps (resuming any finished runs) and appends its trials."""
     from afsnc_drake.studies.sweep.config import RESULTS
     from afsnc_drake.studies.sweep.results import read_results
@@ -377,15 +361,7 @@ def _run_round(cfg, out, rnd, told, workers, backend, scheduler, run_sweep):
     records = {}
     for label, sweep_cfg in _round_sweeps(cfg, rnd):
         folder = _round_dir(out, rnd["round"]) / label
-        run_sweep(
-            sweep_cfg,
-            folder,
-            resume=True,
-            workers=workers,
-            backend=backend,
-            scheduler=scheduler,
-            progress=False,
-        )
+        run_sweep(sweep_cfg, folder, resume=True, options=options)
         for r in read_results(folder / RESULTS)[0]:
             records.setdefault((label, r["id"]), r)
     with open(out / TRIALS, "a") as f:

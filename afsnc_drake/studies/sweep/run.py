@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 from afsnc_drake.config import checks
-from afsnc_drake.studies.common import lock_folder
+from afsnc_drake.studies.common import RunnerOptions, study_session
 from afsnc_drake.studies.sweep import pool
 from afsnc_drake.studies.sweep.config import (
     MAX_DIAGRAMS_PER_WORKER,
@@ -50,6 +50,7 @@ def run_sweep(
     worker_timeout=None,
     max_diagrams=MAX_DIAGRAMS_PER_WORKER,
     in_process=False,
+    options=None,
 ):
     """Runs (or resumes) a sweep and writes its results and summary into ``out``.
 
@@ -71,6 +72,8 @@ def run_sweep(
         in_process: run the runs one after another in this process, without worker
             processes (no isolation, retry, timeout or recycling: for tests and
             debugging).
+        options: ``workers``, ``backend``, ``scheduler`` and ``progress`` as one
+            :class:`~afsnc_drake.studies.common.RunnerOptions` (instead of the keywords).
 
     Returns:
         A dict: ``total``, ``done_before``, ``done_now``, ``wall_time_s``, ``workers``,
@@ -80,10 +83,14 @@ def run_sweep(
         ConfigError: bad options or a folder of another study.
         SweepError: the sweep could not finish (its finished runs are on disk).
     """
+    options = RunnerOptions.of(options, workers, backend, scheduler, progress)
     check_sweep(cfg)
     study = study_of(cfg)
+    backend, scheduler = options.backend, options.scheduler
     checks.choice(backend, "--backend", ("local", "dask"))
-    workers = checks.integer(int(workers or os.cpu_count() or 1), "--workers", low=1, high=1024)
+    workers = checks.integer(
+        int(options.workers or os.cpu_count() or 1), "--workers", low=1, high=1024
+    )
     if scheduler is not None:
         check_scheduler_address(scheduler)
     settings = {
@@ -98,39 +105,39 @@ def run_sweep(
     }
     worker_timeout = WORKER_TIMEOUT if worker_timeout is None else float(worker_timeout)
     runs = expand_runs(cfg)
-    Path(out).mkdir(parents=True, exist_ok=True)
-    lock = lock_folder(Path(out))
-    handlers = {}
-    if threading.current_thread() is threading.main_thread():
-        # Ctrl-C, kill -INT and kill -TERM stop the sweep cleanly (workers terminated,
-        # every finished run already on disk), even when started in the background
-        # where the shell makes SIGINT ignored.
-        handlers = {
-            sig: signal.signal(sig, h)
-            for sig, h in (
-                (signal.SIGINT, signal.default_int_handler),
-                (signal.SIGTERM, _raise_interrupt),
-            )
-        }
-    try:
-        out, done = prepare_out(out, study, resume)
-        if backend == "local":
-            settings["log_path"] = str(out / WORKER_LOG)
-        done_ids = {r["id"] for r in done}
-        pending = [r for r in runs if r["id"] not in done_ids]
-        if max_runs is not None:
-            pending = pending[:max_runs]
-        if backend == "dask":
-            it = iter_dask(study.config, pending, workers, scheduler, settings, worker_timeout)
-        elif in_process:
-            it = pool.iter_serial(study.config, pending)
-        else:
-            it = iter(pool.Runner(study.config, pending, workers, settings))
-        wall, n_new = _record(it, out, study, len(runs), len(done_ids), progress)
-    finally:
-        for sig, h in handlers.items():
-            signal.signal(sig, h)
-        lock.close()
+    # The sweep's Dask cluster, when it needs one, is its backend's (iter_dask): a sweep
+    # of a tune or an evaluation gets their cluster's scheduler.
+    with study_session(Path(out), options):
+        handlers = {}
+        if threading.current_thread() is threading.main_thread():
+            # Ctrl-C, kill -INT and kill -TERM stop the sweep cleanly (workers terminated,
+            # every finished run already on disk), even when started in the background
+            # where the shell makes SIGINT ignored.
+            handlers = {
+                sig: signal.signal(sig, h)
+                for sig, h in (
+                    (signal.SIGINT, signal.default_int_handler),
+                    (signal.SIGTERM, _raise_interrupt),
+                )
+            }
+        try:
+            out, done = prepare_out(out, study, resume)
+            if backend == "local":
+                settings["log_path"] = str(out / WORKER_LOG)
+            done_ids = {r["id"] for r in done}
+            pending = [r for r in runs if r["id"] not in done_ids]
+            if max_runs is not None:
+                pending = pending[:max_runs]
+            if backend == "dask":
+                it = iter_dask(study.config, pending, workers, scheduler, settings, worker_timeout)
+            elif in_process:
+                it = pool.iter_serial(study.config, pending)
+            else:
+                it = iter(pool.Runner(study.config, pending, workers, settings))
+            wall, n_new = _record(it, out, study, len(runs), len(done_ids), options.progress)
+        finally:
+            for sig, h in handlers.items():
+                signal.signal(sig, h)
     summary, failed = write_summary(out, cfg)
     return {
         "total": len(runs),
