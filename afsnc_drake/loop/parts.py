@@ -1,8 +1,8 @@
 """What the direct and the LCM closed loops (and the nodes of the real-robot path) share:
 the :class:`ClosedLoop` handles, the arm parsed once and the scenario resolved against it
 (:func:`add_resolved_arm`), the controller with the actuator's torque limit
-(:func:`add_controller`), the loggers (:func:`add_loop_loggers`) and the number of samples
-of a run (:func:`num_samples`).
+(:func:`add_controller`, its gains :func:`controller_params`), the loggers
+(:func:`add_loop_loggers`) and the number of samples of a run (:func:`num_samples`).
 """
 
 import dataclasses
@@ -14,7 +14,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
 
 from afsnc_drake.config import checks
-from afsnc_drake.config.params import with_actuator_limit
+from afsnc_drake.config.params import ControllerParams, with_actuator_limit
 from afsnc_drake.config.resolve import check_unmodelled
 from afsnc_drake.config.resolved import ResolvedScenario
 from afsnc_drake.config.scenario import Scenario
@@ -94,6 +94,16 @@ def add_resolved_arm(
     return plant, scene_graph, resolved
 
 
+def controller_params(
+    controllers: object, kind: str, actuator_limit: float | Sequence[float] | None
+) -> ControllerParams:
+    """The gains of controller ``kind`` (in the ``controllers`` section) as its loop uses
+    them: a controller without a torque limit of its own gets the actuator's
+    (``faults.torque_limit``; THEORY.md section 10,
+    :func:`~afsnc_drake.config.params.with_actuator_limit`)."""
+    return with_actuator_limit(getattr(controllers, kind), actuator_limit)
+
+
 def add_controller(
     builder: DiagramBuilder,
     kind: str,
@@ -105,8 +115,8 @@ def add_controller(
 ) -> LeafSystem:
     """Adds the controller of a closed loop to ``builder``, named ``kind``: a controller
     without a torque limit of its own respects the actuator's (THEORY.md section 10,
-    :func:`~afsnc_drake.config.params.with_actuator_limit`). The direct loop, the LCM loop
-    and the controller node all add theirs here.
+    :func:`controller_params`). The direct loop, the LCM loop and the controller node all
+    add theirs here, and a sweep gives each run's gains the same limit.
 
     Args:
         builder: a DiagramBuilder.
@@ -120,7 +130,7 @@ def add_controller(
     Returns:
         The controller LeafSystem, in ``builder``.
     """
-    params = with_actuator_limit(getattr(controllers, kind), actuator_limit)
+    params = controller_params(controllers, kind, actuator_limit)
     return builder.AddNamedSystem(
         kind, make_controller(kind, num_joints, params, control_period, step)
     )

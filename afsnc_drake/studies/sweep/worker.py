@@ -115,13 +115,14 @@ def run_one(cfg_json, run):
 
         simulator = Simulator(loop.diagram)
         # The run's gains go into this simulator's context (run_loop keeps them); as
-        # add_closed_loop does, a controller without a limit of its own gets the
+        # the loop's controller did, a controller without a limit of its own gets the
         # actuator's.
-        from afsnc_drake.config.params import with_actuator_limit
+        from afsnc_drake.loop.parts import controller_params
 
         limit = loop.resolved.faults.torque_limit
         run_params = loop.controller.set_params(
-            with_actuator_limit(params, limit), simulator.get_mutable_context()
+            controller_params(sc.controllers, run["controller"], limit),
+            simulator.get_mutable_context(),
         )
         seed = int(run["seed"])
         # The structure's values (resolved when its diagram was built) with this run's
