@@ -140,11 +140,12 @@ def with_value(
 
 def _resolve_for(scenario, kind, resolved):
     """The run's controller and disturbance resolved (the sections a parameter sets)."""
-    from afsnc_drake.config.params import resolve_params, with_actuator_limit
+    from afsnc_drake.config.params import resolve_params
     from afsnc_drake.config.resolve import resolve_disturbance
+    from afsnc_drake.loop.parts import controller_params
 
     n = resolved.num_joints
-    params = with_actuator_limit(getattr(scenario.controllers, kind), resolved.faults.torque_limit)
+    params = controller_params(scenario.controllers, kind, resolved.faults.torque_limit)
     resolve_params(params, n, f"controllers.{kind}")
     resolve_disturbance(scenario.disturbance, n, resolved.duration)
 
