@@ -12,18 +12,23 @@ the network controllers when f was computed, ``f_settle``
 """
 
 import math
+import typing
+from collections.abc import Sequence
 
 import numpy as np
 
 from afsnc_drake.core.metrics import estimate_settling_time, rms
 
+if typing.TYPE_CHECKING:
+    from afsnc_drake.loop.simulation import SimulationResult
+
 #: The ``extra_metrics`` hook of the sweeps that tune and evaluate run.
-HOOK = "afsnc_drake.studies.runs:run_metrics"
+HOOK: str = "afsnc_drake.studies.runs:run_metrics"
 
 #: How each metric's per-joint values reduce to one number per run: ``rms`` is the RMS
 #: over the joints (so the RMS over all joints and samples), ``max`` the worst joint,
 #: ``mean`` the mean over joints. A None entry (never converged) reduces to infinity.
-REDUCTIONS = {
+REDUCTIONS: dict[str, str] = {
     "rms": "rms",
     "rms_late": "rms",
     "t_c": "max",
@@ -36,7 +41,7 @@ REDUCTIONS = {
 }
 
 #: Unit and one-line meaning of each reduced metric (tables and figures).
-DESCRIPTIONS = {
+DESCRIPTIONS: dict[str, tuple[str, str]] = {
     "rms": ("rad", "RMS tracking error over all joints and samples"),
     "rms_late": ("rad", "RMS tracking error over t >= 2 s"),
     "t_c": ("s", "convergence time: |e_i| <= 2 mrad from then on, on every joint"),
@@ -52,7 +57,7 @@ DESCRIPTIONS = {
 }
 
 
-def run_metrics(result):
+def run_metrics(result: "SimulationResult") -> dict[str, typing.Any]:
     """The sweep hook: the extra per-joint metrics of one finished run.
 
     Args:
@@ -70,7 +75,7 @@ def run_metrics(result):
     return out
 
 
-def reduce_metric(name, values):
+def reduce_metric(name: str, values: Sequence[float | None] | None) -> float:
     """One number for a run from a metric's per-joint values (:data:`REDUCTIONS`).
 
     Args:
