@@ -6,7 +6,7 @@ inside each handler, so that ``afsnc-drake --help`` stays quick."""
 import sys
 import warnings
 
-from afsnc_drake.cli.messages import PROG, _adopt_dask_logging
+from afsnc_drake.cli.messages import PROG, adopt_dask_logging
 from afsnc_drake.cli.viewer import run_in_meshcat, wants_meshcat
 from afsnc_drake.config.params import CONTROLLER_KINDS
 from afsnc_drake.core.kinds import get_kind
@@ -128,14 +128,13 @@ def cmd_compare(args):
 def _compare_in_meshcat(args, scenario):
     """The four controllers of ``compare`` drawn side by side in one Meshcat view (and one
     replay); returns (the :class:`~afsnc_drake.studies.compare.Comparison`, the replay writer)."""
-    from afsnc_drake.studies.compare import Comparison
-    from afsnc_drake.studies.compare import format_pair as _pair
+    from afsnc_drake.studies.compare import Comparison, format_pair
 
     def progress(kind, result):
         if isinstance(result, SimulationDiverged):
             print(f"  {kind:7s} DIVERGED: {result}", flush=True)
         else:
-            print(f"  {kind:7s} rms {_pair(result.metrics['rms'])} rad", flush=True)
+            print(f"  {kind:7s} rms {format_pair(result.metrics['rms'])} rad", flush=True)
 
     runs, save_replay = run_in_meshcat(
         args, scenario, CONTROLLER_KINDS, on_result=progress, keep_going=True
@@ -150,6 +149,7 @@ def _compare_in_meshcat(args, scenario):
 
 def cmd_sweep(args):
     """``afsnc-drake sweep``: a parallel, resumable sweep."""
+    from afsnc_drake.studies.common import RunnerOptions
     from afsnc_drake.studies.sweep.config import RESULTS, check_sweep_options, count_runs
     from afsnc_drake.studies.sweep.results import read_results
     from afsnc_drake.studies.sweep.run import run_sweep
@@ -157,7 +157,7 @@ def cmd_sweep(args):
 
     check_sweep_options(args)
     if args.backend == "dask":
-        _adopt_dask_logging()
+        adopt_dask_logging()
     cfg = load_sweep(args.sweep_file)
     print(
         f"sweep {args.sweep_file}: {count_runs(cfg)} runs ({', '.join(cfg.controllers)}) -> "
@@ -169,10 +169,7 @@ def cmd_sweep(args):
             cfg,
             args.out,
             resume=args.resume,
-            workers=args.workers,
-            backend=args.backend,
-            scheduler=args.scheduler,
-            progress=not args.no_progress,
+            options=RunnerOptions.from_args(args),
             run_timeout=args.run_timeout,
             worker_memory_mb=args.worker_memory,
             worker_timeout=args.worker_timeout,
@@ -210,6 +207,7 @@ def cmd_sweep(args):
 
 def cmd_tune(args):
     """``afsnc-drake tune``: equal-budget tuning of every controller (THEORY.md section 13)."""
+    from afsnc_drake.studies.common import RunnerOptions
     from afsnc_drake.studies.tune import run_tune
     from afsnc_drake.studies.tune_config import BEST_YAML, kinds_of, load_tune
 
@@ -226,10 +224,7 @@ def cmd_tune(args):
             cfg,
             args.out,
             resume=args.resume,
-            workers=args.workers,
-            backend=args.backend,
-            scheduler=args.scheduler,
-            progress=not args.no_progress,
+            options=RunnerOptions.from_args(args),
         )
     except KeyboardInterrupt:
         print(
@@ -251,6 +246,7 @@ def cmd_tune(args):
 
 def cmd_evaluate(args):
     """``afsnc-drake evaluate``: held-out scenarios, N seeds, intervals (THEORY.md section 13)."""
+    from afsnc_drake.studies.common import RunnerOptions
     from afsnc_drake.studies.evaluate import run_evaluate
     from afsnc_drake.studies.evaluate_suite import load_suite, suite_kinds
 
@@ -269,10 +265,7 @@ def cmd_evaluate(args):
             gains=args.gains,
             num_seeds=args.seeds,
             resume=args.resume,
-            workers=args.workers,
-            backend=args.backend,
-            scheduler=args.scheduler,
-            progress=not args.no_progress,
+            options=RunnerOptions.from_args(args),
             figures=not args.no_figures,
         )
     except KeyboardInterrupt:
