@@ -240,7 +240,7 @@ def test_gains_files_that_change_more_than_gains_are_refused(tmp_path):
 
 def test_bad_tune_and_suite_files_exit_2_naming_the_field(tmp_path, capsys):
     bad = tmp_path / "tune.yaml"
-    bad.write_text("space: {afsnc: [k1, num_centers]}\n")
+    bad.write_text("training: {scenarios: [paper]}\nspace: {afsnc: [k1, num_centers]}\n")
     assert main(["tune", str(bad), "--out", str(tmp_path / "o")]) == 2
     assert "space.afsnc" in capsys.readouterr().err
     bad.write_text("training: {duration: 1.0}\n")

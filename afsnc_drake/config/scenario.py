@@ -9,18 +9,18 @@ import typing
 from pathlib import Path
 
 import numpy as np
-import yaml
-from pydrake.common.yaml import yaml_load_typed
 
-from afsnc_drake.config.checks import describe, join_key
+from afsnc_drake.config.checks import describe
+from afsnc_drake.config.loader import FileKind, load_yaml_file
 from afsnc_drake.config.params import CONTROLLER_KINDS, ControllerParams, default_params
-from afsnc_drake.config.schema_check import check_document
 from afsnc_drake.errors import ConfigError
 
 PACKAGE_DIR = Path(__file__).resolve().parent.parent  # afsnc_drake/
 PRESET_DIR = PACKAGE_DIR / "scenarios"
 #: Built-in scenario names, each a YAML file shipped in ``afsnc_drake/scenarios``.
 PRESETS = ("paper", "paper-printed", "robust")
+#: A scenario file: every field is optional (``{}`` is the paper scenario).
+SCENARIO_FILE = FileKind("scenario")
 
 
 def _vec(*values):
@@ -343,129 +343,6 @@ def resolve_model_path(model, base_dir=None):
     )
 
 
-#: Largest scenario or sweep file read (bytes): a scenario is a few hundred bytes, a sweep
-#: with a long grid a few kilobytes.
-MAX_DOCUMENT_BYTES = 1 << 20
-#: Deepest nesting of mappings and lists accepted in a document (a scenario nests 3 deep).
-MAX_DOCUMENT_DEPTH = 20
-
-
-class _Loader(yaml.SafeLoader):
-    """PyYAML's safe loader with the tagged mappings of ``pydrake.common.yaml``
-    (``!Uniform {...}`` -> a dict with ``_tag``)."""
-
-
-def _tagged(loader, tag, node):
-    result = loader.construct_mapping(node)
-    result["_tag"] = tag
-    return result
-
-
-_Loader.add_multi_constructor("", _tagged)
-_MERGE = "tag:yaml.org,2002:merge"
-
-
-def _check_nodes(node, what):
-    """Refuses duplicate keys (PyYAML keeps the last silently) and nesting deeper than
-    :data:`MAX_DOCUMENT_DEPTH`, naming the key's field path. Each node is visited once,
-    so aliases that share nodes cost nothing extra."""
-    seen = set()
-    stack = [(node, "", 0)]
-    while stack:
-        node, path, depth = stack.pop()
-        if id(node) in seen:
-            continue
-        seen.add(id(node))
-        if depth > MAX_DOCUMENT_DEPTH:
-            raise ConfigError(
-                path or what,
-                f"nested more than {MAX_DOCUMENT_DEPTH} levels deep (line "
-                f"{node.start_mark.line + 1}); a {what} file nests a few levels",
-            )
-        if isinstance(node, yaml.MappingNode):
-            keys = {}
-            for key_node, value_node in node.value:
-                if key_node.tag == _MERGE:
-                    stack.append((value_node, path, depth + 1))
-                    continue
-                key = key_node.value if isinstance(key_node, yaml.ScalarNode) else None
-                child = join_key(path, key) if key is not None else None
-                if key is not None and key in keys:
-                    line = key_node.start_mark.line + 1
-                    if child is None:  # not a plain name: said in the message
-                        raise ConfigError(
-                            path or what,
-                            f"the key {describe(key, 40)} appears twice in the same mapping "
-                            f"(lines {keys[key]} and {line}); give each key once",
-                        )
-                    raise ConfigError(
-                        child,
-                        f"appears twice in the same mapping (lines {keys[key]} and "
-                        f"{line}); give each key once",
-                    )
-                child = child or path
-                keys[key] = key_node.start_mark.line + 1
-                stack.append((value_node, child, depth + 1))
-        elif isinstance(node, yaml.SequenceNode):
-            for i, item in enumerate(node.value):
-                stack.append((item, f"{path}[{i}]", depth + 1))
-
-
-def read_document(path, what="scenario"):
-    """Reads a YAML scenario or sweep file untyped, refusing what PyYAML would accept
-    silently: duplicate keys, a file that holds nothing (empty or only comments), more than
-    one document, nesting deeper than a scenario needs, and files larger than
-    :data:`MAX_DOCUMENT_BYTES`. Private root keys (``_name``, for anchors) are dropped, as
-    ``pydrake.common.yaml.yaml_load`` does.
-
-    Args:
-        path: the file.
-        what: ``scenario`` or ``sweep``: the field named in errors about the whole file.
-
-    Returns:
-        (text, data): the file's text and the parsed value (dicts, lists, scalars; a tagged
-        mapping carries ``_tag``).
-
-    Raises:
-        ConfigError: any of the above, or a file that cannot be read or is not YAML.
-    """
-    path = Path(path)
-    try:
-        size = path.stat().st_size
-        if size > MAX_DOCUMENT_BYTES:
-            raise ConfigError(
-                what,
-                f"{path} holds {size} bytes; a {what} file is at most {MAX_DOCUMENT_BYTES} bytes",
-            )
-        text = path.read_bytes().decode("utf-8")
-    except UnicodeDecodeError:
-        raise ConfigError(what, f"{path} is not UTF-8 text") from None
-    except OSError as exc:
-        raise ConfigError(what, f"cannot read {path}: {exc.strerror or exc}") from None
-    loader = _Loader(text)
-    try:
-        node = loader.get_single_node()
-        if node is None:
-            raise ConfigError(
-                what,
-                f"{path} is empty (only comments or blank lines); write the fields to "
-                f"change, or {{}} for all the defaults",
-            )
-        _check_nodes(node, what)
-        data = loader.construct_document(node)
-    except ConfigError:
-        raise
-    except RecursionError:
-        raise ConfigError(what, f"{path} is nested too deeply to parse") from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(what, f"{path} is not valid YAML: {_yaml_syntax_message(exc)}") from None
-    finally:
-        loader.dispose()
-    if isinstance(data, dict):
-        data = {k: v for k, v in data.items() if not (isinstance(k, str) and k.startswith("_"))}
-    return text, data
-
-
 def _resolve_relative(value, base_dir):
     """An existing file named relative to ``base_dir`` (or the working folder), as an
     absolute path; ``value`` unchanged if there is none (validation reports it)."""
@@ -477,7 +354,7 @@ def _resolve_relative(value, base_dir):
     return value
 
 
-def load_scenario(name_or_path="paper"):
+def load_scenario(name_or_path="paper", *, kind=SCENARIO_FILE):
     """Loads a built-in preset (``paper``, ``paper-printed``, ``robust``) or a YAML scenario
     file.
 
@@ -486,6 +363,8 @@ def load_scenario(name_or_path="paper"):
 
     Args:
         name_or_path: a preset name or a path to a YAML file.
+        kind: the :class:`~afsnc_drake.config.loader.FileKind` the file is read as (a
+            tune's ``best.yaml`` is a scenario that must give its ``controllers``).
 
     Returns:
         A :class:`Scenario` whose ``plant.model`` (and any controller's
@@ -511,35 +390,11 @@ def load_scenario(name_or_path="paper"):
                 f"{describe(name_or_path)} is neither a preset "
                 f"({', '.join(PRESETS)}) nor an existing YAML file",
             )
-    text, raw = read_document(path, "scenario")
-    check_document(raw, Scenario)  # unknown keys and wrong types, with field paths
-    try:
-        scenario = yaml_load_typed(schema=Scenario, data=text, defaults=Scenario(name=path.stem))
-    except ConfigError:
-        raise
-    except Exception as exc:  # what the structure check does not know about
-        raise ConfigError("scenario", f"{path}: {_yaml_message(exc)}") from None
+    scenario = load_yaml_file(path, Scenario, kind=kind, defaults=Scenario(name=path.stem))
     model = scenario.plant.model
     if isinstance(model, str) and model:
         scenario.plant.model = resolve_model_path(model, path.parent)
-    for kind in CONTROLLER_KINDS:
-        params = getattr(scenario.controllers, kind)
+    for name in CONTROLLER_KINDS:
+        params = getattr(scenario.controllers, name)
         params.initial_weights = _resolve_relative(params.initial_weights, path.parent)
     return scenario
-
-
-def _yaml_message(exc):
-    text = str(exc).strip()[:2000].splitlines()
-    return " ".join(line.strip() for line in text)[:300] or type(exc).__name__
-
-
-def _yaml_syntax_message(exc):
-    """``line L, column C: problem (context)`` from a PyYAML error, else its text."""
-    mark = getattr(exc, "problem_mark", None)
-    problem = getattr(exc, "problem", None)
-    if mark is None or problem is None:
-        return _yaml_message(exc)
-    context = getattr(exc, "context", None)
-    return f"line {mark.line + 1}, column {mark.column + 1}: {problem}" + (
-        f" ({context})" if context else ""
-    )

@@ -51,14 +51,15 @@ def _is_int(x):
     return isinstance(x, int) and not isinstance(x, bool)
 
 
-def check_document(data, schema, path=""):
-    """Checks untyped YAML ``data`` (from :func:`~afsnc_drake.config.scenario.read_document`)
+def check_document(data, schema, path="", root="scenario"):
+    """Checks untyped YAML ``data`` (from :func:`~afsnc_drake.config.loader.read_document`)
     against ``schema``.
 
     Args:
         data: the parsed value (dicts, lists, scalars; tagged mappings carry ``_tag``).
         schema: a dataclass type or one of the field types listed in the module docstring.
         path: the dotted field path of ``data`` ("" for the document root).
+        root: the field named for the document root itself (the file's kind).
 
     Raises:
         ConfigError: naming the first unknown key or mistyped value and what is accepted.
@@ -76,8 +77,8 @@ def check_document(data, schema, path=""):
             return check_document(data, options[0], path)
         return _check_tagged(data, options, path)
     if dataclasses.is_dataclass(schema):
-        return _check_dataclass(data, schema, path)
-    where = path or "scenario"
+        return _check_dataclass(data, schema, path, root)
+    where = path or root
     if schema is float:
         if not _is_number(data):
             raise ConfigError(where, f"must be a number, got {describe(data)}")
@@ -118,16 +119,16 @@ def check_document(data, schema, path=""):
             check_document(value, value_type, field)
 
 
-def _check_dataclass(data, schema, path):
+def _check_dataclass(data, schema, path, root="scenario"):
     if data is None:
         raise ConfigError(
-            path or "scenario",
+            path or root,
             f"is null: give its fields (a mapping of {schema.__name__} fields) or leave "
             f"it out for the defaults",
         )
     if not isinstance(data, dict):
         raise ConfigError(
-            path or "scenario",
+            path or root,
             f"must be a mapping of {schema.__name__} fields, got {describe(data)}",
         )
     hints = typing.get_type_hints(schema)
@@ -139,7 +140,7 @@ def _check_dataclass(data, schema, path):
             field = join_key(path, key)
             if field is None:  # not a plain name: said in the message, the section named
                 raise ConfigError(
-                    path or "scenario",
+                    path or root,
                     f"unknown key {describe(key, 40)}; accepted here: {', '.join(names)}",
                 )
             raise ConfigError(field, f"unknown key; accepted here: {', '.join(names)}")

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from afsnc_drake.config.loader import FileKind, load_yaml_file
 from afsnc_drake.config.params import CONTROLLER_KINDS, ControllerParams, check_kind
 from afsnc_drake.core.kinds import paper_kinds
 from afsnc_drake.errors import ConfigError
@@ -52,6 +53,13 @@ class SuiteConfig:
     )
 
 
+#: A suite file must name its (held-out) scenarios: the default, the paper scenario
+#: alone, is no evaluation suite.
+SUITE_FILE = FileKind(
+    "suite", (("scenarios", "the held-out scenarios evaluated; e.g. scenarios: [paper]"),)
+)
+
+
 def load_suite(path):
     """Loads and checks a suite file; scenario paths become absolute.
 
@@ -62,21 +70,13 @@ def load_suite(path):
         A :class:`SuiteConfig`.
 
     Raises:
-        ConfigError: bad YAML, unknown keys, a scenario that does not load or validate.
+        ConfigError: bad YAML (an empty file, a duplicate key, an unknown key, a value of
+            the wrong type, no ``scenarios``), a scenario that does not load or validate.
     """
-    from pydrake.common.yaml import yaml_load_typed
-
-    from afsnc_drake.config.scenario import _yaml_message
-
     path = Path(path)
     if not path.is_file():
         raise ConfigError("suite", f"no suite file {str(path)!r}")
-    try:
-        cfg = yaml_load_typed(
-            schema=SuiteConfig, data=path.read_text() or "{}", defaults=SuiteConfig()
-        )
-    except Exception as exc:
-        raise ConfigError(f"suite {path}", _yaml_message(exc)) from None
+    cfg = load_yaml_file(path, SuiteConfig, kind=SUITE_FILE, defaults=SuiteConfig())
     cfg.scenarios = [resolve_scenario_name(s, path.parent) for s in cfg.scenarios]
     check_suite(cfg)
     return cfg
@@ -126,6 +126,36 @@ def _same(a, b):
     return np.array_equal(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
 
 
+#: A gains file (``tune``'s ``best.yaml``) is a scenario that gives the tuned gains.
+GAINS_FILE = FileKind("gains", (("controllers", "the tuned gains, as tune's best.yaml writes"),))
+
+
+def _read_meta(meta_path):
+    """The ``best.json`` beside a gains file (None when there is none), checked to be a
+    JSON object whose ``gains_scenario`` is a string and ``training`` holds lists of
+    ``scenarios`` and ``seeds``."""
+    if not meta_path.is_file():
+        return None
+    try:
+        meta = json.loads(meta_path.read_bytes().decode("utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise ConfigError("--gains", f"cannot read {meta_path} as JSON: {str(exc)[:100]}") from None
+    training = meta.get("training") if isinstance(meta, dict) else None
+    if (
+        not isinstance(meta, dict)
+        or not isinstance(meta.get("gains_scenario"), str)
+        or not isinstance(training, dict)
+        or not isinstance(training.get("scenarios"), list)
+        or not isinstance(training.get("seeds"), list)
+    ):
+        raise ConfigError(
+            "--gains",
+            f"{meta_path} is not the best.json tune writes (an object with gains_scenario "
+            f"and training: {{scenarios, seeds}})",
+        )
+    return meta
+
+
 def load_gains(path):
     """The multipliers of a gains file (see the module docstring).
 
@@ -144,9 +174,8 @@ def load_gains(path):
     from afsnc_drake.studies.tune_config import TUNABLE_FIELDS
 
     path = Path(path)
-    best = load_scenario(path)
-    meta_path = path.with_suffix(".json")
-    meta = json.loads(meta_path.read_text()) if meta_path.is_file() else None
+    best = load_scenario(path, kind=GAINS_FILE)
+    meta = _read_meta(path.with_suffix(".json"))
     base_name = meta["gains_scenario"] if meta else "paper"
     base = load_scenario(base_name)
     multipliers = {}

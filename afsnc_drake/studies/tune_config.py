@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from afsnc_drake.config.loader import FileKind, load_yaml_file
 from afsnc_drake.config.params import CONTROLLER_KINDS, check_kind
 from afsnc_drake.core.kinds import get_kind
 from afsnc_drake.errors import ConfigError
@@ -118,6 +119,14 @@ class TuneConfig:
     gains_scenario: str = "paper"
 
 
+#: A tune file must say where its trials run: without ``training`` it would tune every
+#: kind on the paper scenario alone, the defaults, which no tune file means.
+TUNE_FILE = FileKind(
+    "tune",
+    (("training", "the scenarios and seeds the trials run; e.g. training: {scenarios: [paper]}"),),
+)
+
+
 def load_tune(path):
     """Loads and checks a tune file; scenario paths become absolute.
 
@@ -128,25 +137,17 @@ def load_tune(path):
         A :class:`TuneConfig`.
 
     Raises:
-        ConfigError: bad YAML, unknown keys or values out of range, naming the field.
+        ConfigError: bad YAML (an empty file, a duplicate key, an unknown key, a value of
+            the wrong type, no ``training``) or values out of range, naming the field.
     """
-    from pydrake.common.yaml import yaml_load_typed
-
-    from afsnc_drake.config.scenario import _yaml_message
-
     path = Path(path)
     if not path.is_file():
         raise ConfigError("tune", f"no tune file {str(path)!r}")
     # yaml_load_typed merges a mapping into its default: start from an empty space, so
     # that a file's space replaces DEFAULT_SPACE instead of adding to it.
-    try:
-        cfg = yaml_load_typed(
-            schema=TuneConfig,
-            data=path.read_text() or "{}",
-            defaults=dataclasses.replace(TuneConfig(), space={}),
-        )
-    except Exception as exc:
-        raise ConfigError(f"tune {path}", _yaml_message(exc)) from None
+    cfg = load_yaml_file(
+        path, TuneConfig, kind=TUNE_FILE, defaults=dataclasses.replace(TuneConfig(), space={})
+    )
     if not cfg.space:
         cfg.space = copy.deepcopy(DEFAULT_SPACE)
     cfg.training.scenarios = [resolve_scenario_name(s, path.parent) for s in cfg.training.scenarios]

@@ -194,20 +194,13 @@ def load_sweep(path):
         ConfigError: bad YAML, unknown keys, values out of range or a scenario that does
             not resolve, naming the field.
     """
-    from pydrake.common.yaml import yaml_load_typed
-
-    from afsnc_drake.config.scenario import PRESETS, _yaml_message, read_document
-    from afsnc_drake.config.schema_check import check_document
+    from afsnc_drake.config.loader import FileKind, load_yaml_file
+    from afsnc_drake.config.scenario import PRESETS
 
     path = Path(path)
     if not path.is_file():
         raise ConfigError("sweep", f"no sweep file {checks.describe(str(path))}")
-    text, raw = read_document(path, "sweep")
-    check_document(raw, SweepConfig)
-    try:
-        cfg = yaml_load_typed(schema=SweepConfig, data=text, defaults=SweepConfig())
-    except Exception as exc:  # what the structure check does not know about
-        raise ConfigError("sweep", f"{path}: {_yaml_message(exc)}") from None
+    cfg = load_yaml_file(path, SweepConfig, kind=FileKind("sweep"), defaults=SweepConfig())
     if cfg.scenario not in PRESETS and not os.path.isabs(cfg.scenario):
         candidate = path.parent / cfg.scenario
         if candidate.is_file():
