@@ -66,6 +66,45 @@ def test_the_c_parameter_layout_is_the_python_one():
     assert per_joint == list(kernel._ext.PARAM_FIELDS[: kernel._ext.NUM_PER_JOINT])
 
 
+def _c_enum(source, last):
+    """The names of the C enum of step.c that ends with ``last``, in order."""
+    import re
+
+    for body in re.findall(r"enum\s*\{([^}]*)\}", source):
+        names = [n.strip() for n in body.split(",") if n.strip()]
+        if names and names[-1] == last:
+            return names
+    raise AssertionError(f"no enum ending with {last} in step.c")
+
+
+def test_the_c_sources_offsets_are_the_python_layout():
+    # Needs no build: the P_* enums and param_fields[] of csrc/step.c, read from its text,
+    # are the layout made from ControllerParams's field declarations.
+    import re
+
+    source = kernel.SOURCE.read_text()
+    per_joint = _c_enum(source, "NUM_PER_JOINT")[:-1]
+    scalar = _c_enum(source, "NUM_SCALAR")[:-1]
+    python = [(f"P_{name.upper()}", pj) for name, pj in PARAM_VECTOR_FIELDS]
+    assert [(n, True) for n in per_joint] + [(n, False) for n in scalar] == python
+    (names,) = re.findall(r"param_fields\[\]\s*=\s*\{([^}]*)\}", source)
+    assert re.findall(r'"(\w+)"', names) == [name for name, _ in PARAM_VECTOR_FIELDS]
+
+
+def test_a_field_moved_in_the_declarations_would_move_in_the_layout():
+    from afsnc_drake.config.params import ControllerParams, param_slices
+
+    vector = [
+        f.name for f in dataclasses.fields(ControllerParams) if f.metadata["constraint"].vector
+    ]
+    assert sorted(vector) == sorted(name for name, _ in PARAM_VECTOR_FIELDS)
+    slices, size = param_slices(3)
+    assert size == 3 * sum(pj for _, pj in PARAM_VECTOR_FIELDS) + sum(
+        not pj for _, pj in PARAM_VECTOR_FIELDS
+    )
+    assert slices["k1"] == slice(0, 3) and slices["width"] == 30 and slices["sigma_w"] == 40
+
+
 @needs_compiled
 def test_the_python_codes_and_flags_are_the_c_ones():
     for name in (

@@ -121,3 +121,32 @@ def test_a_malformed_best_json_is_one_line(tmp_path):
         json.dumps({"gains_scenario": "paper", "training": {"scenarios": [], "seeds": []}})
     )
     assert load_gains(tmp_path / "gains.yaml")[0] == {"afsnc": {"k1": 2.0}}
+
+
+# --- the constraints beside the fields ---------------------------------------------------
+def test_the_constraints_survive_yaml_load_and_dump(tmp_path):
+    import dataclasses
+
+    from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+
+    from afsnc_drake.config.constraints import constraint_of
+    from afsnc_drake.config.params import ControllerParams, ResolvedParams
+
+    loaded = yaml_load_typed(schema=ControllerParams, data="k1: [1.0, 2.0]\n")
+    assert "k1: [1.0, 2.0]" in yaml_dump_typed(loaded)
+    for f in dataclasses.fields(loaded):
+        assert constraint_of(f) is not None, f.name
+    assert [constraint_of(f) for f in dataclasses.fields(ResolvedParams)] == [
+        constraint_of(f) for f in dataclasses.fields(ControllerParams)
+    ]
+
+
+def test_the_walker_names_the_full_path_of_a_nested_field():
+    from afsnc_drake.config.constraints import check_fields
+    from afsnc_drake.config.params import ControllerParams, resolve_params
+
+    with pytest.raises(ConfigError) as info:
+        resolve_params(ControllerParams(k2=[1.0, -1.0]), 2, "controllers.smc")
+    assert str(info.value) == "controllers.smc.k2: must be > 0 (one per joint), got [1, -1]"
+    with pytest.raises(ValueError, match="number of joints"):
+        check_fields(ControllerParams(), "p")

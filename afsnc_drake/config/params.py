@@ -8,6 +8,7 @@ import typing
 import numpy as np
 
 from afsnc_drake.config import checks
+from afsnc_drake.config.constraints import check_fields, constrained_fields, spec
 from afsnc_drake.core.kinds import get_kind, kind_names
 from afsnc_drake.core.laws import LEAKAGE_MODES, SWITCHING_MODES
 from afsnc_drake.errors import ConfigError
@@ -15,17 +16,36 @@ from afsnc_drake.errors import ConfigError
 #: The controller kinds, in ladder order (the registry's, :mod:`afsnc_drake.core.kinds`).
 CONTROLLER_KINDS = kind_names()
 
-#: Gains that may be given per joint (a list of n values) or as one scalar.
-PER_JOINT_FIELDS = ("k1", "k2", "lam", "phi1", "phi2", "r", "q_gain")
+#: Upper bound on ``delay_compensation`` (samples).
+MAX_DELAY_SAMPLES = 1000
+#: Upper bound on the number of RBF nodes b (the features are b x 5n per sample).
+MAX_CENTERS = 10_000
 
 
-def _gain(value):
-    return dataclasses.field(default_factory=lambda: np.array(float(value)))
+def _gain(value, **options):
+    """A per-joint gain > 0 in the parameter vector (a scalar default: any n joints)."""
+    options = {"low": 0.0, "low_open": True, **options}
+    return spec(factory=lambda: np.array(float(value)), per_joint=True, vector=True, **options)
+
+
+def _optional_gain():
+    """An optional per-joint bound > 0 in the parameter vector (None: inf there)."""
+    return spec(None, per_joint=True, optional=True, low=0.0, low_open=True, vector=True)
+
+
+def _scalar(value, **options):
+    """A scalar real in the parameter vector (>= 0 unless the options say otherwise)."""
+    return spec(value, **{"low": 0.0, "vector": True, **options})
 
 
 @dataclasses.dataclass
 class ControllerParams:
     """Parameters of one controller (the "paper" preset by default).
+
+    Each field's constraint is declared beside it (:func:`~afsnc_drake.config.constraints.spec`;
+    :func:`resolve_params` checks them and the cross-field rules), and so is whether it is
+    in the parameter vector of the compiled step (``vector``; :data:`PARAM_VECTOR_FIELDS`:
+    the per-joint fields, then the scalars, each group in this order).
 
     Fields a kind does not use (for example ``phi2`` for SMC) are ignored by it.
     ``k1`` ... ``q_gain`` accept a scalar or a list of n values (one per joint).
@@ -47,6 +67,7 @@ class ControllerParams:
         xi_max: upper bound of xi (>= xi0).
         switching: ``sign`` or ``saturation``.
         boundary: boundary-layer width Phi (> 0), used with ``saturation``.
+        dead_zone: per-joint width (>= 0): no adaptation of joint i while |s_i| <= it.
         torque_limit: optional per-joint limit on |tau| (N m, > 0) that the controller
             itself respects: it clips its output (THEORY.md section 10). None: no limit
             of its own (the closed-loop builder then gives it ``faults.torque_limit``).
@@ -57,7 +78,6 @@ class ControllerParams:
         sigma_w: leakage coefficient (>= 0; > 0 with ``sigma`` or ``e``).
         w_max: optional per-joint bound (> 0) on the norm of each weight column: the
             update projects the column back onto that ball.
-        dead_zone: per-joint width (>= 0): no adaptation of joint i while |s_i| <= it.
         delay_compensation: samples of actuation delay the controller compensates
             (integer >= 0; THEORY.md section 11); 0 keeps the laws of sections 4 and 10.
         initial_weights: optional path of a ``weights.npz`` written by ``run`` to start
@@ -71,23 +91,33 @@ class ControllerParams:
     phi2: np.ndarray = _gain(3.0)
     r: np.ndarray = _gain(0.6)
     q_gain: np.ndarray = _gain(20.0)
-    num_centers: int = 12
-    width: float = math.sqrt(2.0)
-    c_span: float = 1.5
-    xi0: float = 10.0
-    gamma_xi: float = 0.0
-    sigma_xi: float = 0.0
-    xi_max: float = 100.0
-    switching: str = "sign"
-    boundary: float = 0.05
-    torque_limit: typing.Optional[np.ndarray] = None
-    anti_windup: bool = False
-    leakage: str = "none"
-    sigma_w: float = 0.0
-    w_max: typing.Optional[np.ndarray] = None
-    dead_zone: np.ndarray = _gain(0.0)
-    delay_compensation: int = 0
-    initial_weights: typing.Optional[str] = None
+    num_centers: int = spec(12, kind="integer", low=1, high=MAX_CENTERS)
+    width: float = _scalar(math.sqrt(2.0), low_open=True)
+    c_span: float = _scalar(1.5)
+    xi0: float = _scalar(10.0)
+    gamma_xi: float = _scalar(0.0)
+    sigma_xi: float = _scalar(0.0)
+    xi_max: float = _scalar(100.0)
+    switching: str = spec("sign", kind="choice", options=SWITCHING_MODES, vector=True)
+    boundary: float = _scalar(0.05, low_open=True)
+    dead_zone: np.ndarray = _gain(0.0, low_open=False)
+    torque_limit: typing.Optional[np.ndarray] = _optional_gain()
+    anti_windup: bool = spec(False, kind="boolean", vector=True)
+    leakage: str = spec("none", kind="choice", options=LEAKAGE_MODES, vector=True)
+    sigma_w: float = _scalar(0.0)
+    w_max: typing.Optional[np.ndarray] = _optional_gain()
+    delay_compensation: int = spec(0, kind="integer", low=0, high=MAX_DELAY_SAMPLES)
+    initial_weights: typing.Optional[str] = spec(
+        None, kind="text", optional=True, what="a file path (a .npz)", allow_empty=False
+    )
+
+
+#: The fields and constraints of :class:`ControllerParams`, in field order.
+PARAM_CONSTRAINTS = dict(constrained_fields(ControllerParams))
+#: The per-joint gains (> 0, a number or one per joint): k1 ... q_gain.
+PER_JOINT_FIELDS = tuple(
+    name for name, c in PARAM_CONSTRAINTS.items() if c.per_joint and not c.optional and c.low_open
+)
 
 
 def default_params(kind):
@@ -139,34 +169,17 @@ def per_joint(value, n, path, low=0.0, inclusive=False):
     )
 
 
-@dataclasses.dataclass(frozen=True)
-class ResolvedParams:
-    """ControllerParams checked and broadcast to n joints (arrays of length n)."""
-
-    k1: np.ndarray
-    k2: np.ndarray
-    lam: np.ndarray
-    phi1: np.ndarray
-    phi2: np.ndarray
-    r: np.ndarray
-    q_gain: np.ndarray
-    num_centers: int
-    width: float
-    c_span: float
-    xi0: float
-    gamma_xi: float
-    sigma_xi: float
-    xi_max: float
-    switching: str
-    boundary: float
-    torque_limit: typing.Optional[np.ndarray]
-    anti_windup: bool
-    leakage: str
-    sigma_w: float
-    w_max: typing.Optional[np.ndarray]
-    dead_zone: np.ndarray
-    delay_compensation: int
-    initial_weights: typing.Optional[str]
+ResolvedParams = dataclasses.make_dataclass(
+    "ResolvedParams",
+    [
+        (f.name, f.type, dataclasses.field(metadata=f.metadata))
+        for f in dataclasses.fields(ControllerParams)
+    ],
+    frozen=True,
+)
+ResolvedParams.__module__ = __name__
+ResolvedParams.__doc__ = """ControllerParams checked and broadcast to n joints (arrays of length n):
+the same fields and constraints (made from :class:`ControllerParams`'s), frozen."""
 
 
 def with_actuator_limit(params, limit):
@@ -183,12 +196,6 @@ def with_actuator_limit(params, limit):
     if limit is None or getattr(params, "torque_limit", None) is not None:
         return params
     return dataclasses.replace(params, torque_limit=np.asarray(limit, dtype=float))
-
-
-#: Upper bound on ``delay_compensation`` (samples).
-MAX_DELAY_SAMPLES = 1000
-#: Upper bound on the number of RBF nodes b (the features are b x 5n per sample).
-MAX_CENTERS = 10_000
 
 
 def resolve_params(params, n, path="params", control_period=None):
@@ -220,29 +227,26 @@ def resolve_params(params, n, path="params", control_period=None):
     """
     if not isinstance(params, (ControllerParams, ResolvedParams)):
         raise ConfigError(path, f"must be a ControllerParams, got {checks.describe(params)}")
-    out = {
-        f: checks.per_joint(getattr(params, f), n, f"{path}.{f}", low=0.0, low_open=True)
-        for f in PER_JOINT_FIELDS
-    }
-    out["num_centers"] = checks.integer(
-        params.num_centers, f"{path}.num_centers", low=1, high=MAX_CENTERS
-    )
-    out["width"] = checks.number(params.width, f"{path}.width", low=0.0, low_open=True)
+    out = check_fields(params, path, n)  # each field's own constraint
     if not 2.0 * out["width"] * out["width"] > 0.0:  # the features divide by 2 width^2
         raise ConfigError(
             f"{path}.width",
             f"must be > 1e-154 (the features divide by 2 width^2, which is 0 below that), "
             f"got {checks.describe(out['width'])}",
         )
-    for name in ("c_span", "xi0", "gamma_xi", "sigma_xi", "xi_max"):
-        out[name] = checks.number(getattr(params, name), f"{path}.{name}", low=0.0)
     if out["xi_max"] < out["xi0"]:
         raise ConfigError(
             f"{path}.xi_max", f"must be >= xi0 = {out['xi0']:g}, got {out['xi_max']:g}"
         )
-    out["switching"] = checks.choice(params.switching, f"{path}.switching", SWITCHING_MODES)
-    out["boundary"] = checks.number(params.boundary, f"{path}.boundary", low=0.0, low_open=True)
-    out.update(_resolve_robust(params, n, path))
+    if out["anti_windup"] and out["torque_limit"] is None:
+        raise ConfigError(
+            f"{path}.anti_windup",
+            "needs a torque limit: set torque_limit (or faults.torque_limit in a scenario)",
+        )
+    if out["leakage"] != "none" and out["sigma_w"] == 0.0:
+        raise ConfigError(
+            f"{path}.sigma_w", f"must be > 0 with leakage: {out['leakage']} (0 leaks nothing)"
+        )
     if control_period is not None and out["leakage"] == "sigma":
         _check_sigma_leak(out, control_period, path)
     if out["initial_weights"] is not None:
@@ -267,71 +271,28 @@ def _check_sigma_leak(out, control_period, path):
         )
 
 
-def _optional_per_joint(value, n, path):
-    return None if value is None else checks.per_joint(value, n, path, low=0.0, low_open=True)
-
-
-def _resolve_robust(params, n, path):
-    """The fields of THEORY.md sections 10 and 11, checked."""
-    out = {"torque_limit": _optional_per_joint(params.torque_limit, n, f"{path}.torque_limit")}
-    out["anti_windup"] = checks.boolean(params.anti_windup, f"{path}.anti_windup")
-    if out["anti_windup"] and out["torque_limit"] is None:
-        raise ConfigError(
-            f"{path}.anti_windup",
-            "needs a torque limit: set torque_limit (or faults.torque_limit in a scenario)",
-        )
-    out["leakage"] = checks.choice(params.leakage, f"{path}.leakage", LEAKAGE_MODES)
-    out["sigma_w"] = checks.number(params.sigma_w, f"{path}.sigma_w", low=0.0)
-    if out["leakage"] != "none" and out["sigma_w"] == 0.0:
-        raise ConfigError(
-            f"{path}.sigma_w", f"must be > 0 with leakage: {out['leakage']} (0 leaks nothing)"
-        )
-    out["w_max"] = _optional_per_joint(params.w_max, n, f"{path}.w_max")
-    out["dead_zone"] = checks.per_joint(params.dead_zone, n, f"{path}.dead_zone", low=0.0)
-    out["delay_compensation"] = checks.integer(
-        params.delay_compensation, f"{path}.delay_compensation", low=0, high=MAX_DELAY_SAMPLES
-    )
-    w0 = params.initial_weights
-    if w0 is not None:
-        checks.text(w0, f"{path}.initial_weights", "a file path (a .npz)", allow_empty=False)
-    out["initial_weights"] = w0
-    return out
-
-
 # --- the parameter vector of a controller's Context (THEORY.md section 12) -------------------
-#: The fields of the numeric parameter vector, in order: (name, per_joint). Per-joint
-#: fields take n entries, the others one. Modes are numbers: ``switching`` 0 sign /
-#: 1 saturation, ``leakage`` 0 none / 1 sigma / 2 e, ``anti_windup`` 0 / 1; a missing
-#: ``torque_limit`` or ``w_max`` is inf. The compiled step (csrc/step.c) reads the same
-#: layout; tests/test_compiled_step.py checks that the two agree.
-PARAM_VECTOR_FIELDS = (
-    ("k1", True),
-    ("k2", True),
-    ("lam", True),
-    ("phi1", True),
-    ("phi2", True),
-    ("r", True),
-    ("q_gain", True),
-    ("dead_zone", True),
-    ("torque_limit", True),
-    ("w_max", True),
-    ("width", False),
-    ("c_span", False),
-    ("xi0", False),
-    ("gamma_xi", False),
-    ("sigma_xi", False),
-    ("xi_max", False),
-    ("switching", False),
-    ("boundary", False),
-    ("anti_windup", False),
-    ("leakage", False),
-    ("sigma_w", False),
+#: The fields of the numeric parameter vector, in order: (name, per_joint), made from the
+#: ``vector`` fields of :class:`ControllerParams` (the per-joint ones, then the scalars,
+#: each group in field order). Per-joint fields take n entries, the others one. Modes
+#: are numbers: ``switching`` 0 sign / 1 saturation, ``leakage`` 0 none / 1 sigma / 2 e,
+#: ``anti_windup`` 0 / 1; a missing ``torque_limit`` or ``w_max`` is inf. The compiled
+#: step (csrc/step.c) reads the same layout by its ``P_*`` enums:
+#: tests/test_compiled_step.py reads them from the C source and checks that the two
+#: agree (and, with the extension built, its PARAM_FIELDS).
+PARAM_VECTOR_FIELDS = tuple(
+    (name, c.per_joint)
+    for group in (True, False)
+    for name, c in PARAM_CONSTRAINTS.items()
+    if c.vector and c.per_joint == group
 )
 #: Fields of :class:`ControllerParams` that shape a controller's state (or its file
 #: input) and so are fixed when it is built: they are not in the parameter vector.
-STRUCTURE_FIELDS = ("num_centers", "delay_compensation", "initial_weights")
+STRUCTURE_FIELDS = tuple(name for name, c in PARAM_CONSTRAINTS.items() if not c.vector)
 #: Fields of the parameter vector stored as numbers of their own kind (modes and flags).
-MODE_FIELDS = ("switching", "anti_windup", "leakage")
+MODE_FIELDS = tuple(
+    name for name, c in PARAM_CONSTRAINTS.items() if c.vector and c.kind in ("choice", "boolean")
+)
 #: The scalar real-valued fields of the parameter vector (one value for all joints).
 SCALAR_PARAM_FIELDS = tuple(
     name for name, per_joint in PARAM_VECTOR_FIELDS if not per_joint and name not in MODE_FIELDS
@@ -382,35 +343,15 @@ def pack_params(resolved, n):
     return vec
 
 
-@dataclasses.dataclass(frozen=True)
-class GainView:
-    """The parameter vector read back by name (float or AutoDiffXd entries): the
-    per-joint fields as length-n arrays, the others as scalars; ``switching`` and
-    ``leakage`` as their names, ``anti_windup`` as a bool, a ``torque_limit`` or
-    ``w_max`` of all inf as None. See :func:`unpack_params`.
-    """
-
-    k1: object
-    k2: object
-    lam: object
-    phi1: object
-    phi2: object
-    r: object
-    q_gain: object
-    dead_zone: object
-    torque_limit: object
-    w_max: object
-    width: object
-    c_span: object
-    xi0: object
-    gamma_xi: object
-    sigma_xi: object
-    xi_max: object
-    switching: str
-    boundary: object
-    anti_windup: bool
-    leakage: str
-    sigma_w: object
+GainView = dataclasses.make_dataclass(
+    "GainView", [(name, object) for name, _ in PARAM_VECTOR_FIELDS], frozen=True
+)
+GainView.__module__ = __name__
+GainView.__doc__ = """The parameter vector read back by name (float or AutoDiffXd entries): the
+per-joint fields as length-n arrays, the others as scalars; ``switching`` and
+``leakage`` as their names, ``anti_windup`` as a bool, a ``torque_limit`` or
+``w_max`` of all inf as None. See :func:`unpack_params`.
+"""
 
 
 def _value(x):
