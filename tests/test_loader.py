@@ -150,3 +150,29 @@ def test_the_walker_names_the_full_path_of_a_nested_field():
     assert str(info.value) == "controllers.smc.k2: must be > 0 (one per joint), got [1, -1]"
     with pytest.raises(ValueError, match="number of joints"):
         check_fields(ControllerParams(), "p")
+
+
+@pytest.mark.parametrize(
+    ("text", "field"),
+    [
+        ("budget: 1000000000\n", "budget"),
+        ("batch: 1000000000\n", "batch"),
+        ("seed: 1099511627776\n", "seed"),
+        ("objective: {failure_cost: 0.0}\n", "objective.failure_cost"),
+    ],
+)
+def test_a_tune_of_absurd_size_is_refused_naming_the_field(tmp_path, text, field):
+    err = _refused(tmp_path, "tune", "training: {scenarios: [paper]}\n" + text)
+    assert err.field == field and "must be" in err.message
+
+
+def test_a_short_training_run_says_why_it_is_refused(tmp_path):
+    err = _refused(tmp_path, "tune", "training: {duration: 1.0}\n")
+    assert str(err) == (
+        "training.duration: must be >= 3, got 1 (chattering is measured over t >= 2 s)"
+    )
+
+
+def test_a_suite_seed_beyond_the_seed_range_is_refused(tmp_path):
+    err = _refused(tmp_path, "suite", "scenarios: [paper]\nfirst_seed: 1099511627776\n")
+    assert err.field == "first_seed"

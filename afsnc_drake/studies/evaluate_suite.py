@@ -5,12 +5,12 @@ the evaluation's seeds and scenarios are held out from the tune (:func:`check_he
 
 import dataclasses
 import json
-import math
 import typing
 from pathlib import Path
 
 import numpy as np
 
+from afsnc_drake.config.constraints import check_fields, spec
 from afsnc_drake.config.loader import FileKind, load_yaml_file
 from afsnc_drake.config.params import CONTROLLER_KINDS, ControllerParams, check_kind
 from afsnc_drake.core.kinds import paper_kinds
@@ -45,9 +45,9 @@ class SuiteConfig:
     """
 
     scenarios: typing.List[str] = dataclasses.field(default_factory=lambda: ["paper"])
-    first_seed: int = 1000
-    initial_q_std: float = 0.0
-    duration: typing.Optional[float] = None
+    first_seed: int = spec(1000, kind="integer", low=0, high=2**31 - 1)
+    initial_q_std: float = spec(0.0, low=0.0)
+    duration: typing.Optional[float] = spec(None, kind="period", optional=True)
     controllers: typing.List[str] = dataclasses.field(
         default_factory=lambda: list(CONTROLLER_KINDS)
     )
@@ -95,12 +95,7 @@ def check_suite(cfg):
         raise ConfigError("scenarios", "must list at least one scenario")
     if len(set(cfg.scenarios)) != len(cfg.scenarios):
         raise ConfigError("scenarios", "lists a scenario twice")
-    if isinstance(cfg.first_seed, bool) or cfg.first_seed < 0:
-        raise ConfigError("first_seed", f"must be an integer >= 0, got {cfg.first_seed}")
-    if not (math.isfinite(cfg.initial_q_std) and cfg.initial_q_std >= 0):
-        raise ConfigError("initial_q_std", f"must be >= 0, got {cfg.initial_q_std}")
-    if cfg.duration is not None and not (math.isfinite(cfg.duration) and cfg.duration > 0):
-        raise ConfigError("duration", f"must be a number of seconds > 0, got {cfg.duration}")
+    check_fields(cfg)  # each field's own constraint, beside it
     if not cfg.controllers or len(set(cfg.controllers)) != len(cfg.controllers):
         raise ConfigError("controllers", "must list distinct controller kinds (at least one)")
     for i, kind in enumerate(cfg.controllers):

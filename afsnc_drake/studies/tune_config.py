@@ -4,12 +4,12 @@ the checks of a tune (:func:`load_tune`, :func:`check_tune`)."""
 
 import copy
 import dataclasses
-import math
 import typing
 from pathlib import Path
 
 import numpy as np
 
+from afsnc_drake.config.constraints import check_fields, spec
 from afsnc_drake.config.loader import FileKind, load_yaml_file
 from afsnc_drake.config.params import CONTROLLER_KINDS, check_kind
 from afsnc_drake.core.kinds import get_kind
@@ -47,6 +47,9 @@ DEFAULT_SPACE = {kind: list(get_kind(kind).tunable) for kind in CONTROLLER_KINDS
 SAMPLERS = ("tpe", "random")
 #: The shortest training run: chattering is measured over t >= 2 s.
 MIN_DURATION = 3.0
+#: Most trials per controller (budget, batch, startup trials): a tune beyond it is
+#: several tunes.
+MAX_TRIALS = 100_000
 
 
 @dataclasses.dataclass
@@ -62,12 +65,12 @@ class ObjectiveConfig:
         failure_cost: cost of a run that diverges or fails (and the cap of any run's J).
     """
 
-    rms_scale: float = 0.01
-    torque_weight: float = 0.1
-    torque_scale: float = 10.0
-    chattering_weight: float = 0.1
-    chattering_scale: float = 1000.0
-    failure_cost: float = 100.0
+    rms_scale: float = spec(0.01, low=0.0, low_open=True)
+    torque_weight: float = spec(0.1, low=0.0)
+    torque_scale: float = spec(10.0, low=0.0, low_open=True)
+    chattering_weight: float = spec(0.1, low=0.0)
+    chattering_scale: float = spec(1000.0, low=0.0, low_open=True)
+    failure_cost: float = spec(100.0, low=0.0, low_open=True)
 
 
 @dataclasses.dataclass
@@ -83,8 +86,10 @@ class TrainingConfig:
 
     scenarios: typing.List[str] = dataclasses.field(default_factory=lambda: ["paper"])
     seeds: typing.List[int] = dataclasses.field(default_factory=lambda: [0])
-    duration: typing.Optional[float] = None
-    initial_q_std: float = 0.0
+    duration: typing.Optional[float] = spec(
+        None, optional=True, low=MIN_DURATION, hint="chattering is measured over t >= 2 s"
+    )
+    initial_q_std: float = spec(0.0, low=0.0)
 
 
 @dataclasses.dataclass
@@ -104,12 +109,12 @@ class TuneConfig:
         gains_scenario: the scenario whose tuned gains ``best.yaml`` holds.
     """
 
-    budget: int = 64
-    batch: int = 8
-    startup_trials: int = 10
-    sampler: str = "tpe"
-    seed: int = 0
-    relative_range: float = 4.0
+    budget: int = spec(64, kind="integer", low=1, high=MAX_TRIALS)
+    batch: int = spec(8, kind="integer", low=1, high=MAX_TRIALS)
+    startup_trials: int = spec(10, kind="integer", low=0, high=MAX_TRIALS)
+    sampler: str = spec("tpe", kind="choice", options=SAMPLERS)
+    seed: int = spec(0, kind="integer", low=0, high=2**32 - 1)
+    relative_range: float = spec(4.0, low=1.0, low_open=True)
     # (list, not typing.List, inside the Dict: yaml_load_typed cannot instantiate typing.List)
     space: typing.Dict[str, list[str]] = dataclasses.field(
         default_factory=lambda: copy.deepcopy(DEFAULT_SPACE)
@@ -156,11 +161,6 @@ def load_tune(path):
     return cfg
 
 
-def _positive(value, field):
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-        raise ConfigError(field, f"must be a finite number > 0, got {value!r}")
-
-
 def check_tune(cfg):
     """Checks a :class:`TuneConfig`, including that every training scenario loads and
     validates and that every tuned gain is > 0 in it (a multiplier cannot move a 0).
@@ -171,14 +171,7 @@ def check_tune(cfg):
     from afsnc_drake.config.scenario import load_scenario
     from afsnc_drake.model.resolve import validate_scenario
 
-    for name, low in (("budget", 1), ("batch", 1), ("startup_trials", 0), ("seed", 0)):
-        value = getattr(cfg, name)
-        if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise ConfigError(name, f"must be an integer >= {low}, got {value!r}")
-    if cfg.sampler not in SAMPLERS:
-        raise ConfigError("sampler", f"must be one of {', '.join(SAMPLERS)}, got {cfg.sampler!r}")
-    if not (math.isfinite(cfg.relative_range) and cfg.relative_range > 1):
-        raise ConfigError("relative_range", f"must be a number > 1, got {cfg.relative_range}")
+    check_fields(cfg)  # each field's own constraint, beside it
     if not cfg.space:
         raise ConfigError("space", "must name at least one controller kind")
     for kind, fields in cfg.space.items():
@@ -196,20 +189,6 @@ def check_tune(cfg):
         raise ConfigError("training.scenarios", "must list at least one scenario")
     if not tr.seeds or any(s < 0 for s in tr.seeds) or len(set(tr.seeds)) != len(tr.seeds):
         raise ConfigError("training.seeds", "must be distinct integers >= 0 (at least one)")
-    if tr.duration is not None and not (math.isfinite(tr.duration) and tr.duration >= MIN_DURATION):
-        raise ConfigError(
-            "training.duration",
-            f"must be >= {MIN_DURATION:g} s (chattering is measured over t >= 2 s), "
-            f"got {tr.duration}",
-        )
-    if not (math.isfinite(tr.initial_q_std) and tr.initial_q_std >= 0):
-        raise ConfigError("training.initial_q_std", f"must be >= 0, got {tr.initial_q_std}")
-    for name in ("rms_scale", "torque_scale", "chattering_scale", "failure_cost"):
-        _positive(float(getattr(cfg.objective, name)), f"objective.{name}")
-    for name in ("torque_weight", "chattering_weight"):
-        w = float(getattr(cfg.objective, name))
-        if not (math.isfinite(w) and w >= 0):
-            raise ConfigError(f"objective.{name}", f"must be a finite number >= 0, got {w}")
     for i, name in enumerate(tr.scenarios + [cfg.gains_scenario]):
         field = f"training.scenarios[{i}]" if i < len(tr.scenarios) else "gains_scenario"
         try:

@@ -12,6 +12,7 @@ import typing
 import numpy as np
 
 from afsnc_drake.config import checks
+from afsnc_drake.config.constraints import check_fields, spec
 from afsnc_drake.config.params import (
     CONTROLLER_KINDS,
     PER_JOINT_FIELDS,
@@ -69,8 +70,8 @@ class RandomRange:
 class RandomSample:
     """``count`` random parameter points drawn from ``parameters`` with ``seed``."""
 
-    count: int = 0
-    seed: int = 0
+    count: int = spec(0, kind="integer", low=0, high=MAX_RUNS)
+    seed: int = spec(0, kind="integer", low=0)
     parameters: typing.Dict[str, RandomRange] = dataclasses.field(default_factory=dict)
 
 
@@ -94,14 +95,16 @@ class SweepConfig:
             SimulationResult in the worker; its dict is added to the record's metrics.
     """
 
-    scenario: str = "paper"
-    duration: typing.Optional[float] = None
+    scenario: str = spec(
+        "paper", kind="text", what="a preset name or a scenario file", allow_empty=False
+    )
+    duration: typing.Optional[float] = spec(None, kind="period", optional=True)
     controllers: typing.List[str] = dataclasses.field(
         default_factory=lambda: list(CONTROLLER_KINDS)
     )
     seeds: typing.List[int] = dataclasses.field(default_factory=lambda: [0])
-    num_seeds: int = 0
-    initial_q_std: float = 0.0
+    num_seeds: int = spec(0, kind="integer", low=0, high=MAX_RUNS)
+    initial_q_std: float = spec(0.0, low=0.0, high=1.0)
     grid: typing.Dict[str, np.ndarray] = dataclasses.field(default_factory=dict)
     random: RandomSample = dataclasses.field(default_factory=RandomSample)
     # (dict, not typing.Dict, inside a List: yaml_load_typed cannot instantiate typing.Dict)
@@ -144,14 +147,14 @@ def check_sweep(cfg):
     """Checks the values and sizes of a :class:`SweepConfig` (raises ConfigError naming the
     field); the scenario and the parameters' values are checked by :func:`load_sweep`."""
     checks.instance(cfg, SweepConfig, "sweep")
-    checks.text(cfg.scenario, "scenario", "a preset name or a scenario file", allow_empty=False)
+    checks.instance(cfg.random, RandomSample, "random")
+    check_fields(cfg)  # each field's own constraint, beside it (random's too)
     if not isinstance(cfg.controllers, list) or not cfg.controllers:
         raise ConfigError("controllers", "must list at least one controller kind")
     for i, kind in enumerate(cfg.controllers):
         check_kind(kind, f"controllers[{i}]")
     if len(set(cfg.controllers)) != len(cfg.controllers):
         raise ConfigError("controllers", "lists a kind twice")
-    checks.integer(cfg.num_seeds, "num_seeds", low=0, high=MAX_RUNS)
     if cfg.num_seeds == 0:
         if not isinstance(cfg.seeds, list) or not cfg.seeds or len(cfg.seeds) > MAX_RUNS:
             raise ConfigError("seeds", f"must list 1 to {MAX_RUNS} seeds")
@@ -159,9 +162,6 @@ def check_sweep(cfg):
             checks.integer(seed, f"seeds[{i}]", low=0, high=2**31 - 1)
         if len(set(cfg.seeds)) != len(cfg.seeds):
             raise ConfigError("seeds", "must be distinct integers >= 0 (at least one)")
-    if cfg.duration is not None:
-        checks.period(cfg.duration, "duration")
-    checks.number(cfg.initial_q_std, "initial_q_std", low=0.0, high=1.0)
     if not isinstance(cfg.grid, dict):
         raise ConfigError("grid", f"must be a mapping, got {checks.describe(cfg.grid)}")
     for key, values in list(cfg.grid.items()):
@@ -182,9 +182,6 @@ def check_sweep(cfg):
         if field == "num_centers" and np.any(values != np.round(values)):
             raise ConfigError(path, f"must list integers, got {checks.describe(values.tolist())}")
     r = cfg.random
-    checks.instance(r, RandomSample, "random")
-    checks.integer(r.count, "random.count", low=0, high=MAX_RUNS)
-    checks.integer(r.seed, "random.seed", low=0)
     if r.count > 0 and not r.parameters:
         raise ConfigError("random.parameters", "must name at least one parameter")
     for key, rng in r.parameters.items():
