@@ -1,7 +1,8 @@
-"""Checks a YAML document against the scenario (or sweep) dataclasses before
-``yaml_load_typed`` reads it, so that an unknown key, a value of the wrong type or a section
-given as ``null`` is reported with its full field path (``controllers.afsnc.num_centers``,
-``grid.controller.k1``) instead of the loader's bare message.
+"""Checks a YAML document against the dataclasses of its file kind (scenario, sweep,
+tune, suite) before ``yaml_load_typed`` reads it, so that an unknown key, a value of the
+wrong type or a section given as ``null`` is reported with its full field path
+(``controllers.afsnc.num_centers``, ``grid.controller.k1``, ``training.duration``)
+instead of the loader's bare message.
 
 It knows the field types the schemas use: nested dataclasses, tagged unions
 (``!Sinusoidal {...}``), ``Optional``, ``float``, ``int``, ``str``, ``bool``,
