@@ -5,12 +5,13 @@ the evaluation's seeds and scenarios are held out from the tune (:func:`check_he
 
 import dataclasses
 import json
-import math
 import typing
 from pathlib import Path
 
 import numpy as np
 
+from afsnc_drake.config.constraints import check_fields, spec
+from afsnc_drake.config.loader import FileKind, load_yaml_file
 from afsnc_drake.config.params import CONTROLLER_KINDS, ControllerParams, check_kind
 from afsnc_drake.core.kinds import paper_kinds
 from afsnc_drake.errors import ConfigError
@@ -44,12 +45,19 @@ class SuiteConfig:
     """
 
     scenarios: typing.List[str] = dataclasses.field(default_factory=lambda: ["paper"])
-    first_seed: int = 1000
-    initial_q_std: float = 0.0
-    duration: typing.Optional[float] = None
+    first_seed: int = spec(1000, kind="integer", low=0, high=2**31 - 1)
+    initial_q_std: float = spec(0.0, low=0.0)
+    duration: typing.Optional[float] = spec(None, kind="period", optional=True)
     controllers: typing.List[str] = dataclasses.field(
         default_factory=lambda: list(CONTROLLER_KINDS)
     )
+
+
+#: A suite file must name its (held-out) scenarios: the default, the paper scenario
+#: alone, is no evaluation suite.
+SUITE_FILE = FileKind(
+    "suite", (("scenarios", "the held-out scenarios evaluated; e.g. scenarios: [paper]"),)
+)
 
 
 def load_suite(path):
@@ -62,21 +70,13 @@ def load_suite(path):
         A :class:`SuiteConfig`.
 
     Raises:
-        ConfigError: bad YAML, unknown keys, a scenario that does not load or validate.
+        ConfigError: bad YAML (an empty file, a duplicate key, an unknown key, a value of
+            the wrong type, no ``scenarios``), a scenario that does not load or validate.
     """
-    from pydrake.common.yaml import yaml_load_typed
-
-    from afsnc_drake.config.scenario import _yaml_message
-
     path = Path(path)
     if not path.is_file():
         raise ConfigError("suite", f"no suite file {str(path)!r}")
-    try:
-        cfg = yaml_load_typed(
-            schema=SuiteConfig, data=path.read_text() or "{}", defaults=SuiteConfig()
-        )
-    except Exception as exc:
-        raise ConfigError(f"suite {path}", _yaml_message(exc)) from None
+    cfg = load_yaml_file(path, SuiteConfig, kind=SUITE_FILE, defaults=SuiteConfig())
     cfg.scenarios = [resolve_scenario_name(s, path.parent) for s in cfg.scenarios]
     check_suite(cfg)
     return cfg
@@ -95,12 +95,7 @@ def check_suite(cfg):
         raise ConfigError("scenarios", "must list at least one scenario")
     if len(set(cfg.scenarios)) != len(cfg.scenarios):
         raise ConfigError("scenarios", "lists a scenario twice")
-    if isinstance(cfg.first_seed, bool) or cfg.first_seed < 0:
-        raise ConfigError("first_seed", f"must be an integer >= 0, got {cfg.first_seed}")
-    if not (math.isfinite(cfg.initial_q_std) and cfg.initial_q_std >= 0):
-        raise ConfigError("initial_q_std", f"must be >= 0, got {cfg.initial_q_std}")
-    if cfg.duration is not None and not (math.isfinite(cfg.duration) and cfg.duration > 0):
-        raise ConfigError("duration", f"must be a number of seconds > 0, got {cfg.duration}")
+    check_fields(cfg)  # each field's own constraint, beside it
     if not cfg.controllers or len(set(cfg.controllers)) != len(cfg.controllers):
         raise ConfigError("controllers", "must list distinct controller kinds (at least one)")
     for i, kind in enumerate(cfg.controllers):
@@ -126,6 +121,36 @@ def _same(a, b):
     return np.array_equal(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
 
 
+#: A gains file (``tune``'s ``best.yaml``) is a scenario that gives the tuned gains.
+GAINS_FILE = FileKind("gains", (("controllers", "the tuned gains, as tune's best.yaml writes"),))
+
+
+def _read_meta(meta_path):
+    """The ``best.json`` beside a gains file (None when there is none), checked to be a
+    JSON object whose ``gains_scenario`` is a string and ``training`` holds lists of
+    ``scenarios`` and ``seeds``."""
+    if not meta_path.is_file():
+        return None
+    try:
+        meta = json.loads(meta_path.read_bytes().decode("utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise ConfigError("--gains", f"cannot read {meta_path} as JSON: {str(exc)[:100]}") from None
+    training = meta.get("training") if isinstance(meta, dict) else None
+    if (
+        not isinstance(meta, dict)
+        or not isinstance(meta.get("gains_scenario"), str)
+        or not isinstance(training, dict)
+        or not isinstance(training.get("scenarios"), list)
+        or not isinstance(training.get("seeds"), list)
+    ):
+        raise ConfigError(
+            "--gains",
+            f"{meta_path} is not the best.json tune writes (an object with gains_scenario "
+            f"and training: {{scenarios, seeds}})",
+        )
+    return meta
+
+
 def load_gains(path):
     """The multipliers of a gains file (see the module docstring).
 
@@ -144,9 +169,8 @@ def load_gains(path):
     from afsnc_drake.studies.tune_config import TUNABLE_FIELDS
 
     path = Path(path)
-    best = load_scenario(path)
-    meta_path = path.with_suffix(".json")
-    meta = json.loads(meta_path.read_text()) if meta_path.is_file() else None
+    best = load_scenario(path, kind=GAINS_FILE)
+    meta = _read_meta(path.with_suffix(".json"))
     base_name = meta["gains_scenario"] if meta else "paper"
     base = load_scenario(base_name)
     multipliers = {}
