@@ -24,10 +24,10 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "tests"))  # the 1-link arm of tests/one_link.py
+sys.path.insert(0, str(REPO / "tests"))  # the 1-link arm of tests/helpers/one_link.py
 # The installed package (pip install . or pip install -e .): it holds the compiled step.
 
-from one_link import one_link_scenario, write_one_link
+from helpers.one_link import one_link_scenario, write_one_link
 
 import afsnc_drake as ad
 from afsnc_drake.config.scenario import load_scenario

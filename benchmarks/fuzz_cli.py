@@ -1,5 +1,5 @@
-"""The full generated test of the command line's contract (tests/fuzz_cli.py explains the
-contract and the documents; tests/test_fuzz_cli.py is its smoke-size version in the suite).
+"""The full generated test of the command line's contract (tests/helpers/fuzz_cli.py explains the
+contract and the documents; tests/contract/test_fuzz_cli.py is its smoke-size version in the suite).
 
 Usage::
 
@@ -23,7 +23,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
-from fuzz_cli import check_document, scenario_documents, scratch, sweep_documents
+from helpers.fuzz_cli import check_document, scenario_documents, scratch, sweep_documents
 from hypothesis import HealthCheck, given, settings
 from hypothesis import seed as with_seed
 from hypothesis import strategies as st

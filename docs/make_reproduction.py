@@ -234,9 +234,9 @@ def claims(paper, boundary):
             f"{_pair(smc_bias, '{:.4f}')} rad and a standard deviation of "
             f"{_pair(smc_std, '{:.4f}')} rad: with K2 = 35 N m switched by sgn(s) only every "
             "5 ms the loop settles into a sampled relay limit cycle (Fig. 3 and 4) with an "
-            "offset. The independent numpy implementation (`tests/independent_spec.py`) "
-            "agrees with SMC's RMS in the scenarios `tests/test_independent.py` checks; we "
-            "have not analysed the limit cycle further.",
+            "offset. The independent numpy implementation (`tests/helpers/independent_spec.py`) "
+            "agrees with SMC's RMS in the scenarios `tests/integration/test_independent.py` "
+            "checks; we have not analysed the limit cycle further.",
             "",
         ]
     )

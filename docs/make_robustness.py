@@ -35,10 +35,10 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-# The bad inputs are the test suite's own (tests/bad_inputs.py).
+# The bad inputs are the test suite's own (tests/helpers/bad_inputs.py).
 sys.path.insert(0, str(ROOT / "tests"))
 
-from bad_inputs import (
+from helpers.bad_inputs import (
     BAD_INPUTS,
     CLI_MISTAKES,
     FUZZ_FIELDS,
@@ -197,7 +197,7 @@ def survey_bad_inputs(cases=None, timeout=60.0, pythonpath=None, memory_limit=4 
     import subprocess
     import time
 
-    from bad_inputs import bad_input_argv
+    from helpers.bad_inputs import bad_input_argv
 
     def limit():
         resource.setrlimit(resource.RLIMIT_AS, (memory_limit, memory_limit))
