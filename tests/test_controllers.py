@@ -160,8 +160,19 @@ def test_port_sizes_follow_num_joints(n):
 
 
 @pytest.mark.parametrize("kind", list(FIRST_TAU))
-def test_default_name_is_the_kind(kind):
-    assert make_controller(kind, 2).get_name() == kind
+def test_default_name_is_drakes_and_the_library_names_it_the_kind(kind):
+    # A bare controller has no name of its own (Drake's AddSystem gives it a unique one,
+    # issue 22 seam 1); the closed loop's builder names it the kind.
+    from pydrake.systems.framework import DiagramBuilder
+
+    from afsnc_drake.loop.parts import add_controller
+
+    assert make_controller(kind, 2).get_name() == ""
+    builder = DiagramBuilder()
+    from afsnc_drake.config.scenario import load_scenario
+
+    ctrl = add_controller(builder, kind, load_scenario("paper").controllers, None, 2, T)
+    assert ctrl.get_name() == kind
 
 
 def test_desired_acceleration_is_optional_and_zero_when_unconnected():

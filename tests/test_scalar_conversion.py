@@ -33,6 +33,7 @@ def _fixed(system, context):
 @pytest.mark.parametrize("kind", ["smc", "nnsmc", "nnsmac", "afsnc"])
 def test_an_autodiff_controller_computes_the_same_values(kind):
     ctrl = ad.make_controller(kind, 2)
+    ctrl.set_name(kind)
     conv = ctrl.ToAutoDiffXd()
     assert conv.get_name() == kind and conv.step == "numpy"
     outs = []

@@ -170,7 +170,9 @@ class SlidingModeControllerBase:
         self.DeclareStateOutputPort("controller_state", self._group)
         update = self._update_compiled if self._step == "compiled" else self._update_numpy
         self.DeclarePeriodicDiscreteUpdateEvent(self._T, 0.0, update)
-        self.set_name(self.KIND)
+        # No name of its own: as for Drake's systems, DiagramBuilder.AddSystem gives an
+        # unnamed system a unique one, so two controllers of one kind build; the library's
+        # diagrams name theirs (AddNamedSystem(kind, ...): GetSubsystemByName("afsnc")).
 
     def _declare_slice_port(self, name, where):
         start, stop = where.start, where.stop
