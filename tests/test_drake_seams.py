@@ -45,3 +45,96 @@ def test_the_library_diagrams_still_name_the_controller_by_its_kind():
     sc.duration = 0.1
     loop = build_closed_loop(sc, "nnsmc")
     assert loop.diagram.GetSubsystemByName("nnsmc") is loop.controller
+
+
+# --- seam 2: default gains, SetRandomContext and MonteCarloSimulation -----------------------
+EXAMPLES = __import__("pathlib").Path(__file__).resolve().parents[1] / "examples"
+
+
+def _gains(**change):
+    import dataclasses
+
+    from afsnc_drake.config.params import default_params
+
+    return dataclasses.replace(default_params("afsnc"), **change)
+
+
+def test_set_default_params_reach_new_and_random_contexts_like_constructor_params():
+    from pydrake.common import RandomGenerator
+    from pydrake.systems.analysis import Simulator
+
+    p = _gains(k1=np.array([30.0, 9.0]), xi0=2.0)
+    built = ad.AfsncController(2, p)  # Drake's own default parameters: the constructor's
+    ctrl = ad.AfsncController(2)
+    ctrl.set_default_params(p)
+    x, xd = np.array([0.1, -0.05, 0.2, 0.0]), np.zeros(4)
+    taus, xis = [], []
+    for system in (built, ctrl):
+        sim = Simulator(system)
+        ctx = sim.get_mutable_context()
+        system.SetRandomContext(ctx, RandomGenerator(5))
+        system.GetInputPort("estimated_state").FixValue(ctx, x)
+        system.GetInputPort("desired_state").FixValue(ctx, xd)
+        assert np.array_equal(system.get_params(ctx).k1, [30.0, 9.0])
+        sim.AdvanceTo(0.012)  # three samples
+        taus.append(system.GetOutputPort("generalized_force").Eval(ctx).copy())
+        xis.append(system.GetOutputPort("adaptive_gain").Eval(ctx)[0])
+    np.testing.assert_array_equal(taus[0], taus[1])
+    assert xis[0] == xis[1]  # the xi used started from the new xi0 = 2
+    assert np.array_equal(ctrl.get_params(None).k1, [30.0, 9.0])
+    assert np.array_equal(ctrl.ToAutoDiffXd().get_params(None).k1, [30.0, 9.0])
+
+
+def test_set_params_of_a_context_wins_over_later_defaults():
+    from pydrake.systems.analysis import Simulator
+
+    ctrl = ad.AfsncController(2)
+    sim = Simulator(ctrl)
+    ctx = sim.get_mutable_context()
+    ctrl.set_params(_gains(k1=np.array(12.0)), ctx)
+    ctrl.set_default_params(_gains(k1=np.array(33.0)))
+    for port in ("estimated_state", "desired_state"):
+        ctrl.GetInputPort(port).FixValue(ctx, np.zeros(4))
+    sim.Initialize()
+    assert np.array_equal(ctrl.get_params(ctx).k1, [12.0, 12.0])
+    assert np.array_equal(ctrl.get_params(ctrl.CreateDefaultContext()).k1, [33.0, 33.0])
+
+
+def test_set_default_params_refuses_a_structure_field():
+    from afsnc_drake.errors import ConfigError
+
+    ctrl = ad.AfsncController(2)
+    with pytest.raises(ConfigError, match="controllers.afsnc.num_centers: cannot change"):
+        ctrl.set_default_params(_gains(num_centers=7))
+
+
+def test_monte_carlo_example_varies_the_gains_per_sample():
+    import runpy
+
+    from pydrake.systems.analysis import Simulator
+
+    ns = runpy.run_path(str(EXAMPLES / "monte_carlo_gains.py"), run_name="example")
+    results, drawn, used = ns["monte_carlo"](num_samples=3)
+    assert len(results) == 3 and len({float(p.k1[0]) for p in drawn}) == 3
+    for res, p, u in zip(results, drawn, used):
+        np.testing.assert_array_equal(u.k1, p.k1)
+        np.testing.assert_array_equal(u.lam, p.lam)
+        # The independent run: a new diagram whose controller was built with these gains
+        # (Drake's constructor defaults), simulated to the same final time.
+        builder = DiagramBuilder()
+        from afsnc_drake.config.scenario import PlantConfig
+        from afsnc_drake.model.plant import add_arm
+
+        plant, _ = add_arm(builder, PlantConfig())
+        c = builder.AddSystem(ad.AfsncController(2, p, control_period=ns["T"]))
+        target = builder.AddSystem(
+            ConstantVectorSource(np.concatenate([ns["TARGET"], np.zeros(2)]))
+        )
+        builder.Connect(plant.get_state_output_port(), c.GetInputPort("estimated_state"))
+        builder.Connect(target.get_output_port(), c.GetInputPort("desired_state"))
+        builder.Connect(c.GetOutputPort("generalized_force"), plant.get_actuation_input_port())
+        sim = Simulator(builder.Build())
+        sim.AdvanceTo(ns["FINAL_TIME"])
+        q = plant.GetPositions(plant.GetMyContextFromRoot(sim.get_context()))
+        assert res.output == float(np.linalg.norm(q - ns["TARGET"]))
+    assert len({r.output for r in results}) == 3

@@ -158,6 +158,17 @@ class SlidingModeControllerBase:
         self._param_index = self.DeclareNumericParameter(
             BasicVector_[T_scalar](self._default_vector)
         )
+        # Drake copies the model vector when it is declared and pydrake 1.51 lets a Python
+        # system override neither SetDefaultParameters nor SetRandomParameters, so the
+        # defaults of set_default_params reach a context through this flag: 1 in every
+        # context Drake defaults (SetDefaultContext, SetRandomContext, new contexts), 0
+        # once set_params wrote the gains; an initialization event puts the current
+        # defaults into a context still holding the model vector with the flag at 1.
+        self._model_vector = self._default_vector.copy()
+        self._model_state = self._initial_state(p.xi0)
+        self._defaults_changed = False
+        self._pending_index = self.DeclareNumericParameter(BasicVector_[T_scalar]([1.0]))
+        self.DeclareInitializationPublishEvent(self._apply_default_params)
 
         self._group = self.DeclareDiscreteState(BasicVector_[T_scalar](self._initial_state(p.xi0)))
         # Where each part sits in the state vector.
@@ -190,6 +201,32 @@ class SlidingModeControllerBase:
         n, W0 = self._n, self._W0
         xi = xi0 if self.USES_ADAPTIVE_GAIN else 0.0
         return np.concatenate([np.zeros(3 * n), [xi], column_norms(W0), W0.ravel(), [xi]])
+
+    def _holds_model_defaults(self, context):
+        """True when ``context`` (the controller's) holds Drake's model parameters, not
+        written by ``set_params`` since it was defaulted, while ``set_default_params``
+        changed the defaults."""
+        if not self._defaults_changed:
+            return False
+        if _values(context.get_numeric_parameter(self._pending_index).CopyToVector())[0] != 1.0:
+            return False
+        vec = _values(context.get_numeric_parameter(self._param_index).CopyToVector())
+        return bool(np.array_equal(vec, self._model_vector))
+
+    def _apply_default_params(self, context):
+        """The initialization event: a context that Drake defaulted gets the defaults of
+        :meth:`set_default_params` (and, if its state is still the model state, the
+        initial state of those defaults: their ``xi0``)."""
+        if self._holds_model_defaults(context):
+            context.get_mutable_numeric_parameter(self._param_index).SetFromVector(
+                self._default_vector
+            )
+            context.get_mutable_numeric_parameter(self._pending_index).SetFromVector([0.0])
+            group = int(self._group)
+            state = _values(context.get_discrete_state(group).CopyToVector())
+            if np.array_equal(state, self._model_state):
+                context.SetDiscreteState(group, self._initial_state(self._p.xi0))
+        return _SUCCEEDED
 
     def _copy_args(self):
         """The constructor arguments that rebuild this controller (scalar conversion)."""
@@ -255,13 +292,61 @@ class SlidingModeControllerBase:
             return self.GetMyContextFromRoot(context)
 
     # --- parameters in the Context (THEORY.md section 12) ------------------------------
+    def set_default_params(self, params):
+        """Sets the default gains: those of contexts Drake creates or resets afterwards
+        (``CreateDefaultContext``, ``SetDefaultContext``, ``SetRandomContext``, and so
+        Drake's ``RandomSimulation`` / ``MonteCarloSimulation``), of :meth:`get_params`
+        (None), :attr:`params` and of scalar-converted copies. Drake's ``SetDefault...``
+        convention (e.g. ``MultibodyPlant.SetDefaultPositions``).
+
+        How they reach a context: Drake defaults a context to the parameters given to the
+        constructor (pydrake 1.51 lets a Python system override neither
+        ``SetDefaultParameters`` nor ``SetRandomParameters``); an initialization event
+        (``Simulator.Initialize``, which ``AdvanceTo`` and ``RandomSimulation`` run) then
+        replaces them by these defaults, and the learned state by theirs (xi0) if the
+        state is still the initial one. :meth:`get_params` of such a context already
+        reports the new defaults before that. A context that ``set_params`` wrote keeps its
+        gains. A context used without a Simulator (``Linearize``, a forced update) gets
+        them with ``set_params(controller.params, context)``.
+
+        Args:
+            params: a :class:`~afsnc_drake.config.params.ControllerParams`; the fields that
+                shape the controller (``num_centers``, ``delay_compensation``,
+                ``initial_weights``) must equal the built ones.
+
+        Returns:
+            The resolved parameters.
+
+        Raises:
+            ConfigError: bad parameters or a structure field that differs.
+        """
+        p = self._resolve_same_structure(params)
+        self._p = p
+        self._default_vector = pack_params(p, self._n)
+        self._defaults_changed = True
+        return p
+
+    def _resolve_same_structure(self, params):
+        """``params`` resolved for this controller; ConfigError if a structure field
+        differs from the built one."""
+        p = resolve_params(params, self._n, self._path, self._T)
+        for field in STRUCTURE_FIELDS:
+            old, new = getattr(self._p, field), getattr(p, field)
+            if old != new:
+                raise ConfigError(
+                    f"{self._path}.{field}",
+                    f"cannot change on a built controller ({old!r} -> {new!r}): build a new one",
+                )
+        return p
+
     def set_params(self, params, context=None):
         """Sets the gains of ``context`` (the controller's own or the root context of a
         diagram that contains it).
 
-        Drake fixes a system's default parameters when it is built (they are the
-        ``params`` given to the constructor); a context's parameters can change at any
-        time, so two contexts of one diagram can hold different gains. The fields that
+        The defaults of new contexts are the constructor's ``params`` or those of
+        :meth:`set_default_params`; a context's parameters can change at any time, so two
+        contexts of one diagram can hold different gains, and a context written here
+        keeps them through the initialization event of :meth:`set_default_params`. The fields that
         shape the controller (``num_centers``, ``delay_compensation``,
         ``initial_weights``) must stay as built. The state (weights, xi) is not touched:
         ``reset_learned_state`` gives xi the context's ``xi0`` and W the initial weights.
@@ -279,20 +364,13 @@ class SlidingModeControllerBase:
         if context is None:
             raise ConfigError(
                 "context",
-                "set_params needs the context whose gains change: Drake fixes a system's "
-                "default parameters when it is built (build a new controller for other "
-                "defaults)",
+                "set_params needs the context whose gains change (set_default_params sets "
+                "the defaults of new and reset contexts)",
             )
-        p = resolve_params(params, self._n, self._path, self._T)
-        for field in STRUCTURE_FIELDS:
-            old, new = getattr(self._p, field), getattr(p, field)
-            if old != new:
-                raise ConfigError(
-                    f"{self._path}.{field}",
-                    f"cannot change on a built controller ({old!r} -> {new!r}): build a new one",
-                )
+        p = self._resolve_same_structure(params)
         ctx = self._my_context(context)
         ctx.get_mutable_numeric_parameter(self._param_index).SetFromVector(pack_params(p, self._n))
+        ctx.get_mutable_numeric_parameter(self._pending_index).SetFromVector([0.0])
         return p
 
     def get_params(self, context):
@@ -303,12 +381,11 @@ class SlidingModeControllerBase:
         Args:
             context: the controller's context, a root context containing it, or None.
         """
-        if context is None:
+        ctx = None if context is None else self._my_context(context)
+        if ctx is None or self._holds_model_defaults(ctx):
             vec = self._default_vector
         else:
-            vec = _values(
-                self._my_context(context).get_numeric_parameter(self._param_index).CopyToVector()
-            )
+            vec = _values(ctx.get_numeric_parameter(self._param_index).CopyToVector())
         g = unpack_params(vec, self._n)
         fields = {f: getattr(g, f) for f in g.__dataclass_fields__}
         fields.update({f: getattr(self._p, f) for f in STRUCTURE_FIELDS})
