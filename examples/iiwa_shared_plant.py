@@ -38,16 +38,17 @@ for name, instance, kind, params, reference in (
     ("arm", arm, "nnsmac", None, ReferenceConfig()),
 ):
     n = check_fully_actuated_instance(plant, instance)
-    ctrl = builder.AddNamedSystem(name, ad.make_controller(kind, n, params, T))
+    ctrl = builder.AddNamedSystem(
+        name,
+        ad.make_controller(kind, n, params, T, plant=plant, model_instance=instance),
+    )
     ref = builder.AddNamedSystem(f"{name}_reference", make_reference(reference, n))
     builder.Connect(plant.get_state_output_port(instance), ctrl.GetInputPort("estimated_state"))
     builder.Connect(ref.GetOutputPort("desired_state"), ctrl.GetInputPort("desired_state"))
     builder.Connect(
         ref.GetOutputPort("desired_acceleration"), ctrl.GetInputPort("desired_acceleration")
     )
-    builder.Connect(
-        ctrl.GetOutputPort("generalized_force"), plant.get_actuation_input_port(instance)
-    )
+    builder.Connect(ctrl.GetOutputPort("actuation"), plant.get_actuation_input_port(instance))
     loggers[name] = (
         n,
         LogVectorOutput(plant.get_state_output_port(instance), builder, T),

@@ -9,7 +9,7 @@ import textwrap
 import numpy as np
 import pytest
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, PassThrough
+from pydrake.systems.primitives import ConstantVectorSource
 
 import afsnc_drake as ad
 from afsnc_drake.loop.assembly import build_closed_loop
@@ -138,3 +138,95 @@ def test_monte_carlo_example_varies_the_gains_per_sample():
         q = plant.GetPositions(plant.GetMyContextFromRoot(sim.get_context()))
         assert res.output == float(np.linalg.norm(q - ns["TARGET"]))
     assert len({r.output for r in results}) == 3
+
+
+# --- seam 3: the actuation output -------------------------------------------------------------
+def _permuted_urdf(tmp_path):
+    """The paper's 2-link arm with its actuators declared in the reverse order of the
+    joints (motor for joint2 first)."""
+    from pathlib import Path
+
+    text = (Path(ad.__file__).parent / "models" / "two_link_arm.urdf").read_text()
+    start = text.index('  <transmission name="t1">')
+    mid = text.index('  <transmission name="t2">')
+    end = text.index("</robot>")
+    path = tmp_path / "two_link_arm_permuted.urdf"
+    path.write_text(text[:start] + text[mid:end] + text[start:mid] + text[end:])
+    return str(path)
+
+
+def _own_diagram_run(model, use_actuation, shared=False, duration=0.4):
+    """The README's own-diagram loop on ``model``: q at the end and the plant's B."""
+    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+    from pydrake.systems.analysis import Simulator
+
+    from afsnc_drake.config.scenario import PlantConfig
+    from afsnc_drake.model.plant import add_arm, add_arm_model
+
+    builder = DiagramBuilder()
+    if shared:  # the arm as one model instance of a plant shared with another arm
+        plant, _ = AddMultibodyPlantSceneGraph(builder, 0.0)
+        add_arm_model(plant, PlantConfig(), "other")
+        instance = add_arm_model(plant, PlantConfig(model=model), "mine")
+        plant.Finalize()
+    else:
+        plant, _ = add_arm(builder, PlantConfig(model=model))
+        instance = None
+    kwargs = dict(plant=plant, model_instance=instance) if use_actuation else {}
+    ctrl = builder.AddSystem(ad.AfsncController(2, control_period=0.005, **kwargs))
+    target = builder.AddSystem(ConstantVectorSource([0.3, -0.2, 0.0, 0.0]))
+    state = (
+        plant.get_state_output_port() if instance is None else plant.get_state_output_port(instance)
+    )
+    act = (
+        plant.get_actuation_input_port()
+        if instance is None
+        else plant.get_actuation_input_port(instance)
+    )
+    builder.Connect(state, ctrl.GetInputPort("estimated_state"))
+    builder.Connect(target.get_output_port(), ctrl.GetInputPort("desired_state"))
+    out = "actuation" if use_actuation else "generalized_force"
+    builder.Connect(ctrl.GetOutputPort(out), act)
+    if shared:
+        other = plant.GetModelInstanceByName("other::two_link_arm")
+        builder.ExportInput(plant.get_actuation_input_port(other), "other_u")
+    diagram = builder.Build()
+    sim = Simulator(diagram)
+    if shared:
+        diagram.get_input_port(0).FixValue(sim.get_mutable_context(), np.zeros(2))
+    sim.AdvanceTo(duration)
+    pc = plant.GetMyContextFromRoot(sim.get_context())
+    q = plant.GetPositions(pc) if instance is None else plant.GetPositions(pc, instance)
+    return q, plant.MakeActuationMatrix()
+
+
+def test_actuation_output_drives_a_permuted_actuator_arm_like_the_plain_one(tmp_path):
+    permuted = _permuted_urdf(tmp_path)
+    q_plain, B_plain = _own_diagram_run("models/two_link_arm.urdf", use_actuation=False)
+    q_perm, B_perm = _own_diagram_run(permuted, use_actuation=True)
+    # The permuted model really is one (Drake's B is the swap), and relabelling actuators
+    # does not change the physics: the same trajectory, bit for bit.
+    np.testing.assert_array_equal(B_plain, np.eye(2))
+    np.testing.assert_array_equal(B_perm, [[0.0, 1.0], [1.0, 0.0]])
+    np.testing.assert_array_equal(q_perm, q_plain)
+
+
+def test_actuation_output_of_a_model_instance_in_a_shared_plant(tmp_path):
+    q_plain, _ = _own_diagram_run("models/two_link_arm.urdf", use_actuation=False)
+    q_shared, _ = _own_diagram_run(_permuted_urdf(tmp_path), use_actuation=True, shared=True)
+    np.testing.assert_allclose(q_shared, q_plain, rtol=0, atol=1e-9)
+
+
+def test_actuation_needs_a_finalized_plant_of_n_joints():
+    from pydrake.multibody.plant import MultibodyPlant
+
+    from afsnc_drake.config.scenario import PlantConfig
+    from afsnc_drake.errors import ConfigError
+    from afsnc_drake.model.plant import make_plant
+
+    with pytest.raises(ConfigError, match="plant: must be a finalized MultibodyPlant"):
+        ad.AfsncController(2, plant=MultibodyPlant(0.0))
+    with pytest.raises(ConfigError, match="plant: the plant has 2 velocities .* num_joints = 3"):
+        ad.AfsncController(3, plant=make_plant(PlantConfig()))
+    with pytest.raises(ConfigError, match="model_instance: needs plant="):
+        ad.AfsncController(2, model_instance=1)

@@ -121,9 +121,25 @@ class SlidingModeControllerBase:
     USES_NETWORK = False
     USES_ADAPTIVE_GAIN = False
 
-    def _build(self, T_scalar, num_joints, params, control_period, step, initial_weights=None):
+    def _build(
+        self,
+        T_scalar,
+        num_joints,
+        params,
+        control_period,
+        step,
+        initial_weights=None,
+        plant=None,
+        model_instance=None,
+        actuation_from_force=None,
+    ):
         n = checks.integer(num_joints, "num_joints", low=1)
         self._n = n
+        if actuation_from_force is None and plant is not None:
+            actuation_from_force = _actuation_from_force(plant, model_instance, n)
+        elif plant is None and model_instance is not None:
+            raise ConfigError("model_instance", "needs plant= (the MultibodyPlant it belongs to)")
+        self._u_from_tau = actuation_from_force
         self._T = checks.period(control_period, "control_period")
         if params is None:
             params = default_params(self.KIND)
@@ -179,6 +195,8 @@ class SlidingModeControllerBase:
         self._declare_slice_port("weight_norms", layout["weight_norms"])
         self._declare_slice_port("diagnostics", layout["diagnostics"])
         self.DeclareStateOutputPort("controller_state", self._group)
+        if self._u_from_tau is not None:
+            self._declare_actuation_port()
         update = self._update_compiled if self._step == "compiled" else self._update_numpy
         self.DeclarePeriodicDiscreteUpdateEvent(self._T, 0.0, update)
         # No name of its own: as for Drake's systems, DiagramBuilder.AddSystem gives an
@@ -194,6 +212,24 @@ class SlidingModeControllerBase:
 
         ticket = self.discrete_state_ticket(DiscreteStateIndex(int(group)))
         self.DeclareVectorOutputPort(name, stop - start, calc, prerequisites_of_calc={ticket})
+
+    def _declare_actuation_port(self):
+        """The ``actuation`` output: u = B^-1 tau_k for the plant's actuation input (of
+        the model instance), as InverseDynamicsController's ``actuation`` port."""
+        n, group, M = self._n, self._group, self._u_from_tau
+
+        def calc(context, output):
+            tau = context.get_discrete_state(group).CopyToVector()[:n]
+            output.SetFromVector(M @ tau)
+
+        ticket = self.discrete_state_ticket(DiscreteStateIndex(int(group)))
+        self.DeclareVectorOutputPort("actuation", n, calc, prerequisites_of_calc={ticket})
+
+    @property
+    def actuation_from_force(self):
+        """The (n, n) matrix B^-1 of the ``actuation`` output (u = B^-1 tau), or None for a
+        controller built without ``plant=``."""
+        return None if self._u_from_tau is None else self._u_from_tau.copy()
 
     def _initial_state(self, xi0):
         """The state where a run starts: zero torque and diagnostics but xi and the
@@ -231,6 +267,11 @@ class SlidingModeControllerBase:
     def _copy_args(self):
         """The constructor arguments that rebuild this controller (scalar conversion)."""
         return (self._n, self._p_as_params(), self._T, self._step_choice, self._W0)
+
+    def _copy_kwargs(self):
+        """The keyword arguments that rebuild this controller (its actuation matrix, not
+        the plant: a converted diagram holds a converted plant)."""
+        return {"actuation_from_force": self._u_from_tau}
 
     def _p_as_params(self):
         return self.get_params(None)
@@ -585,6 +626,56 @@ class SlidingModeControllerBase:
         return _SUCCEEDED
 
 
+def _actuation_from_force(plant, model_instance, n):
+    """B^-1 of ``plant`` (restricted to ``model_instance``, or the whole plant): the
+    (n, n) matrix that maps the generalized force of the instance's velocities to its
+    actuation input, in the order Drake's actuation port takes (the actuators' order,
+    which need not be the joints').
+
+    Raises:
+        ConfigError: ``plant`` not a finalized MultibodyPlant, ``model_instance`` not one
+            of its instances, or that instance not fully actuated with n joints.
+    """
+    from pydrake.multibody.plant import MultibodyPlant
+
+    if not isinstance(plant, MultibodyPlant) or not plant.is_finalized():
+        raise ConfigError(
+            "plant", f"must be a finalized MultibodyPlant (float), got {type(plant).__name__}"
+        )
+    nv, nu = plant.num_velocities(), plant.num_actuated_dofs()
+    B = plant.MakeActuationMatrix()  # (nv, nu), columns in the actuation port's order
+    if model_instance is None:
+        rows, cols = np.arange(nv), np.arange(nu)
+        what = "the plant"
+    else:
+        try:
+            rows = plant.GetVelocitiesFromArray(model_instance, np.arange(nv, dtype=float))
+            name = plant.GetModelInstanceName(model_instance)
+        except Exception:
+            raise ConfigError(
+                "model_instance", f"not a model instance of this plant: {model_instance!r}"
+            ) from None
+        rows = rows.astype(int)
+        starts = []
+        for index in plant.GetJointActuatorIndices(model_instance):
+            actuator = plant.get_joint_actuator(index)
+            starts.extend(
+                range(actuator.input_start(), actuator.input_start() + actuator.num_inputs())
+            )
+        cols = np.array(sorted(starts), dtype=int)
+        what = f"model instance {name!r}"
+    if len(rows) != n or len(cols) != n:
+        raise ConfigError(
+            "plant",
+            f"{what} has {len(rows)} velocities and {len(cols)} actuator inputs; this "
+            f"controller has num_joints = {n} (a fully actuated arm of n joints is accepted)",
+        )
+    B_inst = B[np.ix_(rows, cols)]
+    if abs(np.linalg.det(B_inst)) < 1e-12:
+        raise ConfigError("plant", f"the actuation matrix of {what} is not invertible")
+    return np.linalg.inv(B_inst)
+
+
 def _no_derivatives(self, context, derivatives):
     """No continuous state: nothing to compute (see ``_NANOBIND``)."""
 
@@ -616,13 +707,26 @@ def _template(kind, template_name):
             control_period=0.005,
             step="auto",
             initial_weights=None,
+            plant=None,
+            model_instance=None,
             converter=None,
+            actuation_from_force=None,
         ):
             LeafSystem_[T].__init__(self, converter)
-            self._build(T, num_joints, params, control_period, step, initial_weights)
+            self._build(
+                T,
+                num_joints,
+                params,
+                control_period,
+                step,
+                initial_weights,
+                plant,
+                model_instance,
+                actuation_from_force,
+            )
 
         def _construct_copy(self, other, converter=None):
-            _construct(self, *other._copy_args(), converter=converter)
+            _construct(self, *other._copy_args(), converter=converter, **other._copy_kwargs())
 
         doc = info.summary + "\n\n" + SlidingModeControllerBase.__doc__.split("\n\n", 1)[1]
         body = dict(attributes, _construct=_construct, _construct_copy=_construct_copy, __doc__=doc)
@@ -660,7 +764,16 @@ with quick_module_lookup():
 del _kind, _name, _template_system
 
 
-def make_controller(kind, num_joints, params=None, control_period=0.005, step="auto"):
+def make_controller(
+    kind,
+    num_joints,
+    params=None,
+    control_period=0.005,
+    step="auto",
+    *,
+    plant=None,
+    model_instance=None,
+):
     """Builds the controller of one kind.
 
     Args:
@@ -670,6 +783,11 @@ def make_controller(kind, num_joints, params=None, control_period=0.005, step="a
         control_period: T in seconds.
         step: ``"auto"``, ``"compiled"`` or ``"numpy"`` (see
             :class:`SlidingModeControllerBase`).
+        plant: optionally the finalized MultibodyPlant the controller drives: it then
+            also has the ``actuation`` output (u = B^-1 tau).
+        model_instance: with ``plant``, the arm's model instance (None: the whole plant).
     """
     check_kind(kind)
-    return CONTROLLER_CLASSES[kind](num_joints, params, control_period, step)
+    return CONTROLLER_CLASSES[kind](
+        num_joints, params, control_period, step, plant=plant, model_instance=model_instance
+    )
