@@ -230,3 +230,42 @@ def test_actuation_needs_a_finalized_plant_of_n_joints():
         ad.AfsncController(3, plant=make_plant(PlantConfig()))
     with pytest.raises(ConfigError, match="model_instance: needs plant="):
         ad.AfsncController(2, model_instance=1)
+
+
+# --- seam 4: delay_compensation is never silently ignored -------------------------------------
+def _delay_loop(compensate, delay_compensation=1):
+    from pydrake.systems.analysis import Simulator
+
+    from afsnc_drake.config.scenario import PlantConfig
+    from afsnc_drake.model.plant import add_arm, make_plant
+    from afsnc_drake.systems.delay import add_delay_compensator
+
+    builder = DiagramBuilder()
+    plant, _ = add_arm(builder, PlantConfig())
+    params = _gains(delay_compensation=delay_compensation)
+    ctrl = builder.AddSystem(ad.AfsncController(2, params, plant=plant))
+    target = builder.AddSystem(ConstantVectorSource([0.3, -0.2, 0.0, 0.0]))
+    builder.Connect(plant.get_state_output_port(), ctrl.GetInputPort("estimated_state"))
+    builder.Connect(target.get_output_port(), ctrl.GetInputPort("desired_state"))
+    builder.Connect(ctrl.GetOutputPort("actuation"), plant.get_actuation_input_port())
+    if compensate:
+        add_delay_compensator(builder, ctrl, 1, plant_model=make_plant(PlantConfig()))
+    sim = Simulator(builder.Build())
+    sim.AdvanceTo(0.02)
+    return ctrl.GetOutputPort("generalized_force").Eval(
+        ctrl.GetMyContextFromRoot(sim.get_context())
+    )
+
+
+def test_delay_compensation_without_a_compensator_is_refused_naming_the_helper():
+    from afsnc_drake.errors import ConfigError
+
+    with pytest.raises(
+        ConfigError, match="controllers.afsnc.delay_compensation: is 1 .*add_delay_compensator"
+    ):
+        _delay_loop(compensate=False)
+    # With the compensator it runs, and the compensation acts (before the fix the torques
+    # were bit-identical to delay_compensation = 0).
+    compensated = _delay_loop(compensate=True)
+    plain = _delay_loop(compensate=False, delay_compensation=0)
+    assert np.all(np.isfinite(compensated)) and not np.array_equal(compensated, plain)

@@ -140,6 +140,8 @@ class SlidingModeControllerBase:
         elif plant is None and model_instance is not None:
             raise ConfigError("model_instance", "needs plant= (the MultibodyPlant it belongs to)")
         self._u_from_tau = actuation_from_force
+        # Set by systems.delay.add_delay_compensator, which does delay_compensation.
+        self._delay_compensator = None
         self._T = checks.period(control_period, "control_period")
         if params is None:
             params = default_params(self.KIND)
@@ -252,7 +254,15 @@ class SlidingModeControllerBase:
     def _apply_default_params(self, context):
         """The initialization event: a context that Drake defaulted gets the defaults of
         :meth:`set_default_params` (and, if its state is still the model state, the
-        initial state of those defaults: their ``xi0``)."""
+        initial state of those defaults: their ``xi0``). It also refuses a
+        ``delay_compensation`` that no compensator does."""
+        if self._p.delay_compensation and self._delay_compensator is None:
+            raise ConfigError(
+                f"{self._path}.delay_compensation",
+                f"is {self._p.delay_compensation} but this controller has no delay "
+                "compensator: call afsnc_drake.systems.delay.add_delay_compensator(builder, "
+                "controller, delay, plant_model=...) after connecting its inputs, or use 0",
+            )
         if self._holds_model_defaults(context):
             context.get_mutable_numeric_parameter(self._param_index).SetFromVector(
                 self._default_vector
@@ -272,6 +282,9 @@ class SlidingModeControllerBase:
         """The keyword arguments that rebuild this controller (its actuation matrix, not
         the plant: a converted diagram holds a converted plant)."""
         return {"actuation_from_force": self._u_from_tau}
+
+    def _copy_compensation(self, other):
+        self._delay_compensator = other._delay_compensator
 
     def _p_as_params(self):
         return self.get_params(None)
@@ -727,6 +740,7 @@ def _template(kind, template_name):
 
         def _construct_copy(self, other, converter=None):
             _construct(self, *other._copy_args(), converter=converter, **other._copy_kwargs())
+            self._copy_compensation(other)
 
         doc = info.summary + "\n\n" + SlidingModeControllerBase.__doc__.split("\n\n", 1)[1]
         body = dict(attributes, _construct=_construct, _construct_copy=_construct_copy, __doc__=doc)

@@ -402,6 +402,8 @@ def add_delay_compensator(builder, controller, delay, plant_model=None, inverse_
     builder.Connect(
         controller.GetOutputPort("generalized_force"), comp.GetInputPort("commanded_torque")
     )
+    # The controller refuses a nonzero delay_compensation at Initialize without this mark.
+    controller._delay_compensator = comp.get_name()
     if plant_model is not None:
         minv = builder.AddNamedSystem(f"{name}_inverse_mass_matrix", InverseMassMatrix(plant_model))
         builder.Connect(sources["estimated_state"], minv.get_input_port())
