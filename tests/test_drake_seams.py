@@ -269,3 +269,27 @@ def test_delay_compensation_without_a_compensator_is_refused_naming_the_helper()
     compensated = _delay_loop(compensate=True)
     plain = _delay_loop(compensate=False, delay_compensation=0)
     assert np.all(np.isfinite(compensated)) and not np.array_equal(compensated, plain)
+
+
+# --- seam 5: run_loop keeps the user's integrator ---------------------------------------------
+def test_run_loop_keeps_a_users_fixed_step_integrator():
+    from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+
+    from afsnc_drake.loop.simulation import run_loop
+
+    sc = ad.load_scenario("paper")
+    sc.duration = 0.5
+    loop = build_closed_loop(sc, "afsnc")
+    sim = Simulator(loop.diagram)
+    h = 1e-4
+    config = SimulatorConfig(
+        integration_scheme="runge_kutta2", max_step_size=h, use_error_control=False
+    )
+    ApplySimulatorConfig(config, sim)
+    integrator = sim.get_integrator()
+    run_loop(loop, sim)
+    # run_loop runs (N + 1.5) T = 0.5075 s: at least 0.5075 / h fixed steps of at most h.
+    assert integrator.get_num_steps_taken() >= round(0.5075 / h)
+    # (Drake may stretch a step by a hair to land on an event time.)
+    assert integrator.get_largest_step_size_taken() <= 1.01 * h
+    assert integrator.get_fixed_step_mode() and integrator.get_maximum_step_size() == h

@@ -141,7 +141,8 @@ def run_loop(loop, simulator=None, monitor="sample", true_f=True):
     Args:
         loop: a built ClosedLoop.
         simulator: optionally a Simulator of ``loop.diagram`` to reuse (its context is
-            reset as above, its monitor replaced or cleared).
+            reset as above, its monitor replaced or cleared, its integrator reset keeping
+            the user's settings: :func:`reset_integrator`).
         monitor: ``"sample"`` (the default; True means the same): the per-sample check
             and, between samples, the integrator's minimum step
             (:data:`~afsnc_drake.core.limits.MINIMUM_STEP`, the integrator throws below it,
@@ -175,13 +176,7 @@ def run_loop(loop, simulator=None, monitor="sample", true_f=True):
         guard.attach(simulator)
     else:
         simulator.clear_monitor()
-    integrator = simulator.get_mutable_integrator()
-    # A reused integrator keeps its step-size estimate from the last run; reset it so that
-    # a rerun is bit-identical to a fresh Simulator (tests/test_faults.py). Reset() also
-    # clears the requested minimum step, so that is set after it.
-    integrator.Reset()
-    integrator.set_requested_minimum_step_size(MINIMUM_STEP if mode == "sample" else 0.0)
-    integrator.set_throw_on_minimum_step_size_violation(True)
+    reset_integrator(simulator.get_mutable_integrator(), mode)
     wall0 = time.perf_counter()
     try:
         simulator.Initialize()
@@ -227,6 +222,43 @@ def run_loop(loop, simulator=None, monitor="sample", true_f=True):
     result.weights = loop.controller.get_weights(context)
     result.adaptive_gain = loop.controller.get_adaptive_gain(context)
     return result
+
+
+def reset_integrator(integrator, monitor="sample"):
+    """Resets a (reused) integrator for a new run, keeping what its user configured.
+
+    A reused integrator keeps its step-size estimate and statistics from the last run, so
+    it is reset (a rerun is then bit-identical to a fresh Simulator, tests/test_faults.py).
+    Drake's ``IntegratorBase.Reset`` also wipes the settings (fixed-step mode off, the
+    maximum step NaN, the requested minimum step 0), so they are put back: the fixed-step
+    mode, the maximum step, the target accuracy and the initial step target stay as the
+    user set them. Two settings are the run's: the requested minimum step is at least
+    :data:`~afsnc_drake.core.limits.MINIMUM_STEP` with ``monitor="sample"`` (a smaller
+    step is reported as a divergence; a larger one the user asked for is kept), and the
+    integrator throws on a minimum-step violation (so that it is seen).
+
+    Args:
+        integrator: the Simulator's integrator.
+        monitor: ``run_loop``'s monitor mode (``"sample"``, ``"step"`` or ``"off"``).
+    """
+    fixed = integrator.get_fixed_step_mode()
+    max_step = integrator.get_maximum_step_size()
+    accuracy = integrator.get_target_accuracy()
+    initial = integrator.get_initial_step_size_target()
+    min_step = integrator.get_requested_minimum_step_size()
+    if min_step == MINIMUM_STEP:  # set by an earlier run here, not by the user
+        min_step = 0.0
+    integrator.Reset()
+    if np.isfinite(max_step):
+        integrator.set_maximum_step_size(max_step)
+    if np.isfinite(accuracy):
+        integrator.set_target_accuracy(accuracy)
+    if np.isfinite(initial):
+        integrator.request_initial_step_size_target(initial)
+    integrator.set_fixed_step_mode(fixed)
+    floor = MINIMUM_STEP if monitor == "sample" else 0.0
+    integrator.set_requested_minimum_step_size(max(floor, min_step))
+    integrator.set_throw_on_minimum_step_size_violation(True)
 
 
 def _raise_if_state_not_finite(loop, context, error):
