@@ -293,3 +293,40 @@ def test_run_loop_keeps_a_users_fixed_step_integrator():
     # (Drake may stretch a step by a hair to land on an event time.)
     assert integrator.get_largest_step_size_taken() <= 1.01 * h
     assert integrator.get_fixed_step_mode() and integrator.get_maximum_step_size() == h
+
+
+# --- seam 6: divergence limits per controller ---------------------------------------------------
+def _advance_at(q0, **kwargs):
+    from pydrake.systems.analysis import Simulator
+
+    ctrl = ad.AfsncController(2, **kwargs)
+    sim = Simulator(ctrl)
+    ctx = sim.get_mutable_context()
+    ctrl.GetInputPort("estimated_state").FixValue(ctx, [q0, 0.0, 0.0, 0.0])
+    ctrl.GetInputPort("desired_state").FixValue(ctx, [q0 + 0.01, 0.0, 0.0, 0.0])
+    return sim.AdvanceTo(0.02), ctx
+
+
+@pytest.mark.parametrize("step", ["compiled", "numpy"])
+def test_divergence_limits_are_per_controller_and_can_be_off(step):
+    # A continuous joint wound up to 1000.5 rad is a legal state: the default limit of
+    # 1000 rad stops the run at t = 0 and says why in the status; raised or off, it runs.
+    status, ctx = _advance_at(1000.5, step=step)
+    assert status.reason() == status.ReturnReason.kReachedTerminationCondition
+    assert ctx.get_time() == 0.0
+    assert "joint 1: |q| = 1000.5 rad exceeds the divergence limit 1000 rad" in status.message()
+    for limits in (None, (None, None, None), (1e4, 1e3, 1e6)):
+        status, ctx = _advance_at(1000.5, step=step, divergence_limits=limits)
+        assert status.reason() == status.ReturnReason.kReachedBoundaryTime
+        assert ctx.get_time() == 0.02
+
+
+def test_divergence_limits_refuse_what_the_fast_path_cannot_check():
+    from afsnc_drake.errors import ConfigError
+
+    with pytest.raises(
+        ConfigError, match="divergence_limits: the angle limit must be None .*>= 1000"
+    ):
+        ad.AfsncController(2, divergence_limits=(10.0, None, None))
+    with pytest.raises(ConfigError, match="divergence_limits: must be None or"):
+        ad.AfsncController(2, divergence_limits=(1e4, 1e4))

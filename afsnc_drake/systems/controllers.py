@@ -88,6 +88,8 @@ _TORQUE_SAFE_SQ = 1e12
 #: The scalar types the controllers convert between (``ToAutoDiffXd``; not Symbolic: the
 #: sign and clipping of the laws have no symbolic form here).
 SCALAR_TYPES = (float, None)
+#: The default divergence limits (|q| rad, |v| rad/s, |tau| N m) of :mod:`afsnc_drake.core.limits`.
+DEFAULT_DIVERGENCE_LIMITS = (ANGLE_LIMIT, VELOCITY_LIMIT, TORQUE_LIMIT)
 
 
 def _values(x):
@@ -132,9 +134,11 @@ class SlidingModeControllerBase:
         plant=None,
         model_instance=None,
         actuation_from_force=None,
+        divergence_limits=DEFAULT_DIVERGENCE_LIMITS,
     ):
         n = checks.integer(num_joints, "num_joints", low=1)
         self._n = n
+        self._limits = _check_divergence_limits(divergence_limits)
         if actuation_from_force is None and plant is not None:
             actuation_from_force = _actuation_from_force(plant, model_instance, n)
         elif plant is None and model_instance is not None:
@@ -281,7 +285,13 @@ class SlidingModeControllerBase:
     def _copy_kwargs(self):
         """The keyword arguments that rebuild this controller (its actuation matrix, not
         the plant: a converted diagram holds a converted plant)."""
-        return {"actuation_from_force": self._u_from_tau}
+        return {"actuation_from_force": self._u_from_tau, "divergence_limits": self._limits}
+
+    @property
+    def divergence_limits(self):
+        """(|q| rad, |v| rad/s, |tau| N m): the limits beyond which a sample ends the run
+        (inf: that limit is off)."""
+        return self._limits
 
     def _copy_compensation(self, other):
         self._delay_compensator = other._delay_compensator
@@ -556,12 +566,12 @@ class SlidingModeControllerBase:
                         f"input is not finite at t = {context.get_time():.6g} s "
                         f"(element {bad}: {value[bad]})",
                     )
-        found = first_violation(x_state[:n], x_state[n:], np.zeros(n))
+        found = first_violation(x_state[:n], x_state[n:], np.zeros(n), *self._limits)
         return None if found is None else self._stop(context, found)
 
     def _check_torque(self, context, tau):
         """The exact torque check (the fast path found ||tau||^2 large or not finite)."""
-        found = first_violation(np.zeros(self._n), np.zeros(self._n), tau)
+        found = first_violation(np.zeros(self._n), np.zeros(self._n), tau, *self._limits)
         return _SUCCEEDED if found is None else self._stop(context, found)
 
     def _update_compiled(self, context, discrete_state):
@@ -637,6 +647,45 @@ class SlidingModeControllerBase:
         if not tau @ tau <= _TORQUE_SAFE_SQ:
             return self._check_torque(context, tau)
         return _SUCCEEDED
+
+
+def _check_divergence_limits(limits):
+    """The (angle, velocity, torque) limits as floats (inf for off).
+
+    ``limits``: None (all off) or three entries, each None (off) or a number at least the
+    default (the compiled step's fast path only looks closer beyond the defaults, so a
+    smaller limit would not be checked at every sample).
+    """
+    if limits is None:
+        return (np.inf, np.inf, np.inf)
+    try:
+        entries = tuple(limits)
+    except TypeError:
+        entries = ()
+    if len(entries) != 3:
+        raise ConfigError(
+            "divergence_limits",
+            f"must be None or (angle, velocity, torque), got {limits!r}",
+        )
+    out = []
+    for name, value, default in zip(
+        ("angle", "velocity", "torque"), entries, DEFAULT_DIVERGENCE_LIMITS
+    ):
+        if value is None:
+            out.append(np.inf)
+            continue
+        try:
+            value = float(value)
+        except (TypeError, ValueError):
+            value = np.nan
+        if not value >= default:
+            raise ConfigError(
+                "divergence_limits",
+                f"the {name} limit must be None (off) or a number >= {default:g}, "
+                f"got {entries[len(out)]!r}",
+            )
+        out.append(value)
+    return tuple(out)
 
 
 def _actuation_from_force(plant, model_instance, n):
@@ -724,6 +773,7 @@ def _template(kind, template_name):
             model_instance=None,
             converter=None,
             actuation_from_force=None,
+            divergence_limits=DEFAULT_DIVERGENCE_LIMITS,
         ):
             LeafSystem_[T].__init__(self, converter)
             self._build(
@@ -736,6 +786,7 @@ def _template(kind, template_name):
                 plant,
                 model_instance,
                 actuation_from_force,
+                divergence_limits,
             )
 
         def _construct_copy(self, other, converter=None):
@@ -787,6 +838,7 @@ def make_controller(
     *,
     plant=None,
     model_instance=None,
+    divergence_limits=DEFAULT_DIVERGENCE_LIMITS,
 ):
     """Builds the controller of one kind.
 
@@ -800,8 +852,15 @@ def make_controller(
         plant: optionally the finalized MultibodyPlant the controller drives: it then
             also has the ``actuation`` output (u = B^-1 tau).
         model_instance: with ``plant``, the arm's model instance (None: the whole plant).
+        divergence_limits: see :class:`SlidingModeControllerBase`.
     """
     check_kind(kind)
     return CONTROLLER_CLASSES[kind](
-        num_joints, params, control_period, step, plant=plant, model_instance=model_instance
+        num_joints,
+        params,
+        control_period,
+        step,
+        plant=plant,
+        model_instance=model_instance,
+        divergence_limits=divergence_limits,
     )
