@@ -330,3 +330,70 @@ def test_divergence_limits_refuse_what_the_fast_path_cannot_check():
         ad.AfsncController(2, divergence_limits=(10.0, None, None))
     with pytest.raises(ConfigError, match="divergence_limits: must be None or"):
         ad.AfsncController(2, divergence_limits=(1e4, 1e4))
+
+
+# --- seam 9: the API a Drake user reads -----------------------------------------------------------
+def test_constructor_signature_names_and_docstring_are_the_real_ones():
+    import inspect
+
+    for cls in (ad.AfsncController, ad.SmcController):
+        params = inspect.signature(cls).parameters
+        assert list(params)[:5] == [
+            "num_joints",
+            "params",
+            "control_period",
+            "step",
+            "initial_weights",
+        ]
+        assert {"plant", "model_instance", "divergence_limits"} <= set(params)
+        assert "args" not in params and "kwargs" not in params
+        assert "𝓣" not in cls.__name__ and cls.__name__.endswith("Controller")
+        for word in ("initial_weights", "actuation", "estimated_state", "Clone()"):
+            assert word in cls.__doc__, word
+    assert ad.AfsncController.__name__ == "AfsncController"
+    ctrl = ad.AfsncController(2, control_period=0.01)
+    ctrl.set_name("left")
+    assert repr(ctrl).startswith("AfsncController(num_joints=2, control_period=0.01, ")
+    assert repr(ctrl).endswith("name='left')")
+    assert type(ctrl.ToAutoDiffXd()).__name__ == "AfsncController_[AutoDiffXd]"
+
+
+@pytest.mark.parametrize(
+    "W, message",
+    [
+        (np.zeros((3, 3)), r"initial_weights: must have shape \(num_centers, n\) = \(12, 2\)"),
+        (np.full((12, 2), np.nan), "initial_weights: must be finite"),
+    ],
+)
+def test_initial_weights_of_the_wrong_shape_or_not_finite_are_refused(W, message):
+    from afsnc_drake.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=message):
+        ad.AfsncController(2, initial_weights=W)
+
+
+def test_enabled_nan_is_disabled():
+    from pydrake.systems.analysis import Simulator
+
+    ctrl = ad.AfsncController(2)
+    sim = Simulator(ctrl)
+    ctx = sim.get_mutable_context()
+    ctrl.GetInputPort("estimated_state").FixValue(ctx, [0.1, -0.1, 0.0, 0.0])
+    ctrl.GetInputPort("desired_state").FixValue(ctx, np.zeros(4))
+    ctrl.GetInputPort("enabled").FixValue(ctx, [np.nan])
+    sim.AdvanceTo(0.012)
+    # Disabled (THEORY.md section 11): zero torque, weights and xi as they started.
+    np.testing.assert_array_equal(ctrl.GetOutputPort("generalized_force").Eval(ctx), [0.0, 0.0])
+    np.testing.assert_array_equal(ctrl.get_weights(ctx), np.zeros((ctrl.num_centers, 2)))
+    assert ctrl.get_adaptive_gain(ctx) == ctrl.params.xi0
+
+
+def test_clone_and_deepcopy_are_controllers_with_the_same_defaults():
+    import copy
+
+    ctrl = ad.AfsncController(2, _gains(k1=np.array(21.0)), control_period=0.01)
+    ctrl.set_name("mine")
+    for other in (ctrl.Clone(), copy.deepcopy(ctrl)):
+        assert type(other) is type(ctrl) and other is not ctrl
+        assert other.get_name() == "mine" and other.control_period == 0.01
+        np.testing.assert_array_equal(other.get_params(None).k1, [21.0, 21.0])

@@ -88,6 +88,29 @@ _TORQUE_SAFE_SQ = 1e12
 #: The scalar types the controllers convert between (``ToAutoDiffXd``; not Symbolic: the
 #: sign and clipping of the laws have no symbolic form here).
 SCALAR_TYPES = (float, None)
+
+
+def _check_weights(W, b, n):
+    """``initial_weights`` as a (b, n) float array; ConfigError unless finite and of that
+    shape."""
+    try:
+        W = np.array(W, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError("initial_weights", f"must be a ({b}, {n}) array of numbers") from None
+    if W.shape != (b, n):
+        raise ConfigError(
+            "initial_weights", f"must have shape (num_centers, n) = ({b}, {n}), got {W.shape}"
+        )
+    if not np.all(np.isfinite(W)):
+        raise ConfigError("initial_weights", "must be finite (it holds NaN or infinity)")
+    return W
+
+
+def _public_name(cls):
+    """The name users write: ``AfsncController`` or ``AfsncController_[AutoDiffXd]``."""
+    return cls.__name__
+
+
 #: The default divergence limits (|q| rad, |v| rad/s, |tau| N m) of :mod:`afsnc_drake.core.limits`.
 DEFAULT_DIVERGENCE_LIMITS = (ANGLE_LIMIT, VELOCITY_LIMIT, TORQUE_LIMIT)
 
@@ -107,15 +130,51 @@ class SlidingModeControllerBase:
     Subclasses set ``KIND`` (the name), ``SURFACE`` (``"linear"`` or ``"fast"``),
     ``USES_NETWORK`` and ``USES_ADAPTIVE_GAIN``.
 
-    Constructor args (of each controller class):
+    Ports (Drake's names, as InverseDynamicsController):
+        inputs: ``estimated_state`` [q, v] (2n); ``desired_state`` [qd, vd] (2n);
+            ``desired_acceleration`` (n, optional: zero when unconnected); ``enabled`` (1,
+            optional: unconnected or >= 0.5 runs; below 0.5 or NaN a sample commands zero
+            torque and keeps W and xi).
+        outputs: ``generalized_force`` tau_k (n, held over [t_k, t_(k+1)), no direct
+            feedthrough); ``actuation`` u = B^-1 tau_k (n; only with ``plant=``: wire this
+            one into the plant's actuation input); ``sliding_surface`` (n);
+            ``nn_estimate`` (n); ``adaptive_gain`` (1); ``rbf_weights`` (b n);
+            ``weight_norms`` (n); ``diagnostics`` (3n + 1); ``controller_state`` (all).
+
+    Timing (THEORY.md section 12): the sample at t_k = k T is a periodic discrete update at
+    offset 0, so the plant integrates tau_k over [t_k, t_(k+1)). A logger of
+    ``generalized_force`` sampled at t_k (``LogVectorOutput(..., publish_period=T)``)
+    records the value held *before* the update at t_k, i.e. tau_(k-1) (row k of the log is
+    the torque computed at t_(k-1)); shift it by one row, or log at the end as ``run_loop``
+    does. To model one sample of actuation delay use a ZeroOrderHold(T) (or this
+    controller's own hold): Drake's ``DiscreteTimeDelay(T, 1, n)`` between the controller
+    and the plant gives *two* samples of delay, since the controller's output is already
+    held for one.
+
+    Constructor args (of each controller class, all keywords after ``num_joints``):
         num_joints: n, the number of joints (>= 1).
         params: a :class:`~afsnc_drake.config.params.ControllerParams`; None takes the kind's
-            "paper" defaults. They are the default parameters of new contexts.
+            "paper" defaults. They are the default parameters of new contexts (see
+            :meth:`set_default_params`).
         control_period: sampling period T in seconds (> 0).
         step: which implementation of the control step runs: ``"auto"`` (the compiled
             one when it is installed and current, else numpy), ``"compiled"`` or
             ``"numpy"`` (see :mod:`afsnc_drake.core.kernel`). Both compute the same values
             (equal to ~1e-15 relative); the compiled one is faster.
+        initial_weights: the (b, n) finite weights W of new contexts (None: the file of
+            ``params.initial_weights``, else zeros).
+        plant: optionally the finalized MultibodyPlant the controller drives; it then also
+            has the ``actuation`` output.
+        model_instance: with ``plant``, the arm's model instance (None: the whole plant).
+        divergence_limits: (|q| rad, |v| rad/s, |tau| N m) beyond which a sample ends the
+            simulation (``EventStatus.ReachedTermination``: ``AdvanceTo`` returns early and
+            ``status.message()`` says why); default (1e3, 1e3, 1e6); each entry None (off)
+            or >= its default; None turns all three off.
+
+    Copies: ``Clone()`` and ``copy.deepcopy`` return a new controller of the same class
+    with the same constructor arguments, current default parameters and name (no context
+    is copied: contexts of the original do not fit the copy). ``ToAutoDiffXd()`` returns
+    the AutoDiffXd controller with the same.
     """
 
     KIND = None
@@ -157,7 +216,7 @@ class SlidingModeControllerBase:
             initial_weights = load_weights_file(
                 p.initial_weights, b, n, f"{self._path}.initial_weights"
             )
-        W0 = np.zeros((b, n)) if initial_weights is None else np.array(initial_weights, float)
+        W0 = np.zeros((b, n)) if initial_weights is None else _check_weights(initial_weights, b, n)
         self._W0 = W0
         self._scalar = T_scalar
         self._step_choice = step
@@ -298,6 +357,27 @@ class SlidingModeControllerBase:
 
     def _p_as_params(self):
         return self.get_params(None)
+
+    def __repr__(self):
+        name = self.get_name()
+        extra = ", plant=..." if self._u_from_tau is not None else ""
+        return (
+            f"{_public_name(type(self))}(num_joints={self._n}, control_period={self._T:g}, "
+            f"step={self._step!r}{extra}, name={name!r})"
+        )
+
+    def Clone(self):
+        """A new controller of this class with the same constructor arguments, current
+        default parameters (:meth:`set_default_params`), delay-compensation mark and name.
+        Contexts are not copied (those of this controller do not fit the copy)."""
+        copy = type(self)(*self._copy_args(), **self._copy_kwargs())
+        copy._copy_compensation(self)
+        copy.set_name(self.get_name())
+        return copy
+
+    def __deepcopy__(self, memo):
+        """``copy.deepcopy``: the same as :meth:`Clone`."""
+        return self.Clone()
 
     # --- accessors --------------------------------------------------------------
     @property
@@ -530,9 +610,9 @@ class SlidingModeControllerBase:
         return port.Eval(context) if port.HasValue(context) else None
 
     def _disabled(self, context):
-        """True when the ``enabled`` input is connected and below 0.5."""
+        """True when the ``enabled`` input is connected and below 0.5 (or NaN)."""
         port = self._enabled_port
-        return port.HasValue(context) and port.Eval(context)[0] < 0.5
+        return port.HasValue(context) and not port.Eval(context)[0] >= 0.5
 
     def _hold_zero(self, discrete_state):
         """A sample while disabled: zero torque, weights and xi unchanged."""
@@ -578,7 +658,7 @@ class SlidingModeControllerBase:
         # The compiled step: the whole sample in one C call, on this context's parameter
         # vector and this call's view of the state (the hot path: no helper calls).
         gate, accel = self._enabled_port, self._accel_port
-        if gate.HasValue(context) and gate.Eval(context)[0] < 0.5:
+        if gate.HasValue(context) and not gate.Eval(context)[0] >= 0.5:
             return self._hold_zero(discrete_state)
         args = (
             context.get_numeric_parameter(self._param_index).value(),
@@ -795,6 +875,9 @@ def _template(kind, template_name):
 
         doc = info.summary + "\n\n" + SlidingModeControllerBase.__doc__.split("\n\n", 1)[1]
         body = dict(attributes, _construct=_construct, _construct_copy=_construct_copy, __doc__=doc)
+        # LeafSystem_ comes first in the bases: these must win over its own.
+        for method in ("Clone", "__deepcopy__", "__repr__"):
+            body[method] = getattr(SlidingModeControllerBase, method)
         if _NANOBIND:
             body["DoCalcTimeDerivatives"] = _no_derivatives
         return type(template_name.rstrip("_"), (LeafSystem_[T], SlidingModeControllerBase), body)
@@ -802,6 +885,22 @@ def _template(kind, template_name):
     return TemplateSystem.define(
         template_name, T_list=[float, _autodiff()], scope=sys.modules[__name__]
     )(instantiate)
+
+
+def _publish_names(template, name):
+    """Gives the instantiations of ``template`` the names and signature a user reads:
+    ``AfsncController`` (float) and ``AfsncController_[AutoDiffXd]`` instead of Drake's
+    mangled ``AfsncController_𝓣float𝓤``, and the constructor's keyword parameters instead
+    of ``(*args, **kwargs)``."""
+    import inspect
+
+    for param, suffix in ((float, ""), (_autodiff(), "_[AutoDiffXd]")):
+        cls = template[param]
+        cls.__name__ = cls.__qualname__ = name + suffix
+        sig = inspect.signature(cls._construct)
+        hidden = ("self", "converter", "actuation_from_force")
+        keep = [p for p in sig.parameters.values() if p.name not in hidden]
+        cls.__signature__ = sig.replace(parameters=keep)
 
 
 def _autodiff():
@@ -826,6 +925,7 @@ with quick_module_lookup():
         # Both scalar types instantiated here (Drake instantiates on first use), while the
         # module lookup is quick.
         _template_system[_autodiff()]
+        _publish_names(_template_system, _name)
 del _kind, _name, _template_system
 
 
