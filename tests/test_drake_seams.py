@@ -397,3 +397,46 @@ def test_clone_and_deepcopy_are_controllers_with_the_same_defaults():
         assert type(other) is type(ctrl) and other is not ctrl
         assert other.get_name() == "mine" and other.control_period == 0.01
         np.testing.assert_array_equal(other.get_params(None).k1, [21.0, 21.0])
+
+
+# --- seam 10: the timing conventions, documented where the controller is ---------------------
+def test_logged_torque_lags_one_sample_and_discrete_time_delay_adds_two():
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.primitives import DiscreteTimeDelay, LogVectorOutput, ZeroOrderHold
+
+    T, K = 0.005, 8
+    builder = DiagramBuilder()
+    ctrl = builder.AddSystem(ad.AfsncController(2, control_period=T))
+    # A reference that moves every sample, so that every tau_k differs.
+    from pydrake.systems.primitives import Sine
+
+    sine = builder.AddSystem(Sine([0.3, 0.2, 0.3, 0.2], [7.0, 5.0, 7.0, 5.0], np.zeros(4)))
+    builder.Connect(sine.get_output_port(0), ctrl.GetInputPort("desired_state"))
+    zero = builder.AddSystem(ConstantVectorSource(np.zeros(4)))
+    builder.Connect(zero.get_output_port(), ctrl.GetInputPort("estimated_state"))
+    delay = builder.AddSystem(DiscreteTimeDelay(T, 1, 2))
+    zoh = builder.AddSystem(ZeroOrderHold(T, 2))
+    tau = ctrl.GetOutputPort("generalized_force")
+    builder.Connect(tau, delay.get_input_port())
+    builder.Connect(tau, zoh.get_input_port())
+    logger = LogVectorOutput(tau, builder, T)
+    diagram = builder.Build()
+    sim = Simulator(diagram)
+    ctx = sim.get_mutable_context()
+    held, delayed, zoh_out = [], [], []
+    for k in range(K):  # what the plant would integrate over (t_k, t_(k+1))
+        sim.AdvanceTo((k + 0.5) * T)
+        held.append(tau.Eval(ctrl.GetMyContextFromRoot(ctx)).copy())
+        delayed.append(delay.get_output_port().Eval(delay.GetMyContextFromRoot(ctx)).copy())
+        zoh_out.append(zoh.get_output_port().Eval(zoh.GetMyContextFromRoot(ctx)).copy())
+    held, delayed, zoh_out = map(np.array, (held, delayed, zoh_out))
+    log = logger.FindLog(ctx).data().T  # rows at t_0 .. t_(K-1)
+    assert not np.allclose(held[1:], held[:-1])
+    np.testing.assert_array_equal(log[0], [0.0, 0.0])
+    np.testing.assert_array_equal(log[1:K], held[: K - 1])  # row k is tau_(k-1)
+    np.testing.assert_array_equal(zoh_out[1:], held[:-1])  # a ZOH: one sample
+    np.testing.assert_array_equal(delayed[2:], held[:-2])  # DiscreteTimeDelay(T, 1): two
+    # ... and that is what the controller's documentation says.
+    doc = ad.AfsncController.__doc__
+    assert "records the value held *before* the update at t_k, i.e. tau_(k-1)" in doc
+    assert "``DiscreteTimeDelay(T, 1, n)``" in doc and "gives *two* samples of delay" in doc
