@@ -440,3 +440,54 @@ def test_logged_torque_lags_one_sample_and_discrete_time_delay_adds_two():
     doc = ad.AfsncController.__doc__
     assert "records the value held *before* the update at t_k, i.e. tau_(k-1)" in doc
     assert "``DiscreteTimeDelay(T, 1, n)``" in doc and "gives *two* samples of delay" in doc
+
+
+# --- seam 7: a finite derivative at rest (e = 0) --------------------------------------------------
+def test_linearize_at_rest_is_finite_with_the_documented_slope():
+    from afsnc_drake.core.surfaces import ABS_FLOOR
+    from afsnc_drake.loop.simulation import linearize
+
+    ctrl = ad.AfsncController(2)
+    ctx = ctrl.CreateDefaultContext()
+    x = np.array([0.1, -0.2, 0.0, 0.0])
+    for port, value in (("estimated_state", x), ("desired_state", x)):
+        ctrl.GetInputPort(port).FixValue(ctx, value)
+    lin = linearize(
+        ctrl,
+        ctx,
+        input_port_index=ctrl.GetInputPort("estimated_state").get_index(),
+        output_port_index=ctrl.GetOutputPort("generalized_force").get_index(),
+        equilibrium_check_tolerance=np.inf,
+    )
+    for M in (lin.A(), lin.B(), lin.C(), lin.D()):
+        assert np.all(np.isfinite(M))
+    # tau = (K1 + xi) s + K2 sgn(s), s = edot + phi1 e + phi2 sig(e)^r, e = qd - q: with the
+    # slope of sig at e = 0 taken as r ABS_FLOOR^(r-1) (the one sig_rate uses),
+    # dtau_i/dq_i = -(K1 + xi)(phi1 + phi2 r ABS_FLOOR^(r-1)), dtau_i/dv_i = -(K1 + xi).
+    dq = -25.0 * (20.0 + 3.0 * 0.6 * ABS_FLOOR ** (0.6 - 1.0))
+    np.testing.assert_allclose(lin.B()[:2], [[dq, 0, -25, 0], [0, dq, 0, -25]], rtol=1e-12)
+
+
+def test_the_autodiff_gradient_from_rest_is_finite():
+    from pydrake.autodiffutils import AutoDiffXd
+    from pydrake.systems.analysis import Simulator_
+
+    sc = ad.load_scenario("paper")
+    sc.duration = 0.1
+    sc.controllers.afsnc.switching = "saturation"
+    sc.controllers.afsnc.boundary = 0.5
+    q0 = [0.1, 0.0]  # the paper reference's qd(0): e(0) = 0
+    sc.initial_state.q = np.array(q0)
+    loop = build_closed_loop(sc, "afsnc")
+    diagram = loop.diagram.ToAutoDiffXd()
+    plant = diagram.GetSubsystemByName("plant")
+    sim = Simulator_[AutoDiffXd](diagram)
+    ctx = sim.get_mutable_context()
+    pctx = plant.GetMyMutableContextFromRoot(ctx)
+    plant.SetPositions(pctx, [AutoDiffXd(q0[0], [1.0, 0.0]), AutoDiffXd(q0[1], [0.0, 1.0])])
+    sim.AdvanceTo(0.1)
+    q = plant.GetPositions(plant.GetMyContextFromRoot(ctx))
+    grad = np.array([qi.derivatives() for qi in q])
+    assert grad.shape == (2, 2) and np.all(np.isfinite(grad)) and np.any(grad != 0.0)
+    xd0 = diagram.GetSubsystemByName("log_desired_state").FindLog(ctx).data()[:2, 0]
+    assert [v.value() for v in xd0] == q0  # it did start at e = 0

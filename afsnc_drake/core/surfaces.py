@@ -54,11 +54,39 @@ def _power_ad(b: Any, r: Any) -> Any:
 def sig(e: npt.ArrayLike, r: npt.ArrayLike) -> np.ndarray:
     """Signed power ``sig(e)^r = |e|^r * sgn(e)``, elementwise (``sig(0) = 0``).
 
+    On AutoDiffXd entries the derivative with respect to e is the one :func:`sig_rate`
+    uses: ``r max(|e|, ABS_FLOOR)^(r-1)``, finite at e = 0 (where |e|^r with r < 1 has
+    none: AutoDiffXd would give inf or NaN, and so would ``Linearize`` at rest). The
+    values are unchanged, and so is everything computed in float.
+
     Args:
         e: array of errors.
         r: positive exponent (scalar or per-element array).
     """
+    e_arr = np.asarray(e)
+    if e_arr.dtype == object:
+        e_b, r_b = np.broadcast_arrays(e_arr, np.asarray(r))
+        return np.array(
+            [_sig_ad(x, y) for x, y in zip(e_b.ravel(), r_b.ravel())], dtype=object
+        ).reshape(e_b.shape)
     return power(np.abs(e), r) * np.sign(e)
+
+
+def _sig_ad(e: Any, r: Any) -> Any:
+    """sig(e)^r of one AutoDiffXd (or float) e with a finite derivative at e = 0."""
+    if not hasattr(e, "derivatives"):
+        return power(np.abs(np.asarray(e)), np.asarray(r)) * np.sign(e)
+    rv = r.value() if hasattr(r, "value") else float(r)
+    ev = e.value()
+    if rv >= 1.0 or abs(ev) >= ABS_FLOOR:
+        return power(np.abs(np.asarray(e)), np.asarray(r))[()] * np.sign(ev)
+    autodiff = type(e)
+    value = abs(ev) ** rv * np.sign(ev)
+    slope = rv * ABS_FLOOR ** (rv - 1.0)
+    d = slope * e.derivatives()
+    if hasattr(r, "derivatives") and ev != 0.0 and np.any(r.derivatives()):
+        d = d + value * np.log(abs(ev)) * r.derivatives()
+    return autodiff(value, d)
 
 
 def sig_rate(e: npt.ArrayLike, edot: npt.ArrayLike, r: float | np.ndarray) -> np.ndarray:
