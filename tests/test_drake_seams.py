@@ -491,3 +491,113 @@ def test_the_autodiff_gradient_from_rest_is_finite():
     assert grad.shape == (2, 2) and np.all(np.isfinite(grad)) and np.any(grad != 0.0)
     xd0 = diagram.GetSubsystemByName("log_desired_state").FindLog(ctx).data()[:2, 0]
     assert [v.value() for v in xd0] == q0  # it did start at e = 0
+
+
+# --- seam 8: add_arm_view for an arm welded in code and for package:// models ------------------
+def _arm_package(tmp_path, weld_in_urdf):
+    """A package ``my_arms`` holding the paper's arm, with or without its base weld."""
+    from pathlib import Path
+
+    text = (Path(ad.__file__).parent / "models" / "two_link_arm.urdf").read_text()
+    if not weld_in_urdf:
+        start = text.index('  <joint name="base_weld" type="fixed">')
+        end = text.index("</joint>", start) + len("</joint>\n")
+        text = text[:start] + text[end:]
+    pkg = tmp_path / "my_arms"
+    pkg.mkdir()
+    (pkg / "package.xml").write_text(
+        '<?xml version="1.0"?>\n<package format="2"><name>my_arms</name>'
+        "<version>0.0.1</version><description>arms</description>"
+        "<maintainer email='a@b.c'>a</maintainer><license>BSD</license></package>\n"
+    )
+    (pkg / "arm.urdf").write_text(text)
+    return pkg
+
+
+def _viewed_arm(tmp_path, weld_in_urdf, X_WB=None, use_package=True):
+    from pydrake.math import RigidTransform, RollPitchYaw
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+
+    from afsnc_drake.views.arm_view import add_arm_view
+    from afsnc_drake.views.meshcat import start_meshcat
+
+    pkg = _arm_package(tmp_path, weld_in_urdf)
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
+    parser = Parser(plant)
+    parser.package_map().Add("my_arms", str(pkg))
+    (instance,) = parser.AddModels(url="package://my_arms/arm.urdf")
+    if X_WB is None:
+        X_WB = RigidTransform(RollPitchYaw(0.0, 0.0, 0.7), [0.3, -0.2, 0.5])
+    if not weld_in_urdf:  # the user's code welds the arm's base
+        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", instance), X_WB)
+    plant.Finalize()
+    desired = builder.AddSystem(ConstantVectorSource([0.4, -0.3, 0.0, 0.0]))
+    meshcat = start_meshcat()
+    if use_package:
+        where = dict(model="package://my_arms/arm.urdf", package_map=parser.package_map())
+    else:
+        where = dict(model=str(pkg / "arm.urdf"))
+    view = add_arm_view(
+        builder,
+        meshcat=meshcat,
+        plant=plant,
+        scene_graph=scene_graph,
+        desired_state=desired.get_output_port(),
+        model_instance=instance,
+        **where,
+    )
+    builder.ExportInput(plant.get_actuation_input_port(), "u")
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    diagram.get_input_port(0).FixValue(context, np.zeros(2))
+    diagram.ForcedPublish(context)
+    assert meshcat.HasPath("/drake/arm/desired/arm")
+    return plant, view
+
+
+@pytest.mark.parametrize("weld_in_urdf, use_package", [(True, True), (False, True), (False, False)])
+def test_arm_view_of_a_package_model_welded_in_code_puts_the_ghost_where_the_arm_is(
+    tmp_path, weld_in_urdf, use_package
+):
+    plant, view = _viewed_arm(tmp_path, weld_in_urdf, use_package=use_package)
+    ghost = view.ghost_plant
+    assert ghost.num_positions() == 2
+    # The ghost at q is where the user's own plant puts the arm at q (its kinematics,
+    # weld pose included): link poses and the traced tip agree.
+    q = np.array([0.4, -0.3])
+    pc, gc = plant.CreateDefaultContext(), ghost.CreateDefaultContext()
+    plant.SetPositions(pc, q)
+    ghost.SetPositions(gc, q)
+    for link in ("base", "link1", "link2"):
+        X_user = plant.EvalBodyPoseInWorld(pc, plant.GetBodyByName(link))
+        X_ghost = ghost.EvalBodyPoseInWorld(gc, ghost.GetBodyByName(link))
+        np.testing.assert_allclose(X_ghost.GetAsMatrix4(), X_user.GetAsMatrix4(), atol=1e-12)
+    body, p_BT = view.tip_paths._body, view.tip_paths._p_BT
+    tip = plant.CalcPointsPositions(
+        pc, plant.GetBodyByName(body.name()).body_frame(), p_BT.reshape(3, 1), plant.world_frame()
+    )[:, 0]
+    np.testing.assert_allclose(view.tip_paths.tip_position(q), tip, atol=1e-12)
+
+
+def test_arm_view_names_a_package_it_cannot_find(tmp_path):
+    from afsnc_drake.errors import ConfigError
+    from afsnc_drake.views.arm_view import add_arm_view
+    from afsnc_drake.views.meshcat import start_meshcat
+
+    builder = DiagramBuilder()
+    from afsnc_drake.config.scenario import PlantConfig
+    from afsnc_drake.model.plant import add_arm
+
+    plant, scene_graph = add_arm(builder, PlantConfig())
+    desired = builder.AddSystem(ConstantVectorSource(np.zeros(4)))
+    with pytest.raises(ConfigError, match="model: could not load package://nowhere/arm.urdf"):
+        add_arm_view(
+            builder,
+            meshcat=start_meshcat(),
+            plant=plant,
+            scene_graph=scene_graph,
+            desired_state=desired.get_output_port(),
+            model="package://nowhere/arm.urdf",
+        )

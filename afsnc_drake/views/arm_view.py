@@ -27,7 +27,9 @@ from pydrake.geometry import (
     SceneGraph,
 )
 from pydrake.math import RigidTransform
+from pydrake.multibody.parsing import PackageMap, Parser
 from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
@@ -158,6 +160,58 @@ class TipPaths(LeafSystem):
                 self._meshcat.SetLine(f"{self._path}/{name}", pts, 2.0, self._colors[name])
 
 
+def _load_ghost(ghost_plant: MultibodyPlant, model, package_map: PackageMap | None) -> None:
+    """Parses the arm's ``model`` into the ghost plant: a file path as the simulation
+    does (:func:`~afsnc_drake.model.plant.load_arm_into`), or a ``package://`` URL through
+    Drake's package map (``package_map``: the packages the user's own Parser knew)."""
+    if isinstance(model, str) and model.startswith("package://"):
+        parser = Parser(ghost_plant)
+        if package_map is not None:
+            parser.package_map().AddMap(package_map)
+        try:
+            parser.AddModels(url=model)
+        except Exception as exc:
+            first = str(exc).strip().splitlines()[0][:200] if str(exc).strip() else type(exc)
+            raise ConfigError(
+                "model",
+                f"could not load {model} (pass the package_map your Parser used): {first}",
+            ) from None
+        return
+    load_arm_into(ghost_plant, model, field="model")
+
+
+def _copy_base_welds(plant: MultibodyPlant, model_instance, ghost_plant: MultibodyPlant) -> None:
+    """Welds each root body of the (unfinalized) ghost, one no joint of its model
+    moves, to the world at the pose the same body has in ``plant`` where the user welded
+    it there (e.g. ``plant.WeldFrames(world, base, X_WB)`` in their code): without it the
+    ghost would float (7 more positions) and ignore the weld's pose."""
+    children = {
+        int(ghost_plant.get_joint(j).child_body().index()) for j in ghost_plant.GetJointIndices()
+    }
+    world = plant.world_body()
+    default = None
+    for index in range(1, ghost_plant.num_bodies()):
+        body = ghost_plant.get_body(BodyIndex(index))
+        if int(body.index()) in children:
+            continue
+        name = body.name()
+        if model_instance is not None:
+            if not plant.HasBodyNamed(name, model_instance):
+                continue
+            mine = plant.GetBodyByName(name, model_instance)
+        else:
+            if not plant.HasBodyNamed(name):
+                continue
+            mine = plant.GetBodyByName(name)
+        welded = {int(b.index()) for b in plant.GetBodiesWeldedTo(mine)}
+        if int(world.index()) not in welded:
+            continue
+        if default is None:
+            default = plant.CreateDefaultContext()
+        X_WB = plant.EvalBodyPoseInWorld(default, mine)
+        ghost_plant.WeldFrames(ghost_plant.world_frame(), body.body_frame(), X_WB)
+
+
 @dataclasses.dataclass
 class ArmView:
     """What :func:`add_arm_view` added for one arm.
@@ -198,6 +252,7 @@ def add_arm_view(
     desired_state=None,
     model=None,
     model_instance=None,
+    package_map: PackageMap | None = None,
 ) -> ArmView:
     """Adds a simulated arm, a ghost arm at qd and the tip paths to ``meshcat``, for the
     project's closed loop (``loop``) or for any diagram with a MultibodyPlant (``plant``,
@@ -213,9 +268,13 @@ def add_arm_view(
         scene_graph: (without ``loop``) its SceneGraph.
         desired_state: (without ``loop``) the output port of the arm's [qd, vd], for the
             ghost and the desired tip path (None: neither is drawn).
-        model: (without ``loop``) the arm's URDF (the ghost is a copy of it).
+        model: (without ``loop``) the arm's URDF (the ghost is a copy of it): a path or a
+            ``package://`` URL. An arm whose base the diagram welds to the world in code
+            (``plant.WeldFrames``) gets the same weld, at the same pose, in the ghost.
         model_instance: (without ``loop``) the arm's model instance in ``plant`` (its
             state drives the actual tip path); None: the whole plant is the arm.
+        package_map: (with a ``package://`` model) a PackageMap holding the packages your
+            own Parser used (e.g. ``parser.package_map()``); None: Drake's default map.
         prefix: Meshcat path under ``/drake`` for this arm (see :class:`ArmView`).
         offset: (3,) world translation of the view (m), to place several arms side by
             side; it moves the drawing only, not the simulation.
@@ -229,7 +288,8 @@ def add_arm_view(
         An :class:`ArmView`.
 
     Raises:
-        ConfigError: ``prefix`` is empty or ``publish_period`` is not > 0.
+        ConfigError: ``prefix`` is empty, ``publish_period`` is not > 0, or ``model`` cannot
+            be loaded or has another number of joints than ``desired_state``.
     """
     if not isinstance(prefix, str) or not prefix.strip("/") or " " in prefix:
         raise ConfigError(
@@ -283,8 +343,17 @@ def add_arm_view(
                 f"{prefix.replace('/', '_')}_ghost_scene_graph", SceneGraph()
             )
             ghost_plant.RegisterAsSourceForSceneGraph(ghost_scene_graph)
-        load_arm_into(ghost_plant, model)
+        _load_ghost(ghost_plant, model, package_map)
+        _copy_base_welds(plant, model_instance, ghost_plant)
         ghost_plant.Finalize()
+        size = desired_port.size()
+        if 2 * ghost_plant.num_positions() != size or ghost_plant.num_velocities() * 2 != size:
+            raise ConfigError(
+                "model",
+                f"the ghost of {model} has {ghost_plant.num_positions()} positions and "
+                f"{ghost_plant.num_velocities()} velocities; desired_state has {size} entries "
+                "([qd, vd] of the arm's joints)",
+            )
     if ghost:
         to_pose = builder.AddNamedSystem(
             f"{prefix.replace('/', '_')}_ghost_pose",
