@@ -90,6 +90,31 @@ _TORQUE_SAFE_SQ = 1e12
 SCALAR_TYPES = (float, None)
 
 
+def _check_weights(W, b, n):
+    """``initial_weights`` as a (b, n) float array; ConfigError unless finite and of that
+    shape."""
+    try:
+        W = np.array(W, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError("initial_weights", f"must be a ({b}, {n}) array of numbers") from None
+    if W.shape != (b, n):
+        raise ConfigError(
+            "initial_weights", f"must have shape (num_centers, n) = ({b}, {n}), got {W.shape}"
+        )
+    if not np.all(np.isfinite(W)):
+        raise ConfigError("initial_weights", "must be finite (it holds NaN or infinity)")
+    return W
+
+
+def _public_name(cls):
+    """The name users write: ``AfsncController`` or ``AfsncController_[AutoDiffXd]``."""
+    return cls.__name__
+
+
+#: The default divergence limits (|q| rad, |v| rad/s, |tau| N m) of :mod:`afsnc_drake.core.limits`.
+DEFAULT_DIVERGENCE_LIMITS = (ANGLE_LIMIT, VELOCITY_LIMIT, TORQUE_LIMIT)
+
+
 def _values(x):
     """The float values of an array of floats or AutoDiffXd."""
     x = np.asarray(x)
@@ -105,15 +130,51 @@ class SlidingModeControllerBase:
     Subclasses set ``KIND`` (the name), ``SURFACE`` (``"linear"`` or ``"fast"``),
     ``USES_NETWORK`` and ``USES_ADAPTIVE_GAIN``.
 
-    Constructor args (of each controller class):
+    Ports (Drake's names, as InverseDynamicsController):
+        inputs: ``estimated_state`` [q, v] (2n); ``desired_state`` [qd, vd] (2n);
+            ``desired_acceleration`` (n, optional: zero when unconnected); ``enabled`` (1,
+            optional: unconnected or >= 0.5 runs; below 0.5 or NaN a sample commands zero
+            torque and keeps W and xi).
+        outputs: ``generalized_force`` tau_k (n, held over [t_k, t_(k+1)), no direct
+            feedthrough); ``actuation`` u = B^-1 tau_k (n; only with ``plant=``: wire this
+            one into the plant's actuation input); ``sliding_surface`` (n);
+            ``nn_estimate`` (n); ``adaptive_gain`` (1); ``rbf_weights`` (b n);
+            ``weight_norms`` (n); ``diagnostics`` (3n + 1); ``controller_state`` (all).
+
+    Timing (THEORY.md section 12): the sample at t_k = k T is a periodic discrete update at
+    offset 0, so the plant integrates tau_k over [t_k, t_(k+1)). A logger of
+    ``generalized_force`` sampled at t_k (``LogVectorOutput(..., publish_period=T)``)
+    records the value held *before* the update at t_k, i.e. tau_(k-1) (row k of the log is
+    the torque computed at t_(k-1)); shift it by one row, or log at the end as ``run_loop``
+    does. To model one sample of actuation delay use a ZeroOrderHold(T) (or this
+    controller's own hold): Drake's ``DiscreteTimeDelay(T, 1, n)`` between the controller
+    and the plant gives *two* samples of delay, since the controller's output is already
+    held for one.
+
+    Constructor args (of each controller class, all keywords after ``num_joints``):
         num_joints: n, the number of joints (>= 1).
         params: a :class:`~afsnc_drake.config.params.ControllerParams`; None takes the kind's
-            "paper" defaults. They are the default parameters of new contexts.
+            "paper" defaults. They are the default parameters of new contexts (see
+            :meth:`set_default_params`).
         control_period: sampling period T in seconds (> 0).
         step: which implementation of the control step runs: ``"auto"`` (the compiled
             one when it is installed and current, else numpy), ``"compiled"`` or
             ``"numpy"`` (see :mod:`afsnc_drake.core.kernel`). Both compute the same values
             (equal to ~1e-15 relative); the compiled one is faster.
+        initial_weights: the (b, n) finite weights W of new contexts (None: the file of
+            ``params.initial_weights``, else zeros).
+        plant: optionally the finalized MultibodyPlant the controller drives; it then also
+            has the ``actuation`` output.
+        model_instance: with ``plant``, the arm's model instance (None: the whole plant).
+        divergence_limits: (|q| rad, |v| rad/s, |tau| N m) beyond which a sample ends the
+            simulation (``EventStatus.ReachedTermination``: ``AdvanceTo`` returns early and
+            ``status.message()`` says why); default (1e3, 1e3, 1e6); each entry None (off)
+            or >= its default; None turns all three off.
+
+    Copies: ``Clone()`` and ``copy.deepcopy`` return a new controller of the same class
+    with the same constructor arguments, current default parameters and name (no context
+    is copied: contexts of the original do not fit the copy). ``ToAutoDiffXd()`` returns
+    the AutoDiffXd controller with the same.
     """
 
     KIND = None
@@ -121,9 +182,29 @@ class SlidingModeControllerBase:
     USES_NETWORK = False
     USES_ADAPTIVE_GAIN = False
 
-    def _build(self, T_scalar, num_joints, params, control_period, step, initial_weights=None):
+    def _build(
+        self,
+        T_scalar,
+        num_joints,
+        params,
+        control_period,
+        step,
+        initial_weights=None,
+        plant=None,
+        model_instance=None,
+        actuation_from_force=None,
+        divergence_limits=DEFAULT_DIVERGENCE_LIMITS,
+    ):
         n = checks.integer(num_joints, "num_joints", low=1)
         self._n = n
+        self._limits = _check_divergence_limits(divergence_limits)
+        if actuation_from_force is None and plant is not None:
+            actuation_from_force = _actuation_from_force(plant, model_instance, n)
+        elif plant is None and model_instance is not None:
+            raise ConfigError("model_instance", "needs plant= (the MultibodyPlant it belongs to)")
+        self._u_from_tau = actuation_from_force
+        # Set by systems.delay.add_delay_compensator, which does delay_compensation.
+        self._delay_compensator = None
         self._T = checks.period(control_period, "control_period")
         if params is None:
             params = default_params(self.KIND)
@@ -135,7 +216,7 @@ class SlidingModeControllerBase:
             initial_weights = load_weights_file(
                 p.initial_weights, b, n, f"{self._path}.initial_weights"
             )
-        W0 = np.zeros((b, n)) if initial_weights is None else np.array(initial_weights, float)
+        W0 = np.zeros((b, n)) if initial_weights is None else _check_weights(initial_weights, b, n)
         self._W0 = W0
         self._scalar = T_scalar
         self._step_choice = step
@@ -158,6 +239,17 @@ class SlidingModeControllerBase:
         self._param_index = self.DeclareNumericParameter(
             BasicVector_[T_scalar](self._default_vector)
         )
+        # Drake copies the model vector when it is declared and pydrake 1.51 lets a Python
+        # system override neither SetDefaultParameters nor SetRandomParameters, so the
+        # defaults of set_default_params reach a context through this flag: 1 in every
+        # context Drake defaults (SetDefaultContext, SetRandomContext, new contexts), 0
+        # once set_params wrote the gains; an initialization event puts the current
+        # defaults into a context still holding the model vector with the flag at 1.
+        self._model_vector = self._default_vector.copy()
+        self._model_state = self._initial_state(p.xi0)
+        self._defaults_changed = False
+        self._pending_index = self.DeclareNumericParameter(BasicVector_[T_scalar]([1.0]))
+        self.DeclareInitializationPublishEvent(self._apply_default_params)
 
         self._group = self.DeclareDiscreteState(BasicVector_[T_scalar](self._initial_state(p.xi0)))
         # Where each part sits in the state vector.
@@ -168,9 +260,13 @@ class SlidingModeControllerBase:
         self._declare_slice_port("weight_norms", layout["weight_norms"])
         self._declare_slice_port("diagnostics", layout["diagnostics"])
         self.DeclareStateOutputPort("controller_state", self._group)
+        if self._u_from_tau is not None:
+            self._declare_actuation_port()
         update = self._update_compiled if self._step == "compiled" else self._update_numpy
         self.DeclarePeriodicDiscreteUpdateEvent(self._T, 0.0, update)
-        self.set_name(self.KIND)
+        # No name of its own: as for Drake's systems, DiagramBuilder.AddSystem gives an
+        # unnamed system a unique one, so two controllers of one kind build; the library's
+        # diagrams name theirs (AddNamedSystem(kind, ...): GetSubsystemByName("afsnc")).
 
     def _declare_slice_port(self, name, where):
         start, stop = where.start, where.stop
@@ -182,6 +278,24 @@ class SlidingModeControllerBase:
         ticket = self.discrete_state_ticket(DiscreteStateIndex(int(group)))
         self.DeclareVectorOutputPort(name, stop - start, calc, prerequisites_of_calc={ticket})
 
+    def _declare_actuation_port(self):
+        """The ``actuation`` output: u = B^-1 tau_k for the plant's actuation input (of
+        the model instance), as InverseDynamicsController's ``actuation`` port."""
+        n, group, M = self._n, self._group, self._u_from_tau
+
+        def calc(context, output):
+            tau = context.get_discrete_state(group).CopyToVector()[:n]
+            output.SetFromVector(M @ tau)
+
+        ticket = self.discrete_state_ticket(DiscreteStateIndex(int(group)))
+        self.DeclareVectorOutputPort("actuation", n, calc, prerequisites_of_calc={ticket})
+
+    @property
+    def actuation_from_force(self):
+        """The (n, n) matrix B^-1 of the ``actuation`` output (u = B^-1 tau), or None for a
+        controller built without ``plant=``."""
+        return None if self._u_from_tau is None else self._u_from_tau.copy()
+
     def _initial_state(self, xi0):
         """The state where a run starts: zero torque and diagnostics but xi and the
         weight norms, the initial weights and xi0 (adaptive kinds)."""
@@ -189,12 +303,81 @@ class SlidingModeControllerBase:
         xi = xi0 if self.USES_ADAPTIVE_GAIN else 0.0
         return np.concatenate([np.zeros(3 * n), [xi], column_norms(W0), W0.ravel(), [xi]])
 
+    def _holds_model_defaults(self, context):
+        """True when ``context`` (the controller's) holds Drake's model parameters, not
+        written by ``set_params`` since it was defaulted, while ``set_default_params``
+        changed the defaults."""
+        if not self._defaults_changed:
+            return False
+        if _values(context.get_numeric_parameter(self._pending_index).CopyToVector())[0] != 1.0:
+            return False
+        vec = _values(context.get_numeric_parameter(self._param_index).CopyToVector())
+        return bool(np.array_equal(vec, self._model_vector))
+
+    def _apply_default_params(self, context):
+        """The initialization event: a context that Drake defaulted gets the defaults of
+        :meth:`set_default_params` (and, if its state is still the model state, the
+        initial state of those defaults: their ``xi0``). It also refuses a
+        ``delay_compensation`` that no compensator does."""
+        if self._p.delay_compensation and self._delay_compensator is None:
+            raise ConfigError(
+                f"{self._path}.delay_compensation",
+                f"is {self._p.delay_compensation} but this controller has no delay "
+                "compensator: call afsnc_drake.systems.delay.add_delay_compensator(builder, "
+                "controller, delay, plant_model=...) after connecting its inputs, or use 0",
+            )
+        if self._holds_model_defaults(context):
+            context.get_mutable_numeric_parameter(self._param_index).SetFromVector(
+                self._default_vector
+            )
+            context.get_mutable_numeric_parameter(self._pending_index).SetFromVector([0.0])
+            group = int(self._group)
+            state = _values(context.get_discrete_state(group).CopyToVector())
+            if np.array_equal(state, self._model_state):
+                context.SetDiscreteState(group, self._initial_state(self._p.xi0))
+        return _SUCCEEDED
+
     def _copy_args(self):
         """The constructor arguments that rebuild this controller (scalar conversion)."""
         return (self._n, self._p_as_params(), self._T, self._step_choice, self._W0)
 
+    def _copy_kwargs(self):
+        """The keyword arguments that rebuild this controller (its actuation matrix, not
+        the plant: a converted diagram holds a converted plant)."""
+        return {"actuation_from_force": self._u_from_tau, "divergence_limits": self._limits}
+
+    @property
+    def divergence_limits(self):
+        """(|q| rad, |v| rad/s, |tau| N m): the limits beyond which a sample ends the run
+        (inf: that limit is off)."""
+        return self._limits
+
+    def _copy_compensation(self, other):
+        self._delay_compensator = other._delay_compensator
+
     def _p_as_params(self):
         return self.get_params(None)
+
+    def __repr__(self):
+        name = self.get_name()
+        extra = ", plant=..." if self._u_from_tau is not None else ""
+        return (
+            f"{_public_name(type(self))}(num_joints={self._n}, control_period={self._T:g}, "
+            f"step={self._step!r}{extra}, name={name!r})"
+        )
+
+    def Clone(self):
+        """A new controller of this class with the same constructor arguments, current
+        default parameters (:meth:`set_default_params`), delay-compensation mark and name.
+        Contexts are not copied (those of this controller do not fit the copy)."""
+        copy = type(self)(*self._copy_args(), **self._copy_kwargs())
+        copy._copy_compensation(self)
+        copy.set_name(self.get_name())
+        return copy
+
+    def __deepcopy__(self, memo):
+        """``copy.deepcopy``: the same as :meth:`Clone`."""
+        return self.Clone()
 
     # --- accessors --------------------------------------------------------------
     @property
@@ -253,13 +436,61 @@ class SlidingModeControllerBase:
             return self.GetMyContextFromRoot(context)
 
     # --- parameters in the Context (THEORY.md section 12) ------------------------------
+    def set_default_params(self, params):
+        """Sets the default gains: those of contexts Drake creates or resets afterwards
+        (``CreateDefaultContext``, ``SetDefaultContext``, ``SetRandomContext``, and so
+        Drake's ``RandomSimulation`` / ``MonteCarloSimulation``), of :meth:`get_params`
+        (None), :attr:`params` and of scalar-converted copies. Drake's ``SetDefault...``
+        convention (e.g. ``MultibodyPlant.SetDefaultPositions``).
+
+        How they reach a context: Drake defaults a context to the parameters given to the
+        constructor (pydrake 1.51 lets a Python system override neither
+        ``SetDefaultParameters`` nor ``SetRandomParameters``); an initialization event
+        (``Simulator.Initialize``, which ``AdvanceTo`` and ``RandomSimulation`` run) then
+        replaces them by these defaults, and the learned state by theirs (xi0) if the
+        state is still the initial one. :meth:`get_params` of such a context already
+        reports the new defaults before that. A context that ``set_params`` wrote keeps its
+        gains. A context used without a Simulator (``Linearize``, a forced update) gets
+        them with ``set_params(controller.params, context)``.
+
+        Args:
+            params: a :class:`~afsnc_drake.config.params.ControllerParams`; the fields that
+                shape the controller (``num_centers``, ``delay_compensation``,
+                ``initial_weights``) must equal the built ones.
+
+        Returns:
+            The resolved parameters.
+
+        Raises:
+            ConfigError: bad parameters or a structure field that differs.
+        """
+        p = self._resolve_same_structure(params)
+        self._p = p
+        self._default_vector = pack_params(p, self._n)
+        self._defaults_changed = True
+        return p
+
+    def _resolve_same_structure(self, params):
+        """``params`` resolved for this controller; ConfigError if a structure field
+        differs from the built one."""
+        p = resolve_params(params, self._n, self._path, self._T)
+        for field in STRUCTURE_FIELDS:
+            old, new = getattr(self._p, field), getattr(p, field)
+            if old != new:
+                raise ConfigError(
+                    f"{self._path}.{field}",
+                    f"cannot change on a built controller ({old!r} -> {new!r}): build a new one",
+                )
+        return p
+
     def set_params(self, params, context=None):
         """Sets the gains of ``context`` (the controller's own or the root context of a
         diagram that contains it).
 
-        Drake fixes a system's default parameters when it is built (they are the
-        ``params`` given to the constructor); a context's parameters can change at any
-        time, so two contexts of one diagram can hold different gains. The fields that
+        The defaults of new contexts are the constructor's ``params`` or those of
+        :meth:`set_default_params`; a context's parameters can change at any time, so two
+        contexts of one diagram can hold different gains, and a context written here
+        keeps them through the initialization event of :meth:`set_default_params`. The fields that
         shape the controller (``num_centers``, ``delay_compensation``,
         ``initial_weights``) must stay as built. The state (weights, xi) is not touched:
         ``reset_learned_state`` gives xi the context's ``xi0`` and W the initial weights.
@@ -277,20 +508,13 @@ class SlidingModeControllerBase:
         if context is None:
             raise ConfigError(
                 "context",
-                "set_params needs the context whose gains change: Drake fixes a system's "
-                "default parameters when it is built (build a new controller for other "
-                "defaults)",
+                "set_params needs the context whose gains change (set_default_params sets "
+                "the defaults of new and reset contexts)",
             )
-        p = resolve_params(params, self._n, self._path, self._T)
-        for field in STRUCTURE_FIELDS:
-            old, new = getattr(self._p, field), getattr(p, field)
-            if old != new:
-                raise ConfigError(
-                    f"{self._path}.{field}",
-                    f"cannot change on a built controller ({old!r} -> {new!r}): build a new one",
-                )
+        p = self._resolve_same_structure(params)
         ctx = self._my_context(context)
         ctx.get_mutable_numeric_parameter(self._param_index).SetFromVector(pack_params(p, self._n))
+        ctx.get_mutable_numeric_parameter(self._pending_index).SetFromVector([0.0])
         return p
 
     def get_params(self, context):
@@ -301,12 +525,11 @@ class SlidingModeControllerBase:
         Args:
             context: the controller's context, a root context containing it, or None.
         """
-        if context is None:
+        ctx = None if context is None else self._my_context(context)
+        if ctx is None or self._holds_model_defaults(ctx):
             vec = self._default_vector
         else:
-            vec = _values(
-                self._my_context(context).get_numeric_parameter(self._param_index).CopyToVector()
-            )
+            vec = _values(ctx.get_numeric_parameter(self._param_index).CopyToVector())
         g = unpack_params(vec, self._n)
         fields = {f: getattr(g, f) for f in g.__dataclass_fields__}
         fields.update({f: getattr(self._p, f) for f in STRUCTURE_FIELDS})
@@ -387,9 +610,9 @@ class SlidingModeControllerBase:
         return port.Eval(context) if port.HasValue(context) else None
 
     def _disabled(self, context):
-        """True when the ``enabled`` input is connected and below 0.5."""
+        """True when the ``enabled`` input is connected and below 0.5 (or NaN)."""
         port = self._enabled_port
-        return port.HasValue(context) and port.Eval(context)[0] < 0.5
+        return port.HasValue(context) and not port.Eval(context)[0] >= 0.5
 
     def _hold_zero(self, discrete_state):
         """A sample while disabled: zero torque, weights and xi unchanged."""
@@ -423,19 +646,19 @@ class SlidingModeControllerBase:
                         f"input is not finite at t = {context.get_time():.6g} s "
                         f"(element {bad}: {value[bad]})",
                     )
-        found = first_violation(x_state[:n], x_state[n:], np.zeros(n))
+        found = first_violation(x_state[:n], x_state[n:], np.zeros(n), *self._limits)
         return None if found is None else self._stop(context, found)
 
     def _check_torque(self, context, tau):
         """The exact torque check (the fast path found ||tau||^2 large or not finite)."""
-        found = first_violation(np.zeros(self._n), np.zeros(self._n), tau)
+        found = first_violation(np.zeros(self._n), np.zeros(self._n), tau, *self._limits)
         return _SUCCEEDED if found is None else self._stop(context, found)
 
     def _update_compiled(self, context, discrete_state):
         # The compiled step: the whole sample in one C call, on this context's parameter
         # vector and this call's view of the state (the hot path: no helper calls).
         gate, accel = self._enabled_port, self._accel_port
-        if gate.HasValue(context) and gate.Eval(context)[0] < 0.5:
+        if gate.HasValue(context) and not gate.Eval(context)[0] >= 0.5:
             return self._hold_zero(discrete_state)
         args = (
             context.get_numeric_parameter(self._param_index).value(),
@@ -506,6 +729,95 @@ class SlidingModeControllerBase:
         return _SUCCEEDED
 
 
+def _check_divergence_limits(limits):
+    """The (angle, velocity, torque) limits as floats (inf for off).
+
+    ``limits``: None (all off) or three entries, each None (off) or a number at least the
+    default (the compiled step's fast path only looks closer beyond the defaults, so a
+    smaller limit would not be checked at every sample).
+    """
+    if limits is None:
+        return (np.inf, np.inf, np.inf)
+    try:
+        entries = tuple(limits)
+    except TypeError:
+        entries = ()
+    if len(entries) != 3:
+        raise ConfigError(
+            "divergence_limits",
+            f"must be None or (angle, velocity, torque), got {limits!r}",
+        )
+    out = []
+    for name, value, default in zip(
+        ("angle", "velocity", "torque"), entries, DEFAULT_DIVERGENCE_LIMITS
+    ):
+        if value is None:
+            out.append(np.inf)
+            continue
+        try:
+            value = float(value)
+        except (TypeError, ValueError):
+            value = np.nan
+        if not value >= default:
+            raise ConfigError(
+                "divergence_limits",
+                f"the {name} limit must be None (off) or a number >= {default:g}, "
+                f"got {entries[len(out)]!r}",
+            )
+        out.append(value)
+    return tuple(out)
+
+
+def _actuation_from_force(plant, model_instance, n):
+    """B^-1 of ``plant`` (restricted to ``model_instance``, or the whole plant): the
+    (n, n) matrix that maps the generalized force of the instance's velocities to its
+    actuation input, in the order Drake's actuation port takes (the actuators' order,
+    which need not be the joints').
+
+    Raises:
+        ConfigError: ``plant`` not a finalized MultibodyPlant, ``model_instance`` not one
+            of its instances, or that instance not fully actuated with n joints.
+    """
+    from pydrake.multibody.plant import MultibodyPlant
+
+    if not isinstance(plant, MultibodyPlant) or not plant.is_finalized():
+        raise ConfigError(
+            "plant", f"must be a finalized MultibodyPlant (float), got {type(plant).__name__}"
+        )
+    nv, nu = plant.num_velocities(), plant.num_actuated_dofs()
+    B = plant.MakeActuationMatrix()  # (nv, nu), columns in the actuation port's order
+    if model_instance is None:
+        rows, cols = np.arange(nv), np.arange(nu)
+        what = "the plant"
+    else:
+        try:
+            rows = plant.GetVelocitiesFromArray(model_instance, np.arange(nv, dtype=float))
+            name = plant.GetModelInstanceName(model_instance)
+        except Exception:
+            raise ConfigError(
+                "model_instance", f"not a model instance of this plant: {model_instance!r}"
+            ) from None
+        rows = rows.astype(int)
+        starts = []
+        for index in plant.GetJointActuatorIndices(model_instance):
+            actuator = plant.get_joint_actuator(index)
+            starts.extend(
+                range(actuator.input_start(), actuator.input_start() + actuator.num_inputs())
+            )
+        cols = np.array(sorted(starts), dtype=int)
+        what = f"model instance {name!r}"
+    if len(rows) != n or len(cols) != n:
+        raise ConfigError(
+            "plant",
+            f"{what} has {len(rows)} velocities and {len(cols)} actuator inputs; this "
+            f"controller has num_joints = {n} (a fully actuated arm of n joints is accepted)",
+        )
+    B_inst = B[np.ix_(rows, cols)]
+    if abs(np.linalg.det(B_inst)) < 1e-12:
+        raise ConfigError("plant", f"the actuation matrix of {what} is not invertible")
+    return np.linalg.inv(B_inst)
+
+
 def _no_derivatives(self, context, derivatives):
     """No continuous state: nothing to compute (see ``_NANOBIND``)."""
 
@@ -537,16 +849,35 @@ def _template(kind, template_name):
             control_period=0.005,
             step="auto",
             initial_weights=None,
+            plant=None,
+            model_instance=None,
             converter=None,
+            actuation_from_force=None,
+            divergence_limits=DEFAULT_DIVERGENCE_LIMITS,
         ):
             LeafSystem_[T].__init__(self, converter)
-            self._build(T, num_joints, params, control_period, step, initial_weights)
+            self._build(
+                T,
+                num_joints,
+                params,
+                control_period,
+                step,
+                initial_weights,
+                plant,
+                model_instance,
+                actuation_from_force,
+                divergence_limits,
+            )
 
         def _construct_copy(self, other, converter=None):
-            _construct(self, *other._copy_args(), converter=converter)
+            _construct(self, *other._copy_args(), converter=converter, **other._copy_kwargs())
+            self._copy_compensation(other)
 
         doc = info.summary + "\n\n" + SlidingModeControllerBase.__doc__.split("\n\n", 1)[1]
         body = dict(attributes, _construct=_construct, _construct_copy=_construct_copy, __doc__=doc)
+        # LeafSystem_ comes first in the bases: these must win over its own.
+        for method in ("Clone", "__deepcopy__", "__repr__"):
+            body[method] = getattr(SlidingModeControllerBase, method)
         if _NANOBIND:
             body["DoCalcTimeDerivatives"] = _no_derivatives
         return type(template_name.rstrip("_"), (LeafSystem_[T], SlidingModeControllerBase), body)
@@ -554,6 +885,22 @@ def _template(kind, template_name):
     return TemplateSystem.define(
         template_name, T_list=[float, _autodiff()], scope=sys.modules[__name__]
     )(instantiate)
+
+
+def _publish_names(template, name):
+    """Gives the instantiations of ``template`` the names and signature a user reads:
+    ``AfsncController`` (float) and ``AfsncController_[AutoDiffXd]`` instead of Drake's
+    mangled ``AfsncController_𝓣float𝓤``, and the constructor's keyword parameters instead
+    of ``(*args, **kwargs)``."""
+    import inspect
+
+    for param, suffix in ((float, ""), (_autodiff(), "_[AutoDiffXd]")):
+        cls = template[param]
+        cls.__name__ = cls.__qualname__ = name + suffix
+        sig = inspect.signature(cls._construct)
+        hidden = ("self", "converter", "actuation_from_force")
+        keep = [p for p in sig.parameters.values() if p.name not in hidden]
+        cls.__signature__ = sig.replace(parameters=keep)
 
 
 def _autodiff():
@@ -578,10 +925,21 @@ with quick_module_lookup():
         # Both scalar types instantiated here (Drake instantiates on first use), while the
         # module lookup is quick.
         _template_system[_autodiff()]
+        _publish_names(_template_system, _name)
 del _kind, _name, _template_system
 
 
-def make_controller(kind, num_joints, params=None, control_period=0.005, step="auto"):
+def make_controller(
+    kind,
+    num_joints,
+    params=None,
+    control_period=0.005,
+    step="auto",
+    *,
+    plant=None,
+    model_instance=None,
+    divergence_limits=DEFAULT_DIVERGENCE_LIMITS,
+):
     """Builds the controller of one kind.
 
     Args:
@@ -591,6 +949,18 @@ def make_controller(kind, num_joints, params=None, control_period=0.005, step="a
         control_period: T in seconds.
         step: ``"auto"``, ``"compiled"`` or ``"numpy"`` (see
             :class:`SlidingModeControllerBase`).
+        plant: optionally the finalized MultibodyPlant the controller drives: it then
+            also has the ``actuation`` output (u = B^-1 tau).
+        model_instance: with ``plant``, the arm's model instance (None: the whole plant).
+        divergence_limits: see :class:`SlidingModeControllerBase`.
     """
     check_kind(kind)
-    return CONTROLLER_CLASSES[kind](num_joints, params, control_period, step)
+    return CONTROLLER_CLASSES[kind](
+        num_joints,
+        params,
+        control_period,
+        step,
+        plant=plant,
+        model_instance=model_instance,
+        divergence_limits=divergence_limits,
+    )
