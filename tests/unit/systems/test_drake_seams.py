@@ -48,7 +48,7 @@ def test_the_library_diagrams_still_name_the_controller_by_its_kind():
 
 
 # --- seam 2: default gains, SetRandomContext and MonteCarloSimulation -----------------------
-EXAMPLES = __import__("pathlib").Path(__file__).resolve().parents[1] / "examples"
+EXAMPLES = __import__("pathlib").Path(__file__).resolve().parents[3] / "examples"
 
 
 def _gains(**change):
