@@ -510,7 +510,7 @@ def plot_metrics(table, out):
     Returns:
         The paths written.
     """
-    from afsnc_drake.views.plots import STYLE, _save, pyplot
+    from afsnc_drake.views.plots import STYLE, pyplot, save_figure
 
     plt = pyplot()
 
@@ -584,6 +584,6 @@ def plot_metrics(table, out):
         )
         fig.tight_layout()
         path = Path(out) / f"{metric}.png"
-        _save(fig, path)
+        save_figure(fig, path)
         paths.append(path)
     return paths

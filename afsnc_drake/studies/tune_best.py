@@ -124,7 +124,7 @@ def write_best(cfg, out, done):
 
 
 def _plot_history(path, cfg, done):
-    from afsnc_drake.views.plots import STYLE, _save, pyplot
+    from afsnc_drake.views.plots import STYLE, pyplot, save_figure
 
     plt = pyplot()
 
@@ -144,4 +144,4 @@ def _plot_history(path, cfg, done):
     ax.set_title(f"Tuning: {cfg.budget} trials per controller; best so far (line)")
     ax.legend()
     fig.tight_layout()
-    _save(fig, path)
+    save_figure(fig, path)

@@ -5,6 +5,7 @@ Every function takes ``logs``, a dict from controller kind to the arrays of its
 order the curves are drawn, and writes one PNG atomically.
 """
 
+import contextlib
 import functools
 import io as _io
 
@@ -48,11 +49,116 @@ STYLE = {
 ZOOM_S = 3.0
 
 
-def _save(fig, path):
+#: Resolution (dots per inch) of the PNG files.
+DPI = 110
+
+
+def save_figure(fig, path, dpi=DPI):
+    """Renders ``fig`` once into a PNG in memory, closes it and writes the bytes to
+    ``path`` atomically.
+
+    A layout already applied (``fig.tight_layout()`` or :func:`tight_layout_once`) leaves
+    the figure a placeholder layout engine, for which ``savefig`` would draw the whole
+    figure a second time before the real render; that placeholder does nothing, so it is
+    dropped first. An active engine (e.g. ``layout="constrained"``) is kept.
+
+    Args:
+        fig: a matplotlib Figure on the Agg canvas.
+        path: the PNG file to write (pathlib.Path or str).
+        dpi: the resolution.
+    """
+    from matplotlib.layout_engine import PlaceHolderLayoutEngine
+
+    if isinstance(fig.get_layout_engine(), PlaceHolderLayoutEngine):
+        fig.set_layout_engine(None)
     buf = _io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
+    fig.savefig(buf, format="png", dpi=dpi)
     pyplot().close(fig)
     write_bytes(path, buf.getvalue())
+
+
+def tight_layout_once(fig, rect=None, pad=1.08):
+    """``fig.tight_layout(rect=rect, pad=pad)`` with the decorations measured once.
+
+    matplotlib's tight layout with a ``rect`` measures every Axes' tick labels, labels
+    and titles twice (the second pass only redoes the arithmetic with the rect's
+    margins); this measures them once and does the same arithmetic (that of
+    ``matplotlib._tight_layout._auto_adjust_subplotpars``), so the subplot parameters
+    are the same. For figures whose Axes come from one ``subplots`` grid (no suplabels,
+    no warning cases: it leaves the layout as it is where tight_layout would warn).
+
+    Args:
+        fig: a matplotlib Figure whose Axes all come from one grid.
+        rect: (left, bottom, right, top) in figure fractions the decorated grid must fit
+            into, or None for the whole figure.
+        pad: padding at the figure's edges and between Axes, in font sizes.
+    """
+    import matplotlib as mpl
+    from matplotlib.font_manager import FontProperties
+
+    renderer = fig.canvas.get_renderer()
+    to_fig = fig.transFigure.inverted()
+    axes = [ax for ax in fig.axes if ax.get_subplotspec() is not None and ax.get_visible()]
+    if not axes:
+        return
+    rows, cols = axes[0].get_subplotspec().get_gridspec().get_geometry()
+    vspaces = np.zeros((rows + 1, cols))
+    hspaces = np.zeros((rows, cols + 1))
+    with getattr(renderer, "_draw_disabled", contextlib.nullcontext)():
+        boxes = [ax.get_tightbbox(renderer, for_layout_only=True) for ax in axes]
+    for ax, raw in zip(axes, boxes):
+        spec = ax.get_subplotspec()
+        box = spec.get_position(fig)
+        tight = to_fig.transform_bbox(raw)
+        rs, cs = spec.rowspan, spec.colspan
+        hspaces[rs, cs.start] += box.xmin - tight.xmin
+        hspaces[rs, cs.stop] += tight.xmax - box.xmax
+        vspaces[rs.start, cs] += tight.ymax - box.ymax
+        vspaces[rs.stop, cs] += box.ymin - tight.ymin
+    width, height = fig.get_size_inches()
+    pad_inch = pad * FontProperties(size=mpl.rcParams["font.size"]).get_size_in_points() / 72
+    pad_w, pad_h = pad_inch / width, pad_inch / height
+    suptitle = fig._suptitle
+    title_h = 0.0
+    if suptitle is not None and suptitle.get_in_layout():
+        title_h = to_fig.transform_bbox(suptitle.get_window_extent(renderer)).height + pad_h
+
+    def adjust(left, bottom, right, top):
+        # margins given by the rect (non-zero) are kept; the others come from the Axes
+        margin_left = left or max(hspaces[:, 0].max(), 0) + pad_w
+        margin_right = (1 - right if right else None) or max(hspaces[:, -1].max(), 0) + pad_w
+        margin_top = (1 - top if top else None) or (max(vspaces[0, :].max(), 0) + pad_h + title_h)
+        margin_bottom = bottom or max(vspaces[-1, :].max(), 0) + pad_h
+        if margin_left + margin_right >= 1 or margin_bottom + margin_top >= 1:
+            return None
+        kwargs = dict(
+            left=margin_left, right=1 - margin_right, bottom=margin_bottom, top=1 - margin_top
+        )
+        if cols > 1:
+            hspace = hspaces[:, 1:-1].max() + pad_w
+            h_axes = (1 - margin_right - margin_left - hspace * (cols - 1)) / cols
+            if h_axes < 0:
+                return None
+            kwargs["wspace"] = hspace / h_axes
+        if rows > 1:
+            vspace = vspaces[1:-1, :].max() + pad_h
+            v_axes = (1 - margin_top - margin_bottom - vspace * (rows - 1)) / rows
+            if v_axes < 0:
+                return None
+            kwargs["hspace"] = vspace / v_axes
+        return kwargs
+
+    kwargs = adjust(0, 0, 0, 0)
+    if rect is not None and kwargs is not None:
+        left, bottom, right, top = rect
+        kwargs = adjust(
+            left + kwargs["left"],
+            bottom + kwargs["bottom"],
+            right - (1 - kwargs["right"]),
+            top - (1 - kwargs["top"]),
+        )
+    if kwargs:
+        fig.subplots_adjust(**kwargs)
 
 
 def _two_joint_figure(logs, series, ylabel, title, path, reference=None, zoom_ylim=None):
@@ -115,8 +221,8 @@ def _two_joint_figure(logs, series, ylabel, title, path, reference=None, zoom_yl
         bbox_to_anchor=(0.5, 0.97),
         frameon=False,
     )
-    fig.tight_layout(rect=(0, 0, 1, 0.95))
-    _save(fig, path)
+    tight_layout_once(fig, rect=(0, 0, 1, 0.95))
+    save_figure(fig, path)
 
 
 def _zoom_limits(series, t_end=ZOOM_S, margin=0.08):
@@ -248,8 +354,8 @@ def figure_f_estimate(logs, path):
                 ax.set_xlabel("time t (s)")
             ax.legend(loc="lower right", fontsize=8, framealpha=0.9)
     fig.suptitle("Fig. 6: nonlinear function f(x) and its RBF estimate", fontsize=13)
-    fig.tight_layout()
-    _save(fig, path)
+    tight_layout_once(fig)
+    save_figure(fig, path)
 
 
 def make_figures(logs, out_dir):
