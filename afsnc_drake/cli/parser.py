@@ -3,12 +3,42 @@ each bound to its handler (:mod:`afsnc_drake.cli.commands`, :mod:`afsnc_drake.cl
 and usage errors in one line (:class:`OneLineErrorParser`)."""
 
 import argparse
+import importlib
 
-from afsnc_drake.cli.commands import cmd_compare, cmd_evaluate, cmd_run, cmd_sweep, cmd_tune
 from afsnc_drake.cli.messages import PROG
-from afsnc_drake.cli.real_robot import cmd_drive, cmd_sim_robot
-from afsnc_drake.config.params import CONTROLLER_KINDS
-from afsnc_drake.config.scenario import PRESETS
+from afsnc_drake.config.presets import PRESETS
+from afsnc_drake.core.kinds import kind_names
+
+
+def _handler(module, name):
+    """The subcommand ``name`` of ``module``, imported when it runs: building the parser
+    (and ``afsnc-drake --help``) loads no numpy, pydrake or matplotlib.
+
+    Args:
+        module: the module's dotted name.
+        name: the handler's name in it (a callable of the parsed arguments).
+
+    Returns:
+        A callable of the parsed arguments returning the handler's exit status.
+    """
+
+    def run(args):
+        return getattr(importlib.import_module(module), name)(args)
+
+    run.__name__ = run.__qualname__ = name
+    run.__module__ = module
+    return run
+
+
+_COMMANDS = "afsnc_drake.cli.commands"
+_REAL_ROBOT = "afsnc_drake.cli.real_robot"
+cmd_run = _handler(_COMMANDS, "cmd_run")
+cmd_compare = _handler(_COMMANDS, "cmd_compare")
+cmd_sweep = _handler(_COMMANDS, "cmd_sweep")
+cmd_tune = _handler(_COMMANDS, "cmd_tune")
+cmd_evaluate = _handler(_COMMANDS, "cmd_evaluate")
+cmd_drive = _handler(_REAL_ROBOT, "cmd_drive")
+cmd_sim_robot = _handler(_REAL_ROBOT, "cmd_sim_robot")
 
 
 def _add_scenario_arg(parser):
@@ -49,7 +79,7 @@ def build_parser():
     run.add_argument(
         "--controller",
         default="afsnc",
-        choices=CONTROLLER_KINDS,
+        choices=kind_names(),
         help="controller kind (default: afsnc)",
     )
     run.add_argument("--out", default="out/run", help="output folder (default: out/run)")
@@ -135,7 +165,7 @@ def add_real_robot_commands(sub):
     drive.add_argument(
         "--controller",
         default="afsnc",
-        choices=CONTROLLER_KINDS,
+        choices=kind_names(),
         help="controller kind (default: afsnc)",
     )
     drive.add_argument("--out", default="out/drive", help="output folder (default: out/drive)")

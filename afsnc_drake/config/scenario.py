@@ -14,13 +14,12 @@ from pydrake.common.yaml import yaml_load_typed
 
 from afsnc_drake.config.checks import describe, join_key
 from afsnc_drake.config.params import CONTROLLER_KINDS, ControllerParams, default_params
+from afsnc_drake.config.presets import PRESETS
 from afsnc_drake.config.schema_check import check_document
 from afsnc_drake.errors import ConfigError
 
 PACKAGE_DIR = Path(__file__).resolve().parent.parent  # afsnc_drake/
 PRESET_DIR = PACKAGE_DIR / "scenarios"
-#: Built-in scenario names, each a YAML file shipped in ``afsnc_drake/scenarios``.
-PRESETS = ("paper", "paper-printed", "robust")
 
 
 def _vec(*values):
