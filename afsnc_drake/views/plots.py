@@ -53,28 +53,55 @@ ZOOM_S = 3.0
 DPI = 110
 
 
-def save_figure(fig, path, dpi=DPI):
-    """Renders ``fig`` once into a PNG in memory, closes it and writes the bytes to
-    ``path`` atomically.
+#: zlib level of the PNG files: 3 encodes in about 0.55 of the time of matplotlib's 6, the
+#: files (RGB, the figures being opaque) about as small as matplotlib's RGBA ones.
+PNG_COMPRESS_LEVEL = 3
 
-    A layout already applied (``fig.tight_layout()`` or :func:`tight_layout_once`) leaves
-    the figure a placeholder layout engine, for which ``savefig`` would draw the whole
-    figure a second time before the real render; that placeholder does nothing, so it is
-    dropped first. An active engine (e.g. ``layout="constrained"``) is kept.
+
+def render_png(fig, dpi=DPI):
+    """The figure drawn once, at ``dpi``, and encoded as PNG: the pixels of
+    ``fig.savefig(..., format="png", dpi=dpi)``, which draws a figure twice when a layout
+    was applied (``fig.tight_layout()`` leaves a placeholder layout engine, and savefig
+    draws once to run an engine before the real render). An active engine (e.g.
+    ``layout="constrained"``) runs within the one draw. RGB when every pixel is opaque,
+    RGBA otherwise; the figure's dpi is left at ``dpi``.
+
+    Args:
+        fig: a matplotlib Figure on the Agg canvas.
+        dpi: the resolution.
+
+    Returns:
+        The PNG file's bytes.
+    """
+    import matplotlib as mpl
+    from PIL import Image, PngImagePlugin
+
+    fig.set_dpi(dpi)
+    raw, (width, height) = fig.canvas.print_to_buffer()  # one draw, at ``dpi``
+    rgba = np.frombuffer(raw, dtype=np.uint8).reshape(height, width, 4)
+    opaque = bool((rgba[..., 3] == 255).all())
+    image = Image.fromarray(np.ascontiguousarray(rgba[..., :3]) if opaque else rgba)
+    info = PngImagePlugin.PngInfo()
+    info.add_text("Software", f"Matplotlib version{mpl.__version__}, https://matplotlib.org/")
+    png = _io.BytesIO()
+    image.save(png, format="png", dpi=(dpi, dpi), pnginfo=info, compress_level=PNG_COMPRESS_LEVEL)
+    return png.getvalue()
+
+
+def save_figure(fig, path, dpi=DPI):
+    """Renders ``fig`` once (:func:`render_png`), closes it and writes the PNG to ``path``
+    atomically.
 
     Args:
         fig: a matplotlib Figure on the Agg canvas.
         path: the PNG file to write (pathlib.Path or str).
         dpi: the resolution.
     """
-    from matplotlib.layout_engine import PlaceHolderLayoutEngine
-
-    if isinstance(fig.get_layout_engine(), PlaceHolderLayoutEngine):
-        fig.set_layout_engine(None)
-    buf = _io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi)
-    pyplot().close(fig)
-    write_bytes(path, buf.getvalue())
+    try:
+        data = render_png(fig, dpi)
+    finally:
+        pyplot().close(fig)
+    write_bytes(path, data)
 
 
 def tight_layout_once(fig, rect=None, pad=1.08):
