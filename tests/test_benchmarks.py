@@ -82,3 +82,27 @@ def test_benchmark_times_simulate_against_building_the_cpp_diagram(tmp_path):
     assert set(cases) == {"simulate/afsnc", "simulate/cpp"}
     assert cases["simulate/cpp"]["ratio_to_cpp"]["median"] == 1.0
     assert cases["simulate/afsnc"]["wall_s"]["median"] > 0
+
+
+def test_figures_startup_measures_compare_help_and_import(tmp_path, capsys):
+    short = tmp_path / "short.yaml"
+    short.write_text("duration: 0.2\n")
+    out = tmp_path / "f.json"
+    doc = _load("figures_startup").main(
+        [
+            "--runs",
+            "1",
+            "--scenario",
+            str(short),
+            "--root",
+            f"here={BENCH.parent}",
+            "--out",
+            str(out),
+        ]
+    )
+    assert json.loads(out.read_text()) == json.loads(json.dumps(doc))
+    res = doc["roots"]["here"]
+    for key in ("figures", "no_figures", "ratio", "help", "import", "python", "make_figures"):
+        assert len(res[key]["runs"]) == 1 and res[key]["median"] > 0, key
+    assert res["ratio"]["runs"][0] == res["figures"]["runs"][0] / res["no_figures"]["runs"][0]
+    assert "| ratio, per pair |" in capsys.readouterr().out
