@@ -188,7 +188,46 @@ def tight_layout_once(fig, rect=None, pad=1.08):
         fig.subplots_adjust(**kwargs)
 
 
-def _two_joint_figure(logs, series, ylabel, title, path, reference=None, zoom_ylim=None):
+def _two_joint_axes(n, frame):
+    """The Figure and its (n, 2) Axes for a two-joint figure: new ones, or with ``frame``
+    (a dict shared by the figures of one :func:`make_figures`) those of the previous
+    figure, emptied: no curves, no legend, autoscaled y, matplotlib's default subplot
+    parameters and dpi, i.e. as a new Figure would be, without building its Axes and
+    ticks again."""
+    import matplotlib as mpl
+
+    if frame is not None and frame.get("n") == n:
+        fig, axes = frame["fig"], frame["axes"]
+        fig.set_dpi(frame["dpi"])
+        fig.subplots_adjust(
+            **{k: mpl.rcParams[f"figure.subplot.{k}"] for k in frame["subplot_keys"]}
+        )
+        for legend in list(fig.legends):
+            legend.remove()
+        for ax in axes.flat:
+            for line in list(ax.lines):
+                line.remove()
+            ax.relim()
+            ax.set_prop_cycle(None)
+            ax.set_autoscaley_on(True)
+        return fig, axes
+    fig, axes = pyplot().subplots(
+        n, 2, figsize=(13, 3.4 * n), squeeze=False, gridspec_kw=dict(width_ratios=[2.2, 1])
+    )
+    if frame is not None:
+        frame.update(
+            n=n,
+            fig=fig,
+            axes=axes,
+            dpi=fig.dpi,
+            subplot_keys=("left", "right", "bottom", "top", "wspace", "hspace"),
+        )
+    return fig, axes
+
+
+def _two_joint_figure(
+    logs, series, ylabel, title, path, reference=None, zoom_ylim=None, frame=None
+):
     """Rows: joints; columns: the whole run and its first ZOOM_S seconds.
 
     Args:
@@ -199,11 +238,11 @@ def _two_joint_figure(logs, series, ylabel, title, path, reference=None, zoom_yl
         path: the PNG file to write.
         reference: optional function of a log giving the (N, n) reference (dashed).
         zoom_ylim: optional function (logs, joint) -> (low, high) for the zoomed column.
+        frame: None (a Figure of its own, closed when written), or a dict shared by
+            several calls, which then draw on one Figure (see :func:`make_figures`).
     """
     n = next(iter(logs.values()))["q"].shape[1]
-    fig, axes = pyplot().subplots(
-        n, 2, figsize=(13, 3.4 * n), squeeze=False, gridspec_kw=dict(width_ratios=[2.2, 1])
-    )
+    fig, axes = _two_joint_axes(n, frame)
     for i in range(n):
         for col, ax in enumerate(axes[i]):
             if reference is not None:
@@ -249,7 +288,10 @@ def _two_joint_figure(logs, series, ylabel, title, path, reference=None, zoom_yl
         frameon=False,
     )
     tight_layout_once(fig, rect=(0, 0, 1, 0.95))
-    save_figure(fig, path)
+    if frame is None:
+        save_figure(fig, path)
+    else:
+        write_bytes(path, render_png(fig))
 
 
 def _zoom_limits(series, t_end=ZOOM_S, margin=0.08):
@@ -270,12 +312,14 @@ def _zoom_limits(series, t_end=ZOOM_S, margin=0.08):
     return limits
 
 
-def figure_position(logs, path):
+def figure_position(logs, path, *, frame=None):
     """Fig. 2: joint positions q_i and the reference qd_i (rad).
 
     Args:
         logs: dict kind -> arrays of its log.npz.
         path: the PNG file to write.
+        frame: None, or a dict shared by the figures drawn on one reused Figure
+            (:func:`make_figures`).
     """
     _two_joint_figure(
         logs,
@@ -285,15 +329,18 @@ def figure_position(logs, path):
         path,
         reference=lambda log: log["qd"],
         zoom_ylim=_zoom_limits(lambda log: log["q"]),
+        frame=frame,
     )
 
 
-def figure_velocity(logs, path):
+def figure_velocity(logs, path, *, frame=None):
     """Fig. 3: joint velocities and the reference velocities (rad/s).
 
     Args:
         logs: dict kind -> arrays of its log.npz.
         path: the PNG file to write.
+        frame: None, or a dict shared by the figures drawn on one reused Figure
+            (:func:`make_figures`).
     """
     _two_joint_figure(
         logs,
@@ -303,27 +350,37 @@ def figure_velocity(logs, path):
         path,
         reference=lambda log: log["vd"],
         zoom_ylim=_zoom_limits(lambda log: log["v"]),
+        frame=frame,
     )
 
 
-def figure_torque(logs, path):
+def figure_torque(logs, path, *, frame=None):
     """Fig. 4: control torques tau_i (N m), as held over each period.
 
     Args:
         logs: dict kind -> arrays of its log.npz.
         path: the PNG file to write.
+        frame: None, or a dict shared by the figures drawn on one reused Figure
+            (:func:`make_figures`).
     """
     _two_joint_figure(
-        logs, lambda log: log["tau"], "torque $\\tau_@$ (N m)", "Fig. 4: control input", path
+        logs,
+        lambda log: log["tau"],
+        "torque $\\tau_@$ (N m)",
+        "Fig. 4: control input",
+        path,
+        frame=frame,
     )
 
 
-def figure_error(logs, path):
+def figure_error(logs, path, *, frame=None):
     """Fig. 5: tracking error q_i - qd_i (rad), the paper's sign.
 
     Args:
         logs: dict kind -> arrays of its log.npz.
         path: the PNG file to write.
+        frame: None, or a dict shared by the figures drawn on one reused Figure
+            (:func:`make_figures`).
     """
     _two_joint_figure(
         logs,
@@ -331,6 +388,7 @@ def figure_error(logs, path):
         "error $q_@ - q_{d,@}$ (rad)",
         "Fig. 5: tracking error e = q - qd",
         path,
+        frame=frame,
     )
 
 
@@ -401,9 +459,17 @@ def make_figures(logs, out_dir):
     out_dir = Path(out_dir)
     writers = (figure_position, figure_velocity, figure_torque, figure_error, figure_f_estimate)
     paths = []
-    for name, writer in zip(FIGURES, writers):
-        if writer is figure_f_estimate and not any(get_kind(k).uses_network for k in logs):
-            continue
-        writer(logs, out_dir / name)
-        paths.append(out_dir / name)
+    frame = {}  # Figs. 2-5 are drawn on one Figure, its Axes and ticks built once
+    try:
+        for name, writer in zip(FIGURES, writers):
+            if writer is figure_f_estimate:
+                if not any(get_kind(k).uses_network for k in logs):
+                    continue
+                writer(logs, out_dir / name)
+            else:
+                writer(logs, out_dir / name, frame=frame)
+            paths.append(out_dir / name)
+    finally:
+        if "fig" in frame:
+            pyplot().close(frame["fig"])
     return paths
