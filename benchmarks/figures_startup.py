@@ -7,7 +7,8 @@ Not a test: run it by hand (docs/PERFORMANCE.md, "Figures and start-up")::
     python benchmarks/figures_startup.py [--runs 7] [--root DIR ...] [--out FILE.json]
 
 Every measurement is a fresh process (``python -m afsnc_drake.cli.app ...``, wall time)
-with ``PYTHONPATH`` set to a code root, by default this checkout; with several ``--root``
+(and its CPU time, user + system, which the load of a shared machine moves less) with
+``PYTHONPATH`` set to a code root, by default this checkout; with several ``--root``
 the roots are measured interleaved, one run of each per repeat, so that a before/after
 comparison sees the same load. Within a repeat ``compare`` runs with and without figures
 back to back, in alternating order, and the ratio is taken per pair. ``make_figures`` is
@@ -20,6 +21,7 @@ import argparse
 import json
 import os
 import platform
+import resource
 import statistics
 import subprocess
 import sys
@@ -40,12 +42,13 @@ order = ["smc", "nnsmc", "nnsmac", "afsnc"]
 kinds.sort(key=lambda k: order.index(k) if k in order else len(order))
 logs = {k: dict(np.load(src / k / "log.npz")) for k in kinds}
 from afsnc_drake.views import plots
-times = []
+times, cpu = [], []
 for i in range(runs + 1):
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     plots.make_figures(logs, out)
     times.append(time.perf_counter() - t)
-print(json.dumps(times))
+    cpu.append(time.process_time() - c)
+print(json.dumps([times, cpu]))
 """
 
 
@@ -58,10 +61,15 @@ def _stats(values):
     }
 
 
-def _wall(cmd, env):
+def _run(cmd, env):
+    """Runs ``cmd``; returns its wall time and its CPU time (user + system, s)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    return time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu
 
 
 def _env(root):
@@ -103,10 +111,8 @@ def measure(roots, runs, scenario, work):
         dict label -> the results of that root (see the module docstring).
     """
     py = sys.executable
-    raw = {
-        label: {k: [] for k in ("figures", "no_figures", "ratio", "help", "import", "python")}
-        for label in roots
-    }
+    keys = ("figures", "no_figures", "ratio", "help", "import", "python")
+    raw = {label: {k + c: [] for k in keys for c in ("", "_cpu")} for label in roots}
     first_out = {}
     for i in range(runs):
         for label, root in roots.items():
@@ -116,16 +122,21 @@ def measure(roots, runs, scenario, work):
             figs = [py, "-m", "afsnc_drake.cli.app", "compare", scenario, "--out", str(out)]
             bare = [*figs[:-1], str(Path(work) / label / f"nofig{i}"), "--no-figures"]
             if i % 2 == 0:
-                a, b = _wall(figs, env), _wall(bare, env)
+                a, b = _run(figs, env), _run(bare, env)
             else:
-                b, a = _wall(bare, env), _wall(figs, env)
+                b, a = _run(bare, env), _run(figs, env)
             first_out.setdefault(label, out)
-            r["figures"].append(a)
-            r["no_figures"].append(b)
-            r["ratio"].append(a / b)
-            r["help"].append(_wall([py, "-m", "afsnc_drake.cli.app", "--help"], env))
-            r["import"].append(_wall([py, "-c", "import afsnc_drake"], env))
-            r["python"].append(_wall([py, "-c", "pass"], env))
+            timed = {
+                "figures": a,
+                "no_figures": b,
+                "ratio": (a[0] / b[0], a[1] / b[1]),
+                "help": _run([py, "-m", "afsnc_drake.cli.app", "--help"], env),
+                "import": _run([py, "-c", "import afsnc_drake"], env),
+                "python": _run([py, "-c", "pass"], env),
+            }
+            for key, (wall, cpu) in timed.items():
+                r[key].append(wall)
+                r[key + "_cpu"].append(cpu)
     results = {}
     for label, root in roots.items():
         out = subprocess.run(
@@ -142,10 +153,11 @@ def measure(roots, runs, scenario, work):
             text=True,
             check=True,
         )
-        times = json.loads(out.stdout)
+        times, cpu = json.loads(out.stdout)
         res = {k: _stats(v) for k, v in raw[label].items()}
         res["make_figures_first_call"] = times[0]
         res["make_figures"] = _stats(times[1:])
+        res["make_figures_cpu"] = _stats(cpu[1:])
         res["root"] = str(root)
         res["commit"] = _commit(root)
         results[label] = res
@@ -167,9 +179,18 @@ def report(results):
         ("python -c 'import afsnc_drake' (s)", "import"),
         ("python -c pass (s)", "python"),
     ]
+    rows += [
+        (f"{name[:-4]}, CPU (s)" if name.endswith(" (s)") else f"{name}, CPU", key + "_cpu")
+        for name, key in rows
+    ]
     labels = list(results)
     lines = [
-        "| | " + " | ".join(f"{lab} ({results[lab]['commit']})" for lab in labels) + " |",
+        "| | "
+        + " | ".join(
+            lab + (f" ({results[lab]['commit']})" if results[lab]["commit"] else "")
+            for lab in labels
+        )
+        + " |",
         "| --- |" + " --- |" * len(labels),
     ]
     for name, key in rows:

@@ -103,6 +103,7 @@ def test_figures_startup_measures_compare_help_and_import(tmp_path, capsys):
     assert json.loads(out.read_text()) == json.loads(json.dumps(doc))
     res = doc["roots"]["here"]
     for key in ("figures", "no_figures", "ratio", "help", "import", "python", "make_figures"):
-        assert len(res[key]["runs"]) == 1 and res[key]["median"] > 0, key
+        for k in (key, key + "_cpu"):
+            assert len(res[k]["runs"]) == 1 and res[k]["median"] > 0, k
     assert res["ratio"]["runs"][0] == res["figures"]["runs"][0] / res["no_figures"]["runs"][0]
     assert "| ratio, per pair |" in capsys.readouterr().out
