@@ -39,6 +39,31 @@ def pyplot():
     return plt
 
 
+def new_figure(**kwargs):
+    """A matplotlib Figure on its own Agg canvas, outside pyplot (so not to be closed
+    with pyplot; nothing holds it once dropped): ``matplotlib.pyplot`` is not imported.
+
+    Args:
+        **kwargs: as for ``matplotlib.figure.Figure`` (e.g. ``figsize``); the defaults
+            come from matplotlib's rcParams, as for ``pyplot.figure``.
+
+    Returns:
+        The Figure (``fig.subplots(...)`` adds its Axes).
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(**kwargs)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _close(fig):
+    """Closes a figure of pyplot's; one of :func:`new_figure` needs nothing."""
+    if fig.canvas.manager is not None:
+        pyplot().close(fig)
+
+
 #: Line colours and labels per controller kind (the registry's ``plot_color`` and
 #: ``figure_label``; AFSNC drawn last, on top).
 STYLE = {
@@ -100,7 +125,7 @@ def save_figure(fig, path, dpi=DPI):
     try:
         data = render_png(fig, dpi)
     finally:
-        pyplot().close(fig)
+        _close(fig)
     write_bytes(path, data)
 
 
@@ -211,9 +236,8 @@ def _two_joint_axes(n, frame):
             ax.set_prop_cycle(None)
             ax.set_autoscaley_on(True)
         return fig, axes
-    fig, axes = pyplot().subplots(
-        n, 2, figsize=(13, 3.4 * n), squeeze=False, gridspec_kw=dict(width_ratios=[2.2, 1])
-    )
+    fig = new_figure(figsize=(13, 3.4 * n))
+    axes = fig.subplots(n, 2, squeeze=False, gridspec_kw=dict(width_ratios=[2.2, 1]))
     if frame is not None:
         frame.update(
             n=n,
@@ -402,9 +426,8 @@ def figure_f_estimate(logs, path):
     """
     kinds = [k for k in logs if get_kind(k).uses_network]
     n = next(iter(logs.values()))["q"].shape[1]
-    fig, axes = pyplot().subplots(
-        n, len(kinds), figsize=(4.6 * len(kinds), 3.4 * n), squeeze=False, sharex=True
-    )
+    fig = new_figure(figsize=(4.6 * len(kinds), 3.4 * n))
+    axes = fig.subplots(n, len(kinds), squeeze=False, sharex=True)
     for j, kind in enumerate(kinds):
         log = logs[kind]
         style = STYLE.get(kind, dict(label=kind))
@@ -471,5 +494,5 @@ def make_figures(logs, out_dir):
             paths.append(out_dir / name)
     finally:
         if "fig" in frame:
-            pyplot().close(frame["fig"])
+            _close(frame["fig"])
     return paths
