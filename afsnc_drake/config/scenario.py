@@ -13,12 +13,11 @@ import numpy as np
 from afsnc_drake.config.checks import describe
 from afsnc_drake.config.loader import FileKind, load_yaml_file
 from afsnc_drake.config.params import CONTROLLER_KINDS, ControllerParams, default_params
+from afsnc_drake.config.presets import PRESETS
 from afsnc_drake.errors import ConfigError
 
 PACKAGE_DIR = Path(__file__).resolve().parent.parent  # afsnc_drake/
 PRESET_DIR = PACKAGE_DIR / "scenarios"
-#: Built-in scenario names, each a YAML file shipped in ``afsnc_drake/scenarios``.
-PRESETS = ("paper", "paper-printed", "robust")
 #: A scenario file: every field is optional (``{}`` is the paper scenario).
 SCENARIO_FILE = FileKind("scenario")
 

@@ -5,6 +5,7 @@ Every function takes ``logs``, a dict from controller kind to the arrays of its
 order the curves are drawn, and writes one PNG atomically.
 """
 
+import contextlib
 import functools
 import io as _io
 
@@ -38,6 +39,31 @@ def pyplot():
     return plt
 
 
+def new_figure(**kwargs):
+    """A matplotlib Figure on its own Agg canvas, outside pyplot (so not to be closed
+    with pyplot; nothing holds it once dropped): ``matplotlib.pyplot`` is not imported.
+
+    Args:
+        **kwargs: as for ``matplotlib.figure.Figure`` (e.g. ``figsize``); the defaults
+            come from matplotlib's rcParams, as for ``pyplot.figure``.
+
+    Returns:
+        The Figure (``fig.subplots(...)`` adds its Axes).
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(**kwargs)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _close(fig):
+    """Closes a figure of pyplot's; one of :func:`new_figure` needs nothing."""
+    if fig.canvas.manager is not None:
+        pyplot().close(fig)
+
+
 #: Line colours and labels per controller kind (the registry's ``plot_color`` and
 #: ``figure_label``; AFSNC drawn last, on top).
 STYLE = {
@@ -48,14 +74,184 @@ STYLE = {
 ZOOM_S = 3.0
 
 
-def _save(fig, path):
-    buf = _io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    pyplot().close(fig)
-    write_bytes(path, buf.getvalue())
+#: Resolution (dots per inch) of the PNG files.
+DPI = 110
 
 
-def _two_joint_figure(logs, series, ylabel, title, path, reference=None, zoom_ylim=None):
+#: zlib level of the PNG files: 3 encodes in about 0.55 of the time of matplotlib's 6, the
+#: files (RGB, the figures being opaque) about as small as matplotlib's RGBA ones.
+PNG_COMPRESS_LEVEL = 3
+
+
+def render_png(fig, dpi=DPI):
+    """The figure drawn once, at ``dpi``, and encoded as PNG: the pixels of
+    ``fig.savefig(..., format="png", dpi=dpi)``, which draws a figure twice when a layout
+    was applied (``fig.tight_layout()`` leaves a placeholder layout engine, and savefig
+    draws once to run an engine before the real render). An active engine (e.g.
+    ``layout="constrained"``) runs within the one draw. RGB when every pixel is opaque,
+    RGBA otherwise; the figure's dpi is left at ``dpi``.
+
+    Args:
+        fig: a matplotlib Figure on the Agg canvas.
+        dpi: the resolution.
+
+    Returns:
+        The PNG file's bytes.
+    """
+    import matplotlib as mpl
+    from PIL import Image, PngImagePlugin
+
+    fig.set_dpi(dpi)
+    raw, (width, height) = fig.canvas.print_to_buffer()  # one draw, at ``dpi``
+    rgba = np.frombuffer(raw, dtype=np.uint8).reshape(height, width, 4)
+    opaque = bool((rgba[..., 3] == 255).all())
+    image = Image.fromarray(np.ascontiguousarray(rgba[..., :3]) if opaque else rgba)
+    info = PngImagePlugin.PngInfo()
+    info.add_text("Software", f"Matplotlib version{mpl.__version__}, https://matplotlib.org/")
+    png = _io.BytesIO()
+    image.save(png, format="png", dpi=(dpi, dpi), pnginfo=info, compress_level=PNG_COMPRESS_LEVEL)
+    return png.getvalue()
+
+
+def save_figure(fig, path, dpi=DPI):
+    """Renders ``fig`` once (:func:`render_png`), closes it and writes the PNG to ``path``
+    atomically.
+
+    Args:
+        fig: a matplotlib Figure on the Agg canvas.
+        path: the PNG file to write (pathlib.Path or str).
+        dpi: the resolution.
+    """
+    try:
+        data = render_png(fig, dpi)
+    finally:
+        _close(fig)
+    write_bytes(path, data)
+
+
+def tight_layout_once(fig, rect=None, pad=1.08):
+    """``fig.tight_layout(rect=rect, pad=pad)`` with the decorations measured once.
+
+    matplotlib's tight layout with a ``rect`` measures every Axes' tick labels, labels
+    and titles twice (the second pass only redoes the arithmetic with the rect's
+    margins); this measures them once and does the same arithmetic (that of
+    ``matplotlib._tight_layout._auto_adjust_subplotpars``), so the subplot parameters
+    are the same. For figures whose Axes come from one ``subplots`` grid (no suplabels,
+    no warning cases: it leaves the layout as it is where tight_layout would warn).
+
+    Args:
+        fig: a matplotlib Figure whose Axes all come from one grid.
+        rect: (left, bottom, right, top) in figure fractions the decorated grid must fit
+            into, or None for the whole figure.
+        pad: padding at the figure's edges and between Axes, in font sizes.
+    """
+    import matplotlib as mpl
+    from matplotlib.font_manager import FontProperties
+
+    renderer = fig.canvas.get_renderer()
+    to_fig = fig.transFigure.inverted()
+    axes = [ax for ax in fig.axes if ax.get_subplotspec() is not None and ax.get_visible()]
+    if not axes:
+        return
+    rows, cols = axes[0].get_subplotspec().get_gridspec().get_geometry()
+    vspaces = np.zeros((rows + 1, cols))
+    hspaces = np.zeros((rows, cols + 1))
+    with getattr(renderer, "_draw_disabled", contextlib.nullcontext)():
+        boxes = [ax.get_tightbbox(renderer, for_layout_only=True) for ax in axes]
+    for ax, raw in zip(axes, boxes):
+        spec = ax.get_subplotspec()
+        box = spec.get_position(fig)
+        tight = to_fig.transform_bbox(raw)
+        rs, cs = spec.rowspan, spec.colspan
+        hspaces[rs, cs.start] += box.xmin - tight.xmin
+        hspaces[rs, cs.stop] += tight.xmax - box.xmax
+        vspaces[rs.start, cs] += tight.ymax - box.ymax
+        vspaces[rs.stop, cs] += box.ymin - tight.ymin
+    width, height = fig.get_size_inches()
+    pad_inch = pad * FontProperties(size=mpl.rcParams["font.size"]).get_size_in_points() / 72
+    pad_w, pad_h = pad_inch / width, pad_inch / height
+    suptitle = fig._suptitle
+    title_h = 0.0
+    if suptitle is not None and suptitle.get_in_layout():
+        title_h = to_fig.transform_bbox(suptitle.get_window_extent(renderer)).height + pad_h
+
+    def adjust(left, bottom, right, top):
+        # margins given by the rect (non-zero) are kept; the others come from the Axes
+        margin_left = left or max(hspaces[:, 0].max(), 0) + pad_w
+        margin_right = (1 - right if right else None) or max(hspaces[:, -1].max(), 0) + pad_w
+        margin_top = (1 - top if top else None) or (max(vspaces[0, :].max(), 0) + pad_h + title_h)
+        margin_bottom = bottom or max(vspaces[-1, :].max(), 0) + pad_h
+        if margin_left + margin_right >= 1 or margin_bottom + margin_top >= 1:
+            return None
+        kwargs = dict(
+            left=margin_left, right=1 - margin_right, bottom=margin_bottom, top=1 - margin_top
+        )
+        if cols > 1:
+            hspace = hspaces[:, 1:-1].max() + pad_w
+            h_axes = (1 - margin_right - margin_left - hspace * (cols - 1)) / cols
+            if h_axes < 0:
+                return None
+            kwargs["wspace"] = hspace / h_axes
+        if rows > 1:
+            vspace = vspaces[1:-1, :].max() + pad_h
+            v_axes = (1 - margin_top - margin_bottom - vspace * (rows - 1)) / rows
+            if v_axes < 0:
+                return None
+            kwargs["hspace"] = vspace / v_axes
+        return kwargs
+
+    kwargs = adjust(0, 0, 0, 0)
+    if rect is not None and kwargs is not None:
+        left, bottom, right, top = rect
+        kwargs = adjust(
+            left + kwargs["left"],
+            bottom + kwargs["bottom"],
+            right - (1 - kwargs["right"]),
+            top - (1 - kwargs["top"]),
+        )
+    if kwargs:
+        fig.subplots_adjust(**kwargs)
+
+
+def _two_joint_axes(n, frame):
+    """The Figure and its (n, 2) Axes for a two-joint figure: new ones, or with ``frame``
+    (a dict shared by the figures of one :func:`make_figures`) those of the previous
+    figure, emptied: no curves, no legend, autoscaled y, matplotlib's default subplot
+    parameters and dpi, i.e. as a new Figure would be, without building its Axes and
+    ticks again."""
+    import matplotlib as mpl
+
+    if frame is not None and frame.get("n") == n:
+        fig, axes = frame["fig"], frame["axes"]
+        fig.set_dpi(frame["dpi"])
+        fig.subplots_adjust(
+            **{k: mpl.rcParams[f"figure.subplot.{k}"] for k in frame["subplot_keys"]}
+        )
+        for legend in list(fig.legends):
+            legend.remove()
+        for ax in axes.flat:
+            for line in list(ax.lines):
+                line.remove()
+            ax.relim()
+            ax.set_prop_cycle(None)
+            ax.set_autoscaley_on(True)
+        return fig, axes
+    fig = new_figure(figsize=(13, 3.4 * n))
+    axes = fig.subplots(n, 2, squeeze=False, gridspec_kw=dict(width_ratios=[2.2, 1]))
+    if frame is not None:
+        frame.update(
+            n=n,
+            fig=fig,
+            axes=axes,
+            dpi=fig.dpi,
+            subplot_keys=("left", "right", "bottom", "top", "wspace", "hspace"),
+        )
+    return fig, axes
+
+
+def _two_joint_figure(
+    logs, series, ylabel, title, path, reference=None, zoom_ylim=None, frame=None
+):
     """Rows: joints; columns: the whole run and its first ZOOM_S seconds.
 
     Args:
@@ -66,11 +262,11 @@ def _two_joint_figure(logs, series, ylabel, title, path, reference=None, zoom_yl
         path: the PNG file to write.
         reference: optional function of a log giving the (N, n) reference (dashed).
         zoom_ylim: optional function (logs, joint) -> (low, high) for the zoomed column.
+        frame: None (a Figure of its own, closed when written), or a dict shared by
+            several calls, which then draw on one Figure (see :func:`make_figures`).
     """
     n = next(iter(logs.values()))["q"].shape[1]
-    fig, axes = pyplot().subplots(
-        n, 2, figsize=(13, 3.4 * n), squeeze=False, gridspec_kw=dict(width_ratios=[2.2, 1])
-    )
+    fig, axes = _two_joint_axes(n, frame)
     for i in range(n):
         for col, ax in enumerate(axes[i]):
             if reference is not None:
@@ -115,8 +311,11 @@ def _two_joint_figure(logs, series, ylabel, title, path, reference=None, zoom_yl
         bbox_to_anchor=(0.5, 0.97),
         frameon=False,
     )
-    fig.tight_layout(rect=(0, 0, 1, 0.95))
-    _save(fig, path)
+    tight_layout_once(fig, rect=(0, 0, 1, 0.95))
+    if frame is None:
+        save_figure(fig, path)
+    else:
+        write_bytes(path, render_png(fig))
 
 
 def _zoom_limits(series, t_end=ZOOM_S, margin=0.08):
@@ -137,12 +336,14 @@ def _zoom_limits(series, t_end=ZOOM_S, margin=0.08):
     return limits
 
 
-def figure_position(logs, path):
+def figure_position(logs, path, *, frame=None):
     """Fig. 2: joint positions q_i and the reference qd_i (rad).
 
     Args:
         logs: dict kind -> arrays of its log.npz.
         path: the PNG file to write.
+        frame: None, or a dict shared by the figures drawn on one reused Figure
+            (:func:`make_figures`).
     """
     _two_joint_figure(
         logs,
@@ -152,15 +353,18 @@ def figure_position(logs, path):
         path,
         reference=lambda log: log["qd"],
         zoom_ylim=_zoom_limits(lambda log: log["q"]),
+        frame=frame,
     )
 
 
-def figure_velocity(logs, path):
+def figure_velocity(logs, path, *, frame=None):
     """Fig. 3: joint velocities and the reference velocities (rad/s).
 
     Args:
         logs: dict kind -> arrays of its log.npz.
         path: the PNG file to write.
+        frame: None, or a dict shared by the figures drawn on one reused Figure
+            (:func:`make_figures`).
     """
     _two_joint_figure(
         logs,
@@ -170,27 +374,37 @@ def figure_velocity(logs, path):
         path,
         reference=lambda log: log["vd"],
         zoom_ylim=_zoom_limits(lambda log: log["v"]),
+        frame=frame,
     )
 
 
-def figure_torque(logs, path):
+def figure_torque(logs, path, *, frame=None):
     """Fig. 4: control torques tau_i (N m), as held over each period.
 
     Args:
         logs: dict kind -> arrays of its log.npz.
         path: the PNG file to write.
+        frame: None, or a dict shared by the figures drawn on one reused Figure
+            (:func:`make_figures`).
     """
     _two_joint_figure(
-        logs, lambda log: log["tau"], "torque $\\tau_@$ (N m)", "Fig. 4: control input", path
+        logs,
+        lambda log: log["tau"],
+        "torque $\\tau_@$ (N m)",
+        "Fig. 4: control input",
+        path,
+        frame=frame,
     )
 
 
-def figure_error(logs, path):
+def figure_error(logs, path, *, frame=None):
     """Fig. 5: tracking error q_i - qd_i (rad), the paper's sign.
 
     Args:
         logs: dict kind -> arrays of its log.npz.
         path: the PNG file to write.
+        frame: None, or a dict shared by the figures drawn on one reused Figure
+            (:func:`make_figures`).
     """
     _two_joint_figure(
         logs,
@@ -198,6 +412,7 @@ def figure_error(logs, path):
         "error $q_@ - q_{d,@}$ (rad)",
         "Fig. 5: tracking error e = q - qd",
         path,
+        frame=frame,
     )
 
 
@@ -211,9 +426,8 @@ def figure_f_estimate(logs, path):
     """
     kinds = [k for k in logs if get_kind(k).uses_network]
     n = next(iter(logs.values()))["q"].shape[1]
-    fig, axes = pyplot().subplots(
-        n, len(kinds), figsize=(4.6 * len(kinds), 3.4 * n), squeeze=False, sharex=True
-    )
+    fig = new_figure(figsize=(4.6 * len(kinds), 3.4 * n))
+    axes = fig.subplots(n, len(kinds), squeeze=False, sharex=True)
     for j, kind in enumerate(kinds):
         log = logs[kind]
         style = STYLE.get(kind, dict(label=kind))
@@ -248,8 +462,8 @@ def figure_f_estimate(logs, path):
                 ax.set_xlabel("time t (s)")
             ax.legend(loc="lower right", fontsize=8, framealpha=0.9)
     fig.suptitle("Fig. 6: nonlinear function f(x) and its RBF estimate", fontsize=13)
-    fig.tight_layout()
-    _save(fig, path)
+    tight_layout_once(fig)
+    save_figure(fig, path)
 
 
 def make_figures(logs, out_dir):
@@ -268,9 +482,17 @@ def make_figures(logs, out_dir):
     out_dir = Path(out_dir)
     writers = (figure_position, figure_velocity, figure_torque, figure_error, figure_f_estimate)
     paths = []
-    for name, writer in zip(FIGURES, writers):
-        if writer is figure_f_estimate and not any(get_kind(k).uses_network for k in logs):
-            continue
-        writer(logs, out_dir / name)
-        paths.append(out_dir / name)
+    frame = {}  # Figs. 2-5 are drawn on one Figure, its Axes and ticks built once
+    try:
+        for name, writer in zip(FIGURES, writers):
+            if writer is figure_f_estimate:
+                if not any(get_kind(k).uses_network for k in logs):
+                    continue
+                writer(logs, out_dir / name)
+            else:
+                writer(logs, out_dir / name, frame=frame)
+            paths.append(out_dir / name)
+    finally:
+        if "fig" in frame:
+            _close(frame["fig"])
     return paths
