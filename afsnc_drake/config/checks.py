@@ -11,19 +11,26 @@ the controller parameters (:mod:`afsnc_drake.config.params`) and the sweep
 (:mod:`afsnc_drake.studies.sweep`) all use these.
 """
 
+from __future__ import annotations
+
 import math
 import numbers
 import re
+import typing
+from collections.abc import Sequence
 
 import numpy as np
+import numpy.typing as npt
 
 from afsnc_drake.errors import ConfigError
+
+_T = typing.TypeVar("_T")
 
 #: Longest text :func:`describe` returns.
 DESCRIBE_LIMIT = 60
 
 
-def describe(value, limit=DESCRIBE_LIMIT):
+def describe(value: typing.Any, limit: int = DESCRIBE_LIMIT) -> str:
     """A short, bounded description of ``value`` for an error message, in YAML's words
     (``null``, ``true``): containers are described element by element only until
     ``limit`` characters are used, so a value of any size (or sharing) costs O(limit).
@@ -32,13 +39,13 @@ def describe(value, limit=DESCRIBE_LIMIT):
         value: anything.
         limit: the most characters returned (about).
     """
-    parts = []
+    parts: list[str] = []
     _describe_into(value, parts, [limit], 0)
     text = "".join(parts)
     return text if len(text) <= limit + 3 else text[:limit] + "..."
 
 
-def _describe_into(value, parts, budget, depth):
+def _describe_into(value: typing.Any, parts: list[str], budget: list[int], depth: int) -> None:
     if budget[0] <= 0:
         parts.append("...")
         return
@@ -103,7 +110,7 @@ def _describe_into(value, parts, budget, depth):
 _PLAIN_KEY = re.compile(r"[A-Za-z0-9_.\-\[\]]{1,80}")
 
 
-def join_key(path, key):
+def join_key(path: str, key: typing.Any) -> str | None:
     """The field path of ``key`` under ``path``, or None when the key is not a plain name
     (spaces, punctuation, control characters, very long): such a key is then named in
     the message, and the error names ``path``.
@@ -120,7 +127,7 @@ def join_key(path, key):
     return f"{path}.{key}" if path else key
 
 
-def is_number(value):
+def is_number(value: typing.Any) -> bool:
     """A real number (int or float, numpy scalars included), not a bool."""
     if isinstance(value, (bool, np.bool_)):
         return False
@@ -129,7 +136,12 @@ def is_number(value):
     return isinstance(value, numbers.Real)
 
 
-def bounds_text(low=None, high=None, low_open=False, high_open=False):
+def bounds_text(
+    low: float | None = None,
+    high: float | None = None,
+    low_open: bool = False,
+    high_open: bool = False,
+) -> str:
     """``> 0``, ``>= 0``, ``<= 1`` or ``in [0, 1]`` (None: no bound)."""
     if low is not None and high is not None:
         return f"in {'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}"
@@ -140,7 +152,13 @@ def bounds_text(low=None, high=None, low_open=False, high_open=False):
     return "finite"
 
 
-def _outside(x, low, high, low_open, high_open):
+def _outside(
+    x: float | np.ndarray,
+    low: float | None,
+    high: float | None,
+    low_open: bool,
+    high_open: bool,
+) -> bool:
     """Whether any value of ``x`` (a float or an array) is outside the bounds."""
     if low is not None:
         below = (x <= low) if low_open else (x < low)
@@ -153,7 +171,14 @@ def _outside(x, low, high, low_open, high_open):
     return False
 
 
-def number(value, path, low=None, high=None, low_open=False, high_open=False):
+def number(
+    value: typing.Any,
+    path: str,
+    low: float | None = None,
+    high: float | None = None,
+    low_open: bool = False,
+    high_open: bool = False,
+) -> float:
     """A finite real number within the bounds.
 
     Args:
@@ -182,7 +207,7 @@ def number(value, path, low=None, high=None, low_open=False, high_open=False):
     return x
 
 
-def period(value, path):
+def period(value: typing.Any, path: str) -> float:
     """A time period: a finite number of seconds > 0.
 
     Args:
@@ -194,7 +219,9 @@ def period(value, path):
     return number(value, path, low=0.0, low_open=True)
 
 
-def integer(value, path, low=None, high=None):
+def integer(
+    value: typing.Any, path: str, low: float | None = None, high: float | None = None
+) -> int:
     """An integer (a Python or numpy int; not a bool, not a float such as 2.0).
 
     Args:
@@ -215,19 +242,19 @@ def integer(value, path, low=None, high=None):
     return k
 
 
-def seed(value, path):
+def seed(value: typing.Any, path: str) -> int:
     """A random seed: an integer in [0, 2^32 - 1]."""
     return integer(value, path, low=0, high=2**32 - 1)
 
 
-def boolean(value, path):
+def boolean(value: typing.Any, path: str) -> bool:
     """``true`` or ``false`` (a bool or numpy bool)."""
     if not isinstance(value, (bool, np.bool_)):
         raise ConfigError(path, f"must be true or false, got {describe(value)}")
     return bool(value)
 
 
-def choice(value, path, options):
+def choice(value: typing.Any, path: str, options: Sequence[str]) -> str:
     """One of ``options`` (strings).
 
     Args:
@@ -240,7 +267,7 @@ def choice(value, path, options):
     return value
 
 
-def text(value, path, what="a string", allow_empty=True):
+def text(value: typing.Any, path: str, what: str = "a string", allow_empty: bool = True) -> str:
     """A string.
 
     Args:
@@ -254,7 +281,7 @@ def text(value, path, what="a string", allow_empty=True):
     return value
 
 
-def instance(value, cls, path):
+def instance(value: typing.Any, cls: type[_T], path: str) -> _T:
     """``value`` itself when it is a ``cls`` (a dataclass of the scenario, say)."""
     if not isinstance(value, cls):
         raise ConfigError(path, f"must be a {cls.__name__}, got {describe(value)}")
@@ -262,16 +289,16 @@ def instance(value, cls, path):
 
 
 def vector(
-    value,
-    size,
-    path,
-    what="each",
-    low=None,
-    high=None,
-    low_open=False,
-    high_open=False,
-    scalar=True,
-):
+    value: typing.Any,
+    size: int,
+    path: str,
+    what: str = "each",
+    low: float | None = None,
+    high: float | None = None,
+    low_open: bool = False,
+    high_open: bool = False,
+    scalar: bool = True,
+) -> np.ndarray:
     """A number (broadcast) or a flat list of ``size`` numbers, each finite and within the
     bounds, as a read-only float array of shape ``(size,)``.
 
@@ -328,7 +355,15 @@ def vector(
     return arr
 
 
-def per_joint(value, n, path, low=None, high=None, low_open=False, high_open=False):
+def per_joint(
+    value: typing.Any,
+    n: int,
+    path: str,
+    low: float | None = None,
+    high: float | None = None,
+    low_open: bool = False,
+    high_open: bool = False,
+) -> np.ndarray:
     """:func:`vector` with one value per joint of an n-joint arm.
 
     Args:
@@ -343,7 +378,7 @@ def per_joint(value, n, path, low=None, high=None, low_open=False, high_open=Fal
     return vector(value, n, path, "one per joint", low, high, low_open, high_open)
 
 
-def frozen(arr):
+def frozen(arr: npt.ArrayLike) -> np.ndarray:
     """A read-only float copy of ``arr`` (for the frozen dataclasses of resolved values)."""
     out = np.array(arr, dtype=float)
     out.flags.writeable = False
@@ -360,7 +395,7 @@ class InputWarning(UserWarning):
         message: what happened.
     """
 
-    def __init__(self, field, message):
+    def __init__(self, field: str, message: str) -> None:
         self.field = field
         self.message = message
         super().__init__(f"{field}: {message}")

@@ -59,8 +59,10 @@ class Constraint:
                 raise
             raise ConfigError(exc.field, f"{exc.message} ({self.hint})") from None
 
-    def _check(self, value, path, n):
-        bounds = dict(low=self.low, high=self.high, low_open=self.low_open)
+    def _check(self, value: typing.Any, path: str, n: typing.Optional[int]) -> typing.Any:
+        bounds: typing.Dict[str, typing.Any] = dict(
+            low=self.low, high=self.high, low_open=self.low_open
+        )
         if self.per_joint:
             if n is None:
                 raise ValueError(f"{path}: a per-joint field needs the number of joints")
@@ -123,7 +125,7 @@ def constraint_of(field: dataclasses.Field) -> typing.Optional[Constraint]:
 
 def constrained_fields(cls: typing.Any) -> typing.List[typing.Tuple[str, Constraint]]:
     """(name, constraint) of the fields of ``cls`` that declare one, in field order."""
-    out = []
+    out: typing.List[typing.Tuple[str, Constraint]] = []
     for f in dataclasses.fields(cls):
         c = constraint_of(f)
         if c is not None:
@@ -131,7 +133,7 @@ def constrained_fields(cls: typing.Any) -> typing.List[typing.Tuple[str, Constra
     return out
 
 
-def _join(path, name):
+def _join(path: str, name: str) -> str:
     return f"{path}.{name}" if path else name
 
 
@@ -154,7 +156,7 @@ def check_fields(
     Raises:
         ConfigError: naming the first bad field's full path.
     """
-    out = {}
+    out: typing.Dict[str, typing.Any] = {}
     for f in dataclasses.fields(obj):
         value = getattr(obj, f.name)
         c = constraint_of(f)

@@ -50,7 +50,9 @@ class _Loader(yaml.SafeLoader):
     (``!Uniform {...}`` -> a dict with ``_tag``)."""
 
 
-def _tagged(loader, tag, node):
+def _tagged(
+    loader: yaml.SafeLoader, tag: str, node: yaml.MappingNode
+) -> typing.Dict[typing.Any, typing.Any]:
     result = loader.construct_mapping(node)
     result["_tag"] = tag
     return result
@@ -60,7 +62,7 @@ _Loader.add_multi_constructor("", _tagged)
 _MERGE = "tag:yaml.org,2002:merge"
 
 
-def _check_nodes(node, what):
+def _check_nodes(node: yaml.Node, what: str) -> None:
     """Refuses duplicate keys (PyYAML keeps the last silently) and nesting deeper than
     :data:`MAX_DOCUMENT_DEPTH`, naming the key's field path. Each node is visited once,
     so aliases that share nodes cost nothing extra."""
@@ -107,7 +109,7 @@ def _check_nodes(node, what):
                 stack.append((item, f"{path}[{i}]", depth + 1))
 
 
-def _empty_message(path, kind):
+def _empty_message(path: Path, kind: FileKind) -> str:
     if kind.required:
         needs = ", ".join(key for key, _ in kind.required)
         return f"{path} is empty (only comments or blank lines); a {kind.what} file needs {needs}"
@@ -124,7 +126,7 @@ _NON_PRINTABLE = re.compile(
 )
 
 
-def _control_character(text):
+def _control_character(text: str) -> typing.Optional[typing.Tuple[int, int]]:
     """The first character PyYAML refuses, as (line, code point), or None."""
     match = _NON_PRINTABLE.search(text)
     if match is None:
@@ -132,7 +134,9 @@ def _control_character(text):
     return text.count("\n", 0, match.start()) + 1, ord(match.group())
 
 
-def read_document(path, what="scenario", kind=None):
+def read_document(
+    path: typing.Union[str, Path], what: str = "scenario", kind: typing.Optional[FileKind] = None
+) -> typing.Tuple[str, typing.Any]:
     """Reads a YAML file untyped, refusing what PyYAML would accept silently (or raise
     without a field): duplicate keys, a file that holds nothing (empty or only comments),
     more than one document, nesting deeper than :data:`MAX_DOCUMENT_DEPTH`, files larger
@@ -236,13 +240,13 @@ def load_yaml_file(
         raise ConfigError(kind.what, f"{path}: {yaml_message(exc)}") from None
 
 
-def yaml_message(exc):
+def yaml_message(exc: BaseException) -> str:
     """The text of a loader's exception on one bounded line."""
     text = str(exc).strip()[:2000].splitlines()
     return " ".join(line.strip() for line in text)[:300] or type(exc).__name__
 
 
-def yaml_syntax_message(exc):
+def yaml_syntax_message(exc: BaseException) -> str:
     """``line L, column C: problem (context)`` from a PyYAML error, else its text."""
     mark = getattr(exc, "problem_mark", None)
     problem = getattr(exc, "problem", None)

@@ -6,6 +6,7 @@ import math
 import typing
 
 import numpy as np
+import numpy.typing as npt
 
 from afsnc_drake.config import checks
 from afsnc_drake.config.constraints import check_fields, constrained_fields, spec
@@ -16,24 +17,29 @@ from afsnc_drake.errors import ConfigError
 #: The controller kinds, in ladder order (the registry's, :mod:`afsnc_drake.core.kinds`).
 CONTROLLER_KINDS = kind_names()
 
+if typing.TYPE_CHECKING:
+    from _typeshed import DataclassInstance
+
+_P = typing.TypeVar("_P", bound="DataclassInstance")
+
 #: Upper bound on ``delay_compensation`` (samples).
 MAX_DELAY_SAMPLES = 1000
 #: Upper bound on the number of RBF nodes b (the features are b x 5n per sample).
 MAX_CENTERS = 10_000
 
 
-def _gain(value, **options):
+def _gain(value: float, **options: typing.Any) -> typing.Any:
     """A per-joint gain > 0 in the parameter vector (a scalar default: any n joints)."""
     options = {"low": 0.0, "low_open": True, **options}
     return spec(factory=lambda: np.array(float(value)), per_joint=True, vector=True, **options)
 
 
-def _optional_gain():
+def _optional_gain() -> typing.Any:
     """An optional per-joint bound > 0 in the parameter vector (None: inf there)."""
     return spec(None, per_joint=True, optional=True, low=0.0, low_open=True, vector=True)
 
 
-def _scalar(value, **options):
+def _scalar(value: float, **options: typing.Any) -> typing.Any:
     """A scalar real in the parameter vector (>= 0 unless the options say otherwise)."""
     return spec(value, **{"low": 0.0, "vector": True, **options})
 
@@ -120,7 +126,7 @@ PER_JOINT_FIELDS = tuple(
 )
 
 
-def default_params(kind):
+def default_params(kind: str) -> ControllerParams:
     """The "paper" preset for one controller kind (K2 = 35 for SMC, 1 otherwise): the
     dataclass defaults with the kind's registry ``default_changes``.
 
@@ -134,7 +140,7 @@ def default_params(kind):
     return params
 
 
-def check_kind(kind, field="controller"):
+def check_kind(kind: typing.Any, field: str = "controller") -> None:
     """Raises ConfigError unless ``kind`` is one of :data:`CONTROLLER_KINDS`."""
     if not isinstance(kind, str) or kind not in CONTROLLER_KINDS:
         raise ConfigError(
@@ -144,12 +150,20 @@ def check_kind(kind, field="controller"):
         )
 
 
-def _finite_scalar(value, path, low, inclusive=False):
+def _finite_scalar(
+    value: typing.Any, path: str, low: typing.Optional[float], inclusive: bool = False
+) -> float:
     """A finite number > ``low`` (>= with ``inclusive``): :func:`~.checks.number`."""
     return checks.number(value, path, low=low, low_open=not inclusive)
 
 
-def per_joint(value, n, path, low=0.0, inclusive=False):
+def per_joint(
+    value: typing.Any,
+    n: int,
+    path: str,
+    low: typing.Optional[float] = 0.0,
+    inclusive: bool = False,
+) -> np.ndarray:
     """Broadcasts a scalar or n-list to a read-only float array of length n, checking it
     (:func:`afsnc_drake.config.checks.per_joint`, with this module's historical defaults).
 
@@ -169,20 +183,27 @@ def per_joint(value, n, path, low=0.0, inclusive=False):
     )
 
 
-ResolvedParams = dataclasses.make_dataclass(
-    "ResolvedParams",
-    [
-        (f.name, f.type, dataclasses.field(metadata=f.metadata))
-        for f in dataclasses.fields(ControllerParams)
-    ],
-    frozen=True,
-)
-ResolvedParams.__module__ = __name__
-ResolvedParams.__doc__ = """ControllerParams checked and broadcast to n joints (arrays of length n):
-the same fields and constraints (made from :class:`ControllerParams`'s), frozen."""
+if typing.TYPE_CHECKING:
+    # mypy cannot see the fields of a make_dataclass: it reads ResolvedParams as the
+    # ControllerParams it is made from (the same fields and types; frozen at run time).
+    ResolvedParams = ControllerParams
+else:
+    ResolvedParams = dataclasses.make_dataclass(
+        "ResolvedParams",
+        [
+            (f.name, f.type, dataclasses.field(metadata=f.metadata))
+            for f in dataclasses.fields(ControllerParams)
+        ],
+        frozen=True,
+    )
+    ResolvedParams.__module__ = __name__
+    ResolvedParams.__doc__ = (
+        "ControllerParams checked and broadcast to n joints (arrays of length n):\n"
+        "the same fields and constraints (made from :class:`ControllerParams`'s), frozen."
+    )
 
 
-def with_actuator_limit(params, limit):
+def with_actuator_limit(params: _P, limit: typing.Optional[npt.ArrayLike]) -> _P:
     """``params`` with the actuator's torque limit as its own when it has none (the
     closed loop gives a controller ``faults.torque_limit`` that way, THEORY.md section 10).
 
@@ -198,7 +219,12 @@ def with_actuator_limit(params, limit):
     return dataclasses.replace(params, torque_limit=np.asarray(limit, dtype=float))
 
 
-def resolve_params(params, n, path="params", control_period=None):
+def resolve_params(
+    params: typing.Any,
+    n: int,
+    path: str = "params",
+    control_period: typing.Optional[float] = None,
+) -> ResolvedParams:
     """Validates ``params`` for an n-joint arm and broadcasts the per-joint gains.
 
     Accepted (THEORY.md sections 4, 10, 11): ``k1 k2 lam phi1 phi2 r q_gain`` finite
@@ -256,7 +282,9 @@ def resolve_params(params, n, path="params", control_period=None):
     return ResolvedParams(**out)
 
 
-def _check_sigma_leak(out, control_period, path):
+def _check_sigma_leak(
+    out: typing.Mapping[str, typing.Any], control_period: float, path: str
+) -> None:
     """``T q_i sigma_w < 2`` on every joint: the sampled sigma-leak is stable."""
     rate = control_period * out["q_gain"] * out["sigma_w"]
     if np.any(rate >= 2.0):
@@ -299,7 +327,7 @@ SCALAR_PARAM_FIELDS = tuple(
 )
 
 
-def param_slices(n):
+def param_slices(n: int) -> typing.Tuple[typing.Dict[str, typing.Union[slice, int]], int]:
     """Where each field of :data:`PARAM_VECTOR_FIELDS` sits in the vector for n joints.
 
     Args:
@@ -308,7 +336,8 @@ def param_slices(n):
     Returns:
         A dict name -> slice (per-joint fields) or int index (the others), and the size.
     """
-    out, i = {}, 0
+    out: typing.Dict[str, typing.Union[slice, int]] = {}
+    i = 0
     for name, per_joint_field in PARAM_VECTOR_FIELDS:
         if per_joint_field:
             out[name] = slice(i, i + n)
@@ -319,7 +348,7 @@ def param_slices(n):
     return out, i
 
 
-def pack_params(resolved, n):
+def pack_params(resolved: typing.Any, n: int) -> np.ndarray:
     """The parameter vector of :class:`ResolvedParams` (see :data:`PARAM_VECTOR_FIELDS`).
 
     Args:
@@ -343,23 +372,33 @@ def pack_params(resolved, n):
     return vec
 
 
-GainView = dataclasses.make_dataclass(
-    "GainView", [(name, object) for name, _ in PARAM_VECTOR_FIELDS], frozen=True
-)
-GainView.__module__ = __name__
-GainView.__doc__ = """The parameter vector read back by name (float or AutoDiffXd entries): the
+if typing.TYPE_CHECKING:
+
+    class GainView:
+        """The make_dataclass below as mypy sees it: one field per entry of
+        PARAM_VECTOR_FIELDS, of any type."""
+
+        def __init__(self, **fields: typing.Any) -> None: ...
+        def __getattr__(self, name: str) -> typing.Any: ...
+
+else:
+    GainView = dataclasses.make_dataclass(
+        "GainView", [(name, object) for name, _ in PARAM_VECTOR_FIELDS], frozen=True
+    )
+    GainView.__module__ = __name__
+    GainView.__doc__ = """The parameter vector read back by name (float or AutoDiffXd entries): the
 per-joint fields as length-n arrays, the others as scalars; ``switching`` and
 ``leakage`` as their names, ``anti_windup`` as a bool, a ``torque_limit`` or
 ``w_max`` of all inf as None. See :func:`unpack_params`.
 """
 
 
-def _value(x):
+def _value(x: typing.Any) -> float:
     """The float value of a float or an AutoDiffXd."""
     return float(x.value()) if hasattr(x, "value") else float(x)
 
 
-def unpack_params(vec, n):
+def unpack_params(vec: npt.ArrayLike, n: int) -> GainView:
     """Reads a parameter vector (floats or AutoDiffXd) by field.
 
     Args:
@@ -373,7 +412,7 @@ def unpack_params(vec, n):
     vec = np.asarray(vec)
     if vec.shape != (size,):
         raise ConfigError("parameters", f"must hold {size} values for {n} joints, got {vec.size}")
-    out = {name: vec[where] for name, where in slices.items()}
+    out: typing.Dict[str, typing.Any] = {name: vec[where] for name, where in slices.items()}
     out["switching"] = SWITCHING_MODES[int(round(_value(out["switching"])))]
     out["leakage"] = LEAKAGE_MODES[int(round(_value(out["leakage"])))]
     out["anti_windup"] = _value(out["anti_windup"]) != 0.0
@@ -383,7 +422,7 @@ def unpack_params(vec, n):
     return GainView(**out)
 
 
-def check_initial_weights(path_text, n, b, field):
+def check_initial_weights(path_text: str, n: int, b: int, field: str) -> None:
     """Checks a warm-start file (THEORY.md section 12): an existing ``.npz`` that numpy can
     read without pickles; if it holds ``W``, a finite (b, n) array; if it holds
     ``centers``, a finite (b, 5n) array (the run that wrote it had the same network).

@@ -2,14 +2,19 @@
 the command runs so that a path that cannot receive its results fails up front with one
 :class:`~afsnc_drake.errors.ConfigError` naming the option."""
 
+from __future__ import annotations
+
 import os
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 from afsnc_drake.config import checks
 from afsnc_drake.errors import ConfigError
 
 
-def validate_output_folder(out_dir, field="--out", files=()):
+def validate_output_folder(
+    out_dir: str | os.PathLike[str] | None, field: str = "--out", files: Iterable[str] = ()
+) -> None:
     """Checks, before a run, that its results can be written to ``out_dir``: a non-empty
     path, not an existing file, whose nearest existing ancestor is a writable folder, and
     in which none of ``files`` (the names the command writes) is a folder.
@@ -45,7 +50,9 @@ def validate_output_folder(out_dir, field="--out", files=()):
                 raise ConfigError(field, f"{path / parent} is a file, where a folder is needed")
 
 
-def validate_output_file(path, field, suffixes=None):
+def validate_output_file(
+    path: str | os.PathLike[str] | None, field: str, suffixes: Sequence[str] | None = None
+) -> None:
     """Checks, before a run, that a file can be written at ``path``: a non-empty path with
     one of ``suffixes``, not a folder, in an existing writable folder.
 

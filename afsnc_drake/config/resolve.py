@@ -13,9 +13,15 @@ import types
 import typing
 
 import numpy as np
+import numpy.typing as npt
 
 from afsnc_drake.config import checks
-from afsnc_drake.config.params import CONTROLLER_KINDS, resolve_params, with_actuator_limit
+from afsnc_drake.config.params import (
+    CONTROLLER_KINDS,
+    ResolvedParams,
+    resolve_params,
+    with_actuator_limit,
+)
 from afsnc_drake.config.resolved import (
     ResolvedFaults,
     ResolvedInterface,
@@ -153,7 +159,7 @@ def resolve_interface(interface: InterfaceConfig, T: float) -> ResolvedInterface
     return ResolvedInterface(kind, url, watchdog)
 
 
-def check_unmodelled(scenario):
+def check_unmodelled(scenario: Scenario) -> None:
     """The checks that need no model (name, periods, the plant's path, gravity and time
     step, the interface), so that they run before the model is parsed.
 
@@ -166,7 +172,9 @@ def check_unmodelled(scenario):
 
 
 # --- the sections that need n ---------------------------------------------------------------
-def resolve_friction(plant_config, n):
+def resolve_friction(
+    plant_config: typing.Union[ResolvedPlant, PlantConfig], n: int
+) -> tuple[np.ndarray, np.ndarray]:
     """(Fv, Fc) per joint of a plant section (>= 0, finite); a resolved section's own.
 
     Args:
@@ -204,7 +212,9 @@ def resolve_masses(plant_config: PlantConfig, facts: typing.Any) -> typing.Optio
     )
 
 
-def resolve_reference(reference, n, facts=None, path="reference"):
+def resolve_reference(
+    reference: typing.Any, n: int, facts: typing.Any = None, path: str = "reference"
+) -> typing.Union[ResolvedReference, MinimumJerk]:
     """The reference section, checked: finite, frequency >= 0, and a trajectory whose
     peak position, velocity and acceleration stay within the divergence limits (and within
     the model's position and velocity limits when ``facts`` are given).
@@ -276,7 +286,12 @@ def resolve_reference(reference, n, facts=None, path="reference"):
     return ResolvedReference(amp, freq, phase, offset)
 
 
-def resolve_disturbance(cfg, n, duration=None, path="disturbance"):
+def resolve_disturbance(
+    cfg: typing.Any,
+    n: int,
+    duration: typing.Optional[float] = None,
+    path: str = "disturbance",
+) -> typing.Union[ResolvedSinusoidal, ResolvedUniform, ResolvedNoDisturbance, Step]:
     """The disturbance of THEORY.md section 3, checked: finite, a peak within the
     divergence check's torque limit, and (given the duration) at most
     :data:`MAX_EVENTS` redraws or cycles per run.
@@ -343,7 +358,13 @@ def resolve_disturbance(cfg, n, duration=None, path="disturbance"):
     )
 
 
-def resolve_faults(faults, n, T=None, duration=None, path="faults"):
+def resolve_faults(
+    faults: typing.Any,
+    n: int,
+    T: typing.Optional[float] = None,
+    duration: typing.Optional[float] = None,
+    path: str = "faults",
+) -> ResolvedFaults:
     """The ``faults`` section for an n-joint arm, checked.
 
     Accepted: ``effectiveness`` in [0, 1] per joint; ``fault_time`` >= 0 (and within the
@@ -414,8 +435,12 @@ def resolve_faults(faults, n, T=None, duration=None, path="faults"):
 
 
 def resolve_controllers(
-    controllers, n, actuator_limit=None, path="controllers", control_period=None
-):
+    controllers: typing.Any,
+    n: int,
+    actuator_limit: typing.Optional[npt.ArrayLike] = None,
+    path: str = "controllers",
+    control_period: typing.Optional[float] = None,
+) -> typing.Mapping[str, ResolvedParams]:
     """The parameters of all four kinds, checked
     (:func:`~afsnc_drake.config.params.resolve_params`).
 
@@ -431,7 +456,7 @@ def resolve_controllers(
         A read-only mapping kind -> ResolvedParams.
     """
     checks.instance(controllers, ControllersConfig, path)
-    out = {}
+    out: dict[str, ResolvedParams] = {}
     for kind in CONTROLLER_KINDS:
         params = getattr(controllers, kind)
         out[kind] = resolve_params(
@@ -441,7 +466,9 @@ def resolve_controllers(
 
 
 # --- THEORY.md section 13: the minimum-jerk reference, the step disturbance, the payload change
-def resolve_minimum_jerk(cfg, n, path="reference"):
+def resolve_minimum_jerk(
+    cfg: typing.Any, n: int, path: str = "reference"
+) -> tuple[np.ndarray, np.ndarray, float, float]:
     """Checks a ``!MinimumJerk`` reference for an n-joint arm: ``start`` and ``goal``
     finite, one per joint, within the divergence monitor's angle limit; ``start_time``
     >= 0; ``move_time`` > 0.
@@ -466,7 +493,9 @@ def resolve_minimum_jerk(cfg, n, path="reference"):
     return start, goal, t0, move
 
 
-def resolve_step(cfg, n, path="disturbance"):
+def resolve_step(
+    cfg: typing.Any, n: int, path: str = "disturbance"
+) -> tuple[np.ndarray, np.ndarray, float]:
     """Checks a ``!Step`` disturbance for an n-joint arm: ``before`` and ``after`` finite,
     one per joint, within the divergence check's torque limit; ``time`` >= 0.
 
@@ -489,7 +518,9 @@ def resolve_step(cfg, n, path="disturbance"):
     return before, after, time_
 
 
-def resolve_payload_change(change, facts, path="plant.payload_change"):
+def resolve_payload_change(
+    change: typing.Any, facts: typing.Any, path: str = "plant.payload_change"
+) -> tuple[float, np.ndarray]:
     """Checks ``plant.payload_change``: ``time`` >= 0 and ``masses`` > 0, one per moving
     body of the model.
 

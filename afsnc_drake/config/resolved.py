@@ -10,6 +10,7 @@ import dataclasses
 import typing
 
 import numpy as np
+import numpy.typing as npt
 
 from afsnc_drake.config import checks
 from afsnc_drake.config.params import ResolvedParams
@@ -17,8 +18,12 @@ from afsnc_drake.config.scenario import InitialState, Scenario
 from afsnc_drake.core.limits import ANGLE_LIMIT, VELOCITY_LIMIT
 from afsnc_drake.errors import ConfigError
 
+_T = typing.TypeVar("_T")
 
-def _frozen_dataclass(cls):
+
+# dataclass_transform: so that type checkers see the frozen dataclasses this makes.
+@typing.dataclass_transform(frozen_default=True)
+def _frozen_dataclass(cls: typing.Type[_T]) -> typing.Type[_T]:
     return dataclasses.dataclass(frozen=True)(cls)
 
 
@@ -146,19 +151,23 @@ class ResolvedScenario:
     source: Scenario
 
     @property
-    def num_joints(self):
+    def num_joints(self) -> int:
         """n, the number of joints of the model."""
         return self.model.num_joints
 
-    def with_initial_state(self, q=None, v=None):
+    def with_initial_state(
+        self, q: typing.Optional[npt.ArrayLike] = None, v: typing.Optional[npt.ArrayLike] = None
+    ) -> "ResolvedScenario":
         """A copy with another q(0) and/or v(0) (checked as the scenario's are).
 
         Args:
             q: positions (n) or None to keep them.
             v: velocities (n) or None to keep them.
         """
+        # (the fields take any array-like here: resolve_initial_state checks and converts it)
         init = InitialState(
-            q=self.initial_state.q if q is None else q, v=self.initial_state.v if v is None else v
+            q=self.initial_state.q if q is None else typing.cast(np.ndarray, q),
+            v=self.initial_state.v if v is None else typing.cast(np.ndarray, v),
         )
         resolved = resolve_initial_state(init, self.model)
         return dataclasses.replace(self, initial_state=resolved)

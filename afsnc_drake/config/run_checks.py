@@ -2,6 +2,10 @@
 mapped to the scenario field that causes it (:func:`map_run_error`), and the URDF's limits
 that the run went beyond, which Drake's plant does not report (:func:`limit_warnings`)."""
 
+from __future__ import annotations
+
+import typing
+
 import numpy as np
 
 from afsnc_drake.config import checks
@@ -20,7 +24,7 @@ _DRAKE_RUN_ERRORS = (
 )
 
 
-def map_run_error(exc, loop=None):
+def map_run_error(exc: BaseException, loop: typing.Any = None) -> ConfigError | None:
     """The :class:`~afsnc_drake.errors.ConfigError` for a Drake error raised during a
     run that a scenario field causes, or None if it is not one of those.
 
@@ -39,7 +43,9 @@ def map_run_error(exc, loop=None):
     return None
 
 
-def limit_warnings(facts, result, kind=None):
+def limit_warnings(
+    facts: typing.Any, result: typing.Any, kind: str | None = None
+) -> list[checks.InputWarning]:
     """What a finished run did beyond the URDF's limits, which Drake's plant does not
     report: the commanded torque above an effort limit (Drake clamps the actuation there
     silently, so the torque in the logs is not the one applied), and positions or
@@ -53,7 +59,7 @@ def limit_warnings(facts, result, kind=None):
     Returns:
         A list of :class:`~afsnc_drake.config.checks.InputWarning` (empty when within limits).
     """
-    out = []
+    out: list[checks.InputWarning] = []
     who = f"{kind}: " if kind else ""
     pairs = (
         ("commanded torque", np.abs(result.tau), facts.effort_limit, "Drake clamped it"),
@@ -65,7 +71,7 @@ def limit_warnings(facts, result, kind=None):
             outside = (values < facts.position_lower) | (values > facts.position_upper)
         else:
             outside = values > limit
-        joints = np.flatnonzero(outside.any(axis=0)) if outside.size else []
+        joints: np.ndarray | list[int] = np.flatnonzero(outside.any(axis=0)) if outside.size else []
         if len(joints) == 0:
             continue
         share = 100.0 * outside.any(axis=1).mean()

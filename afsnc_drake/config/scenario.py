@@ -23,11 +23,11 @@ PRESETS = ("paper", "paper-printed", "robust")
 SCENARIO_FILE = FileKind("scenario")
 
 
-def _vec(*values):
+def _vec(*values: float) -> typing.Any:
     return dataclasses.field(default_factory=lambda: np.array(values, dtype=float))
 
 
-def _all_joints(value):
+def _all_joints(value: float) -> typing.Any:
     """A per-joint default that is the same on every joint: a scalar, so that it fits a
     model with any number of joints."""
     return dataclasses.field(default_factory=lambda: np.array(float(value)))
@@ -185,19 +185,28 @@ class FaultsConfig:
     actuation_delay: int = 0
 
 
-def _params(kind):
+def _params(kind: str) -> typing.Any:
     return dataclasses.field(default_factory=lambda: default_params(kind))
 
 
 #: Parameters per controller kind, one field per kind of the registry
 #: (:mod:`afsnc_drake.core.kinds`: ``smc``, ``nnsmc``, ``nnsmac``, ``afsnc``), each a
 #: :class:`~afsnc_drake.config.params.ControllerParams` with its kind's defaults.
-ControllersConfig = dataclasses.make_dataclass(
-    "ControllersConfig",
-    [(kind, ControllerParams, _params(kind)) for kind in CONTROLLER_KINDS],
-    namespace={"__doc__": "Parameters per controller kind; each kind has its own defaults."},
-)
-ControllersConfig.__module__ = __name__  # (make_dataclass's module= is Python >= 3.12)
+if typing.TYPE_CHECKING:
+
+    class ControllersConfig:
+        """The make_dataclass below as mypy sees it: a ControllerParams per kind."""
+
+        def __init__(self, **params: ControllerParams) -> None: ...
+        def __getattr__(self, kind: str) -> ControllerParams: ...
+
+else:
+    ControllersConfig = dataclasses.make_dataclass(
+        "ControllersConfig",
+        [(kind, ControllerParams, _params(kind)) for kind in CONTROLLER_KINDS],
+        namespace={"__doc__": "Parameters per controller kind; each kind has its own defaults."},
+    )
+    ControllersConfig.__module__ = __name__  # (make_dataclass's module= is Python >= 3.12)
 
 
 #: Values of ``interface.kind``.
@@ -255,7 +264,7 @@ class Scenario:
 PER_JOINT_SECTIONS = ("plant", "initial_state", "reference", "disturbance", "faults")
 
 
-def check_joint_counts(scenario, num_joints):
+def check_joint_counts(scenario: Scenario, num_joints: int) -> None:
     """Checks that every per-joint field of ``scenario`` is a scalar or has one value per
     joint of the model, before anything is built.
 
@@ -275,7 +284,7 @@ def check_joint_counts(scenario, num_joints):
         obj = getattr(scenario, section)
         if not dataclasses.is_dataclass(obj):
             continue
-        defaults = type(obj)()
+        defaults = typing.cast(typing.Any, type(obj))()  # a section's class: all defaults
         for f in dataclasses.fields(obj):
             if f.type is not np.ndarray:
                 continue
@@ -297,7 +306,7 @@ def check_joint_counts(scenario, num_joints):
             raise ConfigError(path, message)
 
 
-def _list_size(value):
+def _list_size(value: typing.Any) -> typing.Optional[int]:
     """The length of a flat list or 1-d array, None for anything else (looked at without
     converting, so a nested list of any size costs nothing)."""
     if isinstance(value, np.ndarray):
@@ -307,14 +316,16 @@ def _list_size(value):
     return None
 
 
-def _equal(value, default):
+def _equal(value: typing.Any, default: np.ndarray) -> bool:
     try:
         return bool(np.array_equal(np.asarray(value, dtype=float), default))
     except (TypeError, ValueError):
         return False
 
 
-def resolve_model_path(model, base_dir=None):
+def resolve_model_path(
+    model: typing.Any, base_dir: typing.Union[str, "os.PathLike[str]", None] = None
+) -> str:
     """Finds a URDF: absolute; else relative to ``base_dir`` (the scenario file's folder),
     the working directory, then the package.
 
@@ -343,7 +354,9 @@ def resolve_model_path(model, base_dir=None):
     )
 
 
-def _resolve_relative(value, base_dir):
+def _resolve_relative(
+    value: typing.Any, base_dir: typing.Union[str, "os.PathLike[str]"]
+) -> typing.Any:
     """An existing file named relative to ``base_dir`` (or the working folder), as an
     absolute path; ``value`` unchanged if there is none (validation reports it)."""
     if not isinstance(value, str) or not value or os.path.isabs(value):
@@ -354,7 +367,11 @@ def _resolve_relative(value, base_dir):
     return value
 
 
-def load_scenario(name_or_path="paper", *, kind=SCENARIO_FILE):
+def load_scenario(
+    name_or_path: typing.Union[str, "os.PathLike[str]", None] = "paper",
+    *,
+    kind: FileKind = SCENARIO_FILE,
+) -> Scenario:
     """Loads a built-in preset (``paper``, ``paper-printed``, ``robust``) or a YAML scenario
     file.
 

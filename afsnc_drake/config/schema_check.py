@@ -21,11 +21,11 @@ from afsnc_drake.config.checks import describe, is_number, join_key
 from afsnc_drake.errors import ConfigError
 
 
-def _join(path, key):
+def _join(path: str, key: typing.Any) -> str:
     return f"{path}.{key}" if path else str(key)
 
 
-def _is_number(x):
+def _is_number(x: typing.Any) -> bool:
     """A YAML number. Untyped YAML 1.1 reads ``1e-3`` and ``1.0e4`` (no dot or no sign in
     the exponent) as strings, while ``yaml_load_typed`` reads them as floats: accept them."""
     if isinstance(x, str):
@@ -39,7 +39,13 @@ def _is_number(x):
     return is_number(x)
 
 
-def _check_list(value, path, item, what, allow_scalar=False):
+def _check_list(
+    value: typing.Any,
+    path: str,
+    item: typing.Callable[[typing.Any], bool],
+    what: typing.Tuple[str, str],
+    allow_scalar: bool = False,
+) -> None:
     """A list whose items pass ``item`` (a predicate); a scalar too with ``allow_scalar``."""
     if allow_scalar and item(value):
         return
@@ -48,11 +54,13 @@ def _check_list(value, path, item, what, allow_scalar=False):
         raise ConfigError(path, f"must be {accepted}, got {describe(value)}")
 
 
-def _is_int(x):
+def _is_int(x: typing.Any) -> bool:
     return isinstance(x, int) and not isinstance(x, bool)
 
 
-def check_document(data, schema, path="", root="scenario"):
+def check_document(
+    data: typing.Any, schema: typing.Any, path: str = "", root: str = "scenario"
+) -> None:
     """Checks untyped YAML ``data`` (from :func:`~afsnc_drake.config.loader.read_document`)
     against ``schema``.
 
@@ -120,7 +128,9 @@ def check_document(data, schema, path="", root="scenario"):
             check_document(value, value_type, field)
 
 
-def _check_dataclass(data, schema, path, root="scenario"):
+def _check_dataclass(
+    data: typing.Any, schema: typing.Any, path: str, root: str = "scenario"
+) -> None:
     if data is None:
         raise ConfigError(
             path or root,
@@ -148,7 +158,7 @@ def _check_dataclass(data, schema, path, root="scenario"):
         check_document(value, hints[key], _join(path, key))
 
 
-def _check_tagged(data, options, path):
+def _check_tagged(data: typing.Any, options: typing.Sequence[typing.Any], path: str) -> None:
     by_tag = {f"!{o.__name__}": o for o in options}
     tag = data.get("_tag") if isinstance(data, dict) else None
     if tag is None:
