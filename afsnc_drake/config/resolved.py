@@ -14,7 +14,7 @@ import numpy.typing as npt
 
 from afsnc_drake.config import checks
 from afsnc_drake.config.params import ResolvedParams
-from afsnc_drake.config.scenario import InitialState, Scenario
+from afsnc_drake.config.scenario import InitialState, MinimumJerk, Scenario
 from afsnc_drake.core.limits import ANGLE_LIMIT, VELOCITY_LIMIT
 from afsnc_drake.errors import ConfigError
 
@@ -124,7 +124,8 @@ class ResolvedScenario:
         num_samples: N = duration / T.
         plant: :class:`ResolvedPlant`.
         initial_state: :class:`ResolvedInitialState`.
-        reference: :class:`ResolvedReference`.
+        reference: :class:`ResolvedReference`, or the checked
+            :class:`~afsnc_drake.config.scenario.MinimumJerk` itself.
         disturbance: :class:`ResolvedSinusoidal`, :class:`ResolvedUniform` or
             :class:`ResolvedNoDisturbance`.
         faults: :class:`ResolvedFaults`.
@@ -142,7 +143,7 @@ class ResolvedScenario:
     num_samples: int
     plant: ResolvedPlant
     initial_state: ResolvedInitialState
-    reference: ResolvedReference
+    reference: typing.Union[ResolvedReference, MinimumJerk]
     disturbance: object
     faults: ResolvedFaults
     controllers: typing.Mapping[str, ResolvedParams]

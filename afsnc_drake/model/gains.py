@@ -11,13 +11,18 @@ T = 5 ms) need a smallest mass-matrix eigenvalue well above 0.0625 kg m^2, which
 7-DOF arm's wrist (about 3e-4 kg m^2 for the iiwa's flange) is far from.
 """
 
+from __future__ import annotations
+
+import typing
+
 import numpy as np
+import numpy.typing as npt
 
 from afsnc_drake.config.params import per_joint
 from afsnc_drake.model.plant import make_plant
 
 
-def mass_matrix(plant_config, q):
+def mass_matrix(plant_config: typing.Any, q: npt.ArrayLike) -> np.ndarray:
     """Drake's mass matrix M(q) of the arm of ``plant_config``.
 
     Args:
@@ -27,13 +32,14 @@ def mass_matrix(plant_config, q):
     Returns:
         The (n, n) mass matrix (kg m^2 for revolute joints).
     """
-    plant = make_plant(plant_config)
+    # (Any: pydrake's stubs spell their arrays in a form numpy's types do not match)
+    plant: typing.Any = make_plant(plant_config)
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, np.asarray(q, dtype=float))
     return plant.CalcMassMatrix(context)
 
 
-def effective_inertia(M):
+def effective_inertia(M: npt.ArrayLike) -> np.ndarray:
     """The inertia each joint sees when the other joints are free: ``1 / (M^-1)_ii``.
 
     Args:
@@ -42,7 +48,7 @@ def effective_inertia(M):
     return 1.0 / np.diag(np.linalg.inv(np.asarray(M, dtype=float)))
 
 
-def sampled_loop_margin(M, gain, period):
+def sampled_loop_margin(M: npt.ArrayLike, gain: npt.ArrayLike, period: float) -> float:
     """Spectral radius of ``T M^-1 K`` (K = diag(gain)): the sampled loop of
     :mod:`afsnc_drake.model.gains` is stable for values below 2 (exactly, for one joint).
 
@@ -56,7 +62,7 @@ def sampled_loop_margin(M, gain, period):
     return float(np.max(np.abs(np.linalg.eigvals(period * np.linalg.solve(M, np.diag(K))))))
 
 
-def inertia_scaled_k1(M, period, margin=0.35):
+def inertia_scaled_k1(M: npt.ArrayLike, period: float, margin: float = 0.35) -> np.ndarray:
     """Per-joint K1 that puts each joint at the same sampled-loop margin:
     ``K1_i = margin * I_eff,i / T`` with :func:`effective_inertia` (use xi = 0).
 

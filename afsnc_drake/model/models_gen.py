@@ -12,9 +12,15 @@ Command line (writes the shipped ``models/three_link_arm.urdf``)::
     python -m afsnc_drake.model.models_gen 5 --mass 1 --length 0.6 --out five_link_arm.urdf
 """
 
+from __future__ import annotations
+
 import argparse
+import os
 import sys
+from collections.abc import Sequence
 from pathlib import Path
+
+import numpy.typing as npt
 
 from afsnc_drake.config.checks import integer
 from afsnc_drake.config.params import per_joint
@@ -30,7 +36,13 @@ _COLORS = (
 )
 
 
-def point_mass_arm_urdf(num_links, masses=1.0, lengths=1.0, name=None, base_xyz=(0, 0, 0)):
+def point_mass_arm_urdf(
+    num_links: int,
+    masses: npt.ArrayLike = 1.0,
+    lengths: npt.ArrayLike = 1.0,
+    name: str | None = None,
+    base_xyz: Sequence[float] = (0, 0, 0),
+) -> str:
     """URDF text of a planar n-link point-mass arm.
 
     Args:
@@ -124,7 +136,13 @@ def point_mass_arm_urdf(num_links, masses=1.0, lengths=1.0, name=None, base_xyz=
     return "\n".join(parts) + "\n"
 
 
-def write_point_mass_arm(path, num_links, masses=1.0, lengths=1.0, name=None):
+def write_point_mass_arm(
+    path: str | os.PathLike[str],
+    num_links: int,
+    masses: npt.ArrayLike = 1.0,
+    lengths: npt.ArrayLike = 1.0,
+    name: str | None = None,
+) -> Path:
     """Writes :func:`point_mass_arm_urdf` to ``path`` (parent folders are created).
 
     Args:
@@ -144,11 +162,11 @@ def write_point_mass_arm(path, num_links, masses=1.0, lengths=1.0, name=None):
     return path
 
 
-def _floats(text):
+def _floats(text: str) -> list[float]:
     return [float(x) for x in text.split(",")]
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     """``python -m afsnc_drake.model.models_gen N --out FILE [--mass M] [--length L]``.
 
     Args:

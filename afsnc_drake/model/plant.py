@@ -4,13 +4,24 @@ external generalized force of eq. (1), ``-(lambda_d + F(v))``."""
 import contextlib
 import dataclasses
 import logging
+import typing
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
+import numpy.typing as npt
+from pydrake.geometry import SceneGraph
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
-from pydrake.multibody.tree import JointActuatorIndex, ModelInstanceIndex
-from pydrake.systems.framework import LeafSystem
+from pydrake.multibody.tree import JointActuatorIndex, ModelInstanceIndex, RigidBody
+from pydrake.systems.framework import (
+    BasicVector,
+    Context,
+    DiagramBuilder,
+    LeafSystem,
+    OutputPort,
+    System,
+)
 from pydrake.systems.primitives import Gain
 
 from afsnc_drake.config import checks
@@ -20,14 +31,14 @@ from afsnc_drake.errors import ConfigError
 
 
 @contextlib.contextmanager
-def _drake_warnings():
+def _drake_warnings() -> Iterator[list[logging.LogRecord]]:
     """Collects what Drake logs while the block runs (instead of printing it), so that a
     parser warning becomes an error naming the field rather than an extra stderr line."""
     logger = logging.getLogger("drake")
-    records = []
+    records: list[logging.LogRecord] = []
 
     class _Collect(logging.Handler):
-        def emit(self, record):
+        def emit(self, record: logging.LogRecord) -> None:
             records.append(record)
 
     handler = _Collect(level=logging.WARNING)
@@ -40,13 +51,18 @@ def _drake_warnings():
         logger.handlers[:], logger.propagate = saved
 
 
-def _first_line(text, limit=200):
+def _first_line(text: object, limit: int = 200) -> str:
     lines = [line.strip() for line in str(text).splitlines() if line.strip()]
     line = lines[0] if lines else ""
     return line if len(line) <= limit else line[:limit] + "..."
 
 
-def load_arm_into(plant, model, field="plant.model", model_name_prefix=""):
+def load_arm_into(
+    plant: MultibodyPlant,
+    model: typing.Any,
+    field: str = "plant.model",
+    model_name_prefix: str = "",
+) -> list[ModelInstanceIndex]:
     """Parses the URDF ``model`` into an unfinalized ``plant`` (``model_name_prefix``: a
     scope for the model's names, e.g. ``left``, so that the same URDF can be loaded
     twice).
@@ -64,7 +80,9 @@ def load_arm_into(plant, model, field="plant.model", model_name_prefix=""):
     name = Path(path).name
     with _drake_warnings() as warnings:
         try:
-            instances = Parser(plant, model_name_prefix).AddModels(path)
+            # (Any: the stub's AddModels wants a PathLike; Drake's takes a str as well)
+            parser: typing.Any = Parser(plant, model_name_prefix)
+            instances = parser.AddModels(path)
         except Exception as exc:
             raise ConfigError(field, f"could not parse {name}: {_first_line(exc)}") from None
     if warnings:
@@ -77,7 +95,7 @@ def load_arm_into(plant, model, field="plant.model", model_name_prefix=""):
     return instances
 
 
-def check_fully_actuated(plant, field="plant.model"):
+def check_fully_actuated(plant: MultibodyPlant, field: str = "plant.model") -> np.ndarray:
     """Checks that every joint is a 1-dof joint with exactly one actuator.
 
     Returns:
@@ -96,7 +114,8 @@ def check_fully_actuated(plant, field="plant.model"):
             f"must be fully actuated with 1-dof joints: it has "
             f"{nq} positions, {nv} velocities and {nu} actuators",
         )
-    B = plant.MakeActuationMatrix()
+    # (Any: pydrake's stubs spell their arrays in a form numpy's types do not match)
+    B: typing.Any = plant.MakeActuationMatrix()
     if not np.array_equal(
         np.sort(B, axis=0), np.vstack([np.zeros((nv - 1, nv)), np.ones((1, nv))])
     ) or not np.array_equal(B.sum(axis=1), np.ones(nv)):
@@ -104,13 +123,15 @@ def check_fully_actuated(plant, field="plant.model"):
     return B
 
 
-def configure_plant(plant, plant_config):
+def configure_plant(plant: MultibodyPlant, plant_config: typing.Any) -> None:
     """Sets gravity (before or after Finalize)."""
     g = checks.number(plant_config.gravity, "plant.gravity", low=0.0)
-    plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -g])
+    # (Any: the stub wants an ndarray; Drake takes a list as well)
+    gravity: typing.Any = plant.mutable_gravity_field()
+    gravity.set_gravity_vector([0.0, 0.0, -g])
 
 
-def moving_bodies(plant):
+def moving_bodies(plant: MultibodyPlant) -> list[RigidBody]:
     """The bodies that are not welded to the world, in model order."""
     anchored = {plant.world_body().index()}
     # Bodies welded (directly or through welds) to the world do not move.
@@ -124,7 +145,9 @@ def moving_bodies(plant):
     return bodies
 
 
-def apply_masses(plant, plant_context, masses):
+def apply_masses(
+    plant: MultibodyPlant, plant_context: Context, masses: typing.Optional[npt.ArrayLike]
+) -> None:
     """Overrides the mass of each moving body in ``plant_context`` (``plant.masses``).
 
     Raises:
@@ -177,12 +200,12 @@ class ModelFacts:
     num_constraints: int
 
     @property
-    def name(self):
+    def name(self) -> str:
         """The model file's name."""
         return Path(self.path).name
 
 
-def model_facts(plant, path):
+def model_facts(plant: MultibodyPlant, path: typing.Any) -> ModelFacts:
     """The :class:`ModelFacts` of a finalized, fully actuated ``plant``.
 
     Args:
@@ -217,7 +240,7 @@ def model_facts(plant, path):
     )
 
 
-def _finish(plant, plant_config, field="plant.model"):
+def _finish(plant: MultibodyPlant, plant_config: typing.Any, field: str = "plant.model") -> None:
     configure_plant(plant, plant_config)
     try:
         plant.Finalize()
@@ -226,7 +249,7 @@ def _finish(plant, plant_config, field="plant.model"):
     check_fully_actuated(plant, field)
 
 
-def make_plant(plant_config, time_step=0.0):
+def make_plant(plant_config: typing.Any, time_step: float = 0.0) -> MultibodyPlant:
     """A finalized standalone MultibodyPlant of the arm (no SceneGraph), e.g. as a model
     for computing f(x) or inverse dynamics.
 
@@ -241,7 +264,9 @@ def make_plant(plant_config, time_step=0.0):
     return plant
 
 
-def add_arm_model(plant, plant_config, model_name_prefix=""):
+def add_arm_model(
+    plant: MultibodyPlant, plant_config: typing.Any, model_name_prefix: str = ""
+) -> ModelInstanceIndex:
     """Adds the arm of ``plant_config`` to an existing, unfinalized ``plant`` (one that
     holds other robots or objects too) as a model instance, and sets the plant's gravity
     from ``plant_config``. Finalize the plant yourself, then wire a controller to
@@ -267,7 +292,9 @@ def add_arm_model(plant, plant_config, model_name_prefix=""):
     return instances[0]
 
 
-def check_fully_actuated_instance(plant, instance, field="plant.model"):
+def check_fully_actuated_instance(
+    plant: MultibodyPlant, instance: ModelInstanceIndex, field: str = "plant.model"
+) -> int:
     """Checks that a model instance of a finalized ``plant`` is a fully actuated arm:
     its joints are 1-dof joints with one actuator each.
 
@@ -294,7 +321,9 @@ def check_fully_actuated_instance(plant, instance, field="plant.model"):
     return nv
 
 
-def add_arm(builder, plant_config, time_step=0.0):
+def add_arm(
+    builder: DiagramBuilder, plant_config: typing.Any, time_step: float = 0.0
+) -> tuple[MultibodyPlant, SceneGraph]:
     """Adds the arm (with a SceneGraph for visualization) to ``builder``.
 
     Args:
@@ -343,7 +372,9 @@ class ExternalForce(LeafSystem):
         coulomb_friction: Fc, scalar or n values (>= 0).
     """
 
-    def __init__(self, num_joints, viscous_friction, coulomb_friction):
+    def __init__(
+        self, num_joints: int, viscous_friction: npt.ArrayLike, coulomb_friction: npt.ArrayLike
+    ) -> None:
         LeafSystem.__init__(self)
         n = num_joints
         self._fv = checks.per_joint(viscous_friction, n, "plant.viscous_friction", low=0.0)
@@ -356,15 +387,17 @@ class ExternalForce(LeafSystem):
         self.DeclareVectorOutputPort("generalized_force", n, self._calc)
         self._last_check = 0.0
 
-    def _calc(self, context, output):
+    def _calc(self, context: Context, output: BasicVector) -> None:
         self._evaluations += 1
         if self._evaluations % 4096 == 0:
             self._check_rate(context.get_time())
-        v = self.get_input_port(1).Eval(context)[self._n :]
-        lam = self.get_input_port(0).Eval(context)
+        # (Any: the stubs' Eval returns object)
+        state: typing.Any = self.get_input_port(1).Eval(context)
+        v = state[self._n :]
+        lam: typing.Any = self.get_input_port(0).Eval(context)
         output.SetFromVector(-(lam + self._fv * v + self._fc * np.sign(v)))
 
-    def _check_rate(self, t):
+    def _check_rate(self, t: float) -> None:
         if t < self._last_check:  # a new run (the time went back)
             self._evaluations = 0
         self._last_check = t
@@ -379,7 +412,12 @@ class ExternalForce(LeafSystem):
             )
 
 
-def add_external_force(builder, plant, disturbance_port, plant_config):
+def add_external_force(
+    builder: DiagramBuilder,
+    plant: MultibodyPlant,
+    disturbance_port: OutputPort,
+    plant_config: typing.Any,
+) -> System:
     """Connects ``-(lambda_d + F(v))`` to the plant's applied generalized force.
 
     Without friction (the default) this is a C++ Gain(-1), so no Python runs in the

@@ -36,7 +36,11 @@ module and of :mod:`afsnc_drake.config.resolve`):
   checked against).
 """
 
+import typing
+
 import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import Context
 
 from afsnc_drake.config.resolve import (
     check_unmodelled,
@@ -52,10 +56,10 @@ from afsnc_drake.config.resolve import (
     resolve_timing,
 )
 from afsnc_drake.config.resolved import ResolvedPlant, ResolvedScenario, resolve_initial_state
-from afsnc_drake.config.scenario import check_joint_counts
+from afsnc_drake.config.scenario import Scenario, check_joint_counts
 from afsnc_drake.core.limits import TORQUE_LIMIT
 from afsnc_drake.errors import ConfigError
-from afsnc_drake.model.plant import apply_masses, make_plant, model_facts
+from afsnc_drake.model.plant import ModelFacts, apply_masses, make_plant, model_facts
 
 #: Upper bound on the memory of a run's logs (bytes): about (7 n + 1) floats per sample
 #: are logged, then copied into the result.
@@ -74,7 +78,9 @@ MAX_COULOMB_ACCELERATION = 5e3
 
 
 # --- the model ------------------------------------------------------------------------------
-def _check_model(plant, facts, rp, q0):
+def _check_model(
+    plant: MultibodyPlant, facts: ModelFacts, rp: ResolvedPlant, q0: np.ndarray
+) -> None:
     """The dynamics of the model at q(0): no constraints, a mass matrix every joint can
     accelerate, a weight within the torque limit, damping the integrator can step."""
     if facts.num_constraints:
@@ -95,7 +101,11 @@ def _check_model(plant, facts, rp, q0):
     _check_friction(plant, facts, rp, q0)
 
 
-def _model_context(plant, masses, q0):
+# The private helpers take the plant as Any: pydrake's stubs spell the arrays its methods
+# take and give in a form numpy's types do not match.
+def _model_context(
+    plant: typing.Any, masses: typing.Optional[np.ndarray], q0: np.ndarray
+) -> Context:
     context = plant.CreateDefaultContext()
     if masses is not None:
         apply_masses(plant, context, masses)
@@ -103,7 +113,9 @@ def _model_context(plant, masses, q0):
     return context
 
 
-def _dynamics_problem(plant, masses, q0, facts):
+def _dynamics_problem(
+    plant: typing.Any, masses: typing.Optional[np.ndarray], q0: np.ndarray, facts: ModelFacts
+) -> typing.Optional[tuple[str, str]]:
     """(kind, message) of the first problem of M(q0) and g(q0) with ``masses``, or None."""
     context = _model_context(plant, masses, q0)
     M = plant.CalcMassMatrix(context)
@@ -128,7 +140,9 @@ def _dynamics_problem(plant, masses, q0, facts):
     return None
 
 
-def _check_friction(plant, facts, rp, q0):
+def _check_friction(
+    plant: typing.Any, facts: ModelFacts, rp: ResolvedPlant, q0: np.ndarray
+) -> None:
     """Friction the integrator can step through: viscous damping decaying at most at
     :data:`MAX_DAMPING_RATE` (1 / the discrete step), Coulomb friction within the torque
     limit and, on a continuous plant, at most :data:`MAX_COULOMB_ACCELERATION` per unit of
@@ -174,7 +188,9 @@ def _check_friction(plant, facts, rp, q0):
         )
 
 
-def resolve_against(scenario, plant, model_path=None):
+def resolve_against(
+    scenario: Scenario, plant: MultibodyPlant, model_path: typing.Optional[str] = None
+) -> ResolvedScenario:
     """Resolves ``scenario`` against a finalized, fully actuated ``plant`` of its model.
 
     Args:
@@ -229,7 +245,9 @@ def resolve_against(scenario, plant, model_path=None):
     )
 
 
-def resolve_scenario(scenario, plant=None):
+def resolve_scenario(
+    scenario: Scenario, plant: typing.Optional[MultibodyPlant] = None
+) -> ResolvedScenario:
     """Checks every field of ``scenario`` against its model and returns the resolved values.
 
     Checked: ``name`` a string; ``duration`` and ``control_period`` finite and > 0, the
@@ -261,7 +279,9 @@ def resolve_scenario(scenario, plant=None):
     return resolve_against(scenario, plant)
 
 
-def validate_scenario(scenario, plant=None):
+def validate_scenario(
+    scenario: Scenario, plant: typing.Optional[MultibodyPlant] = None
+) -> ResolvedScenario:
     """Checks every field of ``scenario`` (:func:`resolve_scenario`, which see).
 
     Kept under this name for scripts written before the resolve pass; it used to return n,

@@ -17,9 +17,13 @@ anything else (a prismatic or floating joint), and the caller falls back to Drak
 """
 
 import dataclasses
+import typing
 
 import numpy as np
-from pydrake.multibody.tree import JointIndex
+import numpy.typing as npt
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import BodyIndex, JointIndex
+from pydrake.systems.framework import Context
 
 _TOL = 1e-12
 
@@ -60,7 +64,7 @@ class TreeModel:
     num_velocities: int
 
 
-def tree_model(plant, context):
+def tree_model(plant: MultibodyPlant, context: Context) -> typing.Optional["TreeModel"]:
     """The tree of a finalized ``plant`` with the inertias of ``context`` (its mass
     overrides), or None when the plant has joints :func:`inverse_dynamics` does not
     support.
@@ -70,7 +74,8 @@ def tree_model(plant, context):
         context: its context.
     """
     world = plant.world_body().index()
-    by_child = {}
+    # (Any: the joints' own methods, revolute_axis and X_FM, are their subclasses')
+    by_child: dict[BodyIndex, typing.Any] = {}
     for i in range(plant.num_joints()):
         joint = plant.get_joint(JointIndex(i))
         kind = joint.type_name()
@@ -133,7 +138,7 @@ def tree_model(plant, context):
     )
 
 
-def _cross(a, b):
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a x b for (3, N) arrays (or a (3, 1) column and a (3, N) array)."""
     out = np.empty(np.broadcast_shapes(a.shape, b.shape))
     for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
@@ -146,7 +151,12 @@ class _Rotation:
     """The rotation R_PC = R_PF Rot(k, q) of a revolute joint at N angles (or a fixed
     one), applied to (3, N) vectors without forming N matrices."""
 
-    def __init__(self, R_PF, axis=None, angle=None):
+    def __init__(
+        self,
+        R_PF: np.ndarray,
+        axis: typing.Optional[np.ndarray] = None,
+        angle: typing.Any = None,  # (N,) angles, with an axis
+    ) -> None:
         self.R_PF = R_PF
         self.k = None if axis is None else axis[:, None]
         if axis is not None:
@@ -158,7 +168,7 @@ class _Rotation:
             self.sin = {1.0: s, -1.0: -s}
             self.versine = 1.0 - self.c
 
-    def _rot(self, x, sign):
+    def _rot(self, x: np.ndarray, sign: float) -> np.ndarray:
         # Rodrigues: x cos + (k x x) sin + k (k . x)(1 - cos), with sin of the sign's angle.
         if self.k is None:
             return x
@@ -167,16 +177,18 @@ class _Rotation:
         out += self.k * ((self.k.T @ x) * self.versine)
         return out
 
-    def apply(self, x):
+    def apply(self, x: np.ndarray) -> np.ndarray:
         """R_PC x: a child-frame vector in the parent's frame."""
         return self.R_PF @ self._rot(x, 1.0)
 
-    def apply_t(self, x):
+    def apply_t(self, x: np.ndarray) -> np.ndarray:
         """R_PC^T x: a parent-frame vector in the child's frame."""
         return self._rot(self.R_PF.T @ x, -1.0)
 
 
-def inverse_dynamics(model, q, v, vdot):
+def inverse_dynamics(
+    model: TreeModel, q: npt.ArrayLike, v: npt.ArrayLike, vdot: npt.ArrayLike
+) -> np.ndarray:
     """``D(q) vdot + C(q, v) v + g(q)`` (the textbook signs: gravity on the left) at N
     samples, by the recursive Newton-Euler algorithm on the tree.
 
@@ -191,8 +203,12 @@ def inverse_dynamics(model, q, v, vdot):
     N = q.shape[0]
     B = len(model.joints)
     zeros = np.zeros((3, N))
-    rot, r_P = [None] * B, [None] * B  # per body: rotation parent -> child, its offset
-    w, wd, a = [None] * B, [None] * B, [None] * B  # in the body's frame, (3, N)
+    # (Any: each list is filled per body as the pass reaches it)
+    rot: list[typing.Any] = [None] * B  # per body: rotation parent -> child
+    r_P: list[typing.Any] = [None] * B  # its offset
+    w: list[typing.Any] = [None] * B  # in the body's frame, (3, N)
+    wd: list[typing.Any] = [None] * B
+    a: list[typing.Any] = [None] * B
     for j in model.joints:
         if j.dof >= 0:
             R = _Rotation(j.R_PF, j.axis, q[:, j.dof])
@@ -221,7 +237,8 @@ def inverse_dynamics(model, q, v, vdot):
             w_c = wd_c = zeros
         rot[j.child], r_P[j.child] = R, np.broadcast_to(r, (3, N))
         w[j.child], wd[j.child], a[j.child] = w_c, wd_c, R.apply_t(a_o)
-    force, moment = [None] * B, [None] * B  # on each body from its parent, at its origin
+    force: list[typing.Any] = [None] * B
+    moment: list[typing.Any] = [None] * B  # on each body from its parent, at its origin
     for k in range(B):
         c = np.broadcast_to(model.com[k][:, None], (3, N))
         m, inertia = model.mass[k], model.inertia_com[k]
@@ -241,7 +258,7 @@ def inverse_dynamics(model, q, v, vdot):
     return tau
 
 
-def pack_tree(model):
+def pack_tree(model: TreeModel) -> np.ndarray:
     """The tree as one float64 vector, the layout the compiled ``model_terms`` of
     afsnc_drake/csrc/step.c reads: ``[B, nv, gravity (3)]``, then per joint in
     topological order (joint k's child is body k): parent (-1: the world), velocity index

@@ -21,8 +21,12 @@ skew-symmetric, and the one printed in the paper's appendix),
     C(q, v) w = (c(v + w) - c(v - w)) / 4.
 """
 
+import typing
+
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+import numpy.typing as npt
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import Context, LeafSystem
 
 from afsnc_drake.config.resolve import resolve_friction
 from afsnc_drake.core import kernel
@@ -34,7 +38,9 @@ from afsnc_drake.model.rnea import inverse_dynamics, pack_tree, tree_model
 _INV_2_SQRT_2 = 1.0 / (2.0 * np.sqrt(2.0))
 
 
-def coriolis_times(plant, context, v, w):
+def coriolis_times(
+    plant: MultibodyPlant, context: Context, v: npt.ArrayLike, w: npt.ArrayLike
+) -> np.ndarray:
     """``C(q, v) w`` for the Christoffel-symbol Coriolis matrix, from Drake's bias term.
 
     Uses the polarization identity ``C(q, v) w = (c(v + w) - c(v - w)) / 4`` with
@@ -53,13 +59,16 @@ def coriolis_times(plant, context, v, w):
     v = np.asarray(v, dtype=float)
     w = np.asarray(w, dtype=float)
     plant.SetVelocities(context, v + w)
-    plus = plant.CalcBiasTerm(context)
+    # (Any: pydrake's stubs spell their arrays in a form numpy's types do not match)
+    plus: typing.Any = plant.CalcBiasTerm(context)
     plant.SetVelocities(context, v - w)
-    minus = plant.CalcBiasTerm(context)
+    minus: typing.Any = plant.CalcBiasTerm(context)
     return (plus - minus) / 4.0
 
 
-def surface_coefficients(kind, params):
+def surface_coefficients(
+    kind: str, params: typing.Any
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The surface of a controller as ``s = e_dot + a e + b sig(e)^r``.
 
     Args:
@@ -77,7 +86,20 @@ def surface_coefficients(kind, params):
     return params.lam, np.zeros(n), np.ones(n)
 
 
-def true_f(plant, context, q, v, qd, vd, ad, a, b, r, viscous_friction=0.0, coulomb_friction=0.0):
+def true_f(
+    plant: MultibodyPlant,
+    context: Context,
+    q: npt.ArrayLike,
+    v: npt.ArrayLike,
+    qd: npt.ArrayLike,
+    vd: npt.ArrayLike,
+    ad: npt.ArrayLike,
+    a: npt.ArrayLike,
+    b: npt.ArrayLike,
+    r: npt.ArrayLike,
+    viscous_friction: npt.ArrayLike = 0.0,
+    coulomb_friction: npt.ArrayLike = 0.0,
+) -> np.ndarray:
     """Eq. (15): the nonlinearity the network estimates, from the plant model.
 
     ``f = D (ad + a e_dot + b d/dt sig(e)^r) + C(q, v) (vd + a e + b sig(e)^r) + F(v) + g``
@@ -97,13 +119,27 @@ def true_f(plant, context, q, v, qd, vd, ad, a, b, r, viscous_friction=0.0, coul
     Returns:
         The (n,) vector f(x).
     """
-    rows = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (q, v, qd, vd, ad))
-    return true_f_samples(plant, context, *rows, a, b, r, viscous_friction, coulomb_friction)[0]
+    # (the rows unpacked by name: mypy cannot place a star argument before others)
+    q_, v_, qd_, vd_, ad_ = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (q, v, qd, vd, ad))
+    return true_f_samples(
+        plant, context, q_, v_, qd_, vd_, ad_, a, b, r, viscous_friction, coulomb_friction
+    )[0]
 
 
 def true_f_samples(
-    plant, context, q, v, qd, vd, ad, a, b, r, viscous_friction=0.0, coulomb_friction=0.0
-):
+    plant: MultibodyPlant,
+    context: Context,
+    q: npt.ArrayLike,
+    v: npt.ArrayLike,
+    qd: npt.ArrayLike,
+    vd: npt.ArrayLike,
+    ad: npt.ArrayLike,
+    a: typing.Any,
+    b: typing.Any,
+    r: typing.Any,
+    viscous_friction: typing.Any = 0.0,
+    coulomb_friction: typing.Any = 0.0,
+) -> np.ndarray:
     """:func:`true_f` at many samples at once (rows), e.g. over a run's logs.
 
     The elementwise terms are computed for all rows together; only the model's D(q),
@@ -132,7 +168,15 @@ def true_f_samples(
     return out + model_terms(plant, context, q, v, qr_dot, qr_ddot)
 
 
-def model_terms(plant, context, q, v, w, a, step="auto"):
+def model_terms(
+    plant: MultibodyPlant,
+    context: Context,
+    q: npt.ArrayLike,
+    v: npt.ArrayLike,
+    w: npt.ArrayLike,
+    a: npt.ArrayLike,
+    step: str = "auto",
+) -> np.ndarray:
     """``D(q) a + C(q, v) w + g(q)`` at N samples (rows): by the batch Newton-Euler pass of
     :mod:`afsnc_drake.model.rnea` where the plant's tree allows (two passes, with the
     polarization identity of this module's docstring), else by Drake row by row
@@ -157,7 +201,9 @@ def model_terms(plant, context, q, v, w, a, step="auto"):
     if kernel.resolve_step(step) == "compiled":
         q, v, w, a = (np.ascontiguousarray(x, dtype=float) for x in (q, v, w, a))
         out = np.empty_like(q)
-        kernel.model_terms(pack_tree(tree), q, v, w, a, out)
+        # (not None: resolve_step chose the compiled step, so the extension is there)
+        compiled = typing.cast(typing.Callable[..., None], kernel.model_terms)
+        compiled(pack_tree(tree), q, v, w, a, out)
         return out
     # With ID(u, x) = D x + c(u) + g (one Newton-Euler pass) and the polarization identity,
     # 2 ID((v + w) / (2 sqrt 2), a / 2) - ID((v - w) / 2, 0)
@@ -174,7 +220,14 @@ def model_terms(plant, context, q, v, w, a, step="auto"):
     return 2.0 * tau[:N] - tau[N:]
 
 
-def model_terms_drake(plant, context, q, v, w, a):
+def model_terms_drake(
+    plant: MultibodyPlant,
+    context: Context,
+    q: typing.Any,
+    v: typing.Any,
+    w: typing.Any,
+    a: typing.Any,
+) -> np.ndarray:
     """:func:`model_terms` by Drake's mass matrix, bias term and gravity, one row at a
     time (the reference; any plant).
 
@@ -194,7 +247,9 @@ def model_terms_drake(plant, context, q, v, w, a):
     return out
 
 
-def make_model(plant_config, plant=None):
+def make_model(
+    plant_config: typing.Any, plant: typing.Optional[MultibodyPlant] = None
+) -> tuple[MultibodyPlant, Context, np.ndarray, np.ndarray]:
     """The model f(x) is computed from: a plant of the arm with the scenario's mass
     overrides in a context of its own, and the friction per joint.
 
@@ -235,7 +290,7 @@ class TrueDynamics(LeafSystem):
         params: the controller's ResolvedParams (e.g. ``controller.params``).
     """
 
-    def __init__(self, plant_config, kind, params):
+    def __init__(self, plant_config: typing.Any, kind: str, params: typing.Any) -> None:
         LeafSystem.__init__(self)
         self._plant, self._context, self._fv, self._fc = make_model(plant_config)
         n = self._plant.num_velocities()
@@ -247,15 +302,17 @@ class TrueDynamics(LeafSystem):
         self.DeclareVectorOutputPort("f", n, self._calc)
 
     @property
-    def model(self):
+    def model(self) -> MultibodyPlant:
         """The system's own MultibodyPlant."""
         return self._plant
 
-    def _calc(self, context, output):
+    def _calc(self, context: Context, output: typing.Any) -> None:  # output: a BasicVector
+        # (Any: pydrake's stubs spell their arrays in a form numpy's types do not match)
         n = self._n
-        x = self.get_input_port(0).Eval(context)
-        xd = self.get_input_port(1).Eval(context)
-        ad = self.get_input_port(2).Eval(context)
+        # (Any: the stubs' Eval returns object)
+        x: typing.Any = self.get_input_port(0).Eval(context)
+        xd: typing.Any = self.get_input_port(1).Eval(context)
+        ad: typing.Any = self.get_input_port(2).Eval(context)
         output.SetFromVector(
             true_f(
                 self._plant,
