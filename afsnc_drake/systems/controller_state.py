@@ -13,9 +13,10 @@ file they can start from: no LeafSystem here (they are in
 """
 
 import os
+import typing
 
 import numpy as np
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import DiagramBuilder, System
 from pydrake.systems.primitives import Demultiplexer
 
 from afsnc_drake.errors import ConfigError, SimulationDiverged
@@ -46,7 +47,7 @@ def state_layout(n: int, b: int) -> dict[str, slice | int]:
     }
 
 
-def split_controller_state(builder: DiagramBuilder, controller) -> Demultiplexer:
+def split_controller_state(builder: DiagramBuilder, controller: typing.Any) -> System:
     """Adds a Demultiplexer (C++) that splits the controller's ``controller_state`` into
     [torque (n), diagnostics (3n + 1), learned (b n + 1)]: the closed loop takes the
     torque and the logged diagnostics from it with no Python at each evaluation (the

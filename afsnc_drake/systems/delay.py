@@ -33,15 +33,27 @@ constant disturbance the prediction is exact and the delayed loop is the undelay
 d samples later (stable for a < 2 again).
 """
 
+import typing
+
 import numpy as np
-from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+import numpy.typing as npt
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import (
+    BasicVector,
+    Context,
+    DiagramBuilder,
+    EventStatus,
+    LeafSystem,
+    OutputPort,
+    System,
+)
 
 from afsnc_drake.config import checks
 from afsnc_drake.errors import ConfigError
 
 
 # --- the stability limit -------------------------------------------------------------------
-def delayed_loop_polynomial(a, b, delay):
+def delayed_loop_polynomial(a: float, b: float, delay: int) -> np.ndarray:
     """Coefficients (highest power first) of the characteristic polynomial of one joint
     under ``tau = K (edot + Lambda e)`` with the torque held and delayed ``delay`` samples.
 
@@ -65,7 +77,7 @@ def delayed_loop_polynomial(a, b, delay):
     return p
 
 
-def schur_stable(coeffs):
+def schur_stable(coeffs: npt.ArrayLike) -> bool:
     """True iff every root of the real polynomial ``coeffs`` (highest power first) lies
     strictly inside the unit circle, by the Schur-Cohn recursion (the Jury table):
     with ``c_n`` the leading and ``c_0`` the constant coefficient, the polynomial is Schur
@@ -87,7 +99,7 @@ def schur_stable(coeffs):
     return True
 
 
-def delayed_gain_limit(b, delay, tol=1e-9):
+def delayed_gain_limit(b: float, delay: int, tol: float = 1e-9) -> float:
     """The largest ``a = K T / I`` for which the delayed sampled loop of one joint is
     stable (:func:`delayed_loop_polynomial`, :func:`schur_stable`), by bisection on
     [1e-3, 2] (the loop is stable from small a up to the limit).
@@ -119,7 +131,14 @@ def delayed_gain_limit(b, delay, tol=1e-9):
 
 
 # --- the compensation ----------------------------------------------------------------------
-def predict_state(q, v, v_prev, applied, inverse_inertia, period):
+def predict_state(
+    q: npt.ArrayLike,
+    v: npt.ArrayLike,
+    v_prev: typing.Optional[npt.ArrayLike],
+    applied: npt.ArrayLike,
+    inverse_inertia: npt.ArrayLike,
+    period: float,
+) -> tuple[np.ndarray, np.ndarray]:
     """The state d periods ahead, under the torques already sent.
 
     Each period j = 1..d is one exact ZOH step of the double integrator with the
@@ -157,7 +176,9 @@ def predict_state(q, v, v_prev, applied, inverse_inertia, period):
     return q, v
 
 
-def extrapolate_reference(qd, vd, ad, horizon):
+def extrapolate_reference(
+    qd: npt.ArrayLike, vd: npt.ArrayLike, ad: npt.ArrayLike, horizon: float
+) -> tuple[np.ndarray, np.ndarray]:
     """The reference ``horizon`` seconds ahead by its own Taylor series to second order:
     ``qd + h vd + h^2/2 ad``, ``vd + h ad`` (the acceleration is kept).
 
@@ -175,7 +196,7 @@ def extrapolate_reference(qd, vd, ad, horizon):
     return qd + h * vd + 0.5 * h * h * ad, vd + h * ad
 
 
-def scheduled_gain_factor(b, delay):
+def scheduled_gain_factor(b: float, delay: int) -> float:
     """The factor by which gain scheduling scales K1 (and K2, Q) for ``delay`` samples: the
     ratio of the delayed limit to the undelayed one, ``delayed_gain_limit(b, d) / 2``.
 
@@ -186,7 +207,7 @@ def scheduled_gain_factor(b, delay):
     return delayed_gain_limit(b, delay) / 2.0
 
 
-def compensated_loop_radius(a, b, delay, inertia_ratio=1.0):
+def compensated_loop_radius(a: float, b: float, delay: int, inertia_ratio: float = 1.0) -> float:
     """Spectral radius of the one-joint delayed loop with the compensation of
     :func:`predict_state` (regulation to zero, no disturbance): below 1 is stable.
 
@@ -209,7 +230,7 @@ def compensated_loop_radius(a, b, delay, inertia_ratio=1.0):
     d = int(delay)
     m = d + 4
 
-    def step(x):
+    def step(x: np.ndarray) -> np.ndarray:
         q, v, v_prev = x[0], x[1], x[2]
         taus = x[3:]  # tau_(k-1-d) ... tau_(k-1)
         qp, vp = predict_state([q], [v], [v_prev], taus[:, None], [inertia_ratio], 1.0)
@@ -237,7 +258,7 @@ class InverseMassMatrix(LeafSystem):
         plant: a finalized MultibodyPlant of the arm (kept alive by this system).
     """
 
-    def __init__(self, plant):
+    def __init__(self, plant: MultibodyPlant) -> None:
         LeafSystem.__init__(self)
         self._plant = plant
         self._plant_context = plant.CreateDefaultContext()
@@ -247,10 +268,13 @@ class InverseMassMatrix(LeafSystem):
         self.DeclareVectorOutputPort("inverse_mass_matrix", n * n, self._calc)
         self.set_name("inverse_mass_matrix")
 
-    def _calc(self, context, output):
-        q = self._in.Eval(context)[: self._n]
+    # (Any: pydrake's stubs spell the arrays their methods take and give as
+    # ndarray[float64[m, 1]], which numpy's arrays do not match; Eval returns object)
+    def _calc(self, context: Context, output: typing.Any) -> None:
+        x: typing.Any = self._in.Eval(context)
+        q = x[: self._n]
         self._plant.SetPositions(self._plant_context, q)
-        M = self._plant.CalcMassMatrix(self._plant_context)
+        M: typing.Any = self._plant.CalcMassMatrix(self._plant_context)
         output.SetFromVector(np.linalg.inv(M).ravel())
 
 
@@ -287,12 +311,18 @@ class DelayCompensator(LeafSystem):
             connected).
     """
 
-    def __init__(self, num_joints, delay, control_period, inverse_inertia=None):
+    def __init__(
+        self,
+        num_joints: int,
+        delay: int,
+        control_period: float,
+        inverse_inertia: typing.Optional[npt.ArrayLike] = None,
+    ) -> None:
         LeafSystem.__init__(self)
         n = int(num_joints)
         d = checks.integer(delay, "delay_compensation", low=1)
         self._n, self._d, self._T = n, d, float(control_period)
-        self._Minv = None
+        self._Minv: typing.Optional[np.ndarray] = None
         if inverse_inertia is not None:
             Minv = np.asarray(inverse_inertia, dtype=float)
             if Minv.shape not in ((n, n), (n,)):
@@ -305,9 +335,12 @@ class DelayCompensator(LeafSystem):
         self._accel_in = self.DeclareVectorInputPort("desired_acceleration", n)
         self._tau_in = self.DeclareVectorInputPort("commanded_torque", n)
         self._minv_in = self.DeclareVectorInputPort("inverse_mass_matrix", n * n)
-        self._history = self.DeclareDiscreteState(d * n)
-        self._v_prev = self.DeclareDiscreteState(n)
-        self._flags = self.DeclareDiscreteState(BasicVector([0.0, -np.inf]))
+        # (Any: the stubs take an int where Drake takes these indices, and only their
+        # ndarray spelling for the vector)
+        self._history: typing.Any = self.DeclareDiscreteState(d * n)
+        self._v_prev: typing.Any = self.DeclareDiscreteState(n)
+        flags: typing.Any = [0.0, -np.inf]
+        self._flags: typing.Any = self.DeclareDiscreteState(BasicVector(flags))
         self.DeclareVectorOutputPort("predicted_state", 2 * n, self._calc_state)
         self.DeclareVectorOutputPort("predicted_desired_state", 2 * n, self._calc_desired)
         self.DeclareInitializationDiscreteUpdateEvent(self._update)
@@ -315,18 +348,22 @@ class DelayCompensator(LeafSystem):
         self.set_name("delay_compensator")
 
     @property
-    def delay(self):
+    def delay(self) -> int:
         """d, the samples compensated."""
         return self._d
 
-    def _applied(self, context):
+    # The callbacks' outputs, discrete values and Eval results are Any, for the reasons given
+    # at InverseMassMatrix._calc.
+    def _applied(self, context: Context) -> np.ndarray:
         """(d + 1, n): tau_(k-1-d) ... tau_(k-1) at t_k."""
-        hist = context.get_discrete_state(self._history).value().reshape(self._d, self._n)
-        return np.vstack([hist, self._tau_in.Eval(context)])
+        hist: typing.Any = context.get_discrete_state(self._history).value()
+        tau: typing.Any = self._tau_in.Eval(context)
+        return np.vstack([hist.reshape(self._d, self._n), tau])
 
-    def _inverse_inertia(self, context):
+    def _inverse_inertia(self, context: Context) -> np.ndarray:
         if self._minv_in.HasValue(context):
-            return self._minv_in.Eval(context).reshape(self._n, self._n)
+            minv: typing.Any = self._minv_in.Eval(context)
+            return minv.reshape(self._n, self._n)
         if self._Minv is None:
             raise ConfigError(
                 "inverse_mass_matrix",
@@ -334,24 +371,27 @@ class DelayCompensator(LeafSystem):
             )
         return self._Minv
 
-    def _calc_state(self, context, output):
+    def _calc_state(self, context: Context, output: typing.Any) -> None:
         n = self._n
-        x = self._state_in.Eval(context)
-        valid = context.get_discrete_state(self._flags).value()[0]
-        v_prev = context.get_discrete_state(self._v_prev).value() if valid else None
+        x: typing.Any = self._state_in.Eval(context)
+        flags: typing.Any = context.get_discrete_state(self._flags).value()
+        valid = flags[0]
+        v_prev: typing.Any = context.get_discrete_state(self._v_prev).value() if valid else None
         q, v = predict_state(
             x[:n], x[n:], v_prev, self._applied(context), self._inverse_inertia(context), self._T
         )
         output.SetFromVector(np.concatenate([q, v]))
 
-    def _calc_desired(self, context, output):
+    def _calc_desired(self, context: Context, output: typing.Any) -> None:
         n = self._n
-        xd = self._desired_in.Eval(context)
-        ad = self._accel_in.Eval(context) if self._accel_in.HasValue(context) else np.zeros(n)
+        xd: typing.Any = self._desired_in.Eval(context)
+        ad: typing.Any = (
+            self._accel_in.Eval(context) if self._accel_in.HasValue(context) else np.zeros(n)
+        )
         qd, vd = extrapolate_reference(xd[:n], xd[n:], ad, self._d * self._T)
         output.SetFromVector(np.concatenate([qd, vd]))
 
-    def _update(self, context, discrete_state):
+    def _update(self, context: Context, discrete_state: typing.Any) -> EventStatus:
         t = context.get_time()
         flags = discrete_state.get_mutable_value(self._flags)
         if flags[1] == t:
@@ -359,11 +399,18 @@ class DelayCompensator(LeafSystem):
         flags[:] = (1.0, t)
         applied = self._applied(context)
         discrete_state.get_mutable_value(self._history)[:] = applied[1:].ravel()
-        discrete_state.get_mutable_value(self._v_prev)[:] = self._state_in.Eval(context)[self._n :]
+        x: typing.Any = self._state_in.Eval(context)
+        discrete_state.get_mutable_value(self._v_prev)[:] = x[self._n :]
         return EventStatus.Succeeded()
 
 
-def add_delay_compensator(builder, controller, delay, plant_model=None, inverse_inertia=None):
+def add_delay_compensator(
+    builder: DiagramBuilder,
+    controller: typing.Any,
+    delay: int,
+    plant_model: typing.Optional[MultibodyPlant] = None,
+    inverse_inertia: typing.Optional[npt.ArrayLike] = None,
+) -> System:
     """Puts a :class:`DelayCompensator` in front of ``controller`` in ``builder``: the
     sources already connected to its ``estimated_state`` and ``desired_state`` (and
     ``desired_acceleration``) are rerouted through the compensator, whose
@@ -411,9 +458,9 @@ def add_delay_compensator(builder, controller, delay, plant_model=None, inverse_
     return comp
 
 
-def _input_sources(builder, system):
+def _input_sources(builder: DiagramBuilder, system: System) -> dict[str, OutputPort]:
     """{input port name: the output port connected to it} of ``system`` in ``builder``."""
-    sources = {}
+    sources: dict[str, OutputPort] = {}
     for (dest_sys, dest_index), (src_sys, src_index) in builder.connection_map().items():
         if dest_sys is system:
             port = system.get_input_port(int(dest_index)).get_name()
@@ -421,7 +468,9 @@ def _input_sources(builder, system):
     return sources
 
 
-def add_compensation(builder, controller, scenario):
+def add_compensation(
+    builder: DiagramBuilder, controller: typing.Any, scenario: typing.Any
+) -> typing.Optional[System]:
     """Puts the delay compensation of ``controllers.<kind>.delay_compensation`` in front
     of ``controller`` (:func:`add_delay_compensator` with M(q)^-1 of the scenario's URDF,
     without its ``plant.masses`` overrides: the controller's model is the nominal arm),

@@ -18,9 +18,20 @@ disturbance is), so runs are reproducible. The payload / mass mismatch
 :func:`afsnc_drake.model.plant.apply_masses`.
 """
 
+import typing
+
 import numpy as np
+import numpy.typing as npt
 from pydrake.common import RandomDistribution
-from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+from pydrake.systems.framework import (
+    BasicVector,
+    Context,
+    DiagramBuilder,
+    EventStatus,
+    LeafSystem,
+    OutputPort,
+    System,
+)
 from pydrake.systems.primitives import (
     Adder,
     DiscreteTimeDelay,
@@ -50,14 +61,15 @@ class EffectivenessFault(LeafSystem):
         fault_time: when the fault starts (s, >= 0); 0 applies it from the start.
     """
 
-    def __init__(self, effectiveness, fault_time):
+    def __init__(self, effectiveness: npt.ArrayLike, fault_time: float) -> None:
         LeafSystem.__init__(self)
         eff = np.asarray(effectiveness, dtype=float)
         n = eff.size
         self._eff = eff
         self._fault_time = float(fault_time)
-        start = eff if self._fault_time <= 0.0 else np.ones(n)
-        self._group = self.DeclareDiscreteState(BasicVector(start))
+        # (Any: the stubs take only their ndarray spelling, and an int for this index)
+        start: typing.Any = eff if self._fault_time <= 0.0 else np.ones(n)
+        self._group: typing.Any = self.DeclareDiscreteState(BasicVector(start))
         self._in = self.DeclareVectorInputPort("commanded", n)
         self.DeclareVectorOutputPort(
             "applied",
@@ -73,16 +85,20 @@ class EffectivenessFault(LeafSystem):
             # enough that it never fires again (setting the same value would be harmless).
             self.DeclarePeriodicDiscreteUpdateEvent(1e9, self._fault_time, self._switch)
 
-    def _switch(self, context, discrete_state):
+    # (discrete_state and output Any: pydrake's stubs spell the arrays their methods take as
+    # ndarray[float64[m, 1]], which numpy's arrays do not match)
+    def _switch(self, context: Context, discrete_state: typing.Any) -> EventStatus:
         discrete_state.get_mutable_vector(self._group).SetFromVector(self._eff)
         return EventStatus.Succeeded()
 
-    def _calc(self, context, output):
-        eps = context.get_discrete_state(self._group).value()
+    def _calc(self, context: Context, output: typing.Any) -> None:
+        eps: typing.Any = context.get_discrete_state(self._group).value()
         output.SetFromVector(eps * self._in.Eval(context))
 
 
-def add_actuation_delay(builder, force_port, delay, num_joints, period):
+def add_actuation_delay(
+    builder: DiagramBuilder, force_port: OutputPort, delay: int, num_joints: int, period: float
+) -> OutputPort:
     """Delays the commanded torque by ``delay`` control periods: the torque the
     controller computes at t_k acts on the plant over [t_(k+d), t_(k+d+1)), and zero
     torque acts before the first one arrives (THEORY.md section 11).
@@ -102,6 +118,7 @@ def add_actuation_delay(builder, force_port, delay, num_joints, period):
     Returns:
         The output port of the delayed torque.
     """
+    system: System
     if delay == 1:
         system = ZeroOrderHold(period, num_joints)
     else:
@@ -111,7 +128,13 @@ def add_actuation_delay(builder, force_port, delay, num_joints, period):
     return system.get_output_port()
 
 
-def add_actuator_faults(builder, force_port, faults, num_joints, period):
+def add_actuator_faults(
+    builder: DiagramBuilder,
+    force_port: OutputPort,
+    faults: typing.Any,
+    num_joints: int,
+    period: float,
+) -> OutputPort:
     """Adds the actuation delay, torque saturation and loss of effectiveness after
     ``force_port``.
 
@@ -147,7 +170,13 @@ def add_actuator_faults(builder, force_port, faults, num_joints, period):
     return port
 
 
-def add_sensor_noise(builder, state_port, faults, num_joints, period):
+def add_sensor_noise(
+    builder: DiagramBuilder,
+    state_port: OutputPort,
+    faults: typing.Any,
+    num_joints: int,
+    period: float,
+) -> tuple[OutputPort, list[tuple[System, int]]]:
     """Adds Gaussian noise of std ``faults.sensor_noise_std`` to the fed-back [q, v].
 
     Args:

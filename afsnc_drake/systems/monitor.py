@@ -3,8 +3,11 @@ that checks the plant's true state and the torque at the end of every integrator
 against the limits of :mod:`afsnc_drake.core.limits` (THEORY.md section 6).
 """
 
+import typing
+
 import numpy as np
-from pydrake.systems.framework import EventStatus
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import Context, EventStatus
 
 from afsnc_drake.core.limits import ANGLE_LIMIT, TORQUE_LIMIT, VELOCITY_LIMIT, first_violation
 from afsnc_drake.errors import SimulationDiverged
@@ -27,11 +30,11 @@ class DivergenceMonitor:
 
     def __init__(
         self,
-        loop,
-        angle_limit=ANGLE_LIMIT,
-        velocity_limit=VELOCITY_LIMIT,
-        torque_limit=TORQUE_LIMIT,
-    ):
+        loop: typing.Any,
+        angle_limit: float = ANGLE_LIMIT,
+        velocity_limit: float = VELOCITY_LIMIT,
+        torque_limit: float = TORQUE_LIMIT,
+    ) -> None:
         self._plant = loop.plant
         self._state_port = loop.plant.get_state_output_port()
         self._tau_port = loop.controller.GetOutputPort("generalized_force")
@@ -42,10 +45,10 @@ class DivergenceMonitor:
         self._state_limit = np.r_[np.full(self._n, angle_limit), np.full(self._n, velocity_limit)]
         self._torque_limit = torque_limit
         self._did_nothing = EventStatus.DidNothing()
-        self._root = None
-        self.diverged = None
+        self._root: typing.Optional[Context] = None
+        self.diverged: typing.Optional[SimulationDiverged] = None
 
-    def attach(self, simulator):
+    def attach(self, simulator: Simulator) -> None:
         """Installs the monitor on ``simulator`` (replacing any other monitor).
 
         Args:
@@ -54,7 +57,7 @@ class DivergenceMonitor:
         self.diverged = None
         simulator.set_monitor(self)
 
-    def __call__(self, root_context):
+    def __call__(self, root_context: Context) -> EventStatus:
         """Checks the plant's state and the commanded torque at the end of one integrator
         step (the Simulator calls this).
 
@@ -83,7 +86,9 @@ class DivergenceMonitor:
         self.diverged = SimulationDiverged(root_context.get_time(), joint, message)
         return EventStatus.ReachedTermination(self._diagram, str(self.diverged))
 
-    def raise_integrator_failure(self, error, root_context):
+    def raise_integrator_failure(
+        self, error: BaseException, root_context: Context
+    ) -> typing.NoReturn:
         """Turns Drake's "step smaller than minimum allowed" integrator failure (a state
         blowing up within one step, faster than the per-step monitor can see) into
         :class:`SimulationDiverged`, naming the joint whose state or torque is largest
@@ -116,7 +121,7 @@ class DivergenceMonitor:
             f"|tau| = {abs(tau[joint]):.3g} N m",
         ) from None
 
-    def raise_if_diverged(self):
+    def raise_if_diverged(self) -> None:
         """Raises the recorded :class:`SimulationDiverged`, if any."""
         if self.diverged is not None:
             raise self.diverged

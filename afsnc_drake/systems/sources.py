@@ -3,10 +3,13 @@
 minimum-jerk reference and the step disturbance of section 13 are TrajectorySources of
 PiecewisePolynomials."""
 
+import typing
+
 import numpy as np
+import numpy.typing as npt
 from pydrake.common import RandomDistribution, RandomGenerator
 from pydrake.polynomial import Polynomial
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, OutputPort, System
 from pydrake.systems.primitives import (
     Adder,
     ConstantVectorSource,
@@ -30,7 +33,15 @@ from afsnc_drake.config.resolved import (
 from afsnc_drake.config.scenario import MinimumJerk, Step
 
 
-def _sine_plus_offset(builder, amplitude, frequency, phase, offset):
+def _sine_plus_offset(
+    builder: DiagramBuilder,
+    amplitude: typing.Any,
+    frequency: typing.Any,
+    phase: typing.Any,
+    offset: typing.Any,
+) -> tuple[System, OutputPort]:
+    # (the arrays Any: pydrake's stubs spell them ndarray[float64[m, 1]], which numpy's
+    # arrays do not match)
     """Adds ``offset + amplitude sin(frequency t + phase)``; returns (sine, y port)."""
     sine = builder.AddNamedSystem("sine", Sine(amplitude, frequency, phase))
     if not np.any(offset):
@@ -43,7 +54,9 @@ def _sine_plus_offset(builder, amplitude, frequency, phase, offset):
     return sine, add.get_output_port()
 
 
-def make_reference(reference_config, num_joints, field="reference"):
+def make_reference(
+    reference_config: typing.Any, num_joints: int, field: str = "reference"
+) -> Diagram:
     """The desired trajectory ``qd = offset + amplitude sin(frequency t + phase)`` with its
     analytic derivatives.
 
@@ -76,7 +89,9 @@ def make_reference(reference_config, num_joints, field="reference"):
     return diagram
 
 
-def make_disturbance(disturbance_config, num_joints, field="disturbance"):
+def make_disturbance(
+    disturbance_config: typing.Any, num_joints: int, field: str = "disturbance"
+) -> tuple[Diagram, list[tuple[System, int]]]:
     """The disturbance lambda_d of THEORY.md section 3.
 
     Args:
@@ -94,10 +109,11 @@ def make_disturbance(disturbance_config, num_joints, field="disturbance"):
     """
     n = num_joints
     cfg = disturbance_config
+    zeros: typing.Any = np.zeros(n)  # (Any: as in _sine_plus_offset)
     if not isinstance(cfg, (ResolvedSinusoidal, ResolvedUniform, ResolvedNoDisturbance)):
         cfg = resolve_disturbance(cfg, n, path=field)
     builder = DiagramBuilder()
-    random_sources = []
+    random_sources: list[tuple[System, int]] = []
     if isinstance(cfg, Step):
         out = builder.AddNamedSystem(
             "step", TrajectorySource(step_trajectory(cfg, n, field))
@@ -111,17 +127,21 @@ def make_disturbance(disturbance_config, num_joints, field="disturbance"):
         random_sources.append((rand, cfg.seed))
         out = _affine(builder, rand.get_output_port(), cfg.high - cfg.low, cfg.low)
     else:
-        out = builder.AddNamedSystem("zero", ConstantVectorSource(np.zeros(n))).get_output_port()
+        out = builder.AddNamedSystem("zero", ConstantVectorSource(zeros)).get_output_port()
     builder.ExportOutput(out, "disturbance")
     diagram = builder.Build()
     diagram.set_name("disturbance")
     return diagram, random_sources
 
 
-def _affine(builder, port, scale, offset):
+def _affine(
+    builder: DiagramBuilder, port: OutputPort, scale: typing.Any, offset: typing.Any
+) -> OutputPort:
+    # (the arrays Any: as in _sine_plus_offset)
     """``offset + scale * port`` elementwise, from Gain, ConstantVectorSource and Adder."""
     n = len(scale)
-    gain = builder.AddNamedSystem("scale", Gain(np.asarray(scale, dtype=float)))
+    gains: typing.Any = np.asarray(scale, dtype=float)
+    gain = builder.AddNamedSystem("scale", Gain(gains))
     const = builder.AddNamedSystem("low", ConstantVectorSource(offset))
     add = builder.AddNamedSystem("add_low", Adder(2, n))
     builder.Connect(port, gain.get_input_port())
@@ -130,7 +150,9 @@ def _affine(builder, port, scale, offset):
     return add.get_output_port()
 
 
-def seed_random_sources(diagram, context, random_sources):
+def seed_random_sources(
+    diagram: System, context: Context, random_sources: typing.Iterable[tuple[System, int]]
+) -> None:
     """Seeds each RandomSource's state in ``context`` from its own seed, so that a
     scenario's runs are reproducible and each source independent of the others.
 
@@ -145,7 +167,9 @@ def seed_random_sources(diagram, context, random_sources):
 
 
 # --- THEORY.md section 13: the minimum-jerk reference and the step disturbance ---------------
-def minimum_jerk_trajectory(cfg, num_joints, field="reference"):
+def minimum_jerk_trajectory(
+    cfg: MinimumJerk, num_joints: int, field: str = "reference"
+) -> PiecewisePolynomial:
     """The minimum-jerk move of a :class:`~afsnc_drake.config.scenario.MinimumJerk` as one quintic
     segment over [start_time, start_time + move_time]; a PiecewisePolynomial is evaluated
     at the nearest end outside its interval, so qd holds ``start`` before the move and
@@ -171,21 +195,23 @@ def minimum_jerk_trajectory(cfg, num_joints, field="reference"):
     d = goal - start
     # q(t0 + s) = start + d (10 (s/D)^3 - 15 (s/D)^4 + 6 (s/D)^5), coefficients in s.
     polys = np.empty((n, 1), dtype=object)
+    coefficients: typing.Any  # (Any: the stub's Polynomial takes only its ndarray spelling)
     for i in range(n):
-        polys[i, 0] = Polynomial(
-            [
-                start[i],
-                0.0,
-                0.0,
-                10.0 * d[i] / duration**3,
-                -15.0 * d[i] / duration**4,
-                6.0 * d[i] / duration**5,
-            ]
-        )
+        coefficients = [
+            start[i],
+            0.0,
+            0.0,
+            10.0 * d[i] / duration**3,
+            -15.0 * d[i] / duration**4,
+            6.0 * d[i] / duration**5,
+        ]
+        polys[i, 0] = Polynomial(coefficients)
     return PiecewisePolynomial([polys], [t0, t0 + duration])
 
 
-def make_minimum_jerk_reference(cfg, num_joints, field="reference"):
+def make_minimum_jerk_reference(
+    cfg: MinimumJerk, num_joints: int, field: str = "reference"
+) -> Diagram:
     """The minimum-jerk reference as a Diagram: a TrajectorySource of
     :func:`minimum_jerk_trajectory` with its first two derivatives, split into
     ``desired_state`` [qd, vd] and ``desired_acceleration``.
@@ -213,7 +239,7 @@ def make_minimum_jerk_reference(cfg, num_joints, field="reference"):
     return diagram
 
 
-def step_trajectory(cfg, num_joints, field="disturbance"):
+def step_trajectory(cfg: Step, num_joints: int, field: str = "disturbance") -> PiecewisePolynomial:
     """The step disturbance of a :class:`~afsnc_drake.config.scenario.Step` as a zero-order-hold
     PiecewisePolynomial: ``before`` on [0, time), ``after`` from ``time`` on.
 
@@ -237,7 +263,9 @@ def step_trajectory(cfg, num_joints, field="disturbance"):
     )
 
 
-def reference_positions(reference_config, num_joints, t):
+def reference_positions(
+    reference_config: typing.Any, num_joints: int, t: npt.ArrayLike
+) -> np.ndarray:
     """qd at the times ``t`` for any reference kind (e.g. to frame a drawing of the path).
 
     Args:

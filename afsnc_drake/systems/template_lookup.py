@@ -9,6 +9,7 @@ puts Drake's own back afterwards (docs/DESIGN.md has the measured saving).
 
 import contextlib
 import sys
+import types
 from collections.abc import Iterator
 
 
@@ -31,7 +32,7 @@ def quick_module_lookup() -> Iterator[None]:
         yield
         return
 
-    def module_of_frame(frame=2):
+    def module_of_frame(frame: int = 2) -> types.ModuleType:
         return sys.modules[sys._getframe(frame).f_globals["__name__"]]
 
     cpp_template._get_module_from_stack = module_of_frame

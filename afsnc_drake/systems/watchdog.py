@@ -5,12 +5,14 @@ controller once statuses arrive and disables it when they stop.
 
 import math
 import sys
+import typing
 
 import numpy as np
 from drake import lcmt_iiwa_status
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import (
     BasicVector,
+    Context,
     EventStatus,
     LeafSystem,
 )
@@ -20,7 +22,7 @@ from afsnc_drake.errors import ConfigError
 
 
 # --- the start-up gate and the watchdog ---------------------------------------------------
-def status_is_valid(message, num_joints):
+def status_is_valid(message: lcmt_iiwa_status, num_joints: int) -> bool:
     """True for a status message the controller may use: ``num_joints`` joints (a
     default-constructed message, what a subscriber holds before the first one, has 0),
     ``utime >= 0`` (drake-iiwa-driver sends -1 until its clock sync has converged, its
@@ -75,7 +77,14 @@ class StatusWatchdog(LeafSystem):
 
     COUNT, INVALID, FIRST, LAST, TRIPPED, TRIP_TIME, LAST_UTIME = range(7)
 
-    def __init__(self, num_joints, control_period, watchdog, start_delay=0.0, on_trip=None):
+    def __init__(
+        self,
+        num_joints: int,
+        control_period: float,
+        watchdog: float,
+        start_delay: float = 0.0,
+        on_trip: typing.Optional[typing.Callable[[float, float], object]] = None,
+    ) -> None:
         LeafSystem.__init__(self)
         self._n = int(num_joints)
         self._T = checks.period(control_period, "control_period")
@@ -86,7 +95,9 @@ class StatusWatchdog(LeafSystem):
         self._start_delay = float(start_delay)
         self._on_trip = on_trip if on_trip is not None else _print_trip
         nan = math.nan
-        self._group = self.DeclareDiscreteState(BasicVector([0.0, 0.0, nan, nan, 0.0, nan, nan]))
+        # (Any: the stubs take only an ndarray for the vector and an int for this index)
+        initial: typing.Any = [0.0, 0.0, nan, nan, 0.0, nan, nan]
+        self._group: typing.Any = self.DeclareDiscreteState(BasicVector(initial))
         self._in = self.DeclareAbstractInputPort(
             "lcmt_iiwa_status", AbstractValue.Make(lcmt_iiwa_status())
         )
@@ -97,15 +108,15 @@ class StatusWatchdog(LeafSystem):
         self.set_name("status_watchdog")
 
     @property
-    def watchdog(self):
+    def watchdog(self) -> float:
         """The watchdog time (s)."""
         return self._watchdog
 
-    def _current(self, context):
+    def _current(self, context: Context) -> np.ndarray:
         """The state as it would be after an update at the context's time."""
-        x = context.get_discrete_state(self._group).value().copy()
+        x: typing.Any = context.get_discrete_state(self._group).value().copy()
         t = context.get_time()
-        msg = self._in.Eval(context)
+        msg: typing.Any = self._in.Eval(context)  # (Any: the stubs' Eval returns object)
         if msg.num_joints != 0:  # a message has been delivered
             if status_is_valid(msg, self._n):
                 if float(msg.utime) != x[self.LAST_UTIME]:
@@ -123,7 +134,9 @@ class StatusWatchdog(LeafSystem):
             x[self.TRIP_TIME] = t
         return x
 
-    def _calc_enabled(self, context, output):
+    # The outputs and discrete values of the callbacks are Any: pydrake's stubs spell the
+    # arrays their methods take as ndarray[float64[m, 1]], which numpy's arrays do not match.
+    def _calc_enabled(self, context: Context, output: typing.Any) -> None:
         x = self._current(context)
         on = (
             x[self.COUNT] > 0
@@ -132,10 +145,10 @@ class StatusWatchdog(LeafSystem):
         )
         output.SetAtIndex(0, 1.0 if on else 0.0)
 
-    def _calc_report(self, context, output):
+    def _calc_report(self, context: Context, output: typing.Any) -> None:
         output.SetFromVector(self._current(context)[:6])
 
-    def _update(self, context, discrete_state):
+    def _update(self, context: Context, discrete_state: typing.Any) -> EventStatus:
         # Idempotent (a message is counted once, by its utime), so the periodic update at
         # the start time may repeat the initialization update.
         t = context.get_time()
@@ -146,7 +159,7 @@ class StatusWatchdog(LeafSystem):
         discrete_state.get_mutable_vector(self._group).SetFromVector(x)
         return EventStatus.Succeeded()
 
-    def report(self, context):
+    def report(self, context: Context) -> dict[str, typing.Any]:
         """The report as a dict (``messages``, ``invalid_messages``, ``first_status_time``,
         ``last_status_time``, ``tripped``, ``trip_time``; times None until they happen).
 
@@ -166,7 +179,7 @@ class StatusWatchdog(LeafSystem):
         }
 
 
-def _print_trip(t, gap):
+def _print_trip(t: float, gap: float) -> None:
     print(
         f"afsnc-drake: watchdog: no status message for {gap:.3f} s at t = {t:.3f} s: "
         "zero torque, adaptation frozen",
