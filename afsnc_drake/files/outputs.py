@@ -1,24 +1,29 @@
 """Output files of a run (THEORY.md section 5), written atomically: a failed run leaves no
 half-written file behind."""
 
+from __future__ import annotations
+
 import contextlib
 import json
 import os
 import shutil
 import tempfile
 import typing
+from collections.abc import Callable, Collection, Iterator, Mapping
 from pathlib import Path
+from typing import IO
 
 import numpy as np
+import numpy.typing as npt
 
 
-def _umask():
+def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
 
 
-def _atomic_write(path, write):
+def _atomic_write(path: str | os.PathLike[str], write: Callable[[IO[bytes]], object]) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
@@ -50,13 +55,13 @@ def jsonable(x: typing.Any) -> typing.Any:
     return x
 
 
-def write_json(path, obj):
+def write_json(path: str | os.PathLike[str], obj: typing.Any) -> None:
     """Writes ``obj`` as indented JSON (numpy values converted, non-finite as null)."""
     text = json.dumps(jsonable(obj), indent=2) + "\n"
     _atomic_write(path, lambda f: f.write(text.encode()))
 
 
-def write_bytes(path, data):
+def write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
     """Writes ``data`` (bytes) to ``path`` atomically.
 
     Args:
@@ -66,7 +71,7 @@ def write_bytes(path, data):
     _atomic_write(path, lambda f: f.write(data))
 
 
-def write_text(path, text):
+def write_text(path: str | os.PathLike[str], text: str) -> None:
     """Writes ``text`` (UTF-8) to ``path`` atomically.
 
     Args:
@@ -76,13 +81,13 @@ def write_text(path, text):
     write_bytes(path, text.encode("utf-8"))
 
 
-def write_npz(path, arrays):
+def write_npz(path: str | os.PathLike[str], arrays: Mapping[str, typing.Any]) -> None:
     """Writes a dict of arrays as an uncompressed .npz."""
     _atomic_write(path, lambda f: np.savez(f, **arrays))
 
 
 @contextlib.contextmanager
-def staged_folder(out_dir, managed=()):
+def staged_folder(out_dir: str | os.PathLike[str], managed: Collection[str] = ()) -> Iterator[Path]:
     """Stages the files of one output folder, so that the folder holds either all of the
     new results or all of the old ones, never a mix, and no half-written file.
 
@@ -109,7 +114,9 @@ def staged_folder(out_dir, managed=()):
         shutil.rmtree(stage, ignore_errors=True)
 
 
-def commit_folder(stage, out_dir, managed=()):
+def commit_folder(
+    stage: str | os.PathLike[str], out_dir: str | os.PathLike[str], managed: Collection[str] = ()
+) -> None:
     """Moves the entries of ``stage`` into ``out_dir``, replacing them (and the
     ``managed`` names) together or not at all (see :func:`staged_folder`).
 
@@ -130,7 +137,8 @@ def commit_folder(stage, out_dir, managed=()):
         if (out_dir / name).exists() or (out_dir / name).is_symlink()
     )
     backup = Path(tempfile.mkdtemp(dir=out_dir.parent, prefix=f".{out_dir.name}.old-"))
-    moved_out, moved_in = [], []
+    moved_out: list[str] = []
+    moved_in: list[str] = []
     try:
         for name in old:
             os.rename(out_dir / name, backup / name)
@@ -152,7 +160,11 @@ def commit_folder(stage, out_dir, managed=()):
 RUN_FILES = ("log.npz", "metrics.json", "weights.npz")
 
 
-def save_or_rescue(save, out_dir, field="--out"):
+def save_or_rescue(
+    save: Callable[[str | os.PathLike[str]], object],
+    out_dir: str | os.PathLike[str],
+    field: str = "--out",
+) -> None:
     """Calls ``save(folder)`` for ``out_dir``; if that fails with an OSError (the folder
     became unwritable, the disk is full), saves into a new folder in the temporary
     directory instead and raises a ConfigError that says where the results are, so that a
@@ -190,7 +202,12 @@ def save_or_rescue(save, out_dir, field="--out"):
     )
 
 
-def write_run(out_dir, arrays, metrics, weights=None):
+def write_run(
+    out_dir: str | os.PathLike[str],
+    arrays: Mapping[str, npt.ArrayLike],
+    metrics: Mapping[str, typing.Any],
+    weights: Mapping[str, npt.ArrayLike] | None = None,
+) -> None:
     """Writes ``out_dir/log.npz``, ``out_dir/metrics.json`` and, if given,
     ``out_dir/weights.npz`` (all or none; an older run's files of :data:`RUN_FILES` are
     replaced or removed with them).
@@ -208,7 +225,7 @@ def write_run(out_dir, arrays, metrics, weights=None):
             write_npz(stage / "weights.npz", weights)
 
 
-def read_log(path):
+def read_log(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
     """Reads a log.npz into a dict of arrays."""
     with np.load(path) as data:
         return {k: data[k] for k in data.files}
