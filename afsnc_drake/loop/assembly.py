@@ -11,14 +11,18 @@ Loggers (VectorLogSink) sample at the control period. A scenario with
 ``interface.kind: lcm`` is assembled by :func:`~afsnc_drake.loop.lcm_loop.add_lcm_closed_loop`.
 """
 
+import typing
+
 import numpy as np
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import Context, DiagramBuilder, OutputPort
 from pydrake.systems.primitives import MatrixGain
 
 from afsnc_drake.config import checks
 from afsnc_drake.config.params import check_kind
 from afsnc_drake.config.resolve import check_unmodelled
 from afsnc_drake.config.resolved import ResolvedScenario
+from afsnc_drake.config.scenario import Scenario
 from afsnc_drake.core.kernel import resolve_step
 from afsnc_drake.loop.lcm_loop import add_lcm_closed_loop
 from afsnc_drake.loop.parts import ClosedLoop, add_controller, add_loop_loggers, add_resolved_arm
@@ -29,7 +33,12 @@ from afsnc_drake.systems.faults import add_actuator_faults, add_sensor_noise
 from afsnc_drake.systems.sources import make_disturbance, make_reference, seed_random_sources
 
 
-def add_closed_loop(builder, scenario, controller="afsnc", step="auto"):
+def add_closed_loop(
+    builder: DiagramBuilder,
+    scenario: typing.Union[Scenario, ResolvedScenario],
+    controller: str = "afsnc",
+    step: str = "auto",
+) -> ClosedLoop:
     """Adds the arm, sources, controller and loggers of ``scenario`` to ``builder``.
 
     Use this to embed the loop in a larger diagram (e.g. add a MeshcatVisualizer on the
@@ -112,7 +121,9 @@ def add_closed_loop(builder, scenario, controller="afsnc", step="auto"):
     )
 
 
-def compute_true_f(loop, result, ad, params=None):
+def compute_true_f(
+    loop: ClosedLoop, result: typing.Any, ad: np.ndarray, params: typing.Any = None
+) -> np.ndarray:
     """f(x) of eq. (15) at every logged sample, from the loop's own plant (evaluated in a
     context of its own, with the scenario's masses and friction) and the controller's
     surface (its parameters of the run: ``params``).
@@ -145,22 +156,18 @@ def compute_true_f(loop, result, ad, params=None):
         rows = result.t >= float(change.time) - 1e-12
         changed = plant.CreateDefaultContext()
         apply_masses(plant, changed, change.masses)
-        f[rows] = true_f_samples(
-            plant,
-            changed,
-            *(x[rows] for x in (result.q, result.v, result.qd, result.vd, ad)),
-            a,
-            b,
-            r,
-            fv,
-            fc,
-        )
+        # (the rows unpacked by name: mypy cannot place a star argument before others)
+        q_, v_, qd_, vd_, ad_ = (x[rows] for x in (result.q, result.v, result.qd, result.vd, ad))
+        f[rows] = true_f_samples(plant, changed, q_, v_, qd_, vd_, ad_, a, b, r, fv, fc)
     return f
 
 
-def _connect_actuation(builder, plant, force_port):
+def _connect_actuation(
+    builder: DiagramBuilder, plant: MultibodyPlant, force_port: OutputPort
+) -> None:
     """generalized force -> actuation: u = B^T tau (B is a permutation)."""
-    B = plant.MakeActuationMatrix()
+    # (Any: pydrake's stubs spell arrays as ndarray[float64[m, 1]], which numpy's do not match)
+    B: typing.Any = plant.MakeActuationMatrix()
     if np.array_equal(B, np.eye(B.shape[0])):
         builder.Connect(force_port, plant.get_actuation_input_port())
     else:
@@ -169,7 +176,11 @@ def _connect_actuation(builder, plant, force_port):
         builder.Connect(perm.get_output_port(), plant.get_actuation_input_port())
 
 
-def build_closed_loop(scenario, controller="afsnc", step="auto"):
+def build_closed_loop(
+    scenario: typing.Union[Scenario, ResolvedScenario],
+    controller: str = "afsnc",
+    step: str = "auto",
+) -> ClosedLoop:
     """Builds the closed-loop Diagram of ``scenario`` with one controller.
 
     Args:
@@ -188,7 +199,8 @@ def build_closed_loop(scenario, controller="afsnc", step="auto"):
     return loop
 
 
-def set_initial_conditions(loop, context):
+def set_initial_conditions(loop: typing.Any, context: Context) -> None:
+    # (loop Any: a ClosedLoop, or any object with its fields, such as a benchmark's loop)
     """Writes q(0), v(0), the plant's mass overrides and the random seeds into the
     root ``context``.
 

@@ -21,8 +21,10 @@ one diagram or each alone.
 """
 
 import dataclasses
+import typing
 
 import numpy as np
+import numpy.typing as npt
 from drake import lcmt_iiwa_command, lcmt_iiwa_status
 from pydrake.manipulation import (
     IiwaCommandReceiver,
@@ -33,8 +35,11 @@ from pydrake.manipulation import (
     IiwaStatusSender,
     SimIiwaDriver,
 )
-from pydrake.multibody.tree import JointIndex
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import JointIndex, ModelInstanceIndex
 from pydrake.systems.framework import (
+    DiagramBuilder,
+    System,
     TriggerType,
 )
 from pydrake.systems.lcm import LcmPublisherSystem, LcmSubscriberSystem
@@ -80,16 +85,16 @@ class ControllerIo:
 
 
 def add_controller_io(
-    builder,
-    lcm,
-    controller,
-    watchdog,
-    command_period=None,
-    start_delay=0.0,
-    on_trip=None,
-    gate=True,
-    command_limit=None,
-):
+    builder: DiagramBuilder,
+    lcm: object,
+    controller: typing.Any,
+    watchdog: float,
+    command_period: typing.Optional[float] = None,
+    start_delay: float = 0.0,
+    on_trip: typing.Optional[typing.Callable[[float, float], object]] = None,
+    gate: bool = True,
+    command_limit: typing.Optional[npt.ArrayLike] = None,
+) -> "ControllerIo":
     """Adds the controller side of the iiwa LCM interface around ``controller``: status in
     (``estimated_state``), the start-up gate and watchdog (``enabled``), torque-only
     command out (``generalized_force``). The controller's ``desired_state`` (and
@@ -123,7 +128,11 @@ def add_controller_io(
         "iiwa_status_subscriber",
         LcmSubscriberSystem.Make(STATUS_CHANNEL, lcmt_iiwa_status, lcm, use_cpp_serializer=True),
     )
-    receiver = builder.AddNamedSystem("iiwa_status_receiver", IiwaStatusReceiver(n))
+    # (cast: the stubs' AddNamedSystem returns a System, Drake the system added)
+    receiver = typing.cast(
+        IiwaStatusReceiver,
+        builder.AddNamedSystem("iiwa_status_receiver", IiwaStatusReceiver(n)),
+    )
     builder.Connect(status_sub.get_output_port(), receiver.get_input_port())
     mux = builder.AddNamedSystem("measured_state", Multiplexer([n, n]))
     builder.Connect(receiver.get_position_measured_output_port(), mux.get_input_port(0))
@@ -143,12 +152,17 @@ def add_controller_io(
             watchdog_system.GetOutputPort("enabled"), controller.GetInputPort("enabled")
         )
 
-    sender = builder.AddNamedSystem(
-        "iiwa_command_sender", IiwaCommandSender(n, IiwaControlMode.kTorqueOnly)
+    sender = typing.cast(
+        IiwaCommandSender,
+        builder.AddNamedSystem(
+            "iiwa_command_sender", IiwaCommandSender(n, IiwaControlMode.kTorqueOnly)
+        ),
     )
     torque = controller.GetOutputPort("generalized_force")
     if command_limit is not None:
-        limit = np.broadcast_to(np.asarray(command_limit, dtype=float), (n,)).copy()
+        # (Any: pydrake's stubs spell arrays as ndarray[float64[m, 1]], which numpy's do
+        # not match)
+        limit: typing.Any = np.broadcast_to(np.asarray(command_limit, dtype=float), (n,)).copy()
         sat = builder.AddNamedSystem("command_limit", Saturation(-limit, limit))
         builder.Connect(torque, sat.get_input_port())
         torque = sat.get_output_port()
@@ -163,7 +177,13 @@ def add_controller_io(
     )
 
 
-def _publisher(channel, lcm_type, lcm, period, offset=0.0):
+def _publisher(
+    channel: str,
+    lcm_type: type,
+    lcm: object,
+    period: typing.Optional[float],
+    offset: float = 0.0,
+) -> LcmPublisherSystem:
     """A C++-serializer LcmPublisherSystem: periodic at ``period`` (> 0) or forced only
     (None). Period 0 (publish at every step) is refused: it hung a simulation."""
     if period is None:
@@ -211,22 +231,22 @@ class SimIiwa:
     random_sources: list
 
 
-def arm_instance(plant):
+def arm_instance(plant: MultibodyPlant) -> ModelInstanceIndex:
     """The model instance holding the arm's joints (the first joint's)."""
     return plant.get_joint(JointIndex(0)).model_instance()
 
 
 def add_sim_iiwa(
-    builder,
-    lcm,
-    plant,
-    plant_config,
-    control_period,
-    faults=None,
-    gravity_compensation=True,
-    status_period=None,
-    status_offset=0.0,
-):
+    builder: DiagramBuilder,
+    lcm: object,
+    plant: MultibodyPlant,
+    plant_config: typing.Any,
+    control_period: float,
+    faults: typing.Any = None,
+    gravity_compensation: bool = True,
+    status_period: typing.Optional[float] = None,
+    status_offset: float = 0.0,
+) -> "SimIiwa":
     """Adds a simulated iiwa behind the iiwa LCM messages to ``builder``, on ``plant``
     (already in ``builder``, finalized): IIWA_COMMAND (torque only) in, IIWA_STATUS out.
 
@@ -282,8 +302,12 @@ def add_sim_iiwa(
         "iiwa_command_subscriber",
         LcmSubscriberSystem.Make(COMMAND_CHANNEL, lcmt_iiwa_command, lcm, use_cpp_serializer=True),
     )
-    receiver = builder.AddNamedSystem(
-        "iiwa_command_receiver", IiwaCommandReceiver(n, IiwaControlMode.kTorqueOnly)
+    # (cast: the stubs' AddNamedSystem returns a System, Drake the system added)
+    receiver = typing.cast(
+        IiwaCommandReceiver,
+        builder.AddNamedSystem(
+            "iiwa_command_receiver", IiwaCommandReceiver(n, IiwaControlMode.kTorqueOnly)
+        ),
     )
     builder.Connect(cmd_sub.get_output_port(), receiver.get_message_input_port())
     demux = builder.AddNamedSystem("iiwa_state_demultiplexer", Demultiplexer([n, n]))
@@ -293,8 +317,10 @@ def add_sim_iiwa(
     applied = torque if faults is None else add_actuator_faults(builder, torque, faults, n, T)
     builder.Connect(applied, driver.GetInputPort("torque"))
 
-    random_sources = []
-    sender = builder.AddNamedSystem("iiwa_status_sender", IiwaStatusSender(n))
+    random_sources: list[tuple[System, int]] = []
+    sender = typing.cast(
+        IiwaStatusSender, builder.AddNamedSystem("iiwa_status_sender", IiwaStatusSender(n))
+    )
     if faults is not None and faults.sensor_noise_std is not None:
         measured, random_sources = add_sensor_noise(
             builder, plant.get_state_output_port(instance), faults, n, T

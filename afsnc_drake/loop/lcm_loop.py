@@ -17,12 +17,13 @@ Both build the sides with the same functions (the robot's on the plant of
 """
 
 import dataclasses
+import typing
 from collections.abc import Callable, Sequence
 
 import numpy as np
 from pydrake.lcm import DrakeLcm
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import Context, DiagramBuilder, System
 from pydrake.systems.lcm import LcmInterfaceSystem
 
 from afsnc_drake.config import checks
@@ -58,8 +59,8 @@ class ControllerSide:
         command_limit: the per-joint limit of every command sent (an array), or None.
     """
 
-    reference: object
-    controller: object
+    reference: System
+    controller: typing.Any  # (Any: as ClosedLoop.controller)
     io: ControllerIo
     compensator: object
     command_limit: object
@@ -207,11 +208,11 @@ class LcmClosedLoop(ClosedLoop):
     """
 
     lcm: object = None
-    io: object = None
+    io: typing.Any = None  # a ControllerIo (None only in a loop made by hand)
     robot: object = None
     compensator: object = None
 
-    def watchdog_report(self, context):
+    def watchdog_report(self, context: Context) -> dict[str, typing.Any]:
         """The watchdog's report
         (:meth:`~afsnc_drake.systems.watchdog.StatusWatchdog.report`) in the root
         ``context``."""
@@ -220,15 +221,15 @@ class LcmClosedLoop(ClosedLoop):
 
 
 def add_lcm_closed_loop(
-    builder,
-    scenario,
-    controller="afsnc",
-    step="auto",
-    lcm=None,
-    gravity_compensation=True,
-    gate=True,
-    status_lead=STATUS_LEAD,
-):
+    builder: DiagramBuilder,
+    scenario: Scenario,
+    controller: str = "afsnc",
+    step: str = "auto",
+    lcm: typing.Optional[DrakeLcm] = None,
+    gravity_compensation: bool = True,
+    gate: bool = True,
+    status_lead: float = STATUS_LEAD,
+) -> LcmClosedLoop:
     """Adds the closed loop of ``scenario`` with the controller and a simulated iiwa on the
     two sides of one LCM bus (``scenario.interface.lcm_url``, in one process for
     ``memq://``): the controller sees only IIWA_STATUS and sends only IIWA_COMMAND.

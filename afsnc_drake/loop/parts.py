@@ -6,12 +6,13 @@ the :class:`ClosedLoop` handles, the arm parsed once and the scenario resolved a
 """
 
 import dataclasses
-from collections.abc import Sequence
+import typing
 
 import numpy as np
+import numpy.typing as npt
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import LogVectorOutput
+from pydrake.systems.framework import Context, DiagramBuilder, System
+from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
 from afsnc_drake.config import checks
 from afsnc_drake.config.params import ControllerParams, with_actuator_limit
@@ -49,21 +50,23 @@ class ClosedLoop:
             :func:`~afsnc_drake.loop.assembly.set_initial_conditions` come from it).
     """
 
-    diagram: object
-    plant: object
+    diagram: typing.Any  # a Diagram, None until built (Any: it is used as one once built)
+    plant: MultibodyPlant
     scene_graph: object
-    controller: object
+    # (Any: a controller of afsnc_drake.systems.controllers, a LeafSystem with methods of
+    # its own, which that module does not type yet)
+    controller: typing.Any
     reference: object
     disturbance: object
     loggers: dict
     random_sources: list
     scenario: Scenario
     kind: str
-    f_model: object = None
-    resolved: ResolvedScenario = None
+    f_model: typing.Optional[tuple[MultibodyPlant, Context, np.ndarray, np.ndarray]] = None
+    resolved: typing.Optional[ResolvedScenario] = None
 
     @property
-    def num_joints(self):
+    def num_joints(self) -> int:
         return self.plant.num_velocities()
 
 
@@ -90,12 +93,14 @@ def add_resolved_arm(
     """
     plant, scene_graph = add_arm(builder, scenario.plant, float(scenario.plant.time_step))
     resolved = resolve_against(scenario, plant)
-    plant.SetDefaultPositions(np.array(resolved.initial_state.q, dtype=float))
+    # (Any: pydrake's stubs spell arrays as ndarray[float64[m, 1]], which numpy's do not match)
+    q0: typing.Any = np.array(resolved.initial_state.q, dtype=float)
+    plant.SetDefaultPositions(q0)
     return plant, scene_graph, resolved
 
 
 def controller_params(
-    controllers: object, kind: str, actuator_limit: float | Sequence[float] | None
+    controllers: object, kind: str, actuator_limit: npt.ArrayLike | None
 ) -> ControllerParams:
     """The gains of controller ``kind`` (in the ``controllers`` section) as its loop uses
     them: a controller without a torque limit of its own gets the actuator's
@@ -108,11 +113,11 @@ def add_controller(
     builder: DiagramBuilder,
     kind: str,
     controllers: object,
-    actuator_limit: float | Sequence[float] | None,
+    actuator_limit: npt.ArrayLike | None,
     num_joints: int,
     control_period: float,
     step: str = "auto",
-) -> LeafSystem:
+) -> typing.Any:  # the controller (Any: as ClosedLoop.controller)
     """Adds the controller of a closed loop to ``builder``, named ``kind``: a controller
     without a torque limit of its own respects the actuator's (THEORY.md section 10,
     :func:`controller_params`). The direct loop, the LCM loop and the controller node all
@@ -136,7 +141,13 @@ def add_controller(
     )
 
 
-def add_loop_loggers(builder, plant, reference, ctrl_state, period):
+def add_loop_loggers(
+    builder: DiagramBuilder,
+    plant: MultibodyPlant,
+    reference: System,
+    ctrl_state: System,
+    period: float,
+) -> dict[str, VectorLogSink]:
     """The loggers of a closed loop, sampled at the control period: the plant's state, the
     reference, the commanded torque and the controller's diagnostics [s, f_hat, xi, weight
     norms] (the outputs 0 and 1 of
@@ -169,7 +180,7 @@ def add_loop_loggers(builder, plant, reference, ctrl_state, period):
     return loggers
 
 
-def num_samples(scenario):
+def num_samples(scenario: typing.Union[Scenario, ResolvedScenario]) -> int:
     """Number of control intervals N = duration / T, validated (the duration must be a
     whole number of periods: :func:`~afsnc_drake.config.resolve.check_unmodelled`)."""
     if isinstance(scenario, ResolvedScenario):

@@ -4,18 +4,23 @@
 """
 
 import dataclasses
+import os
 import time
+import typing
 
 import numpy as np
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import IntegratorBase, Simulator, SimulatorStatus
+from pydrake.systems.framework import Context, System
 
+from afsnc_drake.config.resolved import ResolvedScenario
 from afsnc_drake.config.run_checks import map_run_error
+from afsnc_drake.config.scenario import Scenario
 from afsnc_drake.core.kinds import get_kind
 from afsnc_drake.core.limits import MINIMUM_STEP, first_violation
 from afsnc_drake.core.metrics import compute_metrics, weight_norm_metrics
 from afsnc_drake.errors import ConfigError, SimulationDiverged
 from afsnc_drake.loop.assembly import build_closed_loop, compute_true_f, set_initial_conditions
-from afsnc_drake.loop.parts import num_samples
+from afsnc_drake.loop.parts import ClosedLoop, num_samples
 from afsnc_drake.model.plant import apply_masses
 from afsnc_drake.systems.controller_state import parse_divergence
 from afsnc_drake.systems.monitor import DivergenceMonitor
@@ -54,17 +59,17 @@ class SimulationResult:
     xi: np.ndarray
     controller: str
     scenario: str
-    w_norm: np.ndarray = None
-    f: np.ndarray = None
+    w_norm: typing.Optional[np.ndarray] = None
+    f: typing.Optional[np.ndarray] = None
     metrics: dict = dataclasses.field(default_factory=dict)
-    weights: np.ndarray = None
-    adaptive_gain: float = None
+    weights: typing.Optional[np.ndarray] = None
+    adaptive_gain: typing.Optional[float] = None
 
-    def arrays(self):
+    def arrays(self) -> dict[str, np.ndarray]:
         """The arrays of log.npz, by name."""
         return {k: getattr(self, k) for k in LOG_KEYS if getattr(self, k) is not None}
 
-    def weights_file(self):
+    def weights_file(self) -> typing.Optional[dict[str, np.ndarray]]:
         """The arrays of ``weights.npz`` (a warm start for ``initial_weights``): ``W``
         (b, n), ``xi``, ``kind``; None without weights."""
         if self.weights is None:
@@ -75,7 +80,7 @@ class SimulationResult:
             "kind": np.array(self.controller),
         }
 
-    def save(self, out_dir):
+    def save(self, out_dir: typing.Union[str, "os.PathLike[str]"]) -> None:
         """Writes ``out_dir/log.npz``, ``out_dir/metrics.json`` and, for the network
         controllers, ``out_dir/weights.npz`` (all or none)."""
         from afsnc_drake.files.outputs import write_run
@@ -89,7 +94,7 @@ class SimulationResult:
 MONITOR_MODES = ("sample", "step", "off")
 
 
-def _monitor_mode(monitor):
+def _monitor_mode(monitor: typing.Union[str, bool, None]) -> str:
     if monitor is True:
         return "sample"
     if monitor is False or monitor is None:
@@ -101,7 +106,7 @@ def _monitor_mode(monitor):
     return monitor
 
 
-def reset_context(loop, context):
+def reset_context(loop: ClosedLoop, context: Context) -> None:
     """Puts the root ``context`` where a run of ``loop`` starts, keeping the controller's
     parameters (a caller's gains, set with ``controller.set_params(params, context)``):
     time 0, the diagram's default state and other parameters, the scenario's initial
@@ -123,7 +128,12 @@ def reset_context(loop, context):
         logger.FindMutableLog(context).Clear()
 
 
-def run_loop(loop, simulator=None, monitor="sample", true_f=True):
+def run_loop(
+    loop: ClosedLoop,
+    simulator: typing.Optional[Simulator] = None,
+    monitor: typing.Union[str, bool, None] = "sample",
+    true_f: bool = True,
+) -> SimulationResult:
     """Simulates a built :class:`~afsnc_drake.loop.parts.ClosedLoop` over its scenario and
     returns the :class:`SimulationResult` (metrics: all of THEORY.md section 5, see
     :func:`~afsnc_drake.core.metrics.compute_metrics`, and the wall time).
@@ -203,13 +213,17 @@ def run_loop(loop, simulator=None, monitor="sample", true_f=True):
     if true_f:
         ad = loop.loggers["desired_acceleration"].FindLog(context).data().T[: N + 1]
         result.f = compute_true_f(loop, result, ad, params)
-    result.metrics = compute_metrics(
-        result.t,
-        result.q,
-        result.qd,
-        result.tau,
-        f=result.f,
-        f_hat=result.f_hat if loop.controller.USES_NETWORK else None,
+    # (cast: the metrics then take other values too, below)
+    result.metrics = typing.cast(
+        dict[str, typing.Any],
+        compute_metrics(
+            result.t,
+            result.q,
+            result.qd,
+            result.tau,
+            f=result.f,
+            f_hat=result.f_hat if loop.controller.USES_NETWORK else None,
+        ),
     )
     result.metrics.update(weight_norm_metrics(result.w_norm))
     result.metrics.update(
@@ -224,7 +238,7 @@ def run_loop(loop, simulator=None, monitor="sample", true_f=True):
     return result
 
 
-def reset_integrator(integrator, monitor="sample"):
+def reset_integrator(integrator: IntegratorBase, monitor: str = "sample") -> None:
     """Resets a (reused) integrator for a new run, keeping what its user configured.
 
     A reused integrator keeps its step-size estimate and statistics from the last run, so
@@ -261,17 +275,22 @@ def reset_integrator(integrator, monitor="sample"):
     integrator.set_throw_on_minimum_step_size_violation(True)
 
 
-def _raise_if_state_not_finite(loop, context, error):
+def _raise_if_state_not_finite(loop: ClosedLoop, context: Context, error: BaseException) -> None:
     """Raises SimulationDiverged when the plant's state in ``context`` is not finite (the
     cause of ``error``, a non-finite controller input or an integrator failure)."""
-    state = loop.plant.get_state_output_port().Eval(loop.plant.GetMyContextFromRoot(context))
+    # (Any: the stubs' Eval returns object)
+    state: typing.Any = loop.plant.get_state_output_port().Eval(
+        loop.plant.GetMyContextFromRoot(context)
+    )
     n = loop.num_joints
     found = first_violation(state[:n], state[n:], np.zeros(n))
     if found is not None and not np.all(np.isfinite(state)):
         raise SimulationDiverged(context.get_time(), *found) from None
 
 
-def advance_with_changes(loop, simulator, end_time):
+def advance_with_changes(
+    loop: ClosedLoop, simulator: Simulator, end_time: float
+) -> SimulatorStatus:
     """``simulator.AdvanceTo(end_time)``, in segments at the scenario's scheduled plant
     changes: at ``plant.payload_change.time`` the moving bodies' masses are set in the
     plant's context (THEORY.md section 13). Without a change it is one ``AdvanceTo``.
@@ -297,7 +316,7 @@ def advance_with_changes(loop, simulator, end_time):
     return simulator.AdvanceTo(end_time)
 
 
-def _collect(loop, context, N):
+def _collect(loop: ClosedLoop, context: Context, N: int) -> SimulationResult:
     n = loop.num_joints
     logs = {k: lg.FindLog(context) for k, lg in loop.loggers.items()}
     data = {k: log.data().T for k, log in logs.items()}
@@ -323,7 +342,9 @@ def _collect(loop, context, N):
     )
 
 
-def run_checked(loop, simulator=None, **kwargs):
+def run_checked(
+    loop: ClosedLoop, simulator: typing.Optional[Simulator] = None, **kwargs: typing.Any
+) -> SimulationResult:
     """:func:`run_loop`, with a Drake error that a scenario field causes (one the checks up
     front did not foresee) raised as a ConfigError naming that field
     (:func:`~afsnc_drake.config.run_checks.map_run_error`) instead of a traceback.
@@ -342,7 +363,11 @@ def run_checked(loop, simulator=None, **kwargs):
         raise mapped from None
 
 
-def simulate(scenario=None, controller="afsnc", step="auto"):
+def simulate(
+    scenario: typing.Union[Scenario, ResolvedScenario, str, None] = None,
+    controller: str = "afsnc",
+    step: str = "auto",
+) -> SimulationResult:
     """Builds the closed loop of ``scenario`` with one controller, runs it and returns
     the :class:`SimulationResult`.
 
@@ -362,7 +387,7 @@ def simulate(scenario=None, controller="afsnc", step="auto"):
     return run_checked(loop)
 
 
-def linearize(system, context, **kwargs):
+def linearize(system: System, context: Context, **kwargs: typing.Any) -> typing.Any:
     """Drake's ``Linearize`` (pydrake.systems.primitives), after checking what would end
     the process inside Drake: it linearizes a system whose context is stateless, has only
     continuous state, or is a difference-equation system (one discrete state group and
