@@ -4,18 +4,24 @@ run by ``drive``) and :class:`SimRobotNode` (the simulated iiwa, run by ``sim-ro
 docs/HARDWARE.md.
 """
 
+import typing
+
 import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import (
+    Context,
     DiagramBuilder,
 )
 from pydrake.systems.primitives import (
     LogVectorOutput,
+    VectorLogSink,
 )
 
 from afsnc_drake.config import checks
 from afsnc_drake.config.params import check_kind, per_joint
 from afsnc_drake.config.resolve import check_unmodelled
+from afsnc_drake.config.scenario import Scenario
+from afsnc_drake.errors import SimulationDiverged
 from afsnc_drake.loop.lcm_loop import add_controller_side, add_robot_side
 from afsnc_drake.loop.parts import add_resolved_arm
 from afsnc_drake.model.plant import apply_masses, make_plant
@@ -24,7 +30,9 @@ from afsnc_drake.systems.controller_state import parse_divergence
 from afsnc_drake.systems.sources import seed_random_sources
 
 
-def collect_samples(loggers, context, num_samples, num_joints):
+def collect_samples(
+    loggers: typing.Mapping[str, VectorLogSink], context: Context, num_samples: int, num_joints: int
+) -> dict[str, np.ndarray]:
     """Log arrays in the layout of run_loop: row k is t_k; the controller's values at t_k
     are the ones its logger recorded at t_(k+1) (a logger at t_k records the values from
     before the update at t_k)."""
@@ -74,7 +82,15 @@ class ControllerNode:
         on_trip: see :class:`~afsnc_drake.systems.watchdog.StatusWatchdog`.
     """
 
-    def __init__(self, scenario, controller, lcm, step="auto", start_delay=0.0, on_trip=None):
+    def __init__(
+        self,
+        scenario: Scenario,
+        controller: str,
+        lcm: object,
+        step: str = "auto",
+        start_delay: float = 0.0,
+        on_trip: typing.Optional[typing.Callable[[float, float], object]] = None,
+    ) -> None:
         check_kind(controller)
         # The checks of validate_scenario, on the one parse of the model (the effort limits
         # are read from it too).
@@ -124,18 +140,20 @@ class ControllerNode:
         self.k = -1
         self.armed = False
         #: The SimulationDiverged that ended a sample, if any.
-        self.divergence = None
+        self.divergence: typing.Optional[SimulationDiverged] = None
 
     @property
-    def time(self):
+    def time(self) -> typing.Optional[float]:
         """The diagram time of the last sample, k T (None before the first)."""
         return None if self.k < 0 else self.k * self.T
 
-    def enabled(self):
+    def enabled(self) -> bool:
         """Whether the gate is open now."""
-        return self.io.watchdog.GetOutputPort("enabled").Eval(self._gate_context)[0] >= 0.5
+        # (Any: the stubs' Eval returns object)
+        enabled: typing.Any = self.io.watchdog.GetOutputPort("enabled").Eval(self._gate_context)
+        return enabled[0] >= 0.5
 
-    def sample(self, k=None):
+    def sample(self, k: typing.Optional[int] = None) -> bool:
         """Takes the control samples up to t_k = k T (the next one by default; samples
         skipped on the way reuse the status at hand) and publishes the command of the
         last (once armed).
@@ -169,16 +187,16 @@ class ControllerNode:
             self.io.command_publisher.ForcedPublish(self._publisher_context)
         return self.armed
 
-    def torque(self):
+    def torque(self) -> np.ndarray:
         """The torque the controller holds now (the last command)."""
         ctx = self.controller.GetMyContextFromRoot(self.context)
         return self.controller.GetOutputPort("generalized_force").Eval(ctx).copy()
 
-    def watchdog_report(self):
+    def watchdog_report(self) -> dict[str, typing.Any]:
         """:meth:`~afsnc_drake.systems.watchdog.StatusWatchdog.report` now."""
         return self.io.watchdog.report(self._gate_context)
 
-    def logs(self):
+    def logs(self) -> dict[str, np.ndarray]:
         """The logged arrays (``t``, ``q``, ``v`` as received, ``qd``, ``vd``, ``tau``,
         ``s``, ``f_hat``, ``xi``; row k is t_k) of the samples taken, but the last."""
         N = max(self.k - 1, 0)
@@ -203,7 +221,7 @@ class SimRobotNode:
         gravity_compensation: see :func:`~afsnc_drake.loop.lcm_link.add_sim_iiwa`.
     """
 
-    def __init__(self, scenario, lcm, gravity_compensation=True):
+    def __init__(self, scenario: Scenario, lcm: object, gravity_compensation: bool = True) -> None:
         check_unmodelled(scenario)  # (then the model is parsed once, into the plant)
         self.scenario = scenario
         self.T = T = checks.period(scenario.control_period, "control_period")
@@ -229,14 +247,17 @@ class SimRobotNode:
         self.context = self.simulator.get_mutable_context()
         init = scenario.initial_state
         plant_context = plant.GetMyMutableContextFromRoot(self.context)
-        plant.SetPositions(plant_context, per_joint(init.q, n, "initial_state.q", low=-np.inf))
-        plant.SetVelocities(plant_context, per_joint(init.v, n, "initial_state.v", low=-np.inf))
+        # (Any: pydrake's stubs spell arrays as ndarray[float64[m, 1]], which numpy's do not match)
+        q0: typing.Any = per_joint(init.q, n, "initial_state.q", low=-np.inf)
+        plant.SetPositions(plant_context, q0)
+        v0: typing.Any = per_joint(init.v, n, "initial_state.v", low=-np.inf)
+        plant.SetVelocities(plant_context, v0)
         apply_masses(plant, plant_context, scenario.plant.masses)
         seed_random_sources(self.diagram, self.context, self.random_sources)
         self._publisher_context = self.robot.status_publisher.GetMyContextFromRoot(self.context)
         self.k = -1
 
-    def sample(self, publish=True):
+    def sample(self, publish: bool = True) -> None:
         """Publishes the status at t_k (:meth:`publish_status`) and simulates one period
         (:meth:`advance`).
 
@@ -248,14 +269,14 @@ class SimRobotNode:
             self.publish_status()
         self.advance()
 
-    def publish_status(self):
+    def publish_status(self) -> None:
         """Publishes the status of the current time t_k (initializing at the start)."""
         if self.k < 0:
             self.simulator.Initialize()
             self.k = 0
         self.robot.status_publisher.ForcedPublish(self._publisher_context)
 
-    def advance(self):
+    def advance(self) -> None:
         """Simulates [t_k, t_(k+1)) with the newest command handled so far."""
         if self.k < 0:
             self.simulator.Initialize()
@@ -263,15 +284,15 @@ class SimRobotNode:
         self.k += 1
         self.simulator.AdvanceTo(self.k * self.T)
 
-    def state(self):
+    def state(self) -> np.ndarray:
         """The plant's state [q, v] now."""
-        return (
-            self.plant.get_state_output_port()
-            .Eval(self.plant.GetMyContextFromRoot(self.context))
-            .copy()
+        # (Any: the stubs' Eval returns object)
+        state: typing.Any = self.plant.get_state_output_port().Eval(
+            self.plant.GetMyContextFromRoot(self.context)
         )
+        return state.copy()
 
-    def logs(self):
+    def logs(self) -> dict[str, np.ndarray]:
         """The logged arrays (``t``, ``q``, ``v``, ``tau`` = the received command,
         ``tau_applied`` = the driver's actuation, gravity compensation included)."""
         N = max(self.k - 1, 0)

@@ -17,15 +17,21 @@ import contextlib
 import dataclasses
 import gc
 import math
+import os
 import signal
 import sys
 import threading
 import time
+import types
+import typing
+from collections.abc import Callable, Iterator
 
 import numpy as np
+import numpy.typing as npt
 from drake import lcmt_iiwa_command, lcmt_iiwa_status
 from pydrake.lcm import DrakeLcm
 
+from afsnc_drake.config.scenario import Scenario
 from afsnc_drake.core.metrics import compute_metrics
 from afsnc_drake.hardware.nodes import ControllerNode, SimRobotNode
 from afsnc_drake.loop.lcm_link import COMMAND_CHANNEL, STATUS_CHANNEL
@@ -38,19 +44,19 @@ TRIGGER_TOLERANCE = 0.1
 
 
 @contextlib.contextmanager
-def stop_on_signals():
+def stop_on_signals() -> Iterator[Callable[[], typing.Optional[int]]]:
     """Turns SIGINT (Ctrl-C) and SIGTERM into a flag for the duration of the block (in
     the main thread; elsewhere the flag only says False).
 
     Yields:
         A callable returning the signal number that asked to stop, or None.
     """
-    state = {"signal": None}
+    state: dict[str, typing.Optional[int]] = {"signal": None}
 
-    def handler(signum, frame):
+    def handler(signum: int, frame: typing.Optional[types.FrameType]) -> None:
         state["signal"] = signum
 
-    previous = {}
+    previous: dict[signal.Signals, typing.Any] = {}
     if threading.current_thread() is threading.main_thread():
         for sig in (signal.SIGINT, signal.SIGTERM):
             previous[sig] = signal.signal(sig, handler)
@@ -62,7 +68,7 @@ def stop_on_signals():
 
 
 @contextlib.contextmanager
-def _gc_paused(pause):
+def _gc_paused(pause: bool) -> Iterator[None]:
     """Python's cyclic garbage collector off for the block (after a collection and
     ``gc.freeze``), when ``pause``."""
     if not pause:
@@ -92,17 +98,22 @@ class StatusClock:
             ``lcm.HandleSubscriptions``).
     """
 
-    def __init__(self, lcm, num_joints, pump=None):
-        self._pump = pump if pump is not None else lcm.HandleSubscriptions
+    def __init__(
+        self,
+        lcm: DrakeLcm,
+        num_joints: int,
+        pump: typing.Optional[Callable[[int], object]] = None,
+    ) -> None:
+        self._pump: Callable[[int], object] = pump if pump is not None else lcm.HandleSubscriptions
         self._n = int(num_joints)
-        self.first_utime = None
-        self.utime = None
-        self.arrival = None
+        self.first_utime: typing.Optional[int] = None
+        self.utime: typing.Optional[int] = None
+        self.arrival: typing.Optional[float] = None
         self.count = 0
         self.pending = False
         lcm.Subscribe(STATUS_CHANNEL, self._handle)
 
-    def _handle(self, data):
+    def _handle(self, data: bytes) -> None:
         now = time.perf_counter()
         msg = lcmt_iiwa_status.decode(data)
         if not status_is_valid(msg, self._n) or msg.utime == self.utime:
@@ -114,7 +125,7 @@ class StatusClock:
         self.count += 1
         self.pending = True
 
-    def wait(self, until_utime, timeout):
+    def wait(self, until_utime: typing.Optional[float], timeout: float) -> bool:
         """Handles messages until a new status stamped at least ``until_utime`` (None:
         any) has arrived, or ``timeout`` seconds (wall) have passed.
 
@@ -123,7 +134,10 @@ class StatusClock:
         """
         deadline = time.perf_counter() + timeout
         while True:
-            if self.pending and (until_utime is None or self.utime >= until_utime):
+            # (a pending status has a utime)
+            if self.pending and (
+                until_utime is None or typing.cast(int, self.utime) >= until_utime
+            ):
                 return True
             remaining = deadline - time.perf_counter()
             if remaining <= 0:
@@ -138,13 +152,13 @@ class CommandCounter:
         lcm: the DrakeLcm.
     """
 
-    def __init__(self, lcm):
+    def __init__(self, lcm: DrakeLcm) -> None:
         self.count = 0
-        self.first = None
-        self.last = None
+        self.first: typing.Optional[float] = None
+        self.last: typing.Optional[float] = None
         lcm.Subscribe(COMMAND_CHANNEL, self._handle)
 
-    def _handle(self, data):
+    def _handle(self, data: bytes) -> None:
         now = time.perf_counter()
         self.count += 1
         if self.first is None:
@@ -152,7 +166,7 @@ class CommandCounter:
         self.last = now
 
 
-def _quantiles_ms(x):
+def _quantiles_ms(x: npt.ArrayLike) -> dict[str, typing.Optional[float]]:
     x = np.asarray(x, dtype=float)
     if x.size == 0:
         return {"p50": None, "p99": None, "max": None}
@@ -163,7 +177,9 @@ def _quantiles_ms(x):
     }
 
 
-def timing_summary(start, command, period):
+def timing_summary(
+    start: npt.ArrayLike, command: npt.ArrayLike, period: float
+) -> dict[str, typing.Any]:
     """The real-time figures of a ``drive`` run.
 
     Args:
@@ -191,7 +207,7 @@ def timing_summary(start, command, period):
     }
 
 
-def zero_torque_command(num_joints, utime=0):
+def zero_torque_command(num_joints: int, utime: int = 0) -> lcmt_iiwa_command:
     """A torque-only ``lcmt_iiwa_command`` of zero torque."""
     msg = lcmt_iiwa_command()
     msg.utime = int(utime)
@@ -217,7 +233,7 @@ class DriveResult:
     timing: dict
     metrics: dict
 
-    def save(self, out_dir):
+    def save(self, out_dir: typing.Union[str, "os.PathLike[str]"]) -> None:
         """Writes ``log.npz``, ``timing.npz`` and ``metrics.json`` into ``out_dir``."""
         from afsnc_drake.files.outputs import staged_folder, write_json, write_npz
 
@@ -227,25 +243,25 @@ class DriveResult:
             write_json(stage / "metrics.json", self.metrics)
 
 
-def _say(log, text):
+def _say(log: typing.Optional[typing.Callable[[str], object]], text: str) -> None:
     if log is not None:
         log(text)
 
 
 def drive(
-    scenario,
-    controller,
-    lcm_url,
-    duration=None,
-    step="auto",
-    start_guard=0.3,
-    lcm=None,
-    log=print,
-    warn=None,
-    stop=None,
-    pump=None,
-    disable_gc=True,
-):
+    scenario: Scenario,
+    controller: str,
+    lcm_url: str,
+    duration: typing.Optional[float] = None,
+    step: str = "auto",
+    start_guard: float = 0.3,
+    lcm: typing.Optional[DrakeLcm] = None,
+    log: typing.Optional[typing.Callable[[str], object]] = print,
+    warn: typing.Optional[typing.Callable[[str], object]] = None,
+    stop: typing.Optional[Callable[[], bool]] = None,
+    pump: typing.Optional[Callable[[int], object]] = None,
+    disable_gc: bool = True,
+) -> "DriveResult":
     """The controller alone, in real time, against a robot on ``lcm_url``: waits for its
     status, then controls it for ``duration`` seconds (robot clock) or until stopped.
 
@@ -276,7 +292,7 @@ def drive(
     """
     if warn is None:
 
-        def warn(text):
+        def warn(text: str) -> None:
             print(text, file=sys.stderr, flush=True)
 
     lcm = lcm if lcm is not None else DrakeLcm(lcm_url)
@@ -284,13 +300,15 @@ def drive(
     n, T = node.num_joints, node.T
     duration = float(scenario.duration if duration is None else duration)
     clock = StatusClock(lcm, n, pump)
-    starts, commands, samples = [], [], []
+    starts: list[float] = []
+    commands: list[float] = []
+    samples: list[int] = []
     misses = 0
     wall0 = time.perf_counter()
     url = lcm.get_lcm_url()
     with stop_on_signals() as signalled, _gc_paused(disable_gc):
 
-        def stopped():
+        def stopped() -> bool:
             return signalled() is not None or (stop is not None and stop())
 
         _say(
@@ -307,7 +325,7 @@ def drive(
                 _say(log, f"drive: still waiting for {STATUS_CHANNEL} ({waited:.0f} s)")
         try:
             if clock.pending:
-                u0 = clock.first_utime
+                u0 = typing.cast(int, clock.first_utime)  # (a status has come)
                 _say(
                     log,
                     f"drive: first status (utime {u0}); commands on {COMMAND_CHANNEL} from "
@@ -324,8 +342,9 @@ def drive(
                         got = clock.wait(due, max(wait, 0.0))
                         k_target = None
                         if got:
-                            k_target = int(math.floor((clock.utime - u0) / (T * 1e6) + 0.1))
-                    start = clock.arrival if got else time.perf_counter()
+                            utime = typing.cast(int, clock.utime)  # (got: a status has come)
+                            k_target = int(math.floor((utime - u0) / (T * 1e6) + 0.1))
+                    start = typing.cast(float, clock.arrival) if got else time.perf_counter()
                     clock.pending = False
                     published = node.sample(k_target)
                     end = time.perf_counter()
@@ -358,7 +377,11 @@ def drive(
         "command_s": np.asarray(commands) - wall0,
         "sample": np.asarray(samples, dtype=int),
     }
-    metrics = {"controller": controller, "scenario": scenario.name, "lcm_url": url}
+    metrics: dict[str, typing.Any] = {
+        "controller": controller,
+        "scenario": scenario.name,
+        "lcm_url": url,
+    }
     if arrays:
         metrics.update(compute_metrics(arrays["t"], arrays["q"], arrays["qd"], arrays["tau"]))
         metrics["samples"] = int(arrays["t"].size)
@@ -369,7 +392,9 @@ def drive(
         status_messages=clock.count,
         watchdog=node.watchdog_report() if node.k >= 0 else None,
         timing=timing_summary(starts, commands, T),
-        stopped_by_signal=signal.Signals(signalled()).name if signalled() else None,
+        stopped_by_signal=signal.Signals(typing.cast(int, signalled())).name
+        if signalled()
+        else None,
     )
     t = metrics["timing"]
     if t["samples"]:
@@ -392,7 +417,7 @@ def drive(
     return DriveResult(arrays, timing, metrics)
 
 
-def _fmt(q):
+def _fmt(q: typing.Mapping[str, typing.Optional[float]]) -> str:
     return " / ".join("-" if q[k] is None else f"{q[k]:.3f}" for k in ("p50", "p99", "max"))
 
 
@@ -409,7 +434,7 @@ class SimRobotResult:
     arrays: dict
     metrics: dict
 
-    def save(self, out_dir):
+    def save(self, out_dir: typing.Union[str, "os.PathLike[str]"]) -> None:
         """Writes ``log.npz`` and ``metrics.json`` into ``out_dir``."""
         from afsnc_drake.files.outputs import write_run
 
@@ -417,14 +442,14 @@ class SimRobotResult:
 
 
 def sim_robot(
-    scenario,
-    lcm_url,
-    duration=None,
-    gravity_compensation=True,
-    lcm=None,
-    log=print,
-    stop=None,
-):
+    scenario: Scenario,
+    lcm_url: str,
+    duration: typing.Optional[float] = None,
+    gravity_compensation: bool = True,
+    lcm: typing.Optional[DrakeLcm] = None,
+    log: typing.Optional[typing.Callable[[str], object]] = print,
+    stop: typing.Optional[Callable[[], bool]] = None,
+) -> "SimRobotResult":
     """The simulated iiwa alone, in real time, on ``lcm_url``: publishes IIWA_STATUS
     every control period and applies the newest IIWA_COMMAND (torque only).
 
@@ -474,7 +499,7 @@ def sim_robot(
             node.sample()
     wall = time.perf_counter() - wall0
     arrays = node.logs()
-    metrics = {
+    metrics: dict[str, typing.Any] = {
         "scenario": scenario.name,
         "lcm_url": url,
         "samples": int(arrays["t"].size),
@@ -487,7 +512,9 @@ def sim_robot(
         "late_samples": late,
         "wall_time_s": wall,
         "gravity_compensation": bool(gravity_compensation),
-        "stopped_by_signal": signal.Signals(signalled()).name if signalled() else None,
+        "stopped_by_signal": signal.Signals(typing.cast(int, signalled())).name
+        if signalled()
+        else None,
     }
     _say(
         log,
@@ -513,14 +540,16 @@ class LoopbackRobot:
             publishing status (it keeps simulating), to exercise the watchdog.
     """
 
-    def __init__(self, node, lcm, stop_status_at=None):
+    def __init__(
+        self, node: SimRobotNode, lcm: DrakeLcm, stop_status_at: typing.Optional[float] = None
+    ) -> None:
         self.node = node
         self._lcm = lcm
         self._stop_at = stop_status_at
-        self._wall0 = None
+        self._wall0: typing.Optional[float] = None
         self._published = False
 
-    def __call__(self, timeout_millis):
+    def __call__(self, timeout_millis: float) -> int:
         """Waits up to ``timeout_millis`` for messages, running the robot on time.
 
         Returns:

@@ -39,6 +39,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JointIndex, ModelInstanceIndex
 from pydrake.systems.framework import (
     DiagramBuilder,
+    OutputPort,
     System,
     TriggerType,
 )
@@ -75,13 +76,13 @@ class ControllerIo:
         command_publisher: LcmPublisherSystem of IIWA_COMMAND.
     """
 
-    status_subscriber: object
-    status_receiver: object
-    measured_state: object
-    gate_subscriber: object
-    watchdog: object
-    command_sender: object
-    command_publisher: object
+    status_subscriber: System
+    status_receiver: IiwaStatusReceiver
+    measured_state: OutputPort
+    gate_subscriber: System
+    watchdog: StatusWatchdog
+    command_sender: IiwaCommandSender
+    command_publisher: System
 
 
 def add_controller_io(
@@ -143,8 +144,11 @@ def add_controller_io(
         "iiwa_status_gate_subscriber",
         LcmSubscriberSystem.Make(STATUS_CHANNEL, lcmt_iiwa_status, lcm),
     )
-    watchdog_system = builder.AddNamedSystem(
-        "status_watchdog", StatusWatchdog(n, T, watchdog, start_delay, on_trip)
+    watchdog_system = typing.cast(
+        StatusWatchdog,
+        builder.AddNamedSystem(
+            "status_watchdog", StatusWatchdog(n, T, watchdog, start_delay, on_trip)
+        ),
     )
     builder.Connect(gate_sub.get_output_port(), watchdog_system.get_input_port())
     if gate:
@@ -221,14 +225,14 @@ class SimIiwa:
         random_sources: (RandomSource, seed) pairs of the sensor noise.
     """
 
-    command_subscriber: object
-    command_receiver: object
-    commanded_torque: object
-    driver: object
-    status_sender: object
-    status_publisher: object
-    controller_plant: object
-    random_sources: list
+    command_subscriber: System
+    command_receiver: IiwaCommandReceiver
+    commanded_torque: OutputPort
+    driver: System
+    status_sender: IiwaStatusSender
+    status_publisher: System
+    controller_plant: MultibodyPlant
+    random_sources: list[tuple[System, int]]
 
 
 def arm_instance(plant: MultibodyPlant) -> ModelInstanceIndex:
