@@ -122,3 +122,11 @@ def load_weights_file(
     if not np.all(np.isfinite(W)):
         raise ConfigError(field, f"{path} holds non-finite weights")
     return W
+
+
+def float_values(x: typing.Any) -> np.ndarray:
+    """The float values of an array of floats or AutoDiffXd."""
+    x = np.asarray(x)
+    if x.dtype != object:
+        return x
+    return np.array([v.value() if hasattr(v, "value") else float(v) for v in x.ravel()])

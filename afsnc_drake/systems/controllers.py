@@ -56,9 +56,6 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 from afsnc_drake.config import checks
 from afsnc_drake.config.params import (
     CONTROLLER_KINDS,
-    SCALAR_PARAM_FIELDS,
-    STRUCTURE_FIELDS,
-    ControllerParams,
     check_kind,
     default_params,
     pack_params,
@@ -69,11 +66,19 @@ from afsnc_drake.config.params import (
 from afsnc_drake.core import kernel as _kernel
 from afsnc_drake.core.kinds import get_kind
 from afsnc_drake.core.limits import ANGLE_LIMIT, TORQUE_LIMIT, VELOCITY_LIMIT, first_violation
-from afsnc_drake.core.rbf import column_norms, rbf_centers
+from afsnc_drake.core.rbf import column_norms
 from afsnc_drake.core.update import control_update
 from afsnc_drake.errors import ConfigError
+from afsnc_drake.systems.controller_checks import (
+    DEFAULT_DIVERGENCE_LIMITS,
+    check_divergence_limits,
+    check_weights,
+    force_to_actuation,
+)
+from afsnc_drake.systems.controller_context import ControllerContextApi
 from afsnc_drake.systems.controller_state import (
     divergence_message,
+    float_values,
     load_weights_file,
     state_layout,
 )
@@ -90,40 +95,12 @@ _TORQUE_SAFE_SQ = 1e12
 SCALAR_TYPES = (float, None)
 
 
-def _check_weights(W, b, n):
-    """``initial_weights`` as a (b, n) float array; ConfigError unless finite and of that
-    shape."""
-    try:
-        W = np.array(W, dtype=float)
-    except (TypeError, ValueError):
-        raise ConfigError("initial_weights", f"must be a ({b}, {n}) array of numbers") from None
-    if W.shape != (b, n):
-        raise ConfigError(
-            "initial_weights", f"must have shape (num_centers, n) = ({b}, {n}), got {W.shape}"
-        )
-    if not np.all(np.isfinite(W)):
-        raise ConfigError("initial_weights", "must be finite (it holds NaN or infinity)")
-    return W
-
-
 def _public_name(cls):
     """The name users write: ``AfsncController`` or ``AfsncController_[AutoDiffXd]``."""
     return cls.__name__
 
 
-#: The default divergence limits (|q| rad, |v| rad/s, |tau| N m) of :mod:`afsnc_drake.core.limits`.
-DEFAULT_DIVERGENCE_LIMITS = (ANGLE_LIMIT, VELOCITY_LIMIT, TORQUE_LIMIT)
-
-
-def _values(x):
-    """The float values of an array of floats or AutoDiffXd."""
-    x = np.asarray(x)
-    if x.dtype != object:
-        return x
-    return np.array([v.value() if hasattr(v, "value") else float(v) for v in x.ravel()])
-
-
-class SlidingModeControllerBase:
+class SlidingModeControllerBase(ControllerContextApi):
     """Shared base of SMC, NNSMC, NNSMAC and AFSNC (each a LeafSystem of its own scalar
     type; ``isinstance(controller, SlidingModeControllerBase)`` holds for all of them).
 
@@ -197,9 +174,9 @@ class SlidingModeControllerBase:
     ):
         n = checks.integer(num_joints, "num_joints", low=1)
         self._n = n
-        self._limits = _check_divergence_limits(divergence_limits)
+        self._limits = check_divergence_limits(divergence_limits)
         if actuation_from_force is None and plant is not None:
-            actuation_from_force = _actuation_from_force(plant, model_instance, n)
+            actuation_from_force = force_to_actuation(plant, model_instance, n)
         elif plant is None and model_instance is not None:
             raise ConfigError("model_instance", "needs plant= (the MultibodyPlant it belongs to)")
         self._u_from_tau = actuation_from_force
@@ -216,7 +193,7 @@ class SlidingModeControllerBase:
             initial_weights = load_weights_file(
                 p.initial_weights, b, n, f"{self._path}.initial_weights"
             )
-        W0 = np.zeros((b, n)) if initial_weights is None else _check_weights(initial_weights, b, n)
+        W0 = np.zeros((b, n)) if initial_weights is None else check_weights(initial_weights, b, n)
         self._W0 = W0
         self._scalar = T_scalar
         self._step_choice = step
@@ -309,9 +286,12 @@ class SlidingModeControllerBase:
         changed the defaults."""
         if not self._defaults_changed:
             return False
-        if _values(context.get_numeric_parameter(self._pending_index).CopyToVector())[0] != 1.0:
+        if (
+            float_values(context.get_numeric_parameter(self._pending_index).CopyToVector())[0]
+            != 1.0
+        ):
             return False
-        vec = _values(context.get_numeric_parameter(self._param_index).CopyToVector())
+        vec = float_values(context.get_numeric_parameter(self._param_index).CopyToVector())
         return bool(np.array_equal(vec, self._model_vector))
 
     def _apply_default_params(self, context):
@@ -332,7 +312,7 @@ class SlidingModeControllerBase:
             )
             context.get_mutable_numeric_parameter(self._pending_index).SetFromVector([0.0])
             group = int(self._group)
-            state = _values(context.get_discrete_state(group).CopyToVector())
+            state = float_values(context.get_discrete_state(group).CopyToVector())
             if np.array_equal(state, self._model_state):
                 context.SetDiscreteState(group, self._initial_state(self._p.xi0))
         return _SUCCEEDED
@@ -379,230 +359,6 @@ class SlidingModeControllerBase:
         """``copy.deepcopy``: the same as :meth:`Clone`."""
         return self.Clone()
 
-    # --- accessors --------------------------------------------------------------
-    @property
-    def num_joints(self):
-        """Number of joints n."""
-        return self._n
-
-    @property
-    def num_centers(self):
-        """Number of RBF nodes b (fixed when the controller is built)."""
-        return self._b
-
-    @property
-    def control_period(self):
-        """Control period T (s)."""
-        return self._T
-
-    @property
-    def params(self):
-        """The default parameters (those of new contexts), resolved: gains broadcast to
-        n joints. A context's own are :meth:`get_params`."""
-        return self._p
-
-    @property
-    def step(self):
-        """The control step that runs: ``"compiled"`` or ``"numpy"``."""
-        return self._step
-
-    @property
-    def centers(self):
-        """The (b, 5n) array of RBF centres of the default parameters."""
-        return rbf_centers(self._b, self._p.c_span, 5 * self._n)
-
-    def param_slice(self, name):
-        """Where the field ``name`` sits in the parameter vector (a slice for per-joint
-        fields, an int for the others): for reading or seeding single entries, e.g. an
-        AutoDiffXd derivative of K1.
-
-        Args:
-            name: a field of :data:`~afsnc_drake.config.params.PARAM_VECTOR_FIELDS`.
-        """
-        if name not in self._slices:
-            raise ConfigError("name", f"not a field of the parameter vector: {name!r}")
-        return self._slices[name]
-
-    @property
-    def param_index(self):
-        """The index of the controller's numeric parameter in its context."""
-        return self._param_index
-
-    def _my_context(self, context):
-        try:
-            self.ValidateContext(context)
-            return context
-        except (RuntimeError, ValueError):
-            return self.GetMyContextFromRoot(context)
-
-    # --- parameters in the Context (THEORY.md section 12) ------------------------------
-    def set_default_params(self, params):
-        """Sets the default gains: those of contexts Drake creates or resets afterwards
-        (``CreateDefaultContext``, ``SetDefaultContext``, ``SetRandomContext``, and so
-        Drake's ``RandomSimulation`` / ``MonteCarloSimulation``), of :meth:`get_params`
-        (None), :attr:`params` and of scalar-converted copies. Drake's ``SetDefault...``
-        convention (e.g. ``MultibodyPlant.SetDefaultPositions``).
-
-        How they reach a context: Drake defaults a context to the parameters given to the
-        constructor (pydrake 1.51 lets a Python system override neither
-        ``SetDefaultParameters`` nor ``SetRandomParameters``); an initialization event
-        (``Simulator.Initialize``, which ``AdvanceTo`` and ``RandomSimulation`` run) then
-        replaces them by these defaults, and the learned state by theirs (xi0) if the
-        state is still the initial one. :meth:`get_params` of such a context already
-        reports the new defaults before that. A context that ``set_params`` wrote keeps its
-        gains. A context used without a Simulator (``Linearize``, a forced update) gets
-        them with ``set_params(controller.params, context)``.
-
-        Args:
-            params: a :class:`~afsnc_drake.config.params.ControllerParams`; the fields that
-                shape the controller (``num_centers``, ``delay_compensation``,
-                ``initial_weights``) must equal the built ones.
-
-        Returns:
-            The resolved parameters.
-
-        Raises:
-            ConfigError: bad parameters or a structure field that differs.
-        """
-        p = self._resolve_same_structure(params)
-        self._p = p
-        self._default_vector = pack_params(p, self._n)
-        self._defaults_changed = True
-        return p
-
-    def _resolve_same_structure(self, params):
-        """``params`` resolved for this controller; ConfigError if a structure field
-        differs from the built one."""
-        p = resolve_params(params, self._n, self._path, self._T)
-        for field in STRUCTURE_FIELDS:
-            old, new = getattr(self._p, field), getattr(p, field)
-            if old != new:
-                raise ConfigError(
-                    f"{self._path}.{field}",
-                    f"cannot change on a built controller ({old!r} -> {new!r}): build a new one",
-                )
-        return p
-
-    def set_params(self, params, context=None):
-        """Sets the gains of ``context`` (the controller's own or the root context of a
-        diagram that contains it).
-
-        The defaults of new contexts are the constructor's ``params`` or those of
-        :meth:`set_default_params`; a context's parameters can change at any time, so two
-        contexts of one diagram can hold different gains, and a context written here
-        keeps them through the initialization event of :meth:`set_default_params`. The fields that
-        shape the controller (``num_centers``, ``delay_compensation``,
-        ``initial_weights``) must stay as built. The state (weights, xi) is not touched:
-        ``reset_learned_state`` gives xi the context's ``xi0`` and W the initial weights.
-
-        Args:
-            params: a :class:`~afsnc_drake.config.params.ControllerParams`.
-            context: the context to change (required).
-
-        Returns:
-            The resolved parameters.
-
-        Raises:
-            ConfigError: bad parameters, a structure field that differs, or no context.
-        """
-        if context is None:
-            raise ConfigError(
-                "context",
-                "set_params needs the context whose gains change (set_default_params sets "
-                "the defaults of new and reset contexts)",
-            )
-        p = self._resolve_same_structure(params)
-        ctx = self._my_context(context)
-        ctx.get_mutable_numeric_parameter(self._param_index).SetFromVector(pack_params(p, self._n))
-        ctx.get_mutable_numeric_parameter(self._pending_index).SetFromVector([0.0])
-        return p
-
-    def get_params(self, context):
-        """The gains of ``context`` (None: the defaults), as a
-        :class:`~afsnc_drake.config.params.ControllerParams` with per-joint arrays (the values of
-        AutoDiffXd entries).
-
-        Args:
-            context: the controller's context, a root context containing it, or None.
-        """
-        ctx = None if context is None else self._my_context(context)
-        if ctx is None or self._holds_model_defaults(ctx):
-            vec = self._default_vector
-        else:
-            vec = _values(ctx.get_numeric_parameter(self._param_index).CopyToVector())
-        g = unpack_params(vec, self._n)
-        fields = {f: getattr(g, f) for f in g.__dataclass_fields__}
-        fields.update({f: getattr(self._p, f) for f in STRUCTURE_FIELDS})
-        for name in SCALAR_PARAM_FIELDS:
-            fields[name] = float(fields[name])
-        for name in ("torque_limit", "w_max"):
-            if fields[name] is not None:
-                fields[name] = np.array(fields[name], dtype=float)
-        return ControllerParams(**fields)
-
-    # --- learned state ------------------------------------------------------------------
-    def _state(self, context):
-        return _values(self._my_context(context).get_discrete_state(self._group).CopyToVector())
-
-    def get_weights(self, context):
-        """The weights W the next sample uses, a (b, n) copy.
-
-        Args:
-            context: the controller's context or a root context containing it.
-        """
-        return self._state(context)[self._layout["rbf_weights"]].reshape(self._b, self._n)
-
-    def set_weights(self, context, W):
-        """Sets the weights W the next sample uses (a warm start).
-
-        Args:
-            context: the controller's context or a root context containing it.
-            W: a (b, n) array of finite values.
-        """
-        W = np.asarray(W, dtype=float)
-        if W.shape != (self._b, self._n) or not np.all(np.isfinite(W)):
-            raise ConfigError(
-                "W", f"must be a finite ({self._b}, {self._n}) array, got shape {W.shape}"
-            )
-        state = self._state(context).copy()
-        state[self._layout["rbf_weights"]] = W.ravel()
-        self._my_context(context).SetDiscreteState(int(self._group), state)
-
-    def get_adaptive_gain(self, context):
-        """The adaptive gain xi the next sample uses.
-
-        Args:
-            context: the controller's context or a root context containing it.
-        """
-        return float(self._state(context)[self._layout["xi"]])
-
-    def set_adaptive_gain(self, context, xi):
-        """Sets the adaptive gain xi the next sample uses (adaptive kinds only).
-
-        Args:
-            context: the controller's context or a root context containing it.
-            xi: a value in [0, xi_max] of the context's parameters.
-        """
-        if not self.USES_ADAPTIVE_GAIN:
-            raise ConfigError("xi", f"{self.KIND} has no adaptive gain")
-        xi_max = self.get_params(context).xi_max
-        if not (np.isfinite(xi) and 0.0 <= xi <= xi_max):
-            raise ConfigError("xi", f"must be in [0, xi_max = {xi_max:g}], got {xi!r}")
-        state = self._state(context).copy()
-        state[self._layout["xi"]] = float(xi)
-        self._my_context(context).SetDiscreteState(int(self._group), state)
-
-    def reset_learned_state(self, context):
-        """Puts the state of ``context`` where a run starts: zero torque, the initial
-        weights (zeros, or the ``initial_weights`` the controller was built with) and
-        xi = the context's ``xi0`` (adaptive kinds).
-
-        Args:
-            context: the controller's context or a root context containing it.
-        """
-        xi0 = self.get_params(context).xi0
-        self._my_context(context).SetDiscreteState(int(self._group), self._initial_state(xi0))
-
     # --- the sample ---------------------------------------------------------------------
     def _accel(self, context):
         """desired_acceleration, or None (zero) when the port is not connected."""
@@ -638,7 +394,7 @@ class SlidingModeControllerBase:
         n = self._n
         for port in (self._state_port, self._desired_port, self._accel_port):
             if port.HasValue(context):
-                value = _values(port.Eval(context))
+                value = float_values(port.Eval(context))
                 if not np.all(np.isfinite(value)):
                     bad = int(np.flatnonzero(~np.isfinite(value))[0])
                     raise ConfigError(
@@ -689,9 +445,11 @@ class SlidingModeControllerBase:
         accel = self._accel(context)
         if accel is None:
             accel = np.zeros(n)
-        values = np.concatenate([_values(x_state), _values(x_desired), _values(accel)])
+        values = np.concatenate(
+            [float_values(x_state), float_values(x_desired), float_values(accel)]
+        )
         if not values @ values <= _STATE_SAFE_SQ:
-            stop = self._check_state(context, _values(x_state))
+            stop = self._check_state(context, float_values(x_state))
             if stop is not None:
                 return stop
         gains = unpack_params(context.get_numeric_parameter(self._param_index).CopyToVector(), n)
@@ -723,99 +481,10 @@ class SlidingModeControllerBase:
                 ]
             ),
         )
-        tau = _values(sample.tau)
+        tau = float_values(sample.tau)
         if not tau @ tau <= _TORQUE_SAFE_SQ:
             return self._check_torque(context, tau)
         return _SUCCEEDED
-
-
-def _check_divergence_limits(limits):
-    """The (angle, velocity, torque) limits as floats (inf for off).
-
-    ``limits``: None (all off) or three entries, each None (off) or a number at least the
-    default (the compiled step's fast path only looks closer beyond the defaults, so a
-    smaller limit would not be checked at every sample).
-    """
-    if limits is None:
-        return (np.inf, np.inf, np.inf)
-    try:
-        entries = tuple(limits)
-    except TypeError:
-        entries = ()
-    if len(entries) != 3:
-        raise ConfigError(
-            "divergence_limits",
-            f"must be None or (angle, velocity, torque), got {limits!r}",
-        )
-    out = []
-    for name, value, default in zip(
-        ("angle", "velocity", "torque"), entries, DEFAULT_DIVERGENCE_LIMITS
-    ):
-        if value is None:
-            out.append(np.inf)
-            continue
-        try:
-            value = float(value)
-        except (TypeError, ValueError):
-            value = np.nan
-        if not value >= default:
-            raise ConfigError(
-                "divergence_limits",
-                f"the {name} limit must be None (off) or a number >= {default:g}, "
-                f"got {entries[len(out)]!r}",
-            )
-        out.append(value)
-    return tuple(out)
-
-
-def _actuation_from_force(plant, model_instance, n):
-    """B^-1 of ``plant`` (restricted to ``model_instance``, or the whole plant): the
-    (n, n) matrix that maps the generalized force of the instance's velocities to its
-    actuation input, in the order Drake's actuation port takes (the actuators' order,
-    which need not be the joints').
-
-    Raises:
-        ConfigError: ``plant`` not a finalized MultibodyPlant, ``model_instance`` not one
-            of its instances, or that instance not fully actuated with n joints.
-    """
-    from pydrake.multibody.plant import MultibodyPlant
-
-    if not isinstance(plant, MultibodyPlant) or not plant.is_finalized():
-        raise ConfigError(
-            "plant", f"must be a finalized MultibodyPlant (float), got {type(plant).__name__}"
-        )
-    nv, nu = plant.num_velocities(), plant.num_actuated_dofs()
-    B = plant.MakeActuationMatrix()  # (nv, nu), columns in the actuation port's order
-    if model_instance is None:
-        rows, cols = np.arange(nv), np.arange(nu)
-        what = "the plant"
-    else:
-        try:
-            rows = plant.GetVelocitiesFromArray(model_instance, np.arange(nv, dtype=float))
-            name = plant.GetModelInstanceName(model_instance)
-        except Exception:
-            raise ConfigError(
-                "model_instance", f"not a model instance of this plant: {model_instance!r}"
-            ) from None
-        rows = rows.astype(int)
-        starts = []
-        for index in plant.GetJointActuatorIndices(model_instance):
-            actuator = plant.get_joint_actuator(index)
-            starts.extend(
-                range(actuator.input_start(), actuator.input_start() + actuator.num_inputs())
-            )
-        cols = np.array(sorted(starts), dtype=int)
-        what = f"model instance {name!r}"
-    if len(rows) != n or len(cols) != n:
-        raise ConfigError(
-            "plant",
-            f"{what} has {len(rows)} velocities and {len(cols)} actuator inputs; this "
-            f"controller has num_joints = {n} (a fully actuated arm of n joints is accepted)",
-        )
-    B_inst = B[np.ix_(rows, cols)]
-    if abs(np.linalg.det(B_inst)) < 1e-12:
-        raise ConfigError("plant", f"the actuation matrix of {what} is not invertible")
-    return np.linalg.inv(B_inst)
 
 
 def _no_derivatives(self, context, derivatives):
