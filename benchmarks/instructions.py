@@ -18,6 +18,8 @@ sample); what is left varies by about 1 % between repeats. The cases:
 
 - ``loop/<kind>``: the library's closed loop (built once, run with ``run_loop(...,
   true_f=False)``), as the C++ case: the loop alone;
+- ``loop/afsnc-numpy``: the AFSNC loop on the numpy control step (``AFSNC_DRAKE_STEP=numpy``:
+  what runs without a compiler);
 - ``loop/cpp``: the all-C++ diagram of benchmarks/benchmark.py (InverseDynamicsController
   behind a ZeroOrderHold);
 - ``simulate/afsnc``: ``simulate`` as a whole (build, run, the true f(x) of eq. (15),
@@ -43,6 +45,7 @@ from pathlib import Path
 CASE_CODE = """
 import sys
 case, duration = sys.argv[1], float(sys.argv[2])
+import os
 sys.path.insert(0, {bench!r})
 import gc
 import pydrake.all  # noqa: F401
@@ -63,6 +66,9 @@ sc = ad.load_scenario("paper")
 sc.duration = duration
 kind = case.split("/")[1]
 if case.startswith("loop/") and kind != "cpp":
+    if kind.endswith("-numpy"):  # the same loop on the numpy control step
+        os.environ["AFSNC_DRAKE_STEP"] = "numpy"
+        kind = kind[: -len("-numpy")]
     run_loop(build_closed_loop(sc, kind), true_f=False)
 elif case == "simulate/afsnc":
     ad.simulate(sc, "afsnc")
@@ -76,6 +82,7 @@ CASES = (
     "loop/nnsmc",
     "loop/nnsmac",
     "loop/afsnc",
+    "loop/afsnc-numpy",
     "loop/cpp",
     "simulate/afsnc",
     "simulate/cpp",
@@ -107,15 +114,16 @@ def count(script, case, duration):
     return int(re.search(r"Collected : (\d+)", proc.stderr).group(1))
 
 
-def measure(log=print):
-    """Per-sample and start-up counts of every case; returns the results dict."""
+def measure(log=print, cases=CASES):
+    """Per-sample and start-up counts of ``cases``; returns the results dict (ratios
+    need ``loop/cpp`` and ``simulate/cpp`` among them)."""
     bench = str(Path(__file__).resolve().parent)
     with tempfile.NamedTemporaryFile("w", suffix=".py", delete=False) as f:
         f.write(CASE_CODE.format(bench=bench))
         script = f.name
     # Once natively first: a run that compiles .pyc files (the first after a change of
     # the sources) costs tens of millions of instructions more than the next.
-    for case in ("import-pydrake", "import", *CASES):
+    for case in ("import-pydrake", "import", *cases):
         subprocess.run(
             [sys.executable, script, case, "0.01"], check=True, capture_output=True, env=ENV
         )
@@ -123,7 +131,7 @@ def measure(log=print):
     package = base - count(script, "import-pydrake", 0.0)
     log(f"{'import':16s} the package (and the benchmark's module) {package / 1e6:8.1f} M")
     out = {"import-package": {"instructions": package}}
-    for case in CASES:
+    for case in cases:
         short, long = count(script, case, 2.0), count(script, case, 10.0)
         per_sample = (long - short) / 1600
         startup = short - 400 * per_sample - base
@@ -136,6 +144,9 @@ def measure(log=print):
     Path(script).unlink()
     for case, c in out.items():
         if case == "import-package":
+            continue
+        cpp = "loop/cpp" if case.startswith("loop/") else "simulate/cpp"
+        if cpp not in out:
             continue
         if case.startswith("loop/"):
             c["ratio_to_cpp"] = c["per_sample"] / out["loop/cpp"]["per_sample"]
@@ -154,8 +165,16 @@ def main(argv=None):
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default=None, help="JSON file to write")
+    parser.add_argument(
+        "--cases", nargs="+", default=list(CASES), choices=CASES, help="cases to run (all)"
+    )
     args = parser.parse_args(argv)
-    res = {"python": platform.python_version(), "drake": version("drake"), "cases": measure()}
+    cases = tuple(args.cases)
+    res = {
+        "python": platform.python_version(),
+        "drake": version("drake"),
+        "cases": measure(cases=cases),
+    }
     if args.out:
         Path(args.out).write_text(json.dumps(res, indent=2) + "\n")
         print(f"wrote {args.out}")
