@@ -39,7 +39,8 @@ Ports:
 The sample has two implementations: the compiled one (C, :mod:`afsnc_drake.core.kernel`), the
 default for float controllers when it is installed, and the numpy one
 (:func:`afsnc_drake.core.update.control_update`), which scalar-converted controllers
-(``ToAutoDiffXd``) run.
+(``ToAutoDiffXd``) run; float controllers on the numpy step run its fused form,
+:func:`afsnc_drake.core.fast_step.step`, equal to it bit for bit.
 """
 
 import sys
@@ -67,6 +68,7 @@ from afsnc_drake.config.params import (
     unpack_params,
 )
 from afsnc_drake.core import kernel as _kernel
+from afsnc_drake.core.fast_step import step as _fast_step
 from afsnc_drake.core.kinds import get_kind
 from afsnc_drake.core.limits import ANGLE_LIMIT, TORQUE_LIMIT, VELOCITY_LIMIT, first_violation
 from afsnc_drake.core.rbf import column_norms, rbf_centers
@@ -457,7 +459,11 @@ class SlidingModeControllerBase:
         return self._check_torque(context, args[4][: self._n])
 
     def _update_numpy(self, context, discrete_state):
-        # The numpy step (also the one of AutoDiffXd controllers): the plain functions.
+        # The numpy step. Float controllers run the fused form of the plain functions
+        # (core/fast_step.py, equal to them bit for bit), in place on the state group as
+        # the compiled step; AutoDiffXd ones run the plain functions themselves.
+        if self._scalar is float:
+            return self._update_numpy_float(context, discrete_state)
         if self._disabled(context):
             return self._hold_zero(discrete_state)
         n = self._n
@@ -503,6 +509,40 @@ class SlidingModeControllerBase:
         tau = _values(sample.tau)
         if not tau @ tau <= _TORQUE_SAFE_SQ:
             return self._check_torque(context, tau)
+        return _SUCCEEDED
+
+    def _update_numpy_float(self, context, discrete_state):
+        # The numpy step of a float controller: the same checks as above, the sample by
+        # fast_step.step on this context's parameter vector and this call's view of the
+        # state group (nothing kept across calls).
+        gate, accel = self._enabled_port, self._accel_port
+        if gate.HasValue(context) and gate.Eval(context)[0] < 0.5:
+            return self._hold_zero(discrete_state)
+        x_state = self._state_port.Eval(context)
+        x_input = np.concatenate(
+            (
+                x_state,
+                self._desired_port.Eval(context),
+                accel.Eval(context) if accel.HasValue(context) else np.zeros(self._n),
+            )
+        )
+        if not x_input @ x_input <= _STATE_SAFE_SQ:
+            stop = self._check_state(context, x_state)
+            if stop is not None:
+                return stop
+        state = discrete_state.get_mutable_value(self._group)
+        _fast_step(
+            self._T,
+            context.get_numeric_parameter(self._param_index).value(),
+            x_input,
+            state,
+            fast=self.SURFACE == "fast",
+            network=self.USES_NETWORK,
+            adaptive=self.USES_ADAPTIVE_GAIN,
+        )
+        tau = state[: self._n]
+        if not tau @ tau <= _TORQUE_SAFE_SQ:
+            return self._check_torque(context, tau.copy())
         return _SUCCEEDED
 
 
