@@ -306,7 +306,7 @@ def _check_sigma_leak(
 #: are numbers: ``switching`` 0 sign / 1 saturation, ``leakage`` 0 none / 1 sigma / 2 e,
 #: ``anti_windup`` 0 / 1; a missing ``torque_limit`` or ``w_max`` is inf. The compiled
 #: step (csrc/step.c) reads the same layout by its ``P_*`` enums:
-#: tests/test_compiled_step.py reads them from the C source and checks that the two
+#: tests/unit/core/test_compiled_step.py reads them from the C source and checks that the two
 #: agree (and, with the extension built, its PARAM_FIELDS).
 PARAM_VECTOR_FIELDS = tuple(
     (name, c.per_joint)

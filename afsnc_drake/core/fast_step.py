@@ -16,7 +16,7 @@ the general (float or AutoDiffXd) functions, the function calls, the
 :class:`~afsnc_drake.core.update.Sample` record, the concatenations of the state in and
 out, and most numpy calls: a ufunc call on a few values costs thousands of instructions,
 a Python float operation a few dozen. The arithmetic is the reference's, so the results
-are the reference's bit for bit (held to it by tests/test_fast_step.py):
+are the reference's bit for bit (held to it by tests/unit/core/test_fast_step.py):
 
 - the per-joint operations (e, s, sw, the torque, its clip, anti-windup, the dead zone,
   the xi step) in Python floats: +, -, *, /, abs, comparisons, sqrt and min/max are
@@ -38,7 +38,7 @@ import math
 import numpy as np
 
 #: The number of per-joint fields at the head of the parameter vector (k1 ... w_max), then
-#: the scalars in this order (PARAM_VECTOR_FIELDS; tests/test_fast_step.py checks both).
+#: the scalars in this order (PARAM_VECTOR_FIELDS; tests/unit/core/test_fast_step.py checks both).
 NUM_PER_JOINT = 10
 SCALAR_FIELDS = (
     "width",

@@ -6,7 +6,7 @@ rbf.py and laws.py: the reference. The compiled step is the C function ``step`` 
 extension module ``afsnc_drake._step`` (afsnc_drake/csrc/step.c): the same operations in
 one call, on the same parameter vector (the layout of
 :data:`afsnc_drake.config.params.PARAM_VECTOR_FIELDS`), tested against the numpy step in every
-mode (tests/test_compiled_step.py, 1e-12). It exists for speed only (docs/PERFORMANCE.md).
+mode (tests/unit/core/test_compiled_step.py, 1e-12). It exists for speed only (docs/PERFORMANCE.md).
 The same extension holds :data:`model_terms`, the compiled form of the Newton-Euler pass
 behind the true f(x) of eq. (15) (afsnc_drake/model/rnea.py, true_dynamics.model_terms), chosen
 the same way.

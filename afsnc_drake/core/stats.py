@@ -10,7 +10,7 @@ less noisy than the median. Intervals are percentile bootstraps over the seeds, 
 with numpy (``numpy.random.default_rng(seed)``, ``n_resamples`` resamples); the
 quantiles are order statistics of the resampled values (``method="inverted_cdf"``), so
 an infinite value (a run that never converged, a failure ranked last) gives an infinite
-bound rather than NaN. ``tests/test_stats.py`` checks them against
+bound rather than NaN. ``tests/unit/core/test_stats.py`` checks them against
 ``scipy.stats.bootstrap`` and against the exact bootstrap distribution of a small sample.
 """
 

@@ -5,7 +5,7 @@ This is the controllers' *numpy step*: the reference the compiled step (csrc/ste
 held to, and the math of the scalar-converted controllers (AutoDiffXd entries: THEORY.md
 section 12). Float controllers on the numpy step (``step="numpy"``, or no C compiler)
 run its fused form, :func:`afsnc_drake.core.fast_step.step`: the same numpy operations
-without the Python layers, held to this function bit for bit (tests/test_fast_step.py).
+without the Python layers, held to this function bit for bit (tests/unit/core/test_fast_step.py).
 
 Sample k, with the weights W_k and the gain xi_k of the state:
 

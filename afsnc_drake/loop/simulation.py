@@ -242,7 +242,8 @@ def reset_integrator(integrator: IntegratorBase, monitor: str = "sample") -> Non
     """Resets a (reused) integrator for a new run, keeping what its user configured.
 
     A reused integrator keeps its step-size estimate and statistics from the last run, so
-    it is reset (a rerun is then bit-identical to a fresh Simulator, tests/test_faults.py).
+    it is reset (a rerun is then bit-identical to a fresh Simulator,
+    tests/unit/systems/test_faults.py).
     Drake's ``IntegratorBase.Reset`` also wipes the settings (fixed-step mode off, the
     maximum step NaN, the requested minimum step 0), so they are put back: the fixed-step
     mode, the maximum step, the target accuracy and the initial step target stay as the

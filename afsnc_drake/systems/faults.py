@@ -106,7 +106,7 @@ def add_actuation_delay(
     A sampled system at t_k reads the controller's output from *before* the controller's
     own update at t_k (simultaneous discrete updates see the same pre-update state). So a
     ZeroOrderHold of period T already delays by one sample, and Drake's
-    ``DiscreteTimeDelay(T, m)`` by m + 1 (measured; tests/test_faults.py checks it).
+    ``DiscreteTimeDelay(T, m)`` by m + 1 (measured; tests/unit/systems/test_faults.py checks it).
 
     Args:
         builder: a DiagramBuilder.
