@@ -7,7 +7,7 @@ import importlib
 
 from afsnc_drake.cli.messages import PROG
 from afsnc_drake.config.presets import PRESETS
-from afsnc_drake.core.kinds import kind_names
+from afsnc_drake.core.kinds import DEFAULT_KIND, kind_names
 
 
 def _handler(module, name):
@@ -67,6 +67,16 @@ class OneLineErrorParser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
+def _add_controller_arg(parser):
+    """``--controller``: one of the registered kinds (:mod:`afsnc_drake.core.kinds`)."""
+    parser.add_argument(
+        "--controller",
+        default=DEFAULT_KIND,
+        choices=kind_names(),
+        help=f"controller kind (default: {DEFAULT_KIND})",
+    )
+
+
 def build_parser():
     """The argparse parser of ``afsnc-drake``."""
     parser = OneLineErrorParser(
@@ -76,12 +86,7 @@ def build_parser():
 
     run = sub.add_parser("run", help="simulate one controller")
     _add_scenario_arg(run)
-    run.add_argument(
-        "--controller",
-        default="afsnc",
-        choices=kind_names(),
-        help="controller kind (default: afsnc)",
-    )
+    _add_controller_arg(run)
     run.add_argument("--out", default="out/run", help="output folder (default: out/run)")
     add_meshcat_args(run)
     run.set_defaults(func=cmd_run)
@@ -162,12 +167,7 @@ def add_real_robot_commands(sub):
     )
     _add_scenario_arg(drive)
     _add_lcm_url_arg(drive)
-    drive.add_argument(
-        "--controller",
-        default="afsnc",
-        choices=kind_names(),
-        help="controller kind (default: afsnc)",
-    )
+    _add_controller_arg(drive)
     drive.add_argument("--out", default="out/drive", help="output folder (default: out/drive)")
     drive.add_argument(
         "--duration",

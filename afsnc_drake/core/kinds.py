@@ -192,3 +192,7 @@ register(
         proposed=True,
     )
 )
+
+#: The kind used where none is named (``simulate``, ``run``, ``drive``): the paper's proposed
+#: method.
+DEFAULT_KIND = proposed_kind()

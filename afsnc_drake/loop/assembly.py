@@ -24,6 +24,7 @@ from afsnc_drake.config.resolve import check_unmodelled
 from afsnc_drake.config.resolved import ResolvedScenario
 from afsnc_drake.config.scenario import Scenario
 from afsnc_drake.core.kernel import resolve_step
+from afsnc_drake.core.kinds import DEFAULT_KIND
 from afsnc_drake.loop.lcm_loop import add_lcm_closed_loop
 from afsnc_drake.loop.parts import ClosedLoop, add_controller, add_loop_loggers, add_resolved_arm
 from afsnc_drake.model.plant import add_external_force, apply_masses
@@ -36,7 +37,7 @@ from afsnc_drake.systems.sources import make_disturbance, make_reference, seed_r
 def add_closed_loop(
     builder: DiagramBuilder,
     scenario: typing.Union[Scenario, ResolvedScenario],
-    controller: str = "afsnc",
+    controller: str = DEFAULT_KIND,
     step: str = "auto",
 ) -> ClosedLoop:
     """Adds the arm, sources, controller and loggers of ``scenario`` to ``builder``.
@@ -55,7 +56,8 @@ def add_closed_loop(
         scenario: a :class:`~afsnc_drake.config.scenario.Scenario`, or a
             :class:`~afsnc_drake.config.resolved.ResolvedScenario` (resolved again against
             the new plant: that costs no parse, and the file may have changed since).
-        controller: controller kind (``smc``, ``nnsmc``, ``nnsmac``, ``afsnc``).
+        controller: a registered kind (:mod:`afsnc_drake.core.kinds`; default the
+            paper's AFSNC).
         step: the controller's control step, ``"auto"``, ``"compiled"`` or ``"numpy"``
             (:mod:`afsnc_drake.core.kernel`).
 
@@ -178,7 +180,7 @@ def _connect_actuation(
 
 def build_closed_loop(
     scenario: typing.Union[Scenario, ResolvedScenario],
-    controller: str = "afsnc",
+    controller: str = DEFAULT_KIND,
     step: str = "auto",
 ) -> ClosedLoop:
     """Builds the closed-loop Diagram of ``scenario`` with one controller.

@@ -31,6 +31,7 @@ from afsnc_drake.config.params import check_kind
 from afsnc_drake.config.resolve import check_unmodelled
 from afsnc_drake.config.scenario import Scenario
 from afsnc_drake.core.kernel import resolve_step
+from afsnc_drake.core.kinds import DEFAULT_KIND
 from afsnc_drake.loop.lcm_link import ControllerIo, SimIiwa, add_controller_io, add_sim_iiwa
 from afsnc_drake.loop.parts import ClosedLoop, add_controller, add_loop_loggers, add_resolved_arm
 from afsnc_drake.model.plant import add_external_force
@@ -223,7 +224,7 @@ class LcmClosedLoop(ClosedLoop):
 def add_lcm_closed_loop(
     builder: DiagramBuilder,
     scenario: Scenario,
-    controller: str = "afsnc",
+    controller: str = DEFAULT_KIND,
     step: str = "auto",
     lcm: typing.Optional[DrakeLcm] = None,
     gravity_compensation: bool = True,

@@ -125,7 +125,7 @@ def add_controller(
 
     Args:
         builder: a DiagramBuilder.
-        kind: controller kind (``smc``, ``nnsmc``, ``nnsmac``, ``afsnc``).
+        kind: a registered controller kind (:mod:`afsnc_drake.core.kinds`).
         controllers: the scenario's ``controllers`` section (its ``kind`` field is used).
         actuator_limit: ``faults.torque_limit`` (per-joint, N m), or None.
         num_joints: n.

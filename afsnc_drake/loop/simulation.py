@@ -15,7 +15,7 @@ from pydrake.systems.framework import Context, System
 from afsnc_drake.config.resolved import ResolvedScenario
 from afsnc_drake.config.run_checks import map_run_error
 from afsnc_drake.config.scenario import Scenario
-from afsnc_drake.core.kinds import get_kind
+from afsnc_drake.core.kinds import DEFAULT_KIND, get_kind
 from afsnc_drake.core.limits import MINIMUM_STEP, first_violation
 from afsnc_drake.core.metrics import compute_metrics, weight_norm_metrics
 from afsnc_drake.errors import ConfigError, SimulationDiverged
@@ -366,7 +366,7 @@ def run_checked(
 
 def simulate(
     scenario: typing.Union[Scenario, ResolvedScenario, str, None] = None,
-    controller: str = "afsnc",
+    controller: str = DEFAULT_KIND,
     step: str = "auto",
 ) -> SimulationResult:
     """Builds the closed loop of ``scenario`` with one controller, runs it and returns
@@ -376,7 +376,8 @@ def simulate(
         scenario: a :class:`~afsnc_drake.config.scenario.Scenario` (or a
             :class:`~afsnc_drake.config.resolved.ResolvedScenario`), a preset name or a YAML
             path (None: the paper scenario).
-        controller: ``smc``, ``nnsmc``, ``nnsmac`` or ``afsnc``.
+        controller: a registered kind (:mod:`afsnc_drake.core.kinds`; default the
+            paper's AFSNC).
         step: the controller's control step (see
             :func:`~afsnc_drake.loop.assembly.add_closed_loop`).
     """

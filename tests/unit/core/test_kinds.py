@@ -174,3 +174,8 @@ def test_a_new_kind_is_one_registry_entry(base):
     assert got["row"] and got["row"][0].startswith("| TWIN | ")
     assert got["section"]
     assert got["class"].startswith("TwinController")
+
+
+def test_the_default_kind_is_the_papers_proposed_method():
+    # The paper proposes AFSNC; it is what simulate, run and drive use when none is named.
+    assert kinds.DEFAULT_KIND == kinds.proposed_kind() == "afsnc"
