@@ -15,6 +15,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from helpers.scenarios import with_robust_adaptation
 
 import afsnc_drake.systems.controllers as controllers
 from afsnc_drake.config.params import (
@@ -195,13 +196,7 @@ def _scenario(variant):
     sc = load_scenario("paper")
     sc.duration = 2.0
     if variant == "robust":
-        sc.faults.torque_limit = np.array([25.0, 8.0])
-        for kind, leakage in (("nnsmc", "sigma"), ("nnsmac", "e"), ("afsnc", "sigma")):
-            p = getattr(sc.controllers, kind)
-            p.anti_windup, p.leakage, p.sigma_w = True, leakage, 0.5
-            p.dead_zone = np.array([1e-3, 2e-3])
-            p.w_max = np.array([0.3, 0.05])
-            p.gamma_xi = 5.0
+        with_robust_adaptation(sc)
     return sc
 
 

@@ -12,6 +12,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from helpers.scenarios import with_robust_adaptation
 from pydrake.systems.analysis import Simulator
 
 from afsnc_drake.config.params import resolve_params, with_actuator_limit
@@ -98,13 +99,7 @@ def _scenario(variant):
     if variant == "robust":
         # THEORY.md section 10: the actuator limit given to the controllers, anti-windup,
         # both leakages, a dead zone and a projection that binds.
-        sc.faults.torque_limit = np.array([25.0, 8.0])
-        for kind, leakage in (("nnsmc", "sigma"), ("nnsmac", "e"), ("afsnc", "sigma")):
-            p = getattr(sc.controllers, kind)
-            p.anti_windup, p.leakage, p.sigma_w = True, leakage, 0.5
-            p.dead_zone = np.array([1e-3, 2e-3])
-            p.w_max = np.array([0.3, 0.05])
-            p.gamma_xi = 5.0
+        with_robust_adaptation(sc)
     return sc
 
 
