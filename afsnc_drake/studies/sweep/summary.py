@@ -98,11 +98,9 @@ def write_summary(out, cfg):
 
 
 def _plot(path, records, controllers):
-    import matplotlib
+    from afsnc_drake.views.plots import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     ok = [r for r in records if r["status"] == "ok" and r.get("metrics")]
     if not ok:
         return
