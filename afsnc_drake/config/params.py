@@ -71,7 +71,8 @@ class ControllerParams:
         gamma_xi: adaptation rate of xi (>= 0); 0 holds xi constant.
         sigma_xi: leakage of xi towards xi0 (>= 0).
         xi_max: upper bound of xi (>= xi0).
-        switching: ``sign`` or ``saturation``.
+        switching: ``sign``, ``saturation`` or ``implicit`` (the backward-Euler
+            switching term, THEORY.md section 14).
         boundary: boundary-layer width Phi (> 0), used with ``saturation``.
         dead_zone: per-joint width (>= 0): no adaptation of joint i while |s_i| <= it.
         torque_limit: optional per-joint limit on |tau| (N m, > 0) that the controller
@@ -84,6 +85,18 @@ class ControllerParams:
         sigma_w: leakage coefficient (>= 0; > 0 with ``sigma`` or ``e``).
         w_max: optional per-joint bound (> 0) on the norm of each weight column: the
             update projects the column back onto that ball.
+        kp: position gain Kp of the model-based kinds (> 0): N m/rad for ``pd``
+            (tau = Kp e + Kd e_dot + g_hat), 1/s^2 for ``ctc`` (the reference acceleration
+            qd_ddot + Kd e_dot + Kp e); THEORY.md section 15.
+        kd: velocity gain Kd of the model-based kinds (> 0): N m s/rad for ``pd``, 1/s for
+            ``ctc``.
+        inertia: the nominal inertia m_i of each joint (kg m^2, > 0) with which the
+            ``implicit`` switching predicts the sliding variable (THEORY.md section 14).
+        nominal_model: the model-based kinds' nominal model (a URDF), or None for the
+            scenario's ``plant.model`` as written (before ``plant.masses``, payloads,
+            friction and faults).
+        nominal_mass_scale: the factor (> 0) on every moving body's mass of the nominal
+            model (1: the masses of the file).
         delay_compensation: samples of actuation delay the controller compensates
             (integer >= 0; THEORY.md section 11); 0 keeps the laws of sections 4 and 10.
         initial_weights: optional path of a ``weights.npz`` written by ``run`` to start
@@ -112,6 +125,13 @@ class ControllerParams:
     leakage: str = spec("none", kind="choice", options=LEAKAGE_MODES, vector=True)
     sigma_w: float = _scalar(0.0)
     w_max: typing.Optional[np.ndarray] = _optional_gain()
+    kp: np.ndarray = _gain(300.0)
+    kd: np.ndarray = _gain(15.0)
+    inertia: np.ndarray = _gain(1.0)
+    nominal_model: typing.Optional[str] = spec(
+        None, kind="text", optional=True, what="a model file path (a URDF)", allow_empty=False
+    )
+    nominal_mass_scale: float = spec(1.0, low=0.0, low_open=True)
     delay_compensation: int = spec(0, kind="integer", low=0, high=MAX_DELAY_SAMPLES)
     initial_weights: typing.Optional[str] = spec(
         None, kind="text", optional=True, what="a file path (a .npz)", allow_empty=False
@@ -230,9 +250,9 @@ def resolve_params(
     Accepted (THEORY.md sections 4, 10, 11): ``k1 k2 lam phi1 phi2 r q_gain`` finite
     and > 0, a number or one per joint; ``num_centers`` an integer in [1,
     :data:`MAX_CENTERS`]; ``width``, ``boundary`` > 0; ``c_span``, ``xi0``,
-    ``gamma_xi``, ``sigma_xi`` >= 0; ``xi_max`` >= ``xi0``; ``switching`` sign or
-    saturation; ``torque_limit`` null or > 0 per joint; ``anti_windup`` a bool that needs
-    a limit; ``leakage`` none, sigma or e with ``sigma_w`` >= 0 (> 0 unless none);
+    ``gamma_xi``, ``sigma_xi`` >= 0; ``xi_max`` >= ``xi0``; ``switching`` sign,
+    saturation or implicit; ``torque_limit`` null or > 0 per joint; ``anti_windup`` a
+    bool that needs a limit; ``leakage`` none, sigma or e with ``sigma_w`` >= 0 (> 0 unless none);
     ``w_max`` null or > 0 per joint; ``dead_zone`` >= 0 per joint;
     ``delay_compensation`` an integer in [0, :data:`MAX_DELAY_SAMPLES`];
     ``initial_weights`` null or an existing .npz whose arrays fit (see

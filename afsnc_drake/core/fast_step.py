@@ -37,9 +37,9 @@ import math
 
 import numpy as np
 
-#: The number of per-joint fields at the head of the parameter vector (k1 ... w_max), then
+#: The number of per-joint fields at the head of the parameter vector (k1 ... inertia), then
 #: the scalars in this order (PARAM_VECTOR_FIELDS; tests/unit/core/test_fast_step.py checks both).
-NUM_PER_JOINT = 10
+NUM_PER_JOINT = 13
 SCALAR_FIELDS = (
     "width",
     "c_span",
@@ -54,7 +54,7 @@ SCALAR_FIELDS = (
     "sigma_w",
 )
 #: The codes of the mode fields (their index in laws.SWITCHING_MODES / LEAKAGE_MODES).
-SIGN, SATURATION = 0, 1
+SIGN, SATURATION, IMPLICIT = 0, 1, 2
 LEAK_NONE, LEAK_SIGMA, LEAK_E = 0, 1, 2
 
 _array, _power, _exp, _sqrt, _where = np.array, np.power, np.exp, np.sqrt, np.where
@@ -76,8 +76,8 @@ def step(
 
     Args:
         period: the control period T.
-        params: the parameter vector (float64; n per-joint values of each of the ten
-            per-joint fields, then the scalars of :data:`SCALAR_FIELDS`).
+        params: the parameter vector (float64; n per-joint values of each of the
+            :data:`NUM_PER_JOINT` per-joint fields, then the scalars of :data:`SCALAR_FIELDS`).
         x_input: ``[q, v, qd, vd, qd_ddot]`` (5 n floats): the measured and the desired
             state and the desired acceleration (zeros when not connected), which is also
             the network input of eq. (16).
@@ -92,6 +92,7 @@ def step(
     P = params.tolist()
     k1, k2, lam, phi1, phi2 = (P[i * n : (i + 1) * n] for i in range(5))
     dead_zone, limit, w_max = (P[i * n : (i + 1) * n] for i in range(7, 10))
+    inertia = P[12 * n : 13 * n]
     (
         width,
         c_span,
@@ -123,8 +124,16 @@ def step(
         sw = [min(max(x / boundary, -1.0), 1.0) for x in s]
     elif mode == SIGN:
         sw = [_sgn(x) for x in s]
+    elif mode == IMPLICIT:
+        # laws.implicit_switching: proj((m / T - (K1 + xi)) s / K2)
+        sw = [
+            min(max((inertia[i] / period - (k1[i] + xi_used)) * s[i] / k2[i], -1.0), 1.0)
+            for i in range(n)
+        ]
     else:
-        raise ValueError(f"switching code must be {SIGN} or {SATURATION}, got {switching}")
+        raise ValueError(
+            f"switching code must be {SIGN}, {SATURATION} or {IMPLICIT}, got {switching}"
+        )
     b = (state.shape[0] - 4 * n - 2) // n
     W = state[4 * n + 1 : -1].reshape(b, n)
     if network:

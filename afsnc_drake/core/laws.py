@@ -15,13 +15,18 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-SWITCHING_MODES = ("sign", "saturation")
+#: The switching functions: ``sign``, the boundary layer ``saturation`` and the implicit
+#: (backward-Euler) discretisation ``implicit`` (THEORY.md section 14).
+SWITCHING_MODES = ("sign", "saturation", "implicit")
 #: Leakage modes of the weight update (THEORY.md section 10).
 LEAKAGE_MODES = ("none", "sigma", "e")
 
 
 def switching(s: np.ndarray, mode: str = "sign", boundary: Any = 0.05) -> np.ndarray:
     """Switching function ``sgn(s)`` or the boundary layer ``sat(s / boundary)``.
+
+    The ``implicit`` mode needs more than s (the gains, xi and the period): it is
+    :func:`implicit_switching`, which :func:`afsnc_drake.core.update.control_update` calls.
 
     Args:
         s: sliding surface.
@@ -33,6 +38,37 @@ def switching(s: np.ndarray, mode: str = "sign", boundary: Any = 0.05) -> np.nda
     if mode == "saturation":
         return np.clip(s / boundary, -1.0, 1.0)
     raise ValueError(f"switching must be one of {SWITCHING_MODES}, got {mode!r}")
+
+
+def implicit_switching(
+    s: np.ndarray,
+    k1: npt.ArrayLike,
+    k2: npt.ArrayLike,
+    xi: Any,
+    inertia: npt.ArrayLike,
+    period: float,
+) -> np.ndarray:
+    """The implicit (backward-Euler) switching term (THEORY.md section 14): the projection
+    onto [-1, 1] of the sliding variable predicted one sample ahead, in units of the
+    switching term's reach over one sample,
+    ``proj((inertia / T - (K1 + xi)) s / K2)``.
+
+    The prediction is the nominal sliding dynamics of each joint with inertia m_i
+    (``inertia``), the estimate f_hat taken to cancel the dynamics it is there for:
+    ``s_(k+1) = s_k - (T / m_i) ((K1 + xi) s_k + K2 sw)`` with ``sw`` in Sgn(s_(k+1)); its
+    solution is ``sw = proj(m_i s~ / (T K2))`` with ``s~ = s_k - (T / m_i)(K1 + xi) s_k``,
+    which is the expression above. On the surface (|s~| within the reach) the predicted
+    s_(k+1) is 0 and sw is the exact value that puts it there: no chattering.
+
+    Args:
+        s: sliding surface s_k (n).
+        k1: proportional gain K1 (scalar or n).
+        k2: switching gain K2 (scalar or n).
+        xi: the adaptive gain used at this sample (0 without adaptation).
+        inertia: the nominal inertia m_i of each joint (kg m^2, > 0; scalar or n).
+        period: the control period T (s).
+    """
+    return np.clip((inertia / period - (k1 + xi)) * s / k2, -1.0, 1.0)
 
 
 def sliding_torque(

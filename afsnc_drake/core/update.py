@@ -9,7 +9,8 @@ without the Python layers, held to this function bit for bit (tests/unit/core/te
 
 Sample k, with the weights W_k and the gain xi_k of the state:
 
-1. e = qd - q, edot = vd - v; s_k on the controller's surface; sw(s_k);
+1. e = qd - q, edot = vd - v; s_k on the controller's surface; sw(s_k) (the implicit
+   switching also reads K1, K2, xi_k, the nominal inertia and T);
 2. phi(x_k) and f_hat_k = W_k^T phi (network controllers);
 3. tau_raw = f_hat + (K1 + xi_k) s + K2 sw(s); tau_k = clip(tau_raw, +-torque_limit);
 4. the joints frozen by anti-windup, the leakage rate rho, the joints that adapt;
@@ -27,6 +28,7 @@ import numpy as np
 from afsnc_drake.core.laws import (
     adapting_joints,
     clip_torque,
+    implicit_switching,
     leakage_rate,
     sliding_torque,
     switching,
@@ -105,8 +107,11 @@ def control_update(
     qd, vd = x_desired[:n], x_desired[n:]
     e, edot = qd - q, vd - v
     s = fast_surface(e, edot, p.phi1, p.phi2, p.r) if fast else linear_surface(e, edot, p.lam)
-    sw = switching(s, p.switching, p.boundary)
     xi_used = xi if adaptive else 0.0
+    if p.switching == "implicit":
+        sw = implicit_switching(s, p.k1, p.k2, xi_used, p.inertia, period)
+    else:
+        sw = switching(s, p.switching, p.boundary)
     if network:
         x = network_input(q, v, qd, vd, accel)
         levels = center_levels(W.shape[0], p.c_span)

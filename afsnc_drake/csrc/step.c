@@ -46,10 +46,10 @@ enum {
 #define STATE_SAFE_SQ 1e6
 #define TORQUE_SAFE_SQ 1e12
 
-/* The parameter vector: ten per-joint fields (n values each), then eleven scalars. */
+/* The parameter vector: thirteen per-joint fields (n values each), then eleven scalars. */
 enum {
     P_K1, P_K2, P_LAM, P_PHI1, P_PHI2, P_R, P_Q_GAIN, P_DEAD_ZONE, P_TORQUE_LIMIT, P_W_MAX,
-    NUM_PER_JOINT
+    P_KP, P_KD, P_INERTIA, NUM_PER_JOINT
 };
 enum {
     P_WIDTH, P_C_SPAN, P_XI0, P_GAMMA_XI, P_SIGMA_XI, P_XI_MAX, P_SWITCHING, P_BOUNDARY,
@@ -57,9 +57,10 @@ enum {
 };
 static const char *param_fields[] = {
     "k1", "k2", "lam", "phi1", "phi2", "r", "q_gain", "dead_zone", "torque_limit", "w_max",
-    "width", "c_span", "xi0", "gamma_xi", "sigma_xi", "xi_max", "switching", "boundary",
+    "kp", "kd", "inertia", "width", "c_span", "xi0", "gamma_xi", "sigma_xi", "xi_max", "switching", "boundary",
     "anti_windup", "leakage", "sigma_w"};
 enum { LEAK_NONE = 0, LEAK_SIGMA = 1, LEAK_E = 2 };
+enum { SWITCH_SIGN = 0, SWITCH_SATURATION = 1, SWITCH_IMPLICIT = 2 };
 
 /* Scratch memory, grown as needed (the GIL serialises the calls). */
 static double *scratch = NULL;
@@ -112,7 +113,8 @@ static int sample(int flags, double T, const double *p, int n, int b, const doub
     const double *qg = p + P_Q_GAIN * n, *dz = p + P_DEAD_ZONE * n;
     const double *lim = p + P_TORQUE_LIMIT * n, *wmax = p + P_W_MAX * n;
     const double *ps = p + NUM_PER_JOINT * n;
-    const int saturation = ps[P_SWITCHING] != 0.0;
+    const int switching = (int)ps[P_SWITCHING];
+    const double *inertia = p + P_INERTIA * n;
     const int anti_windup = ps[P_ANTI_WINDUP] != 0.0;
     const int leakage = (int)ps[P_LEAKAGE];
     double *s = diag, *f_hat = diag + n, *xi_used = diag + 2 * n, *w_norm = diag + 2 * n + 1;
@@ -130,8 +132,13 @@ static int sample(int flags, double T, const double *p, int n, int b, const doub
         } else {
             s[i] = edot + lam[i] * e;
         }
-        if (saturation) {
+        if (switching == SWITCH_SATURATION) {
             double u = s[i] / ps[P_BOUNDARY];
+            sw[i] = u < -1.0 ? -1.0 : (u > 1.0 ? 1.0 : u);
+        } else if (switching == SWITCH_IMPLICIT) {
+            /* laws.implicit_switching: proj((m / T - (K1 + xi)) s / K2) */
+            double xi_k = (flags & FLAG_ADAPTIVE) ? *xi : 0.0;
+            double u = (inertia[i] / T - (k1[i] + xi_k)) * s[i] / k2[i];
             sw[i] = u < -1.0 ? -1.0 : (u > 1.0 ? 1.0 : u);
         } else {
             sw[i] = s[i] > 0.0 ? 1.0 : s[i] < 0.0 ? -1.0 : s[i] == 0.0 ? 0.0 : s[i];

@@ -4,7 +4,7 @@ The numpy step, :func:`afsnc_drake.core.update.control_update`, is the plain fun
 surfaces.py, rbf.py and laws.py composed (test_update.py holds it to hand computations and
 test_controller_replay.py to closed-loop logs). Here the C function is called with the
 same parameter vector and inputs as the numpy step and must agree with it in every mode
-of the math (both surfaces, both switching functions, the network or not, xi fixed,
+of the math (both surfaces, the three switching functions, the network or not, xi fixed,
 adapting and clipped, per-joint gains, 1 to 7 joints, 1 to 48 centres, and the robust
 modifications of THEORY.md section 10: the torque limit, anti-windup, both leakages, the
 dead zone and the projection), over sequences of samples, on the divergence checks' slow
@@ -102,7 +102,7 @@ def test_a_field_moved_in_the_declarations_would_move_in_the_layout():
     assert size == 3 * sum(pj for _, pj in PARAM_VECTOR_FIELDS) + sum(
         not pj for _, pj in PARAM_VECTOR_FIELDS
     )
-    assert slices["k1"] == slice(0, 3) and slices["width"] == 30 and slices["sigma_w"] == 40
+    assert slices["k1"] == slice(0, 3) and slices["width"] == 39 and slices["sigma_w"] == 49
 
 
 @needs_compiled
@@ -170,6 +170,15 @@ CASES = {
     "afsnc": ("afsnc", 2, {}),
     "afsnc-saturation": ("afsnc", 2, {"switching": "saturation", "boundary": 0.3}),
     "nnsmac-saturation": ("nnsmac", 2, {"switching": "saturation", "boundary": 2.0}),
+    # THEORY.md section 14: the implicit switching, on and off its linear zone.
+    "smc-implicit": ("smc", 2, {"switching": "implicit", "inertia": [5.0, 1.0]}),
+    "nnsmc-implicit": ("nnsmc", 3, {"switching": "implicit", "inertia": 0.3}),
+    "nnsmac-implicit-adaptive-xi": (
+        "nnsmac",
+        2,
+        {"switching": "implicit", "inertia": [0.2, 2.0], "gamma_xi": 5.0},
+    ),
+    "afsnc-implicit": ("afsnc", 2, {"switching": "implicit", "inertia": [5.0, 1.0]}),
     "afsnc-adaptive-xi": ("afsnc", 2, {"gamma_xi": 0.5, "sigma_xi": 2.0}),
     "afsnc-xi-clipped-at-max": ("afsnc", 2, {"gamma_xi": 1e4, "xi_max": 12.0}),
     "nnsmac-xi-clipped-at-0": ("nnsmac", 2, {"gamma_xi": 0.0, "sigma_xi": 400.0, "xi0": 0.0}),
@@ -298,7 +307,7 @@ def test_compiled_step_takes_no_acceleration_as_zero():
 @pytest.mark.parametrize(
     "which, bad, message",
     [
-        ("params", np.zeros(5), "params must hold 31 values"),
+        ("params", np.zeros(5), "params must hold 37 values"),
         ("x_state", np.zeros(3), "estimated_state must hold 4 values"),
         ("x_desired", np.zeros(5), "desired_state must hold 4"),
         ("x_accel", np.zeros(3), "desired_acceleration must hold 2"),
@@ -360,7 +369,9 @@ def assert_same(a, b, rtol=1e-12):
 
 
 @needs_compiled
-@pytest.mark.parametrize("case", ["afsnc", "nnsmac-saturation", "afsnc-everything", "smc"])
+@pytest.mark.parametrize(
+    "case", ["afsnc", "nnsmac-saturation", "afsnc-everything", "smc", "afsnc-implicit"]
+)
 def test_controllers_with_either_step_agree(case):
     kind, n, changes = CASES[case]
     x, xd, ad = _inputs(n, 30, seed=len(case))

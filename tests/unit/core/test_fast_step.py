@@ -4,7 +4,7 @@ surfaces.py, rbf.py and laws.py).
 
 The fused step repeats the reference's numpy operations in the same order on the same
 shapes, so it must equal it bit for bit: on many random controllers of every kind and
-mode (both surfaces, both switching functions, xi fixed, adapting and clipped at both
+mode (both surfaces, the three switching functions, xi fixed, adapting and clipped at both
 bounds, per-joint gains, 1 to 7 joints, 1 to 48 centres, the torque limit, anti-windup,
 both leakages, the dead zone and the projection), over sequences of samples that start
 from random weights and hit e = 0 exactly, and in the closed loop (the paper and robust
@@ -75,6 +75,7 @@ def test_the_layout_is_the_parameter_vector():
     assert scalars == fast_step.SCALAR_FIELDS
     assert SWITCHING_MODES.index("sign") == fast_step.SIGN
     assert SWITCHING_MODES.index("saturation") == fast_step.SATURATION
+    assert SWITCHING_MODES.index("implicit") == fast_step.IMPLICIT
     assert [LEAKAGE_MODES.index(m) for m in ("none", "sigma", "e")] == [
         fast_step.LEAK_NONE,
         fast_step.LEAK_SIGMA,
@@ -102,7 +103,8 @@ def random_controller(rng):
         "num_centers": int(rng.choice([1, 2, 5, 12, 48])),
         "width": float(rng.uniform(0.3, 3.0)),
         "c_span": float(rng.uniform(0.2, 3.0)),
-        "switching": SWITCHING_MODES[rng.integers(2)],
+        "switching": SWITCHING_MODES[rng.integers(3)],
+        "inertia": per_joint(0.05, 5.0),
         "boundary": float(rng.uniform(0.05, 2.0)),
         "leakage": LEAKAGE_MODES[rng.integers(3)],
         "sigma_w": float(rng.uniform(0.0, 3.0)),
@@ -187,7 +189,7 @@ def test_fast_step_refuses_unknown_mode_codes():
     state = np.zeros(4 * 2 + 2 + 12 * 2)
     for field in ("switching", "leakage"):
         bad = vec.copy()
-        bad[20 + fast_step.SCALAR_FIELDS.index(field)] = 7.0
+        bad[fast_step.NUM_PER_JOINT * 2 + fast_step.SCALAR_FIELDS.index(field)] = 7.0
         with pytest.raises(ValueError, match=field):
             fast_step.step(0.005, bad, np.zeros(10), state, fast=True, network=True, adaptive=True)
 

@@ -49,3 +49,35 @@ def test_xi_update_by_hand():
 )
 def test_xi_update_is_bounded(xi, gamma, sigma, expected):
     assert xi_update(xi, np.array([1.0, 1.0]), gamma, sigma, 0.0, 100.0, 0.005) == expected
+
+
+def test_implicit_switching_by_hand():
+    from afsnc_drake.core.laws import implicit_switching
+
+    # m / T - (K1 + xi) = 1 / 0.005 - 25 = 175; K2 = 1: 175 s, projected onto [-1, 1].
+    s = np.array([0.001, -0.004, 0.01, 0.0])
+    sw = implicit_switching(s, 15.0, 1.0, 10.0, 1.0, 0.005)
+    np.testing.assert_allclose(sw, [0.175, -0.7, 1.0, 0.0], rtol=1e-15)
+
+
+def test_implicit_switching_lands_the_nominal_sliding_dynamics_on_the_surface():
+    """On the model it predicts with, s_(k+1) = s_k - (T/m)((K1 + xi) s_k + K2 sw) (the
+    explicit Euler step of m s_dot = -(K1 + xi) s - K2 sw), the implicit term reaches
+    s = 0 and stays there; the sign term chatters around it."""
+    from afsnc_drake.core.laws import implicit_switching, switching
+
+    T, m, k1, k2, xi = 0.005, 0.5, 15.0, 2.0, 5.0
+    for law in ("implicit", "sign"):
+        s, history = np.array([0.3]), []
+        for _ in range(400):
+            if law == "implicit":
+                sw = implicit_switching(s, k1, k2, xi, m, T)
+            else:
+                sw = switching(s, "sign")
+            s = s - (T / m) * ((k1 + xi) * s + k2 * sw)
+            history.append(float(s[0]))
+        tail = np.abs(history[-100:])
+        if law == "implicit":
+            assert tail.max() < 1e-15
+        else:
+            assert tail.min() > 1e-4  # |s| >= the reach T K2 / m times a fraction
