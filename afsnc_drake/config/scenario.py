@@ -384,7 +384,7 @@ def load_scenario(
 
     Returns:
         A :class:`Scenario` whose ``plant.model`` (and any controller's
-        ``initial_weights``) is an absolute path when the file exists.
+        ``initial_weights`` and ``nominal_model``) is an absolute path when the file exists.
 
     Raises:
         ConfigError: unknown preset, missing file, bad YAML or unknown key.
@@ -413,4 +413,5 @@ def load_scenario(
     for name in CONTROLLER_KINDS:
         params = getattr(scenario.controllers, name)
         params.initial_weights = _resolve_relative(params.initial_weights, path.parent)
+        params.nominal_model = _resolve_relative(params.nominal_model, path.parent)
     return scenario

@@ -21,6 +21,11 @@ from afsnc_drake.errors import ConfigError
 
 #: The sliding surfaces the control step implements (THEORY.md section 4).
 SURFACES = ("linear", "fast")
+#: The families of kinds: the sliding-mode laws of THEORY.md section 4 (surface, network,
+#: adaptive gain) and the model-based laws of section 15 (a nominal model of the arm).
+FAMILIES = ("sliding_mode", "model_based")
+#: The model-based laws (:data:`afsnc_drake.core.model_laws.MODEL_LAWS`'s names).
+MODEL_LAW_NAMES = ("computed_torque", "gravity_pd")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -37,7 +42,8 @@ class ControllerKind:
         meshcat_rgba: its arm's colour (r, g, b, a) in a Meshcat comparison.
         line_width: the width of its curves in figures.
         line_alpha: the opacity of its curves in figures.
-        surface: ``linear`` (s = e_dot + Lambda e) or ``fast`` (eq. (18)).
+        surface: ``linear`` (s = e_dot + Lambda e) or ``fast`` (eq. (18)); sliding-mode
+            kinds only.
         uses_network: whether it has the RBF network (f_hat, weights.npz).
         uses_adaptive_gain: whether it has the adaptive gain xi (THEORY.md section 4).
         tunable: the gains ``tune`` varies for it, in this order.
@@ -45,6 +51,11 @@ class ControllerKind:
             :class:`~afsnc_drake.config.params.ControllerParams` (field -> value).
         paper_rms: the paper's Table RMS per joint (rad), or None.
         proposed: whether it is the paper's proposed method (the fair study's claims).
+        family: ``sliding_mode`` (the law of THEORY.md section 4, made of ``surface``,
+            ``uses_network`` and ``uses_adaptive_gain``) or ``model_based`` (``model_law``
+            on a nominal model of the arm, section 15).
+        model_law: the model-based law (one of :data:`MODEL_LAW_NAMES`), or None for a
+            sliding-mode kind.
     """
 
     name: str
@@ -63,8 +74,29 @@ class ControllerKind:
     default_changes: Mapping[str, float] = dataclasses.field(default_factory=dict)
     paper_rms: tuple[float, float] | None = None
     proposed: bool = False
+    family: str = "sliding_mode"
+    model_law: str | None = None
 
     def __post_init__(self) -> None:
+        if self.family not in FAMILIES:
+            raise ConfigError(
+                f"kinds.{self.name}.family",
+                f"must be one of {', '.join(FAMILIES)}, got {self.family!r}",
+            )
+        model_based = self.family == "model_based"
+        if model_based != (self.model_law is not None) or (
+            model_based and self.model_law not in MODEL_LAW_NAMES
+        ):
+            raise ConfigError(
+                f"kinds.{self.name}.model_law",
+                f"a model_based kind needs one of {', '.join(MODEL_LAW_NAMES)} and a "
+                f"sliding_mode kind none, got {self.model_law!r}",
+            )
+        if model_based and (self.uses_network or self.uses_adaptive_gain):
+            raise ConfigError(
+                f"kinds.{self.name}.uses_network",
+                "a model_based kind has neither the network nor the adaptive gain",
+            )
         if self.surface not in SURFACES:
             raise ConfigError(
                 f"kinds.{self.name}.surface",
@@ -190,6 +222,49 @@ register(
         tunable=("k1", "k2", "phi1", "phi2", "q_gain"),
         paper_rms=(0.0087, 0.0045),
         proposed=True,
+    )
+)
+
+# --- beyond the paper: model-based baselines (THEORY.md section 15) ------------------------
+register(
+    ControllerKind(
+        name="ctc",
+        class_name="CtcController",
+        summary="Computed torque on the nominal model: "
+        "``tau = M_hat(q)(qd_ddot + Kd e_dot + Kp e) + C_hat(q, v) v + g_hat(q)``.",
+        label="CTC",
+        figure_label="CTC (model-based)",
+        plot_color="tab:orange",
+        meshcat_rgba=(1.0, 0.50, 0.05, 1.0),
+        line_width=1.1,
+        line_alpha=0.85,
+        surface="linear",
+        uses_network=False,
+        uses_adaptive_gain=False,
+        tunable=("kp", "kd"),
+        default_changes={"kp": 400.0, "kd": 40.0},
+        family="model_based",
+        model_law="computed_torque",
+    )
+)
+register(
+    ControllerKind(
+        name="pd",
+        class_name="PdController",
+        summary="PD with nominal gravity compensation: ``tau = Kp e + Kd e_dot + g_hat(q)``.",
+        label="PD+g",
+        figure_label="PD + gravity",
+        plot_color="tab:gray",
+        meshcat_rgba=(0.50, 0.50, 0.50, 1.0),
+        line_width=1.1,
+        line_alpha=0.85,
+        surface="linear",
+        uses_network=False,
+        uses_adaptive_gain=False,
+        tunable=("kp", "kd"),
+        default_changes={"kp": 300.0, "kd": 15.0},
+        family="model_based",
+        model_law="gravity_pd",
     )
 )
 

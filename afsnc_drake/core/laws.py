@@ -68,7 +68,8 @@ def implicit_switching(
         inertia: the nominal inertia m_i of each joint (kg m^2, > 0; scalar or n).
         period: the control period T (s).
     """
-    return np.clip((inertia / period - (k1 + xi)) * s / k2, -1.0, 1.0)
+    m: Any = inertia  # (Any: float or AutoDiffXd entries, scalar or per joint)
+    return np.clip((m / period - (k1 + xi)) * s / k2, -1.0, 1.0)
 
 
 def sliding_torque(

@@ -87,7 +87,14 @@ def add_closed_loop(
     # A controller without a torque limit of its own respects the actuator's. (The
     # controller resolves its parameters itself; resolved.controllers holds the same.)
     ctrl = add_controller(
-        builder, controller, source.controllers, resolved.faults.torque_limit, n, T, step
+        builder,
+        controller,
+        source.controllers,
+        resolved.faults.torque_limit,
+        n,
+        T,
+        step,
+        plant_config=source.plant,
     )
     measured, noise_sources = add_sensor_noise(
         builder, plant.get_state_output_port(), resolved.faults, n, T

@@ -109,7 +109,14 @@ def add_controller_side(
     n, T = num_joints, control_period
     reference = builder.AddSystem(make_reference(scenario.reference, n))
     ctrl = add_controller(
-        builder, kind, scenario.controllers, scenario.faults.torque_limit, n, T, step
+        builder,
+        kind,
+        scenario.controllers,
+        scenario.faults.torque_limit,
+        n,
+        T,
+        step,
+        scenario.plant,
     )
     limit = ctrl.params.torque_limit
     if limit is None:

@@ -19,6 +19,8 @@ from afsnc_drake.config.params import ControllerParams, with_actuator_limit
 from afsnc_drake.config.resolve import check_unmodelled
 from afsnc_drake.config.resolved import ResolvedScenario
 from afsnc_drake.config.scenario import Scenario
+from afsnc_drake.core.kinds import get_kind
+from afsnc_drake.model.nominal import make_nominal_plant
 from afsnc_drake.model.plant import add_arm
 from afsnc_drake.model.resolve import resolve_against
 from afsnc_drake.systems.controllers import make_controller
@@ -117,6 +119,7 @@ def add_controller(
     num_joints: int,
     control_period: float,
     step: str = "auto",
+    plant_config: typing.Any = None,
 ) -> typing.Any:  # the controller (Any: as ClosedLoop.controller)
     """Adds the controller of a closed loop to ``builder``, named ``kind``: a controller
     without a torque limit of its own respects the actuator's (THEORY.md section 10,
@@ -131,13 +134,25 @@ def add_controller(
         num_joints: n.
         control_period: T (s).
         step: the controller's control step (:mod:`afsnc_drake.core.kernel`).
+        plant_config: the scenario's ``plant`` section: a model-based kind's nominal model
+            is its ``model`` as written under its ``gravity`` (THEORY.md section 15),
+            unless the kind's ``nominal_model`` names another file. None: only
+            ``nominal_model``.
 
     Returns:
         The controller LeafSystem, in ``builder``.
     """
     params = controller_params(controllers, kind, actuator_limit)
+    nominal = None
+    if get_kind(kind).family == "model_based" and plant_config is not None:
+        field = f"controllers.{kind}.nominal_model"
+        model = params.nominal_model
+        if model is None:
+            model, field = plant_config.model, "plant.model"
+        nominal = make_nominal_plant(model, plant_config.gravity, field)
     return builder.AddNamedSystem(
-        kind, make_controller(kind, num_joints, params, control_period, step)
+        kind,
+        make_controller(kind, num_joints, params, control_period, step, nominal_plant=nominal),
     )
 
 

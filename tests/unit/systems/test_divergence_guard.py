@@ -50,8 +50,8 @@ def test_minimum_step_alone_stops_a_blow_up_between_samples(monkeypatch):
     # the integrator's minimum step ends the run (without it the run crawls: >1e6 steps
     # for 5 ms of simulated time).
     # (The numpy step reads these bounds; the compiled one has them built in.)
-    monkeypatch.setattr(controllers, "_STATE_SAFE_SQ", np.inf)
-    monkeypatch.setattr(controllers, "_TORQUE_SAFE_SQ", np.inf)
+    monkeypatch.setattr(controllers, "STATE_SAFE_SQ", np.inf)
+    monkeypatch.setattr(controllers, "TORQUE_SAFE_SQ", np.inf)
     loop = build_closed_loop(_printed_at_5ms(), "afsnc", "numpy")
     wall = time.perf_counter()
     with pytest.raises(SimulationDiverged, match="integrator failed") as info:
