@@ -8,7 +8,6 @@ import warnings
 
 from afsnc_drake.cli.messages import PROG, adopt_dask_logging
 from afsnc_drake.cli.viewer import run_in_meshcat, wants_meshcat
-from afsnc_drake.config.params import CONTROLLER_KINDS
 from afsnc_drake.core.kinds import get_kind
 from afsnc_drake.errors import SimulationDiverged
 
@@ -75,24 +74,31 @@ def cmd_run(args):
 
 
 def cmd_compare(args):
-    """``afsnc-drake compare``: the four controllers on one scenario, table and figures."""
+    """``afsnc-drake compare``: the controllers of ``--controllers`` (default: the paper's
+    four) on one scenario, table and figures."""
     import time
 
     from afsnc_drake.config.paths import validate_output_folder
     from afsnc_drake.config.scenario import load_scenario
     from afsnc_drake.files.outputs import save_or_rescue
     from afsnc_drake.model.resolve import resolve_scenario
-    from afsnc_drake.studies.compare import comparison_files, run_comparison, write_comparison
+    from afsnc_drake.studies.compare import (
+        compared_kinds,
+        comparison_files,
+        run_comparison,
+        write_comparison,
+    )
 
     visual = wants_meshcat(args)
-    validate_output_folder(args.out, files=comparison_files())
+    kinds = compared_kinds(getattr(args, "controllers", None))
+    validate_output_folder(args.out, files=comparison_files(kinds))
     scenario = load_scenario(args.scenario)
     resolved = []
 
     def started(r):
         resolved.append(r)
         print(
-            f"comparing {', '.join(CONTROLLER_KINDS)} on scenario '{r.name}' "
+            f"comparing {', '.join(kinds)} on scenario '{r.name}' "
             f"({r.duration:g} s, T = {r.control_period * 1e3:g} ms)",
             flush=True,
         )
@@ -101,10 +107,10 @@ def cmd_compare(args):
     save_replay = None
     if visual:
         started(resolve_scenario(scenario))  # all four controllers, before Meshcat starts
-        comparison, save_replay = _compare_in_meshcat(args, scenario)
+        comparison, save_replay = _compare_in_meshcat(args, scenario, kinds)
     else:
         comparison = run_comparison(
-            scenario, progress=lambda line: print(line, flush=True), started=started
+            scenario, kinds, progress=lambda line: print(line, flush=True), started=started
         )
     if not args.no_figures:
         print("drawing figures", flush=True)
@@ -125,8 +131,8 @@ def cmd_compare(args):
     return 3 if comparison.diverged else 0
 
 
-def _compare_in_meshcat(args, scenario):
-    """The four controllers of ``compare`` drawn side by side in one Meshcat view (and one
+def _compare_in_meshcat(args, scenario, kinds):
+    """The controllers ``kinds`` of ``compare`` drawn side by side in one Meshcat view (and one
     replay); returns (the :class:`~afsnc_drake.studies.compare.Comparison`, the replay writer)."""
     from afsnc_drake.studies.compare import Comparison, format_pair
 
@@ -136,13 +142,12 @@ def _compare_in_meshcat(args, scenario):
         else:
             print(f"  {kind:7s} rms {format_pair(result.metrics['rms'])} rad", flush=True)
 
-    runs, save_replay = run_in_meshcat(
-        args, scenario, CONTROLLER_KINDS, on_result=progress, keep_going=True
-    )
+    runs, save_replay = run_in_meshcat(args, scenario, kinds, on_result=progress, keep_going=True)
     comparison = Comparison(
         scenario,
         {r.kind: r.result for r in runs if r.error is None},
         {r.kind: r.error for r in runs if r.error is not None},
+        order=tuple(kinds),
     )
     return comparison, save_replay
 

@@ -7,7 +7,7 @@ import importlib
 
 from afsnc_drake.cli.messages import PROG
 from afsnc_drake.config.presets import PRESETS
-from afsnc_drake.core.kinds import DEFAULT_KIND, kind_names
+from afsnc_drake.core.kinds import DEFAULT_KIND, kind_names, paper_kinds
 
 
 def _handler(module, name):
@@ -99,6 +99,15 @@ def build_parser():
         "--out", default="out/compare", help="output folder (default: out/compare)"
     )
     compare.add_argument("--no-figures", action="store_true", help="skip drawing the figures")
+    compare.add_argument(
+        "--controllers",
+        nargs="+",
+        metavar="KIND",
+        choices=kind_names(),
+        default=None,
+        help=f"the kinds to compare, each once, in this order ({', '.join(kind_names())}; "
+        f"default: the paper's {' '.join(paper_kinds())})",
+    )
     add_meshcat_args(compare)
     compare.set_defaults(func=cmd_compare)
 

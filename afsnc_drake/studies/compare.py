@@ -13,9 +13,9 @@ import time
 import typing
 from pathlib import Path
 
-from afsnc_drake.config.params import CONTROLLER_KINDS
-from afsnc_drake.core.kinds import get_kind
-from afsnc_drake.errors import SimulationDiverged
+from afsnc_drake.config.params import CONTROLLER_KINDS, check_kind
+from afsnc_drake.core.kinds import get_kind, paper_kinds
+from afsnc_drake.errors import ConfigError, SimulationDiverged
 from afsnc_drake.files.outputs import staged_folder, write_json, write_text
 from afsnc_drake.views.plots import FIGURES
 
@@ -29,15 +29,38 @@ class Comparison:
         results: kind -> SimulationResult, for the controllers that finished.
         diverged: kind -> SimulationDiverged, for those that diverged.
         out_dir: the output folder (None if nothing was written).
+        order: the kinds in the order they were asked for (the table's rows; empty: the
+            registry's order).
     """
 
     scenario: object
     results: dict
     diverged: dict
     out_dir: Path = None
+    order: tuple = ()
 
 
-def run_comparison(scenario, kinds=CONTROLLER_KINDS, progress=None, started=None):
+def compared_kinds(kinds=None):
+    """The kinds a comparison runs, checked: ``kinds`` (registered, each once, in the given
+    order), or the paper's four (:func:`~afsnc_drake.core.kinds.paper_kinds`) for None.
+
+    Raises:
+        ConfigError: naming ``--controllers``, an unknown or repeated kind, or none.
+    """
+    if kinds is None:
+        return paper_kinds()
+    kinds = tuple(kinds)
+    if not kinds:
+        raise ConfigError("--controllers", "must name at least one controller kind")
+    for kind in kinds:
+        check_kind(kind, "--controllers")
+    repeated = [k for i, k in enumerate(kinds) if k in kinds[:i]]
+    if repeated:
+        raise ConfigError("--controllers", f"names {repeated[0]} twice: give each kind once")
+    return kinds
+
+
+def run_comparison(scenario, kinds=None, progress=None, started=None):
     """Simulates each controller kind on ``scenario``.
 
     The first controller's loop is built (and so the whole scenario, all four
@@ -48,7 +71,7 @@ def run_comparison(scenario, kinds=CONTROLLER_KINDS, progress=None, started=None
 
     Args:
         scenario: a Scenario.
-        kinds: the controller kinds, in order.
+        kinds: the controller kinds, in order (None: the paper's four).
         progress: optional callable receiving one line of text per controller.
         started: optional callable receiving the
             :class:`~afsnc_drake.config.resolved.ResolvedScenario` once it is checked, before
@@ -60,7 +83,7 @@ def run_comparison(scenario, kinds=CONTROLLER_KINDS, progress=None, started=None
     from afsnc_drake.loop.assembly import build_closed_loop
     from afsnc_drake.loop.simulation import run_checked
 
-    kinds = list(kinds)
+    kinds = list(compared_kinds(kinds))
     results, diverged = {}, {}
     loop = build_closed_loop(scenario, kinds[0]) if kinds else None
     if started is not None and loop is not None:
@@ -84,7 +107,7 @@ def run_comparison(scenario, kinds=CONTROLLER_KINDS, progress=None, started=None
                 f"  {kind:7s} rms {format_pair(m['rms'])} rad   "
                 f"({time.perf_counter() - wall0:.1f} s, {m['control_step']} step)"
             )
-    return Comparison(scenario, results, diverged)
+    return Comparison(scenario, results, diverged, order=tuple(kinds))
 
 
 def _num(x, fmt="{:.4f}"):
@@ -115,7 +138,11 @@ def format_table(comparison):
         "| controller | ours joint 1 | paper joint 1 | ours joint 2 | paper joint 2 |",
         "| --- | --- | --- | --- | --- |",
     ]
-    kinds = [k for k in CONTROLLER_KINDS if k in comparison.results or k in comparison.diverged]
+    kinds = [
+        k
+        for k in comparison.order or CONTROLLER_KINDS
+        if k in comparison.results or k in comparison.diverged
+    ]
     for kind in kinds:
         paper = get_kind(kind).paper_rms or (None, None)
         if kind in comparison.results:
@@ -162,8 +189,10 @@ def format_table(comparison):
     return "\n".join(lines)
 
 
-def comparison_files(kinds=CONTROLLER_KINDS):
-    """The paths (relative to the output folder) that ``compare`` writes."""
+def comparison_files(kinds=None):
+    """The paths (relative to the output folder) that ``compare`` writes for ``kinds``
+    (None: the paper's four)."""
+    kinds = compared_kinds(kinds)
     return (
         *(f"{kind}/{name}" for kind in kinds for name in ("log.npz", "metrics.json")),
         "table.md",

@@ -41,16 +41,14 @@ class SuiteConfig:
         first_seed: the first evaluation seed.
         initial_q_std: std (rad) of the per-seed perturbation of q(0).
         duration: optional override of every scenario's duration (s).
-        controllers: the controller kinds evaluated.
+        controllers: the controller kinds evaluated (default: the paper's four).
     """
 
     scenarios: typing.List[str] = dataclasses.field(default_factory=lambda: ["paper"])
     first_seed: int = spec(1000, kind="integer", low=0, high=2**31 - 1)
     initial_q_std: float = spec(0.0, low=0.0)
     duration: typing.Optional[float] = spec(None, kind="period", optional=True)
-    controllers: typing.List[str] = dataclasses.field(
-        default_factory=lambda: list(CONTROLLER_KINDS)
-    )
+    controllers: typing.List[str] = dataclasses.field(default_factory=lambda: list(paper_kinds()))
 
 
 #: A suite file must name its (held-out) scenarios: the default, the paper scenario

@@ -12,7 +12,7 @@ import numpy as np
 from afsnc_drake.config.constraints import check_fields, spec
 from afsnc_drake.config.loader import FileKind, load_yaml_file
 from afsnc_drake.config.params import CONTROLLER_KINDS, check_kind
-from afsnc_drake.core.kinds import get_kind
+from afsnc_drake.core.kinds import get_kind, paper_kinds
 from afsnc_drake.errors import ConfigError
 from afsnc_drake.studies.common import resolve_scenario_name
 
@@ -36,14 +36,17 @@ TUNABLE_FIELDS = (
     "xi0",
     "xi_max",
     "boundary",
+    "kp",
+    "kd",
 )
 #: The gains each controller's law uses (THEORY.md section 4), tuned by default: the
 #: surface and torque gains and the learning rate. Not tuned: the exponent r (the theory
 #: fixes it), the network's structure (b, sigma, c_span: the same for the three network
 #: controllers), and xi0: with xi constant (the paper's simulation) it only adds to K1,
 #: which is tuned.
-#: Each kind's are its registry entry's ``tunable`` gains.
-DEFAULT_SPACE = {kind: list(get_kind(kind).tunable) for kind in CONTROLLER_KINDS}
+#: Each kind's are its registry entry's ``tunable`` gains; the default space tunes the
+#: paper's four kinds (a tune file's ``space`` may name any kind, e.g. ``ctc: [kp, kd]``).
+DEFAULT_SPACE = {kind: list(get_kind(kind).tunable) for kind in paper_kinds()}
 SAMPLERS = ("tpe", "random")
 #: The shortest training run: chattering is measured over t >= 2 s.
 MIN_DURATION = 3.0

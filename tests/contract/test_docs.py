@@ -10,7 +10,7 @@ from helpers.repo_scripts import ROOT, load_script
 
 THEORY = ROOT / "docs" / "THEORY.md"
 #: The numbered sections of docs/THEORY.md; code and documents cite them by number.
-SECTIONS = range(1, 14)
+SECTIONS = range(1, 16)
 
 # Split so that this file does not match its own patterns.
 FORBIDDEN = ("../" + "shared", "SPEC" + ".md", "SPEC" + " section", "DRAKE" + "_NOTES")

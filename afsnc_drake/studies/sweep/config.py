@@ -20,6 +20,7 @@ from afsnc_drake.config.params import (
     check_kind,
 )
 from afsnc_drake.config.params import STRUCTURE_FIELDS as PARAMS_STRUCTURE_FIELDS
+from afsnc_drake.core.kinds import paper_kinds
 from afsnc_drake.errors import ConfigError
 
 RESULTS = "results.jsonl"
@@ -82,7 +83,8 @@ class SweepConfig:
     Attributes:
         scenario: preset name or scenario YAML path (relative to the sweep file).
         duration: optional override of the scenario's duration (s).
-        controllers: controller kinds to run.
+        controllers: controller kinds to run (default: the paper's four; any registered
+            kind, e.g. ``ctc`` or ``pd``).
         seeds: seeds to run (each point with each seed).
         num_seeds: if > 0, the seeds are 0 .. num_seeds - 1 (instead of ``seeds``).
         initial_q_std: std (rad) of the per-seed Gaussian perturbation of q(0).
@@ -99,9 +101,7 @@ class SweepConfig:
         "paper", kind="text", what="a preset name or a scenario file", allow_empty=False
     )
     duration: typing.Optional[float] = spec(None, kind="period", optional=True)
-    controllers: typing.List[str] = dataclasses.field(
-        default_factory=lambda: list(CONTROLLER_KINDS)
-    )
+    controllers: typing.List[str] = dataclasses.field(default_factory=lambda: list(paper_kinds()))
     seeds: typing.List[int] = dataclasses.field(default_factory=lambda: [0])
     num_seeds: int = spec(0, kind="integer", low=0, high=MAX_RUNS)
     initial_q_std: float = spec(0.0, low=0.0, high=1.0)
