@@ -80,6 +80,7 @@ def add_controller_side(
     start_delay: float = 0.0,
     on_trip: Callable | None = None,
     effort_limit: Sequence[float] | None = None,
+    robot_gravity_compensation: bool = True,
 ) -> ControllerSide:
     """Adds the controller side of ``scenario`` to ``builder``: its reference, the
     controller (:func:`~afsnc_drake.loop.parts.add_controller`, with the actuator's torque
@@ -102,6 +103,9 @@ def add_controller_side(
         on_trip: see :class:`~afsnc_drake.systems.watchdog.StatusWatchdog`.
         effort_limit: the per-joint limit of the commands when the controller has no
             torque limit (the model's effort limits), or None for none.
+        robot_gravity_compensation: the robot adds gravity compensation to each command
+            (True, as a real iiwa in torque mode and the simulated iiwa by default): the
+            model-based kinds' nominal model then leaves gravity out (THEORY.md section 15).
 
     Returns:
         A :class:`ControllerSide`.
@@ -116,7 +120,11 @@ def add_controller_side(
         n,
         T,
         step,
-        scenario.plant,
+        # The robot adds gravity compensation to every command (a real iiwa in torque mode,
+        # SimIiwaDriver), so a model-based kind's nominal model then has no gravity of its own.
+        dataclasses.replace(scenario.plant, gravity=0.0)
+        if robot_gravity_compensation
+        else scenario.plant,
     )
     limit = ctrl.params.torque_limit
     if limit is None:
@@ -293,7 +301,16 @@ def add_lcm_closed_loop(
     )
     # The controller side.
     side = add_controller_side(
-        builder, lcm_system, scenario, controller, n, T, step, command_period=T, gate=gate
+        builder,
+        lcm_system,
+        scenario,
+        controller,
+        n,
+        T,
+        step,
+        command_period=T,
+        gate=gate,
+        robot_gravity_compensation=gravity_compensation,
     )
     ctrl_state = split_controller_state(builder, side.controller)
     loggers = add_loop_loggers(builder, plant, side.reference, ctrl_state, T)

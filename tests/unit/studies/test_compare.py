@@ -99,3 +99,38 @@ def test_diverging_controller_is_reported_and_the_others_still_run(tmp_path, cap
         assert (out / kind / "log.npz").exists()
     assert "diverged" in (out / "table.md").read_text()
     assert "afsnc" in capsys.readouterr().err
+
+
+def test_controllers_chooses_the_kinds_and_their_order(tmp_path, capsys):
+    scenario = tmp_path / "short.yaml"
+    scenario.write_text("duration: 0.5\n")
+    out = tmp_path / "chosen"
+    argv = ["compare", str(scenario), "--out", str(out), "--no-figures"]
+    assert main([*argv, "--controllers", "pd", "afsnc", "ctc"]) == 0
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == ["afsnc", "ctc", "pd"]
+    table = (out / "table.md").read_text()
+    rows = [line.split(" | ")[0] for line in table.splitlines() if line.startswith("| ")]
+    assert rows[2:5] == ["| PD+g", "| AFSNC", "| CTC"]
+    assert "comparing pd, afsnc, ctc on scenario 'short'" in capsys.readouterr().out
+    for kind in ("pd", "ctc"):
+        m = json.loads((out / kind / "metrics.json").read_text())
+        assert m["controller"] == kind and m["control_step"] == "numpy"
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["pd", "pd"], "--controllers: names pd twice"),
+        (["foo"], "argument --controllers: invalid choice: 'foo'"),
+    ],
+)
+def test_controllers_refuses_bad_kinds_in_one_line(tmp_path, capsys, extra, message):
+    out = tmp_path / "bad"
+    try:
+        status = main(["compare", "--out", str(out), "--controllers", *extra])
+    except SystemExit as exc:  # argparse's own errors exit from the parser
+        status = exc.code
+    assert status == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+    assert not out.exists()

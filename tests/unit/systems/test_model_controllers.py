@@ -213,3 +213,17 @@ def test_a_model_based_kind_without_a_nominal_model_names_the_field():
         make_controller("ctc", 7, nominal_plant=_nominal("two_link"))
     with pytest.raises(ConfigError, match="nominal_plant"):
         make_controller("smc", 2, nominal_plant=_nominal("two_link"))
+
+
+def test_over_lcm_the_robots_gravity_compensation_is_not_doubled():
+    # Through the iiwa LCM interface the robot adds gravity compensation to each command
+    # (THEORY.md section 11): ctc's nominal model then leaves gravity out, and tracks as in
+    # the direct loop once the start's velocity error has decayed (measured: 0.3 and 0.5 mrad
+    # after 0.25 s; with gravity counted twice, 36 mrad).
+    errors = {}
+    for name in ("iiwa14.yaml", "iiwa14_lcm.yaml"):
+        sc = load_scenario(f"scenarios/{name}")
+        sc.duration = 0.5
+        result = simulate(sc, "ctc")
+        errors[name] = np.abs(result.qd - result.q)[result.t > 0.25].max()
+    assert errors["iiwa14.yaml"] < 2e-3 and errors["iiwa14_lcm.yaml"] < 2e-3, errors
