@@ -25,9 +25,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 # The installed package (pip install . or pip install -e .): it holds the compiled step.
 
-from afsnc_drake.config.params import CONTROLLER_KINDS
 from afsnc_drake.config.scenario import load_scenario
-from afsnc_drake.core.kinds import get_kind
+from afsnc_drake.core.kinds import get_kind, paper_kinds
 from afsnc_drake.files.outputs import write_text
 from afsnc_drake.studies.evaluate import cell, failures, fmt, run_evaluate
 from afsnc_drake.studies.evaluate_suite import (
@@ -40,8 +39,11 @@ from afsnc_drake.studies.runs import DESCRIPTIONS
 from afsnc_drake.studies.tune import run_tune
 from afsnc_drake.studies.tune_config import load_tune
 
+#: The paper's four kinds, in its order (the registry's other kinds are not in these studies).
+PAPER_KINDS = paper_kinds()
+
 #: Table labels, from the kind registry.
-LABELS = {k: get_kind(k).label for k in CONTROLLER_KINDS}
+LABELS = {k: get_kind(k).label for k in PAPER_KINDS}
 
 TUNE = ROOT / "scenarios" / "fair" / "tune.yaml"
 SUITE = ROOT / "scenarios" / "fair" / "suite.yaml"
@@ -106,7 +108,7 @@ def gains_section(cfg, best, best_yaml):
         "range's end (log scale) |",
         "| --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for kind in CONTROLLER_KINDS:
+    for kind in PAPER_KINDS:
         b = best["controllers"][kind]
         mult = ", ".join(f"{g} x{m:.2f}" for g, m in b["params"].items())
 

@@ -24,7 +24,6 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 # The installed package (pip install . or pip install -e .): it holds the compiled step.
 
-from afsnc_drake.config.params import CONTROLLER_KINDS
 from afsnc_drake.config.scenario import load_scenario
 from afsnc_drake.core.kinds import get_kind, paper_kinds
 from afsnc_drake.core.metrics import (
@@ -37,6 +36,9 @@ from afsnc_drake.core.metrics import (
 from afsnc_drake.files.outputs import write_text
 from afsnc_drake.studies.compare import format_table, run_comparison, write_comparison
 from afsnc_drake.views.plots import FIGURES
+
+#: The paper's four kinds, in its order (the registry's other kinds are not in these studies).
+PAPER_KINDS = paper_kinds()
 
 #: Sensitivity scenarios (files in scenarios/) and what each changes.
 SENSITIVITY = [
@@ -59,7 +61,7 @@ SENSITIVITY = [
 F_REL_TOL = 0.1
 PAPER_ORDER = paper_kinds()  # the paper: RMS decreasing
 #: Table labels and the paper's Table, from the kind registry.
-LABELS = {k: get_kind(k).label for k in CONTROLLER_KINDS}
+LABELS = {k: get_kind(k).label for k in PAPER_KINDS}
 PAPER_RMS = {k: get_kind(k).paper_rms for k in PAPER_ORDER}
 
 
@@ -400,8 +402,8 @@ def sensitivity_tables(runs):
     Args:
         runs: dict scenario name -> Comparison.
     """
-    head = "| scenario | " + " | ".join(LABELS[k] for k in CONTROLLER_KINDS) + " |"
-    sep = "| --- |" + " --- |" * len(CONTROLLER_KINDS)
+    head = "| scenario | " + " | ".join(LABELS[k] for k in PAPER_KINDS) + " |"
+    sep = "| --- |" + " --- |" * len(PAPER_KINDS)
 
     def cell(cmp, kind, key, fmt):
         if kind in cmp.diverged:
@@ -410,13 +412,11 @@ def sensitivity_tables(runs):
         return _pair(cmp.results[kind].metrics[key], fmt)
 
     rms_rows = [
-        f"| `{name}` | " + " | ".join(cell(c, k, "rms", "{:.4f}") for k in CONTROLLER_KINDS) + " |"
+        f"| `{name}` | " + " | ".join(cell(c, k, "rms", "{:.4f}") for k in PAPER_KINDS) + " |"
         for name, c in runs.items()
     ]
     tv_rows = [
-        f"| `{name}` | "
-        + " | ".join(cell(c, k, "tv_per_s", "{:.0f}") for k in CONTROLLER_KINDS)
-        + " |"
+        f"| `{name}` | " + " | ".join(cell(c, k, "tv_per_s", "{:.0f}") for k in PAPER_KINDS) + " |"
         for name, c in runs.items()
     ]
     return [

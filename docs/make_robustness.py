@@ -47,8 +47,11 @@ from helpers.bad_inputs import (
     try_bad_input,
 )
 
-from afsnc_drake.config.params import CONTROLLER_KINDS
+from afsnc_drake.core.kinds import paper_kinds
 from afsnc_drake.errors import ConfigError, SimulationDiverged
+
+#: The paper's four kinds, in its order (the registry's other kinds are not in these studies).
+PAPER_KINDS = paper_kinds()
 
 #: A run "held" when it did not diverge and, over the last :data:`FINAL_WINDOW` seconds,
 #: the RMS tracking error of every joint is <= this (rad): 20% of the 0.1 rad amplitude of
@@ -684,9 +687,7 @@ def _run_job(job):
     return run_fault(fault, kind, base, variant_settings(variant, kind))
 
 
-def study_runs(
-    faults=FAULTS, controllers=CONTROLLER_KINDS, variants=ABLATION, base="paper", jobs=1
-):
+def study_runs(faults=FAULTS, controllers=PAPER_KINDS, variants=ABLATION, base="paper", jobs=1):
     """Runs every (fault, controller, variant) of the study, each distinct configuration
     once (SMC is the same in every variant, and anti-windup is off without a limit).
 
@@ -718,7 +719,7 @@ def _fmt(values, spec=".4f"):
     return " / ".join(format(v, spec) for v in values)
 
 
-def fault_table(base="paper", controllers=CONTROLLER_KINDS, faults=FAULTS, runs=None):
+def fault_table(base="paper", controllers=PAPER_KINDS, faults=FAULTS, runs=None):
     """The markdown table of the fault study with the paper's laws (one row per fault and
     controller).
 
@@ -769,7 +770,7 @@ def _cells(results, get, spec=".4f"):
     return " / ".join(out)
 
 
-def robust_fault_table(runs, controllers=CONTROLLER_KINDS, faults=FAULTS, variants=VARIANTS):
+def robust_fault_table(runs, controllers=PAPER_KINDS, faults=FAULTS, variants=VARIANTS):
     """The fault study side by side: each cell holds the variants' values, in the order of
     ``variants`` (plain / anti-windup / robust).
 
@@ -841,9 +842,7 @@ def ablation_table(runs, controllers=NETWORK_KINDS, faults=FAULTS, variants=ABLA
     return "\n".join(rows)
 
 
-def noise_seed_table(
-    seeds=range(5), base="paper", controllers=CONTROLLER_KINDS, variants=VARIANTS[::2]
-):
+def noise_seed_table(seeds=range(5), base="paper", controllers=PAPER_KINDS, variants=VARIANTS[::2]):
     """The sensor-noise fault over several noise seeds: rms_late per controller (mean and
     range over the seeds), so that the fault table's single seed can be judged.
 

@@ -53,9 +53,9 @@ def test_bad_field_is_named(changes, field):
 
 
 def test_unknown_kind_lists_the_accepted_ones():
-    with pytest.raises(ConfigError, match="smc, nnsmc, nnsmac, afsnc"):
+    with pytest.raises(ConfigError, match="smc, nnsmc, nnsmac, afsnc, ctc, pd"):
         default_params("pid")
-    assert CONTROLLER_KINDS == ("smc", "nnsmc", "nnsmac", "afsnc")
+    assert CONTROLLER_KINDS == ("smc", "nnsmc", "nnsmac", "afsnc", "ctc", "pd")
 
 
 @pytest.mark.parametrize(

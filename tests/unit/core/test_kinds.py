@@ -179,3 +179,35 @@ def test_a_new_kind_is_one_registry_entry(base):
 def test_the_default_kind_is_the_papers_proposed_method():
     # The paper proposes AFSNC; it is what simulate, run and drive use when none is named.
     assert kinds.DEFAULT_KIND == kinds.proposed_kind() == "afsnc"
+
+
+def test_the_model_based_kinds_are_their_family():
+    # THEORY.md section 15: ctc is computed torque, pd PD + gravity; neither has a network
+    # or an adaptive gain, and neither is in the paper (no paper RMS: not in paper_kinds).
+    for name, law in (("ctc", "computed_torque"), ("pd", "gravity_pd")):
+        k = kinds.get_kind(name)
+        assert (k.family, k.model_law, k.uses_network, k.uses_adaptive_gain) == (
+            "model_based",
+            law,
+            False,
+            False,
+        )
+        assert set(k.tunable) == {"kp", "kd"} and k.paper_rms is None
+    assert kinds.paper_kinds() == ("smc", "nnsmc", "nnsmac", "afsnc")
+    assert all(kinds.get_kind(n).family == "sliding_mode" for n in kinds.paper_kinds())
+
+
+@pytest.mark.parametrize(
+    "changes, field",
+    [
+        (dict(family="neural"), "kinds.trial.family"),
+        (dict(family="model_based"), "kinds.trial.model_law"),
+        (dict(model_law="computed_torque"), "kinds.trial.model_law"),
+        (dict(family="model_based", model_law="lqr"), "kinds.trial.model_law"),
+        (dict(family="model_based", model_law="gravity_pd"), "kinds.trial.uses_network"),
+    ],
+)
+def test_a_malformed_family_is_refused_naming_the_field(changes, field):
+    with pytest.raises(ConfigError) as info:
+        _entry(**changes)
+    assert info.value.field == field

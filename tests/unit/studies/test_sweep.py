@@ -222,7 +222,7 @@ def test_resume_refuses_a_different_sweep(tmp_path):
 @pytest.mark.parametrize(
     "text,field",
     [
-        ("grid: {controller.kp: [1, 2]}", "grid.controller.kp"),
+        ("grid: {controller.kq: [1, 2]}", "grid.controller.kq"),
         ("grid: {controller.k1: []}", "grid.controller.k1"),
         ("grid: {controller.k1: [10, 0]}", "grid.controller.k1"),
         ("controllers: [pid]", "controllers[0]"),
@@ -246,10 +246,10 @@ def test_bad_sweep_files_name_the_field(tmp_path, text, field):
 
 
 def test_cli_exits_2_on_a_bad_sweep_file(tmp_path, capsys):
-    path = _write(tmp_path, "grid: {controller.kp: [1]}")
+    path = _write(tmp_path, "grid: {controller.kq: [1]}")
     assert main(["sweep", str(path), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
     err = capsys.readouterr().err
-    assert "grid.controller.kp" in err and "Traceback" not in err
+    assert "grid.controller.kq" in err and "Traceback" not in err
 
 
 def test_parallel_workers_give_the_serial_results(tmp_path):

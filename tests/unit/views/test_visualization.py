@@ -12,6 +12,7 @@ from helpers.scenarios import short_scenario
 
 from afsnc_drake.cli.app import main
 from afsnc_drake.config.scenario import resolve_model_path
+from afsnc_drake.core.kinds import paper_kinds
 from afsnc_drake.errors import ConfigError
 from afsnc_drake.loop.simulation import simulate
 from afsnc_drake.views.meshcat import (
@@ -336,7 +337,7 @@ def test_cli_compare_writes_one_replay_with_the_four_arms(short_yaml, tmp_path, 
         == 0
     )
     tracks, _ = animation_tracks(replay.read_text())
-    for kind in CONTROLLER_COLORS:
+    for kind in paper_kinds():  # compare's default kinds
         assert (f"/drake/{kind}/actual/two_link_arm/link1", ".quaternion") in tracks
         assert (f"/drake/{kind}/desired/arm/two_link_arm/link1", ".quaternion") in tracks
         assert (out / kind / "log.npz").exists()
