@@ -29,7 +29,11 @@ _EXPORTS = {
     "NnsmacController": "afsnc_drake.systems.controllers",
     "NnsmcController": "afsnc_drake.systems.controllers",
     "SmcController": "afsnc_drake.systems.controllers",
+    "CtcController": "afsnc_drake.systems.controllers",
+    "PdController": "afsnc_drake.systems.controllers",
     "SlidingModeControllerBase": "afsnc_drake.systems.controllers",
+    "ControllerBase": "afsnc_drake.systems.controller_base",
+    "ModelBasedControllerBase": "afsnc_drake.systems.model_controllers",
     "make_controller": "afsnc_drake.systems.controllers",
     "ClosedLoop": "afsnc_drake.loop.parts",
     "SimulationResult": "afsnc_drake.loop.simulation",
@@ -59,14 +63,18 @@ if TYPE_CHECKING:  # the same names, for type checkers and IDEs
     from afsnc_drake.loop.parts import ClosedLoop
     from afsnc_drake.loop.simulation import SimulationResult, run_loop, simulate
     from afsnc_drake.model.resolve import validate_scenario
+    from afsnc_drake.systems.controller_base import ControllerBase
     from afsnc_drake.systems.controllers import (
         AfsncController,
+        CtcController,
         NnsmacController,
         NnsmcController,
+        PdController,
         SlidingModeControllerBase,
         SmcController,
         make_controller,
     )
+    from afsnc_drake.systems.model_controllers import ModelBasedControllerBase
 
 
 def __getattr__(name: str) -> Any:
