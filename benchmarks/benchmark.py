@@ -262,6 +262,7 @@ def replay_case(scenario):
     computed at that sample (no monitor)."""
     import afsnc_drake.loop.parts as P
     from afsnc_drake.systems import controllers as C
+    from afsnc_drake.systems.controller_base import SUCCEEDED
 
     ref = run_loop(build_closed_loop(scenario, "afsnc"))
     table = np.vstack([ref.tau, ref.tau[-1:], ref.tau[-1:]])
@@ -271,7 +272,7 @@ def replay_case(scenario):
         def _update_numpy(self, context, discrete_state):
             k = int(round(context.get_time() / T))
             discrete_state.get_mutable_value(self._group)[: self._n] = table[k]
-            return C._SUCCEEDED
+            return SUCCEEDED
 
     make = P.make_controller
     P.make_controller = lambda kind, n, params, period, step: ReplayController(

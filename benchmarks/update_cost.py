@@ -26,6 +26,7 @@ from afsnc_drake.config.scenario import load_scenario
 from afsnc_drake.errors import SimulationDiverged
 from afsnc_drake.loop.assembly import build_closed_loop
 from afsnc_drake.loop.simulation import run_loop
+from afsnc_drake.systems.controller_base import SUCCEEDED
 
 _clock = time.perf_counter
 
@@ -61,7 +62,7 @@ class TimerOnly(C.AfsncController):
         t0 = _clock()
         _Acc.total += _clock() - t0
         _Acc.count += 1
-        return C._SUCCEEDED
+        return SUCCEEDED
 
 
 def build(cls, step):

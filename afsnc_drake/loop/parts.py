@@ -143,16 +143,15 @@ def add_controller(
         The controller LeafSystem, in ``builder``.
     """
     params = controller_params(controllers, kind, actuator_limit)
-    nominal = None
+    extra = {}  # (the sliding-mode kinds' call is the same as before the model-based ones)
     if get_kind(kind).family == "model_based" and plant_config is not None:
         field = f"controllers.{kind}.nominal_model"
         model = params.nominal_model
         if model is None:
             model, field = plant_config.model, "plant.model"
-        nominal = make_nominal_plant(model, plant_config.gravity, field)
+        extra["nominal_plant"] = make_nominal_plant(model, plant_config.gravity, field)
     return builder.AddNamedSystem(
-        kind,
-        make_controller(kind, num_joints, params, control_period, step, nominal_plant=nominal),
+        kind, make_controller(kind, num_joints, params, control_period, step, **extra)
     )
 
 
