@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
 import re
 import typing
 from collections.abc import Sequence
@@ -279,6 +280,19 @@ def text(value: typing.Any, path: str, what: str = "a string", allow_empty: bool
     if not isinstance(value, str) or (not allow_empty and not value):
         raise ConfigError(path, f"must be {what}, got {describe(value)}")
     return value
+
+
+def file_path(value: typing.Any, path: str, what: str = "a file path") -> str:
+    """A non-empty file path (a string or an ``os.PathLike``), as a string.
+
+    Args:
+        value: the value to check.
+        path: the field path named in the error.
+        what: how the accepted value is called in the error.
+    """
+    if not isinstance(value, (str, os.PathLike)) or not str(value):
+        raise ConfigError(path, f"must be {what}, got {describe(value)}")
+    return str(value)
 
 
 def instance(value: typing.Any, cls: type[_T], path: str) -> _T:

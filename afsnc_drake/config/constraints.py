@@ -19,7 +19,10 @@ from afsnc_drake.config import checks
 from afsnc_drake.errors import ConfigError
 
 #: The value kinds a constraint checks (each one function of :mod:`~.checks`).
-KINDS = ("number", "integer", "period", "boolean", "choice", "text")
+KINDS = ("number", "integer", "period", "boolean", "choice", "text", "seed", "path")
+
+#: What a per-joint field holds one value of: a joint, or a coordinate of the state [q, v].
+SIZES = ("joints", "state")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -38,6 +41,8 @@ class Constraint:
     allow_empty: bool = True
     hint: str = ""
     vector: bool = False
+    size: str = "joints"
+    scalar: bool = True
 
     def check(self, value: typing.Any, path: str, n: typing.Optional[int] = None) -> typing.Any:
         """The checked value (a float, an int, a read-only per-joint array, ...).
@@ -66,7 +71,13 @@ class Constraint:
         if self.per_joint:
             if n is None:
                 raise ValueError(f"{path}: a per-joint field needs the number of joints")
-            return checks.per_joint(value, n, path, high_open=self.high_open, **bounds)
+            if self.size == "state":
+                size, what = 2 * n, f"one per coordinate of [q, v] for {n} joints"
+            else:
+                size, what = n, "one per joint"
+            return checks.vector(
+                value, size, path, what, high_open=self.high_open, scalar=self.scalar, **bounds
+            )
         if self.kind == "number":
             return checks.number(value, path, high_open=self.high_open, **bounds)
         if self.kind == "period":
@@ -77,6 +88,10 @@ class Constraint:
             return checks.boolean(value, path)
         if self.kind == "choice":
             return checks.choice(value, path, self.options)
+        if self.kind == "seed":
+            return checks.seed(value, path)
+        if self.kind == "path":
+            return checks.file_path(value, path, self.what)
         return checks.text(value, path, self.what, allow_empty=self.allow_empty)
 
 
@@ -88,11 +103,15 @@ def constraint(kind: str = "number", **options: typing.Any) -> typing.Dict[str, 
         **options: the :class:`Constraint`'s other attributes: ``low``, ``high``,
             ``low_open``, ``high_open`` (bounds), ``per_joint`` (a number or one per
             joint), ``optional`` (None accepted), ``options`` (of a choice), ``what`` and
-            ``allow_empty`` (of a text), ``hint`` (added to the message), ``vector`` (the
-            field is in the compiled step's parameter vector).
+            ``allow_empty`` (of a text or a path), ``hint`` (added to the message),
+            ``vector`` (the field is in the compiled step's parameter vector), ``size``
+            (of a per-joint field: one of :data:`SIZES`) and ``scalar`` (whether one
+            number for all is accepted there).
     """
     if kind not in KINDS:
         raise ValueError(f"unknown constraint kind {kind!r}")
+    if options.get("size", "joints") not in SIZES:
+        raise ValueError(f"unknown per-joint size {options['size']!r}")
     return {"constraint": Constraint(kind, **options)}
 
 
@@ -138,7 +157,10 @@ def _join(path: str, name: str) -> str:
 
 
 def check_fields(
-    obj: typing.Any, path: str = "", n: typing.Optional[int] = None
+    obj: typing.Any,
+    path: str = "",
+    n: typing.Optional[int] = None,
+    names: typing.Optional[typing.Collection[str]] = None,
 ) -> typing.Dict[str, typing.Any]:
     """Checks every field of the dataclass ``obj`` that declares a constraint, in field
     order, and walks into the fields that are dataclasses themselves (checking theirs
@@ -148,6 +170,8 @@ def check_fields(
         obj: a dataclass instance.
         path: the field path of ``obj`` ("" at a file's root).
         n: the number of joints, for per-joint fields.
+        names: only the fields of these names (None: all); for the sections checked in
+            two stages, before and after the model gives n.
 
     Returns:
         name -> the checked value of each constrained field of ``obj`` (its nested
@@ -158,6 +182,8 @@ def check_fields(
     """
     out: typing.Dict[str, typing.Any] = {}
     for f in dataclasses.fields(obj):
+        if names is not None and f.name not in names:
+            continue
         value = getattr(obj, f.name)
         c = constraint_of(f)
         if c is not None:

@@ -1,14 +1,19 @@
 """The field checks of the resolve pass (THEORY.md section 6) that need no parsed model:
-each section of a scenario checked into its :mod:`afsnc_drake.config.resolved` dataclass.
-Bad input gives one :class:`~afsnc_drake.errors.ConfigError` naming the field path and what
-is accepted. The checks against the model itself are in :mod:`afsnc_drake.model.resolve`.
+each section of a scenario checked into a copy of its own dataclass
+(:mod:`afsnc_drake.config.scenario`) holding the checked values (floats, ints, read-only
+arrays of one value per joint). Each field's constraint is declared beside the field
+(:func:`~afsnc_drake.config.constraints.spec`) and checked by the one walker
+(:func:`~afsnc_drake.config.constraints.check_fields`); what is written here by hand is
+only the checks between fields and against the run. Bad input gives one
+:class:`~afsnc_drake.errors.ConfigError` naming the field path and what is accepted. The
+checks against the model itself are in :mod:`afsnc_drake.model.resolve`.
 
 Where a check needs the model's joint limits or body names, it takes the model's facts
 (:class:`~afsnc_drake.model.plant.ModelFacts`) as an argument.
 """
 
+import dataclasses
 import math
-import os
 import types
 import typing
 
@@ -16,21 +21,14 @@ import numpy as np
 import numpy.typing as npt
 
 from afsnc_drake.config import checks
+from afsnc_drake.config.constraints import check_fields
 from afsnc_drake.config.params import (
     CONTROLLER_KINDS,
     ResolvedParams,
     resolve_params,
     with_actuator_limit,
 )
-from afsnc_drake.config.resolved import (
-    ResolvedFaults,
-    ResolvedInterface,
-    ResolvedNoDisturbance,
-    ResolvedPlant,
-    ResolvedReference,
-    ResolvedSinusoidal,
-    ResolvedUniform,
-)
+from afsnc_drake.config.resolved import ResolvedInterface
 from afsnc_drake.config.scenario import (
     INTERFACE_KINDS,
     ControllersConfig,
@@ -49,22 +47,32 @@ from afsnc_drake.config.scenario import (
 from afsnc_drake.core.limits import ANGLE_LIMIT, TORQUE_LIMIT, VELOCITY_LIMIT
 from afsnc_drake.errors import ConfigError
 
+_S = typing.TypeVar("_S")
+
 #: Upper bound on the number of control periods in one run (duration / control_period).
 MAX_SAMPLES = 1_000_000
 #: Upper bound on other events per run: the steps of a discrete plant, the redraws of a
 #: uniform disturbance, the cycles of a sinusoidal one. Each step or redraw stops the
 #: integrator and costs 30-60 us (measured), so 10^6 of them take up to a minute.
 MAX_EVENTS = 1_000_000
-#: Upper bound on ``plant.time_step`` (s): a discrete plant stepping slower than this
-#: is not a model of an arm.
-MAX_TIME_STEP = 0.1
-#: Upper bound on ``faults.actuation_delay`` (samples).
-MAX_DELAY = 1000
 #: Largest sensor-noise std, as a share of the divergence limits the noisy measurement is
 #: checked against (a larger std trips the check by itself).
 NOISE_SHARE = 0.1
 #: Relative tolerance of "duration is a whole number of control periods".
 PERIOD_TOLERANCE = 1e-9
+
+
+def checked(section: _S, path: str, n: typing.Optional[int] = None, **names: typing.Any) -> _S:
+    """A copy of the dataclass ``section`` holding its checked values: each field's own
+    constraint (:func:`~afsnc_drake.config.constraints.check_fields`), nothing more.
+
+    Args:
+        section: a section of a scenario (e.g. a ``ReferenceConfig``).
+        path: its field path, named in the errors.
+        n: the number of joints (for per-joint fields).
+        **names: ``names=`` (a collection of field names) to check only those.
+    """
+    return dataclasses.replace(section, **check_fields(section, path, n, **names))  # type: ignore[type-var]
 
 
 # --- the sections that need no model --------------------------------------------------------
@@ -119,11 +127,8 @@ def resolve_plant_fields(
         (model path, gravity in m/s^2, time step in s: 0 for a continuous plant).
     """
     checks.instance(plant_config, PlantConfig, "plant")
-    model = plant_config.model
-    if not isinstance(model, (str, os.PathLike)) or not str(model):
-        raise ConfigError("plant.model", f"must be a URDF file path, got {checks.describe(model)}")
-    gravity = checks.number(plant_config.gravity, "plant.gravity", low=0.0)
-    h = checks.number(plant_config.time_step, "plant.time_step", low=0.0, high=MAX_TIME_STEP)
+    fields = check_fields(plant_config, "plant", names=("model", "gravity", "time_step"))
+    model, gravity, h = fields["model"], fields["gravity"], fields["time_step"]
     if h > 0:
         if h > T * (1 + PERIOD_TOLERANCE):
             raise ConfigError(
@@ -137,7 +142,7 @@ def resolve_plant_fields(
                 f"must be >= duration / {MAX_EVENTS:.0e} = {duration / MAX_EVENTS:.3g} s "
                 f"({duration:g} s in steps of {h:g} s would take {duration / h:.3g} steps)",
             )
-    return str(model), gravity, h
+    return model, gravity, h
 
 
 def resolve_interface(interface: InterfaceConfig, T: float) -> ResolvedInterface:
@@ -172,21 +177,17 @@ def check_unmodelled(scenario: Scenario) -> None:
 
 
 # --- the sections that need n ---------------------------------------------------------------
-def resolve_friction(
-    plant_config: typing.Union[ResolvedPlant, PlantConfig], n: int
-) -> tuple[np.ndarray, np.ndarray]:
-    """(Fv, Fc) per joint of a plant section (>= 0, finite); a resolved section's own.
+def resolve_friction(plant_config: PlantConfig, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(Fv, Fc) per joint of a plant section (>= 0, finite): the friction fields'
+    constraints (a resolved section passes them unchanged).
 
     Args:
-        plant_config: :class:`ResolvedPlant` or :class:`~afsnc_drake.config.scenario.PlantConfig`.
+        plant_config: :class:`~afsnc_drake.config.scenario.PlantConfig` (raw or resolved).
         n: number of joints.
     """
-    if isinstance(plant_config, ResolvedPlant):
-        return plant_config.viscous_friction, plant_config.coulomb_friction
-    return (
-        checks.per_joint(plant_config.viscous_friction, n, "plant.viscous_friction", low=0.0),
-        checks.per_joint(plant_config.coulomb_friction, n, "plant.coulomb_friction", low=0.0),
-    )
+    names = ("viscous_friction", "coulomb_friction")
+    fields = check_fields(plant_config, "plant", n, names=names)
+    return fields["viscous_friction"], fields["coulomb_friction"]
 
 
 def resolve_masses(plant_config: PlantConfig, facts: typing.Any) -> typing.Optional[np.ndarray]:
@@ -214,7 +215,7 @@ def resolve_masses(plant_config: PlantConfig, facts: typing.Any) -> typing.Optio
 
 def resolve_reference(
     reference: typing.Any, n: int, facts: typing.Any = None, path: str = "reference"
-) -> typing.Union[ResolvedReference, MinimumJerk]:
+) -> typing.Union[ReferenceConfig, MinimumJerk]:
     """The reference section, checked: finite, frequency >= 0, and a trajectory whose
     peak position, velocity and acceleration stay within the divergence limits (and within
     the model's position and velocity limits when ``facts`` are given).
@@ -227,18 +228,14 @@ def resolve_reference(
         path: field-path prefix.
 
     Returns:
-        A :class:`ResolvedReference`, or the (checked) ``!MinimumJerk`` reference itself.
+        A copy of the section holding the checked values (a ``ReferenceConfig`` or a
+        ``MinimumJerk``).
     """
     if isinstance(reference, MinimumJerk):
-        resolve_minimum_jerk(reference, n, path)
-        return reference
+        return resolve_minimum_jerk(reference, n, path)
     checks.instance(reference, ReferenceConfig, path)
-    amp = checks.per_joint(reference.amplitude, n, f"{path}.amplitude")
-    freq = checks.per_joint(reference.frequency, n, f"{path}.frequency", low=0.0)
-    phase = checks.per_joint(reference.phase, n, f"{path}.phase")
-    offset = checks.per_joint(
-        reference.offset, n, f"{path}.offset", low=-ANGLE_LIMIT, high=ANGLE_LIMIT
-    )
+    reference = checked(reference, path, n)
+    amp, freq, offset = reference.amplitude, reference.frequency, reference.offset
     a = np.abs(amp)
     with np.errstate(over="ignore", invalid="ignore"):
         peak_q, peak_v, peak_a = np.abs(offset) + a, a * freq, a * freq * freq
@@ -283,7 +280,7 @@ def resolve_reference(
                 f"the desired velocity of {name} reaches {peak_v[k]:g} rad/s, beyond its "
                 f"velocity limit {facts.velocity_limit[k]:g} rad/s in {facts.name}",
             )
-    return ResolvedReference(amp, freq, phase, offset)
+    return reference
 
 
 def resolve_disturbance(
@@ -291,7 +288,7 @@ def resolve_disturbance(
     n: int,
     duration: typing.Optional[float] = None,
     path: str = "disturbance",
-) -> typing.Union[ResolvedSinusoidal, ResolvedUniform, ResolvedNoDisturbance, Step]:
+) -> typing.Union[Sinusoidal, Uniform, NoDisturbance, Step]:
     """The disturbance of THEORY.md section 3, checked: finite, a peak within the
     divergence check's torque limit, and (given the duration) at most
     :data:`MAX_EVENTS` redraws or cycles per run.
@@ -303,21 +300,14 @@ def resolve_disturbance(
         path: field-path prefix.
 
     Returns:
-        The resolved disturbance (a ``!Step`` is returned itself, checked).
+        A copy of the section holding the checked values.
     """
     if isinstance(cfg, Step):
-        resolve_step(cfg, n, path)
-        return cfg
+        return resolve_step(cfg, n, path)
     if isinstance(cfg, Sinusoidal):
-        offset = checks.per_joint(
-            cfg.offset, n, f"{path}.offset", low=-TORQUE_LIMIT, high=TORQUE_LIMIT
-        )
-        amp = checks.per_joint(
-            cfg.amplitude, n, f"{path}.amplitude", low=-TORQUE_LIMIT, high=TORQUE_LIMIT
-        )
-        freq = checks.per_joint(cfg.frequency, n, f"{path}.frequency", low=0.0)
-        phase = checks.per_joint(cfg.phase, n, f"{path}.phase")
-        peak = np.abs(offset) + np.abs(amp)
+        cfg = checked(cfg, path, n)
+        freq = cfg.frequency
+        peak = np.abs(cfg.offset) + np.abs(cfg.amplitude)
         if np.any(peak > TORQUE_LIMIT):
             raise ConfigError(
                 f"{path}.amplitude",
@@ -331,17 +321,16 @@ def resolve_disturbance(
                 f"{MAX_EVENTS:.0e} cycles in the {duration:g} s run (each bounds the "
                 f"integrator's step), got {checks.describe(freq.tolist())}",
             )
-        return ResolvedSinusoidal(offset, amp, freq, phase)
+        return cfg
     if isinstance(cfg, Uniform):
-        low = checks.per_joint(cfg.low, n, f"{path}.low", low=-TORQUE_LIMIT, high=TORQUE_LIMIT)
-        high = checks.per_joint(cfg.high, n, f"{path}.high", low=-TORQUE_LIMIT, high=TORQUE_LIMIT)
+        cfg = checked(cfg, path, n)
+        low, high, period = cfg.low, cfg.high, cfg.period
         if np.any(high <= low):
             raise ConfigError(
                 f"{path}.high",
                 f"must be > low per joint, got low = {checks.describe(low.tolist())}, "
                 f"high = {checks.describe(high.tolist())}",
             )
-        period = checks.period(cfg.period, f"{path}.period")
         if duration is not None and duration / period > MAX_EVENTS:
             raise ConfigError(
                 f"{path}.period",
@@ -349,9 +338,9 @@ def resolve_disturbance(
                 f"redrawn every {period:g} s, the {duration:g} s run would stop the "
                 f"integrator {duration / period:.3g} times",
             )
-        return ResolvedUniform(low, high, period, checks.seed(cfg.seed, f"{path}.seed"))
+        return cfg
     if isinstance(cfg, NoDisturbance):
-        return ResolvedNoDisturbance()
+        return NoDisturbance()
     raise ConfigError(
         path,
         f"must be !Sinusoidal, !Uniform, !NoDisturbance or !Step, got {checks.describe(cfg)}",
@@ -364,7 +353,7 @@ def resolve_faults(
     T: typing.Optional[float] = None,
     duration: typing.Optional[float] = None,
     path: str = "faults",
-) -> ResolvedFaults:
+) -> FaultsConfig:
     """The ``faults`` section for an n-joint arm, checked.
 
     Accepted: ``effectiveness`` in [0, 1] per joint; ``fault_time`` >= 0 (and within the
@@ -382,39 +371,18 @@ def resolve_faults(
         path: field-path prefix.
 
     Returns:
-        A :class:`ResolvedFaults`.
+        A copy of the section holding the checked values.
     """
     checks.instance(faults, FaultsConfig, path)
-    eff = checks.per_joint(faults.effectiveness, n, f"{path}.effectiveness", low=0.0, high=1.0)
-    fault_time = checks.number(faults.fault_time, f"{path}.fault_time", low=0.0)
+    faults = checked(faults, path, n)
+    eff, fault_time, noise = faults.effectiveness, faults.fault_time, faults.sensor_noise_std
     if duration is not None and np.any(eff != 1.0) and fault_time >= duration:
         raise ConfigError(
             f"{path}.fault_time",
             f"must be < duration ({duration:g} s) when effectiveness is below 1: a fault at "
             f"{fault_time:g} s would never act",
         )
-    limit = None
-    if faults.torque_limit is not None:
-        limit = checks.vector(
-            faults.torque_limit,
-            n,
-            f"{path}.torque_limit",
-            "one per joint",
-            0.0,
-            None,
-            True,
-            scalar=False,
-        )
-    noise = None
-    if faults.sensor_noise_std is not None:
-        noise = checks.vector(
-            faults.sensor_noise_std,
-            2 * n,
-            f"{path}.sensor_noise_std",
-            f"one per coordinate of [q, v] for {n} joints",
-            low=0.0,
-            scalar=False,
-        )
+    if noise is not None:
         caps = np.r_[np.full(n, ANGLE_LIMIT), np.full(n, VELOCITY_LIMIT)] * NOISE_SHARE
         if np.any(noise > caps):
             raise ConfigError(
@@ -423,15 +391,14 @@ def resolve_faults(
                 f"{NOISE_SHARE * VELOCITY_LIMIT:g} rad/s (v), a tenth of the divergence limits "
                 f"the noisy measurement is checked against, got {checks.describe(noise.tolist())}",
             )
-    seed = checks.seed(faults.seed, f"{path}.seed")
-    delay = checks.integer(faults.actuation_delay, f"{path}.actuation_delay", low=0, high=MAX_DELAY)
+    delay = faults.actuation_delay
     if T is not None and duration is not None and delay > 0 and delay * T >= duration:
         raise ConfigError(
             f"{path}.actuation_delay",
             f"{delay} samples ({delay * T:g} s) is the whole {duration:g} s run: no torque "
             f"would reach the plant; must be < {round(duration / T)}",
         )
-    return ResolvedFaults(eff, fault_time, limit, noise, seed, delay)
+    return faults
 
 
 def resolve_controllers(
@@ -466,9 +433,7 @@ def resolve_controllers(
 
 
 # --- THEORY.md section 13: the minimum-jerk reference, the step disturbance, the payload change
-def resolve_minimum_jerk(
-    cfg: typing.Any, n: int, path: str = "reference"
-) -> tuple[np.ndarray, np.ndarray, float, float]:
+def resolve_minimum_jerk(cfg: typing.Any, n: int, path: str = "reference") -> MinimumJerk:
     """Checks a ``!MinimumJerk`` reference for an n-joint arm: ``start`` and ``goal``
     finite, one per joint, within the divergence monitor's angle limit; ``start_time``
     >= 0; ``move_time`` > 0.
@@ -479,23 +444,13 @@ def resolve_minimum_jerk(
         path: field-path prefix.
 
     Returns:
-        (start, goal, start_time, move_time), checked.
+        A copy holding the checked values.
     """
     checks.instance(cfg, MinimumJerk, path)
-    t0 = checks.number(cfg.start_time, f"{path}.start_time", low=0.0)
-    move = checks.number(cfg.move_time, f"{path}.move_time", low=0.0, low_open=True)
-    start, goal = (
-        checks.per_joint(
-            getattr(cfg, name), n, f"{path}.{name}", low=-ANGLE_LIMIT, high=ANGLE_LIMIT
-        )
-        for name in ("start", "goal")
-    )
-    return start, goal, t0, move
+    return checked(cfg, path, n)
 
 
-def resolve_step(
-    cfg: typing.Any, n: int, path: str = "disturbance"
-) -> tuple[np.ndarray, np.ndarray, float]:
+def resolve_step(cfg: typing.Any, n: int, path: str = "disturbance") -> Step:
     """Checks a ``!Step`` disturbance for an n-joint arm: ``before`` and ``after`` finite,
     one per joint, within the divergence check's torque limit; ``time`` >= 0.
 
@@ -505,22 +460,15 @@ def resolve_step(
         path: field-path prefix.
 
     Returns:
-        (before, after, time), checked.
+        A copy holding the checked values.
     """
     checks.instance(cfg, Step, path)
-    time_ = checks.number(cfg.time, f"{path}.time", low=0.0)
-    before, after = (
-        checks.per_joint(
-            getattr(cfg, name), n, f"{path}.{name}", low=-TORQUE_LIMIT, high=TORQUE_LIMIT
-        )
-        for name in ("before", "after")
-    )
-    return before, after, time_
+    return checked(cfg, path, n)
 
 
 def resolve_payload_change(
     change: typing.Any, facts: typing.Any, path: str = "plant.payload_change"
-) -> tuple[float, np.ndarray]:
+) -> PayloadChange:
     """Checks ``plant.payload_change``: ``time`` >= 0 and ``masses`` > 0, one per moving
     body of the model.
 
@@ -530,10 +478,10 @@ def resolve_payload_change(
         path: field-path prefix.
 
     Returns:
-        (time, masses), checked.
+        A copy holding the checked values.
     """
     checks.instance(change, PayloadChange, path)
-    time_ = checks.number(change.time, f"{path}.time", low=0.0)
+    change = checked(change, path)
     bodies = facts.body_names
     masses = checks.vector(
         change.masses,
@@ -544,4 +492,4 @@ def resolve_payload_change(
         low_open=True,
         scalar=False,
     )
-    return time_, masses
+    return dataclasses.replace(change, masses=masses)

@@ -1,9 +1,12 @@
-"""The resolved scenario (THEORY.md section 6): frozen dataclasses of read-only numpy
-arrays per joint, ints and the facts of the parsed model, which the builders consume.
+"""The resolved scenario (THEORY.md section 6), which the builders consume: a frozen
+dataclass holding the run's timing, each section of the scenario checked (a copy of the
+section's own dataclass of :mod:`afsnc_drake.config.scenario`, holding floats, ints and
+read-only numpy arrays of one value per joint), the controllers' resolved parameters and
+the facts of the parsed model.
 
 :func:`afsnc_drake.model.resolve.resolve_scenario` makes a :class:`ResolvedScenario`; the
-field checks of each section are in :mod:`afsnc_drake.config.resolve`. This module also
-holds :func:`resolve_initial_state`, which :meth:`ResolvedScenario.with_initial_state` uses.
+checks of each section are in :mod:`afsnc_drake.config.resolve`. This module also holds
+:func:`resolve_initial_state`, which :meth:`ResolvedScenario.with_initial_state` uses.
 """
 
 import dataclasses
@@ -13,9 +16,16 @@ import numpy as np
 import numpy.typing as npt
 
 from afsnc_drake.config import checks
+from afsnc_drake.config.constraints import check_fields
 from afsnc_drake.config.params import ResolvedParams
-from afsnc_drake.config.scenario import InitialState, MinimumJerk, Scenario
-from afsnc_drake.core.limits import ANGLE_LIMIT, VELOCITY_LIMIT
+from afsnc_drake.config.scenario import (
+    Disturbance,
+    FaultsConfig,
+    InitialState,
+    PlantConfig,
+    Reference,
+    Scenario,
+)
 from afsnc_drake.errors import ConfigError
 
 _T = typing.TypeVar("_T")
@@ -25,83 +35,6 @@ _T = typing.TypeVar("_T")
 @typing.dataclass_transform(frozen_default=True)
 def _frozen_dataclass(cls: typing.Type[_T]) -> typing.Type[_T]:
     return dataclasses.dataclass(frozen=True)(cls)
-
-
-@_frozen_dataclass
-class ResolvedPlant:
-    """The ``plant`` section, checked.
-
-    Attributes:
-        model: the model file (absolute path).
-        gravity: m/s^2.
-        masses: the mass overrides per moving body, or None.
-        viscous_friction: Fv per joint (n,).
-        coulomb_friction: Fc per joint (n,).
-        time_step: 0 (continuous) or the discrete plant's period (s).
-    """
-
-    model: str
-    gravity: float
-    masses: typing.Optional[np.ndarray]
-    viscous_friction: np.ndarray
-    coulomb_friction: np.ndarray
-    time_step: float
-
-
-@_frozen_dataclass
-class ResolvedInitialState:
-    """q(0) and v(0), one value per joint."""
-
-    q: np.ndarray
-    v: np.ndarray
-
-
-@_frozen_dataclass
-class ResolvedReference:
-    """``qd = offset + amplitude sin(frequency t + phase)``, one value per joint."""
-
-    amplitude: np.ndarray
-    frequency: np.ndarray
-    phase: np.ndarray
-    offset: np.ndarray
-
-
-@_frozen_dataclass
-class ResolvedSinusoidal:
-    """A sinusoidal disturbance, one value per joint."""
-
-    offset: np.ndarray
-    amplitude: np.ndarray
-    frequency: np.ndarray
-    phase: np.ndarray
-
-
-@_frozen_dataclass
-class ResolvedUniform:
-    """A uniform disturbance in [low, high), redrawn every ``period`` s from ``seed``."""
-
-    low: np.ndarray
-    high: np.ndarray
-    period: float
-    seed: int
-
-
-@_frozen_dataclass
-class ResolvedNoDisturbance:
-    """No disturbance."""
-
-
-@_frozen_dataclass
-class ResolvedFaults:
-    """The ``faults`` section, checked (arrays per joint; ``sensor_noise_std`` per
-    coordinate of [q, v])."""
-
-    effectiveness: np.ndarray
-    fault_time: float
-    torque_limit: typing.Optional[np.ndarray]
-    sensor_noise_std: typing.Optional[np.ndarray]
-    seed: int
-    actuation_delay: int
 
 
 @_frozen_dataclass
@@ -122,13 +55,13 @@ class ResolvedScenario:
         duration: simulated time (s), a whole number of control periods.
         control_period: T (s).
         num_samples: N = duration / T.
-        plant: :class:`ResolvedPlant`.
-        initial_state: :class:`ResolvedInitialState`.
-        reference: :class:`ResolvedReference`, or the checked
-            :class:`~afsnc_drake.config.scenario.MinimumJerk` itself.
-        disturbance: :class:`ResolvedSinusoidal`, :class:`ResolvedUniform` or
-            :class:`ResolvedNoDisturbance`.
-        faults: :class:`ResolvedFaults`.
+        plant: the ``plant`` section checked (``masses`` one per moving body or None;
+            ``payload_change`` checked against the model, or None).
+        initial_state: the ``initial_state`` section checked.
+        reference: the reference checked (a ``ReferenceConfig`` or a ``MinimumJerk``).
+        disturbance: the disturbance checked (``Sinusoidal``, ``Uniform``,
+            ``NoDisturbance`` or ``Step``).
+        faults: the ``faults`` section checked.
         controllers: kind -> :class:`~afsnc_drake.config.params.ResolvedParams` for all four
             kinds (with the actuator's torque limit for a controller without one of its
             own, THEORY.md section 10).
@@ -141,11 +74,11 @@ class ResolvedScenario:
     duration: float
     control_period: float
     num_samples: int
-    plant: ResolvedPlant
-    initial_state: ResolvedInitialState
-    reference: typing.Union[ResolvedReference, MinimumJerk]
-    disturbance: object
-    faults: ResolvedFaults
+    plant: PlantConfig
+    initial_state: InitialState
+    reference: Reference
+    disturbance: Disturbance
+    faults: FaultsConfig
     controllers: typing.Mapping[str, ResolvedParams]
     interface: ResolvedInterface
     model: typing.Any  # a ModelFacts (afsnc_drake.model.plant: a layer above this one)
@@ -174,7 +107,7 @@ class ResolvedScenario:
         return dataclasses.replace(self, initial_state=resolved)
 
 
-def resolve_initial_state(init: InitialState, facts: typing.Any) -> ResolvedInitialState:
+def resolve_initial_state(init: InitialState, facts: typing.Any) -> InitialState:
     """The ``initial_state`` section, checked: finite, within the divergence limits and
     the model's position and velocity limits.
 
@@ -183,12 +116,12 @@ def resolve_initial_state(init: InitialState, facts: typing.Any) -> ResolvedInit
         facts: the model's :class:`~afsnc_drake.model.plant.ModelFacts`.
 
     Returns:
-        A :class:`ResolvedInitialState`.
+        A copy of the section holding the checked values.
     """
     checks.instance(init, InitialState, "initial_state")
     n = facts.num_joints
-    q = checks.per_joint(init.q, n, "initial_state.q", low=-ANGLE_LIMIT, high=ANGLE_LIMIT)
-    v = checks.per_joint(init.v, n, "initial_state.v", low=-VELOCITY_LIMIT, high=VELOCITY_LIMIT)
+    fields = check_fields(init, "initial_state", n)  # finite, within the divergence limits
+    q, v = fields["q"], fields["v"]
     for k in range(n):
         if not facts.position_lower[k] <= q[k] <= facts.position_upper[k]:
             raise ConfigError(
@@ -202,4 +135,4 @@ def resolve_initial_state(init: InitialState, facts: typing.Any) -> ResolvedInit
                 f"{v[k]:g} rad/s for {facts.joint_names[k]} is beyond its velocity limit "
                 f"{facts.velocity_limit[k]:g} rad/s in {facts.name}",
             )
-    return ResolvedInitialState(q, v)
+    return InitialState(q, v)

@@ -11,9 +11,11 @@ from pathlib import Path
 import numpy as np
 
 from afsnc_drake.config.checks import describe
+from afsnc_drake.config.constraints import spec
 from afsnc_drake.config.loader import FileKind, load_yaml_file
 from afsnc_drake.config.params import CONTROLLER_KINDS, ControllerParams, default_params
 from afsnc_drake.config.presets import PRESETS
+from afsnc_drake.core.limits import ANGLE_LIMIT, TORQUE_LIMIT, VELOCITY_LIMIT
 from afsnc_drake.errors import ConfigError
 
 PACKAGE_DIR = Path(__file__).resolve().parent.parent  # afsnc_drake/
@@ -22,14 +24,29 @@ PRESET_DIR = PACKAGE_DIR / "scenarios"
 SCENARIO_FILE = FileKind("scenario")
 
 
-def _vec(*values: float) -> typing.Any:
-    return dataclasses.field(default_factory=lambda: np.array(values, dtype=float))
+#: Upper bound on ``plant.time_step`` (s): a discrete plant stepping slower than this
+#: is not a model of an arm.
+MAX_TIME_STEP = 0.1
+#: Upper bound on ``faults.actuation_delay`` (samples).
+MAX_DELAY = 1000
+
+#: Bounds of a joint position, of a joint velocity and of a torque field (the divergence
+#: limits, :mod:`afsnc_drake.core.limits`).
+_ANGLE = dict(low=-ANGLE_LIMIT, high=ANGLE_LIMIT)
+_VELOCITY = dict(low=-VELOCITY_LIMIT, high=VELOCITY_LIMIT)
+_TORQUE = dict(low=-TORQUE_LIMIT, high=TORQUE_LIMIT)
 
 
-def _all_joints(value: float) -> typing.Any:
-    """A per-joint default that is the same on every joint: a scalar, so that it fits a
-    model with any number of joints."""
-    return dataclasses.field(default_factory=lambda: np.array(float(value)))
+def _vec(*values: float, **options: typing.Any) -> typing.Any:
+    """A per-joint field (a number or one per joint) whose default lists one value per
+    joint of the paper's arm, with its constraint (:func:`~.constraints.spec`)."""
+    return spec(factory=lambda: np.array(values, dtype=float), per_joint=True, **options)
+
+
+def _all_joints(value: float, **options: typing.Any) -> typing.Any:
+    """A per-joint field whose default is the same on every joint: a scalar, so that it
+    fits a model with any number of joints; with its constraint."""
+    return spec(factory=lambda: np.array(float(value)), per_joint=True, **options)
 
 
 @dataclasses.dataclass
@@ -44,8 +61,8 @@ class PayloadChange:
         masses: the new mass of each moving body (kg, > 0).
     """
 
-    time: float = 0.0
-    masses: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    time: float = spec(0.0, low=0.0)
+    masses: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))  # (the model's)
 
 
 @dataclasses.dataclass
@@ -65,12 +82,12 @@ class PlantConfig:
         payload_change: optional :class:`PayloadChange`: new masses from a time on.
     """
 
-    model: str = "models/two_link_arm.urdf"
-    gravity: float = 9.8
-    masses: typing.Optional[np.ndarray] = None
-    viscous_friction: np.ndarray = _all_joints(0.0)
-    coulomb_friction: np.ndarray = _all_joints(0.0)
-    time_step: float = 0.0
+    model: str = spec("models/two_link_arm.urdf", kind="path", what="a URDF file path")
+    gravity: float = spec(9.8, low=0.0)
+    masses: typing.Optional[np.ndarray] = None  # (checked against the model's bodies)
+    viscous_friction: np.ndarray = _all_joints(0.0, low=0.0)
+    coulomb_friction: np.ndarray = _all_joints(0.0, low=0.0)
+    time_step: float = spec(0.0, low=0.0, high=MAX_TIME_STEP)
     payload_change: typing.Optional[PayloadChange] = None
 
 
@@ -78,8 +95,8 @@ class PlantConfig:
 class InitialState:
     """Initial joint positions q (rad) and velocities v (rad/s)."""
 
-    q: np.ndarray = _vec(0.09, -0.09)
-    v: np.ndarray = _all_joints(0.0)
+    q: np.ndarray = _vec(0.09, -0.09, **_ANGLE)
+    v: np.ndarray = _all_joints(0.0, **_VELOCITY)
 
 
 @dataclasses.dataclass
@@ -87,9 +104,9 @@ class ReferenceConfig:
     """``qd_i(t) = offset_i + amplitude_i sin(frequency_i t + phase_i)`` (THEORY.md section 2)."""
 
     amplitude: np.ndarray = _all_joints(0.1)
-    frequency: np.ndarray = _all_joints(0.5)
+    frequency: np.ndarray = _all_joints(0.5, low=0.0)
     phase: np.ndarray = _vec(math.pi / 2, 0.0)
-    offset: np.ndarray = _all_joints(0.0)
+    offset: np.ndarray = _all_joints(0.0, **_ANGLE)
 
 
 @dataclasses.dataclass
@@ -106,10 +123,10 @@ class MinimumJerk:
         move_time: how long it takes (s, > 0).
     """
 
-    start: np.ndarray = _all_joints(0.0)
-    goal: np.ndarray = _all_joints(0.0)
-    start_time: float = 0.0
-    move_time: float = 1.0
+    start: np.ndarray = _all_joints(0.0, **_ANGLE)
+    goal: np.ndarray = _all_joints(0.0, **_ANGLE)
+    start_time: float = spec(0.0, low=0.0)
+    move_time: float = spec(1.0, low=0.0, low_open=True)
 
 
 #: The reference kinds; untagged YAML (``reference: {amplitude: ...}``) is the sinusoid.
@@ -120,9 +137,9 @@ Reference = typing.Union[ReferenceConfig, MinimumJerk]
 class Sinusoidal:
     """``lambda_d_i = offset_i + amplitude_i sin(frequency_i t + phase_i)`` (N m)."""
 
-    offset: np.ndarray = _all_joints(0.5)
-    amplitude: np.ndarray = _all_joints(0.4)
-    frequency: np.ndarray = _all_joints(1.0)
+    offset: np.ndarray = _all_joints(0.5, **_TORQUE)
+    amplitude: np.ndarray = _all_joints(0.4, **_TORQUE)
+    frequency: np.ndarray = _all_joints(1.0, low=0.0)
     phase: np.ndarray = _vec(0.0, math.pi / 2)
 
 
@@ -130,10 +147,10 @@ class Sinusoidal:
 class Uniform:
     """Independent uniform values in [low, high), redrawn every ``period`` seconds."""
 
-    low: np.ndarray = _all_joints(0.0)
-    high: np.ndarray = _all_joints(1.0)
-    period: float = 0.005
-    seed: int = 0
+    low: np.ndarray = _all_joints(0.0, **_TORQUE)
+    high: np.ndarray = _all_joints(1.0, **_TORQUE)
+    period: float = spec(0.005, kind="period")
+    seed: int = spec(0, kind="seed")
 
 
 @dataclasses.dataclass
@@ -152,9 +169,9 @@ class Step:
         time: when it steps (s, >= 0).
     """
 
-    before: np.ndarray = _all_joints(0.0)
-    after: np.ndarray = _all_joints(1.0)
-    time: float = 1.0
+    before: np.ndarray = _all_joints(0.0, **_TORQUE)
+    after: np.ndarray = _all_joints(1.0, **_TORQUE)
+    time: float = spec(1.0, low=0.0)
 
 
 Disturbance = typing.Union[Sinusoidal, Uniform, NoDisturbance, Step]
@@ -176,12 +193,16 @@ class FaultsConfig:
             costs (THEORY.md section 11). The logs keep the commanded torque.
     """
 
-    effectiveness: np.ndarray = _all_joints(1.0)
-    fault_time: float = 0.0
-    torque_limit: typing.Optional[np.ndarray] = None
-    sensor_noise_std: typing.Optional[np.ndarray] = None
-    seed: int = 0
-    actuation_delay: int = 0
+    effectiveness: np.ndarray = _all_joints(1.0, low=0.0, high=1.0)
+    fault_time: float = spec(0.0, low=0.0)
+    torque_limit: typing.Optional[np.ndarray] = spec(
+        None, per_joint=True, optional=True, scalar=False, low=0.0, low_open=True
+    )
+    sensor_noise_std: typing.Optional[np.ndarray] = spec(
+        None, per_joint=True, size="state", optional=True, scalar=False, low=0.0
+    )
+    seed: int = spec(0, kind="seed")
+    actuation_delay: int = spec(0, kind="integer", low=0, high=MAX_DELAY)
 
 
 def _params(kind: str) -> typing.Any:

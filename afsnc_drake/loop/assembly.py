@@ -146,14 +146,13 @@ def compute_true_f(
         params = loop.controller.params
 
     if loop.f_model is None:
-        section = loop.resolved.plant if loop.resolved is not None else loop.scenario.plant
-        loop.f_model = make_model(section, loop.plant)
+        loop.f_model = make_model(loop.plant_section, loop.plant)
     plant, context, fv, fc = loop.f_model
     a, b, r = surface_coefficients(loop.kind, params)
     f = true_f_samples(
         plant, context, result.q, result.v, result.qd, result.vd, ad, a, b, r, fv, fc
     )
-    change = loop.scenario.plant.payload_change
+    change = loop.plant_section.payload_change
     if change is not None:  # from the payload change on, f is that of the new masses
         rows = result.t >= float(change.time) - 1e-12
         changed = plant.CreateDefaultContext()

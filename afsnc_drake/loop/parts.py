@@ -18,7 +18,7 @@ from afsnc_drake.config import checks
 from afsnc_drake.config.params import ControllerParams, with_actuator_limit
 from afsnc_drake.config.resolve import check_unmodelled
 from afsnc_drake.config.resolved import ResolvedScenario
-from afsnc_drake.config.scenario import Scenario
+from afsnc_drake.config.scenario import PlantConfig, Scenario
 from afsnc_drake.model.plant import add_arm
 from afsnc_drake.model.resolve import resolve_against
 from afsnc_drake.systems.controllers import make_controller
@@ -67,7 +67,14 @@ class ClosedLoop:
 
     @property
     def num_joints(self) -> int:
+        """n, the arm's number of joints."""
         return self.plant.num_velocities()
+
+    @property
+    def plant_section(self) -> PlantConfig:
+        """The ``plant`` section the loop was built from: the resolved one (its payload
+        change checked against the model) when there is one, else the scenario's."""
+        return self.resolved.plant if self.resolved is not None else self.scenario.plant
 
 
 def add_resolved_arm(

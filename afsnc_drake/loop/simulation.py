@@ -307,7 +307,7 @@ def advance_with_changes(
     Returns:
         The SimulatorStatus of the last AdvanceTo.
     """
-    change = loop.scenario.plant.payload_change
+    change = loop.plant_section.payload_change
     if change is not None and float(change.time) < end_time:
         status = simulator.AdvanceTo(float(change.time))
         context = simulator.get_mutable_context()

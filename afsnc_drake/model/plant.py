@@ -254,8 +254,7 @@ def make_plant(plant_config: typing.Any, time_step: float = 0.0) -> MultibodyPla
     for computing f(x) or inverse dynamics.
 
     Args:
-        plant_config: :class:`~afsnc_drake.config.scenario.PlantConfig` (or the resolved plant
-            section, :class:`~afsnc_drake.config.resolved.ResolvedPlant`).
+        plant_config: :class:`~afsnc_drake.config.scenario.PlantConfig` (raw or resolved).
         time_step: 0 for a continuous plant.
     """
     plant = MultibodyPlant(time_step)
@@ -328,8 +327,7 @@ def add_arm(
 
     Args:
         builder: a DiagramBuilder.
-        plant_config: :class:`~afsnc_drake.config.scenario.PlantConfig` (or the resolved plant
-            section, :class:`~afsnc_drake.config.resolved.ResolvedPlant`).
+        plant_config: :class:`~afsnc_drake.config.scenario.PlantConfig` (raw or resolved).
         time_step: 0 (default) for the continuous plant of THEORY.md section 1.
 
     Returns:
@@ -427,9 +425,8 @@ def add_external_force(
         builder: a DiagramBuilder.
         plant: the arm's MultibodyPlant.
         disturbance_port: the output port of lambda_d (n).
-        plant_config: the resolved plant section
-            (:class:`~afsnc_drake.config.resolved.ResolvedPlant`, friction per joint) or a
-            :class:`~afsnc_drake.config.scenario.PlantConfig` (resolved here).
+        plant_config: a :class:`~afsnc_drake.config.scenario.PlantConfig` (raw or
+            resolved; its friction checked here by the fields' constraints).
     """
     n = plant.num_velocities()
     fv, fc = resolve_friction(plant_config, n)

@@ -36,6 +36,7 @@ module and of :mod:`afsnc_drake.config.resolve`):
   checked against).
 """
 
+import dataclasses
 import typing
 
 import numpy as np
@@ -55,8 +56,8 @@ from afsnc_drake.config.resolve import (
     resolve_reference,
     resolve_timing,
 )
-from afsnc_drake.config.resolved import ResolvedPlant, ResolvedScenario, resolve_initial_state
-from afsnc_drake.config.scenario import Scenario, check_joint_counts
+from afsnc_drake.config.resolved import ResolvedScenario, resolve_initial_state
+from afsnc_drake.config.scenario import PlantConfig, Scenario, check_joint_counts
 from afsnc_drake.core.limits import TORQUE_LIMIT
 from afsnc_drake.errors import ConfigError
 from afsnc_drake.model.plant import ModelFacts, apply_masses, make_plant, model_facts
@@ -78,9 +79,7 @@ MAX_COULOMB_ACCELERATION = 5e3
 
 
 # --- the model ------------------------------------------------------------------------------
-def _check_model(
-    plant: MultibodyPlant, facts: ModelFacts, rp: ResolvedPlant, q0: np.ndarray
-) -> None:
+def _check_model(plant: MultibodyPlant, facts: ModelFacts, rp: PlantConfig, q0: np.ndarray) -> None:
     """The dynamics of the model at q(0): no constraints, a mass matrix every joint can
     accelerate, a weight within the torque limit, damping the integrator can step."""
     if facts.num_constraints:
@@ -140,9 +139,7 @@ def _dynamics_problem(
     return None
 
 
-def _check_friction(
-    plant: typing.Any, facts: ModelFacts, rp: ResolvedPlant, q0: np.ndarray
-) -> None:
+def _check_friction(plant: typing.Any, facts: ModelFacts, rp: PlantConfig, q0: np.ndarray) -> None:
     """Friction the integrator can step through: viscous damping decaying at most at
     :data:`MAX_DAMPING_RATE` (1 / the discrete step), Coulomb friction within the torque
     limit and, on a continuous plant, at most :data:`MAX_COULOMB_ACCELERATION` per unit of
@@ -208,7 +205,16 @@ def resolve_against(
     n = facts.num_joints
     check_joint_counts(scenario, n)  # list lengths, with a hint for 2-joint defaults
     fv, fc = resolve_friction(scenario.plant, n)
-    rp = ResolvedPlant(model, gravity, resolve_masses(scenario.plant, facts), fv, fc, h)
+    rp = dataclasses.replace(
+        scenario.plant,
+        model=model,
+        gravity=gravity,
+        masses=resolve_masses(scenario.plant, facts),
+        viscous_friction=fv,
+        coulomb_friction=fc,
+        time_step=h,
+        payload_change=None,
+    )
     log_bytes = (N + 2) * (7 * n + 2) * 8 * 2
     if log_bytes > MAX_LOG_BYTES:
         raise ConfigError(
@@ -220,7 +226,8 @@ def resolve_against(
     init = resolve_initial_state(scenario.initial_state, facts)
     _check_model(plant, facts, rp, init.q)
     if scenario.plant.payload_change is not None:
-        resolve_payload_change(scenario.plant.payload_change, facts)
+        change = resolve_payload_change(scenario.plant.payload_change, facts)
+        rp = dataclasses.replace(rp, payload_change=change)
     reference = resolve_reference(scenario.reference, n, facts)
     disturbance = resolve_disturbance(scenario.disturbance, n, duration)
     faults = resolve_faults(scenario.faults, n, T, duration)

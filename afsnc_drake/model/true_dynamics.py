@@ -254,9 +254,8 @@ def make_model(
     overrides in a context of its own, and the friction per joint.
 
     Args:
-        plant_config: the resolved plant section
-            (:class:`~afsnc_drake.config.resolved.ResolvedPlant`) or the scenario's
-            :class:`~afsnc_drake.config.scenario.PlantConfig`.
+        plant_config: the scenario's :class:`~afsnc_drake.config.scenario.PlantConfig`
+            (raw or resolved).
         plant: a finalized MultibodyPlant of that model to use (the closed loop's own:
             its dynamics are evaluated in a separate context, so the model is not parsed
             again), or None to build a standalone one.

@@ -42,7 +42,6 @@ from pydrake.systems.primitives import (
 )
 
 from afsnc_drake.config.resolve import resolve_faults
-from afsnc_drake.config.resolved import ResolvedFaults
 
 
 class EffectivenessFault(LeafSystem):
@@ -141,8 +140,8 @@ def add_actuator_faults(
     Args:
         builder: a DiagramBuilder.
         force_port: the commanded generalized force (n).
-        faults: the resolved section (:class:`~afsnc_drake.config.resolved.ResolvedFaults`),
-            or a :class:`~afsnc_drake.config.scenario.FaultsConfig` (resolved here).
+        faults: a :class:`~afsnc_drake.config.scenario.FaultsConfig` (checked here by
+            its section's one check, which a resolved section passes unchanged).
         num_joints: n.
         period: the control period T (s), the delay's sample period.
 
@@ -150,8 +149,7 @@ def add_actuator_faults(
         The output port of the applied torque (``force_port`` itself without faults).
     """
     n = num_joints
-    if not isinstance(faults, ResolvedFaults):
-        faults = resolve_faults(faults, n)
+    faults = resolve_faults(faults, n)
     port = force_port
     if faults.actuation_delay > 0:
         port = add_actuation_delay(builder, port, faults.actuation_delay, n, period)
@@ -182,8 +180,8 @@ def add_sensor_noise(
     Args:
         builder: a DiagramBuilder.
         state_port: the true plant state [q, v] (2n).
-        faults: the resolved section (:class:`~afsnc_drake.config.resolved.ResolvedFaults`),
-            or a :class:`~afsnc_drake.config.scenario.FaultsConfig` (resolved here).
+        faults: a :class:`~afsnc_drake.config.scenario.FaultsConfig` (checked here by
+            its section's one check, which a resolved section passes unchanged).
         num_joints: n.
         period: how often the noise is redrawn (s): the control period.
 
@@ -191,8 +189,7 @@ def add_sensor_noise(
         (port, random_sources): the measured state port (``state_port`` itself without
         noise) and the (RandomSource, seed) pairs to seed in each context.
     """
-    if not isinstance(faults, ResolvedFaults):
-        faults = resolve_faults(faults, num_joints)
+    faults = resolve_faults(faults, num_joints)
     if faults.sensor_noise_std is None:
         return state_port, []
     m = 2 * num_joints

@@ -22,15 +22,13 @@ from pydrake.systems.primitives import (
 )
 from pydrake.trajectories import PiecewisePolynomial
 
-from afsnc_drake.config.params import per_joint
-from afsnc_drake.config.resolve import resolve_disturbance, resolve_reference
-from afsnc_drake.config.resolved import (
-    ResolvedNoDisturbance,
-    ResolvedReference,
-    ResolvedSinusoidal,
-    ResolvedUniform,
+from afsnc_drake.config.resolve import (
+    resolve_disturbance,
+    resolve_minimum_jerk,
+    resolve_reference,
+    resolve_step,
 )
-from afsnc_drake.config.scenario import MinimumJerk, Step
+from afsnc_drake.config.scenario import MinimumJerk, ReferenceConfig, Sinusoidal, Step, Uniform
 
 
 def _sine_plus_offset(
@@ -61,9 +59,9 @@ def make_reference(
     analytic derivatives.
 
     Args:
-        reference_config: the resolved reference
-            (:class:`~afsnc_drake.config.resolved.ResolvedReference`), or a
-            :class:`~afsnc_drake.config.scenario.ReferenceConfig` (resolved here).
+        reference_config: a :class:`~afsnc_drake.config.scenario.ReferenceConfig`
+            (checked here by its section's one check, which a resolved section passes
+            unchanged) or a ``MinimumJerk``.
         num_joints: n.
         field: path for error messages.
 
@@ -74,9 +72,8 @@ def make_reference(
     if isinstance(reference_config, MinimumJerk):
         return make_minimum_jerk_reference(reference_config, num_joints, field)
     n = num_joints
-    ref = reference_config
-    if not isinstance(ref, ResolvedReference):
-        ref = resolve_reference(ref, n, path=field)
+    # (a ReferenceConfig: a MinimumJerk went to its own builder above)
+    ref = typing.cast(ReferenceConfig, resolve_reference(reference_config, n, path=field))
     builder = DiagramBuilder()
     sine, qd = _sine_plus_offset(builder, ref.amplitude, ref.frequency, ref.phase, ref.offset)
     mux = builder.AddNamedSystem("mux", Multiplexer([n, n]))
@@ -95,10 +92,9 @@ def make_disturbance(
     """The disturbance lambda_d of THEORY.md section 3.
 
     Args:
-        disturbance_config: the resolved disturbance
-            (:class:`~afsnc_drake.config.resolved.ResolvedSinusoidal`, ``ResolvedUniform`` or
-            ``ResolvedNoDisturbance``, or a ``!Step``), or the scenario's ``Sinusoidal``,
-            ``Uniform``, ``NoDisturbance`` or ``Step`` (resolved here).
+        disturbance_config: the scenario's ``Sinusoidal``, ``Uniform``,
+            ``NoDisturbance`` or ``Step`` (checked here by its section's one check, which
+            a resolved section passes unchanged).
         num_joints: n.
         field: path for error messages.
 
@@ -110,17 +106,16 @@ def make_disturbance(
     n = num_joints
     cfg = disturbance_config
     zeros: typing.Any = np.zeros(n)  # (Any: as in _sine_plus_offset)
-    if not isinstance(cfg, (ResolvedSinusoidal, ResolvedUniform, ResolvedNoDisturbance)):
-        cfg = resolve_disturbance(cfg, n, path=field)
+    cfg = resolve_disturbance(cfg, n, path=field)
     builder = DiagramBuilder()
     random_sources: list[tuple[System, int]] = []
     if isinstance(cfg, Step):
         out = builder.AddNamedSystem(
             "step", TrajectorySource(step_trajectory(cfg, n, field))
         ).get_output_port()
-    elif isinstance(cfg, ResolvedSinusoidal):
+    elif isinstance(cfg, Sinusoidal):
         _, out = _sine_plus_offset(builder, cfg.amplitude, cfg.frequency, cfg.phase, cfg.offset)
-    elif isinstance(cfg, ResolvedUniform):
+    elif isinstance(cfg, Uniform):
         rand = builder.AddNamedSystem(
             "uniform", RandomSource(RandomDistribution.kUniform, n, cfg.period)
         )
@@ -188,10 +183,8 @@ def minimum_jerk_trajectory(
             start time or a move time that is not > 0.
     """
     n = num_joints
-    start = per_joint(cfg.start, n, f"{field}.start", low=-np.inf)
-    goal = per_joint(cfg.goal, n, f"{field}.goal", low=-np.inf)
-    t0 = per_joint(cfg.start_time, 1, f"{field}.start_time", inclusive=True)[0]
-    duration = per_joint(cfg.move_time, 1, f"{field}.move_time")[0]
+    cfg = resolve_minimum_jerk(cfg, n, field)  # the section's one check
+    start, goal, t0, duration = cfg.start, cfg.goal, cfg.start_time, cfg.move_time
     d = goal - start
     # q(t0 + s) = start + d (10 (s/D)^3 - 15 (s/D)^4 + 6 (s/D)^5), coefficients in s.
     polys = np.empty((n, 1), dtype=object)
@@ -251,10 +244,8 @@ def step_trajectory(cfg: Step, num_joints: int, field: str = "disturbance") -> P
     Returns:
         A PiecewisePolynomial with n rows.
     """
-    n = num_joints
-    before = per_joint(cfg.before, n, f"{field}.before", low=-np.inf)
-    after = per_joint(cfg.after, n, f"{field}.after", low=-np.inf)
-    t = per_joint(cfg.time, 1, f"{field}.time", inclusive=True)[0]
+    cfg = resolve_step(cfg, num_joints, field)  # the section's one check
+    before, after, t = cfg.before, cfg.after, cfg.time
     if t == 0.0:
         return PiecewisePolynomial.ZeroOrderHold([0.0, 1.0], np.column_stack([after, after]))
     # Evaluated past its last break, a PiecewisePolynomial holds its last segment: after.
@@ -281,10 +272,6 @@ def reference_positions(
     if isinstance(reference_config, MinimumJerk):
         traj = minimum_jerk_trajectory(reference_config, n)
         return np.array([traj.value(ti)[:, 0] for ti in t])
-    ref = reference_config
-    return per_joint(ref.offset, n, "reference.offset", low=-np.inf) + per_joint(
-        ref.amplitude, n, "reference.amplitude", low=-np.inf
-    ) * np.sin(
-        per_joint(ref.frequency, n, "reference.frequency", inclusive=True) * t[:, None]
-        + per_joint(ref.phase, n, "reference.phase", low=-np.inf)
-    )
+    # the section's one check (a ReferenceConfig: a MinimumJerk was handled above)
+    ref = typing.cast(ReferenceConfig, resolve_reference(reference_config, n))
+    return ref.offset + ref.amplitude * np.sin(ref.frequency * t[:, None] + ref.phase)
