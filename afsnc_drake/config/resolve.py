@@ -202,11 +202,25 @@ def resolve_masses(plant_config: PlantConfig, facts: typing.Any) -> typing.Optio
     """
     if plant_config.masses is None:
         return None
+    return body_masses(plant_config.masses, facts.body_names, "plant.masses")
+
+
+def body_masses(masses: typing.Any, body_names: typing.Sequence[str], path: str) -> np.ndarray:
+    """Masses of the moving bodies, checked: a list of one finite mass > 0 (kg) per body.
+
+    Args:
+        masses: the field's value.
+        body_names: the model's moving bodies, in model order.
+        path: the field path named in the error (``plant.masses``, ...).
+
+    Returns:
+        A read-only array, one mass per body.
+    """
     return checks.vector(
-        plant_config.masses,
-        len(facts.body_names),
-        "plant.masses",
-        f"one per moving body: {', '.join(facts.body_names)}",
+        masses,
+        len(body_names),
+        path,
+        f"one per moving body: {', '.join(body_names)}",
         low=0.0,
         low_open=True,
         scalar=False,
@@ -482,14 +496,5 @@ def resolve_payload_change(
     """
     checks.instance(change, PayloadChange, path)
     change = checked(change, path)
-    bodies = facts.body_names
-    masses = checks.vector(
-        change.masses,
-        len(bodies),
-        f"{path}.masses",
-        what=f"one per moving body: {', '.join(bodies)}",
-        low=0.0,
-        low_open=True,
-        scalar=False,
-    )
+    masses = body_masses(change.masses, facts.body_names, f"{path}.masses")
     return dataclasses.replace(change, masses=masses)

@@ -14,9 +14,8 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Context, DiagramBuilder, System
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
-from afsnc_drake.config import checks
 from afsnc_drake.config.params import ControllerParams, with_actuator_limit
-from afsnc_drake.config.resolve import check_unmodelled
+from afsnc_drake.config.resolve import resolve_timing
 from afsnc_drake.config.resolved import ResolvedScenario
 from afsnc_drake.config.scenario import PlantConfig, Scenario
 from afsnc_drake.model.plant import add_arm
@@ -189,12 +188,7 @@ def add_loop_loggers(
 
 def num_samples(scenario: typing.Union[Scenario, ResolvedScenario]) -> int:
     """Number of control intervals N = duration / T, validated (the duration must be a
-    whole number of periods: :func:`~afsnc_drake.config.resolve.check_unmodelled`)."""
+    whole number of periods: :func:`~afsnc_drake.config.resolve.resolve_timing`)."""
     if isinstance(scenario, ResolvedScenario):
         return scenario.num_samples
-    T = checks.period(scenario.control_period, "control_period")
-    duration = checks.period(scenario.duration, "duration")
-    N = int(round(duration / T))
-    if N < 1 or abs(duration / T - N) > 1e-9 * max(1.0, duration / T):
-        check_unmodelled(scenario)  # raises the full message
-    return N
+    return resolve_timing(scenario)[3]

@@ -25,7 +25,8 @@ from pydrake.systems.framework import (
 from pydrake.systems.primitives import Gain
 
 from afsnc_drake.config import checks
-from afsnc_drake.config.resolve import resolve_friction
+from afsnc_drake.config.constraints import check_fields
+from afsnc_drake.config.resolve import body_masses, resolve_friction
 from afsnc_drake.config.scenario import resolve_model_path
 from afsnc_drake.errors import ConfigError
 
@@ -125,7 +126,7 @@ def check_fully_actuated(plant: MultibodyPlant, field: str = "plant.model") -> n
 
 def configure_plant(plant: MultibodyPlant, plant_config: typing.Any) -> None:
     """Sets gravity (before or after Finalize)."""
-    g = checks.number(plant_config.gravity, "plant.gravity", low=0.0)
+    g = check_fields(plant_config, "plant", names=("gravity",))["gravity"]  # its constraint
     # (Any: the stub wants an ndarray; Drake takes a list as well)
     gravity: typing.Any = plant.mutable_gravity_field()
     gravity.set_gravity_vector([0.0, 0.0, -g])
@@ -156,15 +157,7 @@ def apply_masses(
     if masses is None:
         return
     bodies = moving_bodies(plant)
-    arr = checks.vector(
-        masses,
-        len(bodies),
-        "plant.masses",
-        f"one per moving body: {', '.join(b.name() for b in bodies)}",
-        low=0.0,
-        low_open=True,
-        scalar=False,
-    )
+    arr = body_masses(masses, [b.name() for b in bodies], "plant.masses")
     for body, m in zip(bodies, arr):
         body.SetMass(plant_context, float(m))
 
