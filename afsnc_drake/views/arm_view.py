@@ -13,10 +13,15 @@ Typical use (before ``builder.Build()``)::
     view = add_arm_view(builder, loop, start_meshcat())
 """
 
+from __future__ import annotations
+
 import dataclasses
 import math
+import os
+import typing
 
 import numpy as np
+import numpy.typing as npt
 from pydrake.geometry import (
     IllustrationProperties,
     Meshcat,
@@ -25,16 +30,20 @@ from pydrake.geometry import (
     Rgba,
     Role,
     SceneGraph,
+    SourceId,
 )
 from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import PackageMap, Parser
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import BodyIndex
-from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.multibody.tree import BodyIndex, ModelInstanceIndex, RigidBody
+from pydrake.systems.framework import Context, DiagramBuilder, LeafSystem, OutputPort, System
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from afsnc_drake.errors import ConfigError
 from afsnc_drake.model.plant import load_arm_into, moving_bodies
+
+if typing.TYPE_CHECKING:
+    from afsnc_drake.loop.parts import ClosedLoop
 
 #: Visualizer publish period (s): binary-friendly, so that its events never land a
 #: rounding error away from the 5 ms control events (Drake #15021).
@@ -50,7 +59,7 @@ ACTUAL_PATH_COLOR = Rgba(0.2, 0.4, 0.8, 1.0)
 DESIRED_PATH_COLOR = Rgba(0.85, 0.6, 0.0, 1.0)
 
 
-def _recolor(scene_graph, source_id, rgba):
+def _recolor(scene_graph: SceneGraph, source_id: SourceId, rgba: Rgba) -> None:
     """Replaces the illustration colour of every geometry of ``source_id``."""
     inspector = scene_graph.model_inspector()
     for gid in inspector.GetAllGeometryIds():
@@ -67,7 +76,7 @@ def _recolor(scene_graph, source_id, rgba):
         scene_graph.AssignRole(source_id, gid, props)
 
 
-def tip_point(plant: MultibodyPlant) -> tuple[object, np.ndarray]:
+def tip_point(plant: MultibodyPlant) -> tuple[RigidBody, npt.NDArray[np.float64]]:
     """The point traced as the arm's tip: the centre of mass of the last moving body (for
     the paper's arm, the point mass at the end of link 2), or the body origin when it has
     no mass.
@@ -112,7 +121,7 @@ class TipPaths(LeafSystem):
         actual_color: Rgba,
         desired_color: Rgba,
         period: float = PUBLISH_PERIOD,
-    ):
+    ) -> None:
         LeafSystem.__init__(self)
         self._plant = plant
         self._context = plant.CreateDefaultContext()
@@ -120,7 +129,7 @@ class TipPaths(LeafSystem):
         self._meshcat = meshcat
         self._path = path
         self._colors = {"actual": actual_color, "desired": desired_color}
-        self._points = {"actual": [], "desired": []}
+        self._points: dict[str, list[npt.NDArray[np.float64]]] = {"actual": [], "desired": []}
         n = plant.num_positions()
         self._n = n
         self.DeclareVectorInputPort("state", 2 * n)
@@ -129,7 +138,7 @@ class TipPaths(LeafSystem):
         self.DeclarePeriodicPublishEvent(period, 0.0, self._append)
         self.DeclareForcedPublishEvent(self._append)
 
-    def tip_position(self, q):
+    def tip_position(self, q: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """World position of the traced tip point at joint positions ``q``.
 
         Args:
@@ -138,29 +147,38 @@ class TipPaths(LeafSystem):
         Returns:
             The (3,) position in the world frame (m).
         """
-        self._plant.SetPositions(self._context, q)
+        # (Any: pydrake's stubs spell arrays as ndarray[float64[m, 1]], which numpy's do not
+        # match)
+        positions: typing.Any = q
+        p_BT: typing.Any = self._p_BT.reshape(3, 1)
+        self._plant.SetPositions(self._context, positions)
         return self._plant.CalcPointsPositions(
             self._context,
             self._body.body_frame(),
-            self._p_BT.reshape(3, 1),
+            p_BT,
             self._plant.world_frame(),
         )[:, 0]
 
-    def _restart(self, context):
+    def _restart(self, context: Context) -> None:
         # The periodic event at t = 0 draws the first point.
         for points in self._points.values():
             points.clear()
 
-    def _append(self, context):
+    def _append(self, context: Context) -> None:
         for name, port in (("actual", 0), ("desired", 1)):
-            q = self.get_input_port(port).Eval(context)[: self._n]
+            # (Any: the stubs' Eval returns object)
+            state: typing.Any = self.get_input_port(port).Eval(context)
+            q = state[: self._n]
             self._points[name].append(self.tip_position(q))
-            pts = np.array(self._points[name]).T
+            # (Any: as in tip_position, for SetLine's (3, n) vertices)
+            pts: typing.Any = np.array(self._points[name]).T
             if pts.shape[1] >= 2:
                 self._meshcat.SetLine(f"{self._path}/{name}", pts, 2.0, self._colors[name])
 
 
-def _load_ghost(ghost_plant: MultibodyPlant, model, package_map: PackageMap | None) -> None:
+def _load_ghost(
+    ghost_plant: MultibodyPlant, model: str | os.PathLike[str], package_map: PackageMap | None
+) -> None:
     """Parses the arm's ``model`` into the ghost plant: a file path as the simulation
     does (:func:`~afsnc_drake.model.plant.load_arm_into`), or a ``package://`` URL through
     Drake's package map (``package_map``: the packages the user's own Parser knew)."""
@@ -169,7 +187,8 @@ def _load_ghost(ghost_plant: MultibodyPlant, model, package_map: PackageMap | No
         if package_map is not None:
             parser.package_map().AddMap(package_map)
         try:
-            parser.AddModels(url=model)
+            # (Drake binds AddModels(url=) to this very method; the stubs know only this name)
+            parser.AddModelsFromUrl(model)
         except Exception as exc:
             first = str(exc).strip().splitlines()[0][:200] if str(exc).strip() else type(exc)
             raise ConfigError(
@@ -180,7 +199,11 @@ def _load_ghost(ghost_plant: MultibodyPlant, model, package_map: PackageMap | No
     load_arm_into(ghost_plant, model, field="model")
 
 
-def _copy_base_welds(plant: MultibodyPlant, model_instance, ghost_plant: MultibodyPlant) -> None:
+def _copy_base_welds(
+    plant: MultibodyPlant,
+    model_instance: ModelInstanceIndex | None,
+    ghost_plant: MultibodyPlant,
+) -> None:
     """Welds each root body of the (unfinalized) ghost, one no joint of its model
     moves, to the world at the pose the same body has in ``plant`` where the user welded
     it there (e.g. ``plant.WeldFrames(world, base, X_WB)`` in their code): without it the
@@ -229,19 +252,19 @@ class ArmView:
     """
 
     prefix: str
-    visualizer: object
-    ghost_visualizer: object
-    ghost_plant: object
-    tip_paths: object
-    offset: np.ndarray
+    visualizer: MeshcatVisualizer
+    ghost_visualizer: MeshcatVisualizer | None
+    ghost_plant: MultibodyPlant | None
+    tip_paths: TipPaths | None
+    offset: npt.NDArray[np.float64]
 
 
 def add_arm_view(
     builder: DiagramBuilder,
-    loop=None,
+    loop: ClosedLoop | None = None,
     meshcat: Meshcat | None = None,
     prefix: str = "arm",
-    offset=(0.0, 0.0, 0.0),
+    offset: npt.ArrayLike = (0.0, 0.0, 0.0),
     color: Rgba | None = None,
     ghost: bool = True,
     tip_paths: bool = True,
@@ -249,9 +272,9 @@ def add_arm_view(
     *,
     plant: MultibodyPlant | None = None,
     scene_graph: SceneGraph | None = None,
-    desired_state=None,
-    model=None,
-    model_instance=None,
+    desired_state: OutputPort | None = None,
+    model: str | os.PathLike[str] | None = None,
+    model_instance: ModelInstanceIndex | None = None,
     package_map: PackageMap | None = None,
 ) -> ArmView:
     """Adds a simulated arm, a ghost arm at qd and the tip paths to ``meshcat``, for the
@@ -301,12 +324,14 @@ def add_arm_view(
         raise ConfigError(
             "meshcat.publish_period", f"must be a number of seconds > 0, got {publish_period!r}"
         )
-    offset = np.asarray(offset, dtype=float).reshape(3)
+    # (Any: pydrake's stubs spell arrays as ndarray[float64[3, 1]], which numpy's do not match)
+    p_WV: typing.Any = np.asarray(offset, dtype=float).reshape(3)
     if meshcat is None:
         raise ConfigError("meshcat", "add_arm_view needs a Meshcat (start_meshcat())")
     if loop is not None:
-        plant, scene_graph = loop.plant, loop.scene_graph
-        desired_state = loop.reference.GetOutputPort("desired_state")
+        # (ClosedLoop types its SceneGraph and its reference Diagram as object)
+        plant, scene_graph = loop.plant, typing.cast(SceneGraph, loop.scene_graph)
+        desired_state = typing.cast(System, loop.reference).GetOutputPort("desired_state")
         model, model_instance = loop.scenario.plant.model, None
     elif plant is None or scene_graph is None or model is None:
         raise ConfigError(
@@ -321,7 +346,8 @@ def add_arm_view(
         else plant.get_state_output_port(model_instance)
     )
     if color is not None:
-        _recolor(scene_graph, plant.get_source_id(), color)
+        # (the plant of a SceneGraph has a SourceId; the stubs allow None)
+        _recolor(scene_graph, typing.cast(SourceId, plant.get_source_id()), color)
     visualizer = MeshcatVisualizer.AddToBuilder(
         builder,
         scene_graph,
@@ -332,15 +358,18 @@ def add_arm_view(
     )
     visualizer.set_name(f"meshcat_{prefix.replace('/', '_')}_actual")
 
-    ghost_plant = ghost_visualizer = None
-    if ghost or tip_paths:
+    ghost_plant: MultibodyPlant | None = None
+    ghost_visualizer: MeshcatVisualizer | None = None
+    paths: TipPaths | None = None
+    # (desired_port is None only when neither the ghost nor the tip paths are drawn)
+    if desired_port is not None and (ghost or tip_paths):
         # A second, visual-only plant of the same URDF, with its own SceneGraph.
         ghost_plant = MultibodyPlant(0.0)
         ghost_plant.set_name(f"{prefix.replace('/', '_')}_ghost_plant")
-        ghost_scene_graph = None
-        if ghost:
-            ghost_scene_graph = builder.AddNamedSystem(
-                f"{prefix.replace('/', '_')}_ghost_scene_graph", SceneGraph()
+        ghost_scene_graph = SceneGraph() if ghost else None
+        if ghost_scene_graph is not None:
+            builder.AddNamedSystem(
+                f"{prefix.replace('/', '_')}_ghost_scene_graph", ghost_scene_graph
             )
             ghost_plant.RegisterAsSourceForSceneGraph(ghost_scene_graph)
         _load_ghost(ghost_plant, model, package_map)
@@ -354,47 +383,45 @@ def add_arm_view(
                 f"{ghost_plant.num_velocities()} velocities; desired_state has {size} entries "
                 "([qd, vd] of the arm's joints)",
             )
-    if ghost:
-        to_pose = builder.AddNamedSystem(
-            f"{prefix.replace('/', '_')}_ghost_pose",
-            MultibodyPositionToGeometryPose(ghost_plant, input_multibody_state=True),
-        )
-        builder.Connect(desired_port, to_pose.get_input_port())
-        builder.Connect(
-            to_pose.get_output_port(),
-            ghost_scene_graph.get_source_pose_port(ghost_plant.get_source_id()),
-        )
-        _recolor(ghost_scene_graph, ghost_plant.get_source_id(), GHOST_COLOR)
-        ghost_visualizer = MeshcatVisualizer.AddToBuilder(
-            builder,
-            ghost_scene_graph,
-            meshcat,
-            MeshcatVisualizerParams(
-                publish_period=period, prefix=f"{prefix}/desired/arm", role=Role.kIllustration
-            ),
-        )
-        ghost_visualizer.set_name(f"meshcat_{prefix.replace('/', '_')}_desired")
-
-    paths = None
-    if tip_paths:
-        paths = builder.AddNamedSystem(
-            f"{prefix.replace('/', '_')}_tip_paths",
-            TipPaths(
+        if ghost_scene_graph is not None:  # the ghost
+            to_pose = MultibodyPositionToGeometryPose(ghost_plant, input_multibody_state=True)
+            builder.AddNamedSystem(f"{prefix.replace('/', '_')}_ghost_pose", to_pose)
+            builder.Connect(desired_port, to_pose.get_input_port())
+            # (registered with ghost_scene_graph above: it has a SourceId)
+            ghost_source = typing.cast(SourceId, ghost_plant.get_source_id())
+            builder.Connect(
+                to_pose.get_output_port(),
+                ghost_scene_graph.get_source_pose_port(ghost_source),
+            )
+            _recolor(ghost_scene_graph, ghost_source, GHOST_COLOR)
+            ghost_visualizer = MeshcatVisualizer.AddToBuilder(
+                builder,
+                ghost_scene_graph,
+                meshcat,
+                MeshcatVisualizerParams(
+                    publish_period=period, prefix=f"{prefix}/desired/arm", role=Role.kIllustration
+                ),
+            )
+            ghost_visualizer.set_name(f"meshcat_{prefix.replace('/', '_')}_desired")
+        if tip_paths:
+            paths = TipPaths(
                 ghost_plant,
                 meshcat,
                 f"/drake/{prefix}/tip_path",
                 color if color is not None else ACTUAL_PATH_COLOR,
                 DESIRED_PATH_COLOR,
                 period,
-            ),
-        )
-        builder.Connect(state_port, paths.get_input_port(0))
-        builder.Connect(desired_port, paths.get_input_port(1))
+            )
+            builder.AddNamedSystem(f"{prefix.replace('/', '_')}_tip_paths", paths)
+            builder.Connect(state_port, paths.get_input_port(0))
+            builder.Connect(desired_port, paths.get_input_port(1))
 
     # The offset sits on the parent of the visualizers' prefixes, which they never delete.
-    meshcat.SetTransform(f"/drake/{prefix}", RigidTransform(offset))
+    meshcat.SetTransform(f"/drake/{prefix}", RigidTransform(p_WV))
     # The ghost sits GHOST_DEPTH behind the arm (away from the -y camera): no z-fighting
     # where they coincide, and no visible shift under the orthographic camera.
     if ghost:
-        meshcat.SetTransform(f"/drake/{prefix}/desired", RigidTransform([0.0, GHOST_DEPTH, 0.0]))
-    return ArmView(prefix, visualizer, ghost_visualizer, ghost_plant, paths, offset)
+        # (Any: the stubs take an ndarray where pybind11 converts any sequence)
+        p_VD: typing.Any = [0.0, GHOST_DEPTH, 0.0]
+        meshcat.SetTransform(f"/drake/{prefix}/desired", RigidTransform(p_VD))
+    return ArmView(prefix, visualizer, ghost_visualizer, ghost_plant, paths, p_WV)

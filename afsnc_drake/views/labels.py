@@ -11,15 +11,20 @@ Typical use::
 import base64
 import io
 import json
+import typing
 
 import numpy as np
+import numpy.typing as npt
 from pydrake.common import MemoryFile
 from pydrake.geometry import InMemoryMesh, Mesh, Meshcat, Rgba
 from pydrake.math import RigidTransform
 
 
-def _text_png(text, rgb, height_px=96):
-    """PNG bytes of ``text`` in colour ``rgb`` (0..1) on a transparent background."""
+def _text_png(
+    text: str, rgb: tuple[float, float, float], height_px: int = 96
+) -> tuple[bytes, float]:
+    """PNG bytes of ``text`` in colour ``rgb`` (0..1) on a transparent background, and
+    the image's width / height."""
     import matplotlib
     from PIL import Image, ImageDraw, ImageFont
 
@@ -27,7 +32,7 @@ def _text_png(text, rgb, height_px=96):
     font = ImageFont.truetype(font_path, int(height_px * 0.75))
     left, top, right, bottom = font.getbbox(text)
     pad = height_px // 8
-    width = right - left + 2 * pad
+    width = int(right - left) + 2 * pad  # (getbbox gives ints; Pillow's types say float)
     # Power-of-two-friendly sizes are not required by WebGL 2; keep it tight.
     image = Image.new("RGBA", (width, height_px), (255, 255, 255, 0))
     draw = ImageDraw.Draw(image)
@@ -38,7 +43,7 @@ def _text_png(text, rgb, height_px=96):
     return buf.getvalue(), width / height_px
 
 
-def _label_gltf(png, aspect, height):
+def _label_gltf(png: bytes, aspect: float, height: float) -> str:
     """An embedded glTF 2.0 of one unlit, textured, double-sided quad, ``height`` m tall
     and ``aspect * height`` wide, in the x-z plane facing -y (Drake's frame; Drake reads
     glTF as y-up, so the quad is written in glTF axes: x right, y up, z towards -y)."""
@@ -115,7 +120,7 @@ def set_label(
     path: str,
     text: object,
     color: Rgba,
-    position,
+    position: npt.ArrayLike,
     height: float = 0.12,
     max_width: float | None = None,
 ) -> None:
@@ -141,4 +146,6 @@ def set_label(
     gltf = _label_gltf(png, aspect, height)
     mesh = Mesh(InMemoryMesh(mesh_file=MemoryFile(gltf, ".gltf", "label.gltf")))
     meshcat.SetObject(path, mesh)
-    meshcat.SetTransform(path, RigidTransform(np.asarray(position, dtype=float)))
+    # (Any: pydrake's stubs spell arrays as ndarray[float64[3, 1]], which numpy's do not match)
+    p_WL: typing.Any = np.asarray(position, dtype=float)
+    meshcat.SetTransform(path, RigidTransform(p_WL))

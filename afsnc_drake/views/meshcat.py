@@ -21,16 +21,25 @@ Typical use::
     write_replay(meshcat, "afsnc.html")
 """
 
+from __future__ import annotations
+
 import dataclasses
+import functools
 import math
+import os
+import typing
+from collections.abc import Callable, Iterable
 
 import numpy as np
+import numpy.typing as npt
 from pydrake.geometry import Meshcat, MeshcatParams, Rgba
 from pydrake.math import RigidTransform
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from afsnc_drake.config.params import CONTROLLER_KINDS, check_kind
+from afsnc_drake.config.scenario import Scenario
 from afsnc_drake.core.kinds import get_kind
 from afsnc_drake.errors import ConfigError
 from afsnc_drake.model.plant import moving_bodies
@@ -43,14 +52,23 @@ from afsnc_drake.views.arm_view import (
 )
 from afsnc_drake.views.labels import set_label
 
+if typing.TYPE_CHECKING:
+    from afsnc_drake.errors import SimulationDiverged
+    from afsnc_drake.loop.parts import ClosedLoop
+    from afsnc_drake.loop.simulation import SimulationResult
+
 #: Meshcat binds here unless told otherwise: loopback only.
 DEFAULT_HOST = "localhost"
 #: Colour of each controller's arm in a comparison (the registry's ``meshcat_rgba``:
 #: matplotlib's tab10 red, purple, blue, green for the paper's four).
-CONTROLLER_COLORS = {kind: Rgba(*get_kind(kind).meshcat_rgba) for kind in CONTROLLER_KINDS}
+CONTROLLER_COLORS: dict[str, Rgba] = {
+    kind: Rgba(*get_kind(kind).meshcat_rgba) for kind in CONTROLLER_KINDS
+}
 
 
-def start_meshcat(host=DEFAULT_HOST, port=None):
+def start_meshcat(
+    host: str = DEFAULT_HOST, port: int | np.integer[typing.Any] | None = None
+) -> Meshcat:
     """Starts a Meshcat server (Drake's own) bound to ``host``.
 
     Args:
@@ -98,26 +116,29 @@ def start_meshcat(host=DEFAULT_HOST, port=None):
 # --- layout, camera ------------------------------------------------------------------
 
 
-def _extent(plant, positions):
+def _extent(
+    plant: MultibodyPlant, positions: Iterable[npt.NDArray[np.float64]]
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """(min, max) world x-z box of every moving body's origin and the tip over a
     sequence of joint positions, with the base at the origin."""
     context = plant.CreateDefaultContext()
     body, p_BT = tip_point(plant)
-    points = [np.zeros(3)]
+    # (Any: pydrake's stubs spell arrays as ndarray[float64[m, n]], which numpy's do not match)
+    p_BQ: typing.Any = p_BT.reshape(3, 1)
+    points: list[typing.Any] = [np.zeros(3)]  # (Any: numpy's and the stubs' arrays, mixed)
     for q in positions:
-        plant.SetPositions(context, q)
+        q_any: typing.Any = q  # (Any: as p_BQ)
+        plant.SetPositions(context, q_any)
         for b in moving_bodies(plant):
             points.append(b.EvalPoseInWorld(context).translation())
         points.append(
-            plant.CalcPointsPositions(
-                context, body.body_frame(), p_BT.reshape(3, 1), plant.world_frame()
-            )[:, 0]
+            plant.CalcPointsPositions(context, body.body_frame(), p_BQ, plant.world_frame())[:, 0]
         )
     pts = np.array(points)
     return pts.min(axis=0), pts.max(axis=0)
 
 
-def _desired_positions(scenario, n, samples=64):
+def _desired_positions(scenario: Scenario, n: int, samples: int = 64) -> npt.NDArray[np.float64]:
     """qd at ``samples`` times over the scenario (any reference kind), plus q(0)."""
     from afsnc_drake.systems.sources import reference_positions
 
@@ -140,14 +161,14 @@ class Layout:
         hi_all: (3,) upper corner of the whole drawing.
     """
 
-    offsets: np.ndarray
-    lo: np.ndarray
-    hi: np.ndarray
+    offsets: npt.NDArray[np.float64]
+    lo: npt.NDArray[np.float64]
+    hi: npt.NDArray[np.float64]
     label_height: float
-    lo_all: np.ndarray
-    hi_all: np.ndarray
+    lo_all: npt.NDArray[np.float64]
+    hi_all: npt.NDArray[np.float64]
 
-    def label_position(self, i):
+    def label_position(self, i: int) -> npt.NDArray[np.float64]:
         """Lower-left corner of arm ``i``'s label, above its box.
 
         Args:
@@ -158,7 +179,7 @@ class Layout:
         """
         return self.offsets[i] + np.array([self.lo[0], -0.2, self.hi[2] + 0.5 * self.label_height])
 
-    def legend_position(self):
+    def legend_position(self) -> npt.NDArray[np.float64]:
         """Lower-left corner of the legend, above everything.
 
         Returns:
@@ -167,7 +188,7 @@ class Layout:
         return np.array([self.lo_all[0], -0.2, self.hi_all[2] - 1.2 * self.label_height])
 
 
-def grid_layout(scenario, plant, count, columns=2):
+def grid_layout(scenario: Scenario, plant: MultibodyPlant, count: int, columns: int = 2) -> Layout:
     """Lays ``count`` copies of the arm out on a grid in the x-z plane, left to right
     then top to bottom (the bottom row at z = 0), spaced by the arm's x-z extent over the
     desired path, with room for a label above each arm and a legend on top.
@@ -202,7 +223,7 @@ def grid_layout(scenario, plant, count, columns=2):
     return Layout(offsets + shift, lo, hi, label, lo_all + shift, hi_all + shift)
 
 
-def frame_camera(meshcat, width, height, aspect=1.6):
+def frame_camera(meshcat: Meshcat, width: float, height: float, aspect: float = 1.6) -> None:
     """Looks at the x-z box [0, width] x [0, height] (m) with an orthographic camera
     from the -y side: the arm moves in the x-z plane, and with an orthographic camera the
     ghost and the arm line up exactly as they are in that plane, whatever their depth.
@@ -221,8 +242,10 @@ def frame_camera(meshcat, width, height, aspect=1.6):
     """
     top = max(float(height), float(width) / float(aspect))
     margin = (top - float(height)) / 2.0
+    # (Any: the stubs take an ndarray where pybind11 converts any sequence)
+    p_WC: typing.Any = [0.0, -10.0, 0.0]
     meshcat.Set2dRenderMode(
-        RigidTransform([0.0, -10.0, 0.0]), -margin, width + margin, -margin, float(height) + margin
+        RigidTransform(p_WC), -margin, width + margin, -margin, float(height) + margin
     )
 
 
@@ -244,13 +267,13 @@ class MeshcatRun:
     """
 
     kind: str
-    loop: object
+    loop: ClosedLoop
     view: ArmView
-    result: object = None
-    error: object = None
+    result: SimulationResult | None = None
+    error: SimulationDiverged | None = None
 
 
-def _check_rate(rate):
+def _check_rate(rate: float) -> float:
     try:
         value = float(rate)
     except (TypeError, ValueError):
@@ -265,16 +288,16 @@ def _check_rate(rate):
 
 
 def simulate_in_meshcat(
-    scenario,
-    controllers,
-    meshcat,
-    rate=1.0,
-    record=True,
-    live=True,
-    publish_period=PUBLISH_PERIOD,
-    on_result=None,
-    keep_going=False,
-):
+    scenario: Scenario,
+    controllers: Iterable[str],
+    meshcat: Meshcat,
+    rate: float = 1.0,
+    record: bool = True,
+    live: bool = True,
+    publish_period: float = PUBLISH_PERIOD,
+    on_result: Callable[[str, SimulationResult | SimulationDiverged], object] | None = None,
+    keep_going: bool = False,
+) -> list[MeshcatRun]:
     """Runs each controller on ``scenario`` in turn, drawing it in ``meshcat``: one arm
     (with its ghost at qd and tip paths) per controller, laid out side by side when there
     are several, coloured per controller with a label.
@@ -317,8 +340,8 @@ def simulate_in_meshcat(
             frames_per_second=1.0 / float(publish_period),
             set_visualizations_while_recording=bool(live),
         )
-    runs = []
-    layout = None
+    runs: list[MeshcatRun] = []
+    layout: Layout | None = None
     try:
         for i, kind in enumerate(controllers):
             builder = DiagramBuilder()
@@ -339,30 +362,32 @@ def simulate_in_meshcat(
             loop.diagram = builder.Build()
             loop.diagram.set_name(f"closed_loop_{kind}_meshcat")
             label_color = CONTROLLER_COLORS[kind] if several else ACTUAL_PATH_COLOR
-            label = dict(
+            label = functools.partial(
+                set_label,
                 meshcat=meshcat,
                 path=f"/drake/labels/{kind}",
                 color=label_color,
                 position=layout.label_position(i),
                 height=layout.label_height,
             )
-            set_label(text=kind.upper(), **label)
+            label(text=kind.upper())
             simulator = Simulator(loop.diagram)
             simulator.set_target_realtime_rate(rate)
             run = MeshcatRun(kind, loop, view)
             runs.append(run)
+            outcome: SimulationResult | SimulationDiverged
             try:
-                run.result = run_checked(loop, simulator)
+                outcome = run.result = run_checked(loop, simulator)
             except SimulationDiverged as exc:
                 if not keep_going:
                     raise
-                run.error = exc
-                set_label(text=f"{kind.upper()}  diverged at t = {exc.time:.3f} s", **label)
+                outcome = run.error = exc
+                label(text=f"{kind.upper()}  diverged at t = {exc.time:.3f} s")
             else:
                 rms = " / ".join(f"{x:.4f}" for x in run.result.metrics["rms"])
-                set_label(text=f"{kind.upper()}  rms {rms} rad", **label)
+                label(text=f"{kind.upper()}  rms {rms} rad")
             if on_result is not None:
-                on_result(kind, run.result if run.error is None else run.error)
+                on_result(kind, outcome)
     finally:
         if layout is not None:
             set_label(
@@ -380,7 +405,7 @@ def simulate_in_meshcat(
     return runs
 
 
-def write_replay(meshcat, path):
+def write_replay(meshcat: Meshcat, path: str | os.PathLike[str]) -> int:
     """Writes Meshcat's self-contained ``StaticHtml()`` (scene plus recorded animation)
     to ``path``, atomically. Publish the recording first (as
     :func:`simulate_in_meshcat` does).

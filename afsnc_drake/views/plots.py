@@ -5,16 +5,61 @@ Every function takes ``logs``, a dict from controller kind to the arrays of its
 order the curves are drawn, and writes one PNG atomically.
 """
 
+from __future__ import annotations
+
 import contextlib
 import functools
 import io as _io
+import os
+import types
+import typing
+from collections.abc import Callable, Mapping
+from pathlib import Path
 
 import numpy as np
+import numpy.typing as npt
 
 from afsnc_drake.config.params import CONTROLLER_KINDS
 from afsnc_drake.core.kinds import get_kind
 from afsnc_drake.core.metrics import AVERAGE_S, moving_average  # noqa: F401  (re-exported)
 from afsnc_drake.files.outputs import write_bytes
+
+if typing.TYPE_CHECKING:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.transforms import Bbox
+    from matplotlib.typing import RcKeyType
+
+#: One controller's logged arrays by name (its ``log.npz``, or
+#: :meth:`~afsnc_drake.loop.simulation.SimulationResult.arrays`).
+Log = Mapping[str, npt.NDArray[np.float64]]
+#: The logs of a comparison: controller kind -> its :data:`Log`, in drawing order.
+Logs = Mapping[str, Log]
+#: A function of one log giving an (N, n) array to draw.
+Series = Callable[[Log], npt.NDArray[np.float64]]
+#: A function (logs, joint index) -> (low, high) y-limits of a zoomed Axes.
+ZoomLimits = Callable[[Logs, int], tuple[float, float]]
+
+
+class FigureFrame(typing.TypedDict, total=False):
+    """The one Figure that Figs. 2-5 of a :func:`make_figures` are drawn on in turn (the
+    ``frame`` of :func:`figure_position` and its siblings): pass an empty dict; the first
+    figure fills it.
+
+    Attributes:
+        n: the number of joints (rows) of the Axes.
+        fig: the Figure.
+        axes: its (n, 2) array of Axes.
+        dpi: the Figure's dpi as made (restored before each reuse).
+    """
+
+    n: int
+    fig: Figure
+    # (Any: an object array of Axes; numpy types its items as object_, without the Axes'
+    # methods)
+    axes: typing.Any
+    dpi: float
+
 
 #: The figures ``compare`` draws (Figures 2-6 of the paper; the file names, THEORY.md
 #: section 9).
@@ -28,9 +73,13 @@ FIGURES = (
 
 
 @functools.cache
-def pyplot():
+def pyplot() -> types.ModuleType:  # matplotlib.pyplot (a module has no finer type)
     """matplotlib.pyplot on the Agg backend, imported on first use (importing this module,
-    for :data:`FIGURES` or :data:`STYLE`, costs no matplotlib)."""
+    for :data:`FIGURES` or :data:`STYLE`, costs no matplotlib).
+
+    Returns:
+        The ``matplotlib.pyplot`` module.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -39,7 +88,8 @@ def pyplot():
     return plt
 
 
-def new_figure(**kwargs):
+# (kwargs Any: the keywords of matplotlib's Figure, each typed there)
+def new_figure(**kwargs: typing.Any) -> Figure:
     """A matplotlib Figure on its own Agg canvas, outside pyplot (so not to be closed
     with pyplot; nothing holds it once dropped): ``matplotlib.pyplot`` is not imported.
 
@@ -58,7 +108,7 @@ def new_figure(**kwargs):
     return fig
 
 
-def _close(fig):
+def _close(fig: Figure) -> None:
     """Closes a figure of pyplot's; one of :func:`new_figure` needs nothing."""
     if fig.canvas.manager is not None:
         pyplot().close(fig)
@@ -66,7 +116,7 @@ def _close(fig):
 
 #: Line colours and labels per controller kind (the registry's ``plot_color`` and
 #: ``figure_label``; AFSNC drawn last, on top).
-STYLE = {
+STYLE: dict[str, dict[str, str]] = {
     kind: dict(color=get_kind(kind).plot_color, label=get_kind(kind).figure_label)
     for kind in CONTROLLER_KINDS
 }
@@ -83,7 +133,7 @@ DPI = 110
 PNG_COMPRESS_LEVEL = 3
 
 
-def render_png(fig, dpi=DPI):
+def render_png(fig: Figure, dpi: float = DPI) -> bytes:
     """The figure drawn once, at ``dpi``, and encoded as PNG: the pixels of
     ``fig.savefig(..., format="png", dpi=dpi)``, which draws a figure twice when a layout
     was applied (``fig.tight_layout()`` leaves a placeholder layout engine, and savefig
@@ -102,7 +152,8 @@ def render_png(fig, dpi=DPI):
     from PIL import Image, PngImagePlugin
 
     fig.set_dpi(dpi)
-    raw, (width, height) = fig.canvas.print_to_buffer()  # one draw, at ``dpi``
+    canvas = typing.cast("FigureCanvasAgg", fig.canvas)  # (the Agg canvas, as documented)
+    raw, (width, height) = canvas.print_to_buffer()  # one draw, at ``dpi``
     rgba = np.frombuffer(raw, dtype=np.uint8).reshape(height, width, 4)
     opaque = bool((rgba[..., 3] == 255).all())
     image = Image.fromarray(np.ascontiguousarray(rgba[..., :3]) if opaque else rgba)
@@ -113,7 +164,7 @@ def render_png(fig, dpi=DPI):
     return png.getvalue()
 
 
-def save_figure(fig, path, dpi=DPI):
+def save_figure(fig: Figure, path: str | os.PathLike[str], dpi: float = DPI) -> None:
     """Renders ``fig`` once (:func:`render_png`), closes it and writes the PNG to ``path``
     atomically.
 
@@ -129,7 +180,9 @@ def save_figure(fig, path, dpi=DPI):
     write_bytes(path, data)
 
 
-def tight_layout_once(fig, rect=None, pad=1.08):
+def tight_layout_once(
+    fig: Figure, rect: tuple[float, float, float, float] | None = None, pad: float = 1.08
+) -> None:
     """``fig.tight_layout(rect=rect, pad=pad)`` with the decorations measured once.
 
     matplotlib's tight layout with a ``rect`` measures every Axes' tick labels, labels
@@ -148,20 +201,26 @@ def tight_layout_once(fig, rect=None, pad=1.08):
     import matplotlib as mpl
     from matplotlib.font_manager import FontProperties
 
-    renderer = fig.canvas.get_renderer()
+    # (a Figure of pyplot()'s or of new_figure(): the Agg canvas)
+    renderer = typing.cast("FigureCanvasAgg", fig.canvas).get_renderer()
     to_fig = fig.transFigure.inverted()
-    axes = [ax for ax in fig.axes if ax.get_subplotspec() is not None and ax.get_visible()]
+    specs = [
+        (ax, spec)
+        for ax in fig.axes
+        if (spec := ax.get_subplotspec()) is not None and ax.get_visible()
+    ]
+    axes = [ax for ax, _ in specs]
     if not axes:
         return
-    rows, cols = axes[0].get_subplotspec().get_gridspec().get_geometry()
+    rows, cols = specs[0][1].get_gridspec().get_geometry()
     vspaces = np.zeros((rows + 1, cols))
     hspaces = np.zeros((rows, cols + 1))
     with getattr(renderer, "_draw_disabled", contextlib.nullcontext)():
         boxes = [ax.get_tightbbox(renderer, for_layout_only=True) for ax in axes]
-    for ax, raw in zip(axes, boxes):
-        spec = ax.get_subplotspec()
+    for (_, spec), raw in zip(specs, boxes):
         box = spec.get_position(fig)
-        tight = to_fig.transform_bbox(raw)
+        # (get_tightbbox gives None only for an invisible Axes, left out above)
+        tight = to_fig.transform_bbox(typing.cast("Bbox", raw))
         rs, cs = spec.rowspan, spec.colspan
         hspaces[rs, cs.start] += box.xmin - tight.xmin
         hspaces[rs, cs.stop] += tight.xmax - box.xmax
@@ -170,12 +229,14 @@ def tight_layout_once(fig, rect=None, pad=1.08):
     width, height = fig.get_size_inches()
     pad_inch = pad * FontProperties(size=mpl.rcParams["font.size"]).get_size_in_points() / 72
     pad_w, pad_h = pad_inch / width, pad_inch / height
-    suptitle = fig._suptitle
+    # The suptitle's Text, as matplotlib's own tight layout reads it (no public getter
+    # gives the artist; Figure's types do not declare the attribute).
+    suptitle = fig._suptitle  # type: ignore[attr-defined]
     title_h = 0.0
     if suptitle is not None and suptitle.get_in_layout():
         title_h = to_fig.transform_bbox(suptitle.get_window_extent(renderer)).height + pad_h
 
-    def adjust(left, bottom, right, top):
+    def adjust(left: float, bottom: float, right: float, top: float) -> dict[str, float] | None:
         # margins given by the rect (non-zero) are kept; the others come from the Axes
         margin_left = left or max(hspaces[:, 0].max(), 0) + pad_w
         margin_right = (1 - right if right else None) or max(hspaces[:, -1].max(), 0) + pad_w
@@ -183,7 +244,7 @@ def tight_layout_once(fig, rect=None, pad=1.08):
         margin_bottom = bottom or max(vspaces[-1, :].max(), 0) + pad_h
         if margin_left + margin_right >= 1 or margin_bottom + margin_top >= 1:
             return None
-        kwargs = dict(
+        kwargs: dict[str, float] = dict(
             left=margin_left, right=1 - margin_right, bottom=margin_bottom, top=1 - margin_top
         )
         if cols > 1:
@@ -213,7 +274,21 @@ def tight_layout_once(fig, rect=None, pad=1.08):
         fig.subplots_adjust(**kwargs)
 
 
-def _two_joint_axes(n, frame):
+#: The keywords of ``Figure.subplots_adjust`` and the rcParams entries of their defaults
+#: (a reused Figure gets them back, as a new Figure has them).
+_SUBPLOT_DEFAULTS: tuple[tuple[str, RcKeyType], ...] = (
+    ("left", "figure.subplot.left"),
+    ("right", "figure.subplot.right"),
+    ("bottom", "figure.subplot.bottom"),
+    ("top", "figure.subplot.top"),
+    ("wspace", "figure.subplot.wspace"),
+    ("hspace", "figure.subplot.hspace"),
+)
+
+
+def _two_joint_axes(
+    n: int, frame: FigureFrame | None
+) -> tuple[Figure, typing.Any]:  # (Any: the (n, 2) Axes, as FigureFrame.axes)
     """The Figure and its (n, 2) Axes for a two-joint figure: new ones, or with ``frame``
     (a dict shared by the figures of one :func:`make_figures`) those of the previous
     figure, emptied: no curves, no legend, autoscaled y, matplotlib's default subplot
@@ -224,9 +299,7 @@ def _two_joint_axes(n, frame):
     if frame is not None and frame.get("n") == n:
         fig, axes = frame["fig"], frame["axes"]
         fig.set_dpi(frame["dpi"])
-        fig.subplots_adjust(
-            **{k: mpl.rcParams[f"figure.subplot.{k}"] for k in frame["subplot_keys"]}
-        )
+        fig.subplots_adjust(**{k: mpl.rcParams[key] for k, key in _SUBPLOT_DEFAULTS})
         for legend in list(fig.legends):
             legend.remove()
         for ax in axes.flat:
@@ -239,19 +312,20 @@ def _two_joint_axes(n, frame):
     fig = new_figure(figsize=(13, 3.4 * n))
     axes = fig.subplots(n, 2, squeeze=False, gridspec_kw=dict(width_ratios=[2.2, 1]))
     if frame is not None:
-        frame.update(
-            n=n,
-            fig=fig,
-            axes=axes,
-            dpi=fig.dpi,
-            subplot_keys=("left", "right", "bottom", "top", "wspace", "hspace"),
-        )
+        frame.update({"n": n, "fig": fig, "axes": axes, "dpi": fig.dpi})
     return fig, axes
 
 
 def _two_joint_figure(
-    logs, series, ylabel, title, path, reference=None, zoom_ylim=None, frame=None
-):
+    logs: Logs,
+    series: Series,
+    ylabel: str,
+    title: str,
+    path: str | os.PathLike[str],
+    reference: Series | None = None,
+    zoom_ylim: ZoomLimits | None = None,
+    frame: FigureFrame | None = None,
+) -> None:
     """Rows: joints; columns: the whole run and its first ZOOM_S seconds.
 
     Args:
@@ -318,16 +392,19 @@ def _two_joint_figure(
         write_bytes(path, render_png(fig))
 
 
-def _zoom_limits(series, t_end=ZOOM_S, margin=0.08):
+def _zoom_limits(series: Series, t_end: float = ZOOM_S, margin: float = 0.08) -> ZoomLimits:
     """y-limits fitting the curves over [0, t_end].
 
     Args:
         series: function of one log giving the (N, n) array drawn.
         t_end: end of the zoom window (s).
         margin: padding, as a fraction of the range.
+
+    Returns:
+        The function (logs, joint) -> (low, high).
     """
 
-    def limits(logs, i):
+    def limits(logs: Logs, i: int) -> tuple[float, float]:
         values = np.concatenate([series(log)[log["t"] <= t_end, i] for log in logs.values()])
         lo, hi = float(np.min(values)), float(np.max(values))
         pad = margin * max(hi - lo, 1e-9)
@@ -336,7 +413,9 @@ def _zoom_limits(series, t_end=ZOOM_S, margin=0.08):
     return limits
 
 
-def figure_position(logs, path, *, frame=None):
+def figure_position(
+    logs: Logs, path: str | os.PathLike[str], *, frame: FigureFrame | None = None
+) -> None:
     """Fig. 2: joint positions q_i and the reference qd_i (rad).
 
     Args:
@@ -357,7 +436,9 @@ def figure_position(logs, path, *, frame=None):
     )
 
 
-def figure_velocity(logs, path, *, frame=None):
+def figure_velocity(
+    logs: Logs, path: str | os.PathLike[str], *, frame: FigureFrame | None = None
+) -> None:
     """Fig. 3: joint velocities and the reference velocities (rad/s).
 
     Args:
@@ -378,7 +459,9 @@ def figure_velocity(logs, path, *, frame=None):
     )
 
 
-def figure_torque(logs, path, *, frame=None):
+def figure_torque(
+    logs: Logs, path: str | os.PathLike[str], *, frame: FigureFrame | None = None
+) -> None:
     """Fig. 4: control torques tau_i (N m), as held over each period.
 
     Args:
@@ -397,7 +480,9 @@ def figure_torque(logs, path, *, frame=None):
     )
 
 
-def figure_error(logs, path, *, frame=None):
+def figure_error(
+    logs: Logs, path: str | os.PathLike[str], *, frame: FigureFrame | None = None
+) -> None:
     """Fig. 5: tracking error q_i - qd_i (rad), the paper's sign.
 
     Args:
@@ -416,7 +501,7 @@ def figure_error(logs, path, *, frame=None):
     )
 
 
-def figure_f_estimate(logs, path):
+def figure_f_estimate(logs: Logs, path: str | os.PathLike[str]) -> None:
     """Fig. 6: the true f_i(x) of eq. (15) and the network's estimate f_hat_i (N m), one
     column per network controller (each has its own f: it depends on the surface).
 
@@ -466,7 +551,7 @@ def figure_f_estimate(logs, path):
     save_figure(fig, path)
 
 
-def make_figures(logs, out_dir):
+def make_figures(logs: Logs, out_dir: str | os.PathLike[str]) -> list[Path]:
     """Writes the five figures into ``out_dir``.
 
     Args:
@@ -477,21 +562,17 @@ def make_figures(logs, out_dir):
     Returns:
         The list of paths written.
     """
-    from pathlib import Path
-
-    out_dir = Path(out_dir)
-    writers = (figure_position, figure_velocity, figure_torque, figure_error, figure_f_estimate)
+    folder = Path(out_dir)
+    two_joint = (figure_position, figure_velocity, figure_torque, figure_error)
     paths = []
-    frame = {}  # Figs. 2-5 are drawn on one Figure, its Axes and ticks built once
+    frame: FigureFrame = {}  # Figs. 2-5 are drawn on one Figure, its Axes and ticks built once
     try:
-        for name, writer in zip(FIGURES, writers):
-            if writer is figure_f_estimate:
-                if not any(get_kind(k).uses_network for k in logs):
-                    continue
-                writer(logs, out_dir / name)
-            else:
-                writer(logs, out_dir / name, frame=frame)
-            paths.append(out_dir / name)
+        for name, writer in zip(FIGURES, two_joint):
+            writer(logs, folder / name, frame=frame)
+            paths.append(folder / name)
+        if any(get_kind(k).uses_network for k in logs):
+            figure_f_estimate(logs, folder / FIGURES[4])
+            paths.append(folder / FIGURES[4])
     finally:
         if "fig" in frame:
             _close(frame["fig"])
