@@ -39,7 +39,6 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from afsnc_drake.config.params import CONTROLLER_KINDS, check_kind
-from afsnc_drake.config.scenario import Scenario
 from afsnc_drake.core.kinds import get_kind
 from afsnc_drake.errors import ConfigError
 from afsnc_drake.model.plant import moving_bodies
@@ -53,6 +52,7 @@ from afsnc_drake.views.arm_view import (
 from afsnc_drake.views.labels import set_label
 
 if typing.TYPE_CHECKING:
+    from afsnc_drake.config.scenario import Scenario
     from afsnc_drake.errors import SimulationDiverged
     from afsnc_drake.loop.parts import ClosedLoop
     from afsnc_drake.loop.simulation import SimulationResult
