@@ -246,12 +246,14 @@ def step_trajectory(cfg: Step, num_joints: int, field: str = "disturbance") -> P
     """
     cfg = resolve_step(cfg, num_joints, field)  # the section's one check
     before, after, t = cfg.before, cfg.after, cfg.time
+    # (Any: the stubs of drake 1.58 take a sequence of arrays, not one 2-d array as Drake does)
+    samples: typing.Any
     if t == 0.0:
-        return PiecewisePolynomial.ZeroOrderHold([0.0, 1.0], np.column_stack([after, after]))
+        samples = np.column_stack([after, after])
+        return PiecewisePolynomial.ZeroOrderHold([0.0, 1.0], samples)
     # Evaluated past its last break, a PiecewisePolynomial holds its last segment: after.
-    return PiecewisePolynomial.ZeroOrderHold(
-        [0.0, t, t + 1.0], np.column_stack([before, after, after])
-    )
+    samples = np.column_stack([before, after, after])
+    return PiecewisePolynomial.ZeroOrderHold([0.0, t, t + 1.0], samples)
 
 
 def reference_positions(
