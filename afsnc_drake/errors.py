@@ -30,3 +30,17 @@ class SimulationDiverged(RuntimeError):
         self.joint = joint
         self.message = message
         super().__init__(f"simulation diverged at t = {time:.4f} s, joint {joint + 1}: {message}")
+
+
+class Terminated(KeyboardInterrupt):
+    """The process was asked to stop by a signal (SIGTERM): raised where the program runs,
+    so that what it was writing is cleaned up as for an interrupt; the command line exits
+    with 128 + the signal's number.
+
+    Args:
+        signum: the signal's number.
+    """
+
+    def __init__(self, signum: int):
+        self.signum = signum
+        super().__init__(f"signal {signum}")

@@ -27,7 +27,8 @@ that subcommands added later inherit it): exit 0 on success; bad input prints on
 ``afsnc-drake: error: <field or option>: <message>`` and exits with 2, before any output
 is written; a simulation that diverges prints one line with its time and joint and exits
 with 3; a sweep some of whose runs failed exits with 1 (one line saying how many); an
-interrupt exits with 130. Warnings are one line each (``afsnc-drake: warning: ...``).
+interrupt exits with 130, SIGTERM with 143 (what was being written removed); a closed
+stdout costs only the printing. Warnings are one line each (``afsnc-drake: warning: ...``).
 Anything else is a bug: one line ``afsnc-drake: internal error: ...`` and exit 1, with
 the traceback only when ``AFSNC_DRAKE_TRACEBACK=1`` is set. Nothing is half-written:
 outputs are staged and moved into place together (:mod:`afsnc_drake.files.outputs`).
@@ -43,9 +44,16 @@ import os
 import sys
 from collections.abc import Callable, Sequence
 
-from afsnc_drake.cli.messages import PROG, one_line, one_line_warnings
+from afsnc_drake.cli.messages import (
+    PROG,
+    guarded_stdout,
+    interrupted_status,
+    one_line,
+    one_line_warnings,
+    terminate_cleanly,
+)
 from afsnc_drake.cli.parser import build_parser
-from afsnc_drake.errors import ConfigError, SimulationDiverged
+from afsnc_drake.errors import ConfigError, SimulationDiverged, Terminated
 
 
 def run_command(func: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> int:
@@ -62,7 +70,7 @@ def run_command(func: Callable[[argparse.Namespace], int], args: argparse.Namesp
     from afsnc_drake.studies.sweep.config import SweepError
 
     try:
-        with one_line_warnings():
+        with guarded_stdout(), terminate_cleanly(), one_line_warnings():
             return func(args)
     except ConfigError as exc:
         print(f"{PROG}: error: {one_line(exc)}", file=sys.stderr)
@@ -73,6 +81,13 @@ def run_command(func: Callable[[argparse.Namespace], int], args: argparse.Namesp
     except SweepError as exc:
         print(f"{PROG}: error: {one_line(exc)}", file=sys.stderr)
         return 1
+    except Terminated as exc:
+        print(
+            f"{PROG}: terminated by signal {exc.signum}: stopped; what it was writing was "
+            "removed (no output is half-written)",
+            file=sys.stderr,
+        )
+        return interrupted_status(exc)
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130

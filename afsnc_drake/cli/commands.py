@@ -6,7 +6,7 @@ inside each handler, so that ``afsnc-drake --help`` stays quick."""
 import sys
 import warnings
 
-from afsnc_drake.cli.messages import PROG, adopt_dask_logging
+from afsnc_drake.cli.messages import PROG, adopt_dask_logging, interrupted_status, printable
 from afsnc_drake.cli.viewer import run_in_meshcat, wants_meshcat
 from afsnc_drake.config.params import CONTROLLER_KINDS
 from afsnc_drake.core.kinds import get_kind
@@ -43,7 +43,7 @@ def cmd_run(args):
         loop = build_closed_loop(scenario, args.controller)  # parses and checks the model once
         resolved = loop.resolved
     print(
-        f"running {args.controller} on scenario '{resolved.name}' "
+        f"running {args.controller} on scenario '{printable(resolved.name)}' "
         f"({resolved.duration:g} s, T = {resolved.control_period * 1e3:g} ms)",
         flush=True,
     )
@@ -92,7 +92,7 @@ def cmd_compare(args):
     def started(r):
         resolved.append(r)
         print(
-            f"comparing {', '.join(CONTROLLER_KINDS)} on scenario '{r.name}' "
+            f"comparing {', '.join(CONTROLLER_KINDS)} on scenario '{printable(r.name)}' "
             f"({r.duration:g} s, T = {r.control_period * 1e3:g} ms)",
             flush=True,
         )
@@ -174,13 +174,13 @@ def cmd_sweep(args):
             worker_memory_mb=args.worker_memory,
             worker_timeout=args.worker_timeout,
         )
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         done = len({r["id"] for r in read_results(f"{args.out}/{RESULTS}")[0]})
         print(
             f"{PROG}: interrupted: {done} runs are in {args.out}/{RESULTS}; continue with --resume",
             file=sys.stderr,
         )
-        return 130
+        return interrupted_status(exc)
     print(
         f"{info['done_now']} runs done now ({info['done_before']} before) of "
         f"{info['total']} in {info['wall_time_s']:.1f} s on {info['workers']} "
@@ -226,13 +226,13 @@ def cmd_tune(args):
             resume=args.resume,
             options=RunnerOptions.from_args(args),
         )
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         print(
             f"afsnc-drake: interrupted: the finished trials are in {args.out}/trials.jsonl; "
             f"continue with --resume",
             file=sys.stderr,
         )
-        return 130
+        return interrupted_status(exc)
     print(f"{info['trials']} trials in {info['wall_time_s']:.1f} s")
     for kind, b in info["best"].items():
         mult = ", ".join(f"{g} x{m:.3g}" for g, m in b["params"].items())
@@ -268,13 +268,13 @@ def cmd_evaluate(args):
             options=RunnerOptions.from_args(args),
             figures=not args.no_figures,
         )
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         print(
             f"afsnc-drake: interrupted: the finished runs are in {args.out}/runs; "
             f"continue with --resume",
             file=sys.stderr,
         )
-        return 130
+        return interrupted_status(exc)
     meta = table["meta"]
     print(f"{meta['runs']} runs in {meta['wall_time_s']:.1f} s")
     print(

@@ -4,9 +4,13 @@ stderr while a command runs (the contract of :mod:`afsnc_drake.cli.app`)."""
 
 import contextlib
 import logging
+import os
+import signal
 import sys
 import typing
 import warnings
+
+from afsnc_drake.errors import Terminated
 
 #: The program name every line of the command line starts with.
 PROG = "afsnc-drake"
@@ -27,10 +31,24 @@ def adopt_dask_logging() -> None:
             logger.propagate = False
 
 
+def printable(text: object) -> str:
+    """``str(text)`` safe to print on a terminal: every control character (C0 but tab,
+    DEL, C1: an ANSI escape, a carriage return, a newline) written as its Python escape
+    (``\\x1b``, ``\\n``), so that text from a file (a scenario's name, a path) cannot
+    forge a line, move the cursor or recolour the terminal."""
+    return "".join(
+        ch.encode("unicode_escape").decode("ascii")
+        if (ord(ch) < 32 and ch != "\t") or 127 <= ord(ch) < 160
+        else ch
+        for ch in str(text)
+    )
+
+
 def one_line(text: object, limit: int = 400) -> str:
-    """``str(text)`` as one line: its whitespace runs (newlines too) become one space, and
-    a line longer than ``limit`` characters is cut to ``limit`` ending in ``...``."""
-    line = " ".join(str(text).split())
+    """``str(text)`` as one line: its whitespace runs (newlines too) become one space, any
+    other control character is escaped (:func:`printable`), and a line longer than
+    ``limit`` characters is cut to ``limit`` ending in ``...``."""
+    line = printable(" ".join(str(text).split()))
     return line if len(line) <= limit else line[: limit - 3] + "..."
 
 
@@ -90,3 +108,95 @@ def one_line_warnings() -> typing.Iterator[None]:
             for name, (handlers, propagate) in saved.items():
                 logger = logging.getLogger(name)
                 logger.handlers[:], logger.propagate = handlers, propagate
+
+
+#: The exit status of a command stopped by SIGTERM (128 + 15, as a shell reports it).
+TERMINATED = 128 + signal.SIGTERM
+
+
+def interrupted_status(exc: KeyboardInterrupt) -> int:
+    """The exit status of a command stopped by ``exc``: 143 for SIGTERM
+    (:class:`~afsnc_drake.errors.Terminated`), 130 for an interrupt (Ctrl-C)."""
+    return 128 + exc.signum if isinstance(exc, Terminated) else 130
+
+
+def _raise_terminated(signum: int, frame: object) -> None:
+    raise Terminated(signum)
+
+
+@contextlib.contextmanager
+def terminate_cleanly() -> typing.Iterator[None]:
+    """While a command runs in the main thread, SIGTERM raises
+    :class:`~afsnc_drake.errors.Terminated` (a KeyboardInterrupt) where the program is, so
+    that a staged output folder is removed and the command says what happened, instead of
+    the process dying with what it was writing left behind."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+class _GuardedStdout:
+    """sys.stdout that survives its reader going away (a closed pipe, a full device):
+    the first failed write warns once on stderr, points the descriptor at /dev/null (so
+    the interpreter's last flush cannot fail either) and drops the rest of the output;
+    the command goes on and writes its files."""
+
+    def __init__(self, stream: typing.TextIO) -> None:
+        self._stream = stream
+        self.lost = False
+
+    def write(self, text: str) -> int:
+        if not self.lost:
+            try:
+                return self._stream.write(text)
+            except OSError as exc:
+                self._lose(exc)
+        return len(text)
+
+    def flush(self) -> None:
+        if not self.lost:
+            try:
+                self._stream.flush()
+            except OSError as exc:
+                self._lose(exc)
+
+    def _lose(self, exc: OSError) -> None:
+        self.lost = True
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, self._stream.fileno())
+            os.close(devnull)
+        except (OSError, ValueError, AttributeError):
+            pass  # not a real descriptor (a test's capture)
+        try:
+            print(
+                f"{PROG}: warning: stdout: cannot be written ({exc.strerror or exc}); the "
+                "rest of the output is not printed, the files are still written",
+                file=sys.stderr,
+            )
+        except OSError:
+            pass
+
+    def __getattr__(self, name: str) -> typing.Any:
+        return getattr(self._stream, name)
+
+
+@contextlib.contextmanager
+def guarded_stdout() -> typing.Iterator[None]:
+    """sys.stdout replaced by one that a closed pipe or a full device costs only the
+    printing (:class:`_GuardedStdout`) while a command runs."""
+    saved = sys.stdout
+    guarded = _GuardedStdout(saved)
+    sys.stdout = typing.cast(typing.TextIO, guarded)
+    try:
+        yield
+    finally:
+        guarded.flush()
+        sys.stdout = saved

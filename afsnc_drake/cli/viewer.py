@@ -55,6 +55,13 @@ def wants_meshcat(args):
             ),
             stacklevel=2,
         )
+    if args.meshcat and args.meshcat_host is not None:
+        from afsnc_drake.views.meshcat import check_host_resolves
+
+        try:
+            check_host_resolves(args.meshcat_host.strip())  # up front, in seconds
+        except ConfigError as exc:
+            raise ConfigError("--meshcat-host", exc.message) from None
     return bool(args.meshcat or args.replay is not None)
 
 

@@ -422,6 +422,28 @@ def unpack_params(vec: npt.ArrayLike, n: int) -> GainView:
     return GainView(**out)
 
 
+def _warn_other_kind(data: typing.Any, field: str, name: str) -> None:
+    """Warns when a weights.npz was written by a run of another kind than the controller
+    of ``field`` (``controllers.<kind>.initial_weights``): the network's structure fits
+    (the shapes are checked), so it runs, but it may not be what the file meant."""
+    parts = field.split(".")
+    if "kind" not in data.files or len(parts) != 3 or parts[0] != "controllers":
+        return
+    written = data["kind"]
+    if written.shape != () or written.dtype.kind != "U" or str(written) == parts[1]:
+        return
+    import warnings
+
+    from afsnc_drake.config.checks import InputWarning
+
+    warnings.warn(
+        InputWarning(
+            field, f"{name} holds the weights of a {str(written)[:20]} run; used for {parts[1]}"
+        ),
+        stacklevel=4,
+    )
+
+
 def check_initial_weights(path_text: str, n: int, b: int, field: str) -> None:
     """Checks a warm-start file (THEORY.md section 12): an existing ``.npz`` that numpy can
     read without pickles; if it holds ``W``, a finite (b, n) array; if it holds
@@ -447,11 +469,30 @@ def check_initial_weights(path_text: str, n: int, b: int, field: str) -> None:
         )
     if not os.path.isfile(path_text):
         raise ConfigError(field, f"no file {checks.describe(path_text)}")
+    name = os.path.basename(path_text)
     expected = {"W": (b, n), "centers": (b, 5 * n)}
+    # What a weights.npz of this controller can hold uncompressed: W and centers as
+    # float64, xi and kind, each with its .npy header (a larger directory: a zip bomb).
+    most = 8 * (b * n + b * 5 * n) + 64 * 1024
     try:
+        if not zipfile.is_zipfile(path_text):
+            raise ConfigError(
+                field,
+                f"{name} is not an .npz archive (a single .npy array or another file named "
+                ".npz?); give a weights.npz written by run",
+            )
+        with zipfile.ZipFile(path_text) as archive:
+            size = sum(info.file_size for info in archive.infolist())
+        if size > most:
+            raise ConfigError(
+                field,
+                f"{name} unpacks to {size} bytes by its directory, more than the weights of "
+                f"this controller take ({most} bytes at most): not a weights.npz of run",
+            )
         with np.load(path_text, allow_pickle=False) as data:
             if not hasattr(data, "files"):
                 raise ValueError("it holds one array, not an .npz archive")
+            _warn_other_kind(data, field, name)
             for name, shape in expected.items():
                 if name not in data.files:
                     continue

@@ -29,7 +29,12 @@ def validate_output_folder(
     """
     if out_dir is None or not str(out_dir).strip():
         raise ConfigError(field, "must name a folder, got an empty path")
+    check_path_length(out_dir, field)
     path = Path(out_dir)
+    if path.is_symlink() and not path.exists():
+        raise ConfigError(
+            field, f"{checks.describe(str(out_dir))} is a symbolic link to a missing target"
+        )
     if path.exists() and not path.is_dir():
         raise ConfigError(field, f"{out_dir} is a file; give a folder (created if missing)")
     ancestor = path.absolute()
@@ -50,6 +55,40 @@ def validate_output_folder(
                 raise ConfigError(field, f"{path / parent} is a file, where a folder is needed")
 
 
+#: The longest file name and path the file system takes (POSIX's usual limits, used where
+#: the system does not say).
+NAME_MAX, PATH_MAX = 255, 4096
+
+
+def check_path_length(path: str | os.PathLike[str], field: str) -> None:
+    """Refuses a path with a component longer than the file system's NAME_MAX or a whole
+    longer than its PATH_MAX (they fail only when written, as ENAMETOOLONG).
+
+    Raises:
+        ConfigError: naming ``field``.
+    """
+    text = os.fsencode(os.path.abspath(os.fspath(path)))
+    limits = {"PC_NAME_MAX": NAME_MAX, "PC_PATH_MAX": PATH_MAX}
+    for name in limits:
+        try:
+            limits[name] = os.pathconf("/", name)
+        except (OSError, ValueError, AttributeError):
+            pass
+    if len(text) >= limits["PC_PATH_MAX"]:
+        raise ConfigError(
+            field,
+            f"is a path of {len(text)} bytes; the file system takes at most "
+            f"{limits['PC_PATH_MAX'] - 1}",
+        )
+    longest = max(text.split(b"/"), key=len)
+    if len(longest) > limits["PC_NAME_MAX"]:
+        raise ConfigError(
+            field,
+            f"holds a name of {len(longest)} bytes ({longest[:20].decode(errors='replace')}...); "
+            f"the file system takes at most {limits['PC_NAME_MAX']}",
+        )
+
+
 def validate_output_file(
     path: str | os.PathLike[str] | None, field: str, suffixes: Sequence[str] | None = None
 ) -> None:
@@ -66,6 +105,7 @@ def validate_output_file(
     """
     if path is None or not str(path).strip():
         raise ConfigError(field, "must name a file, got an empty path")
+    check_path_length(path, field)
     p = Path(path)
     if suffixes and not str(path).lower().endswith(tuple(suffixes)):
         raise ConfigError(

@@ -49,6 +49,8 @@ from afsnc_drake.config.scenario import (
 from afsnc_drake.core.limits import ANGLE_LIMIT, TORQUE_LIMIT, VELOCITY_LIMIT
 from afsnc_drake.errors import ConfigError
 
+#: The longest watchdog (s): the longest gap between the robot's status messages.
+MAX_WATCHDOG = 60.0
 #: Upper bound on the number of control periods in one run (duration / control_period).
 MAX_SAMPLES = 1_000_000
 #: Upper bound on other events per run: the steps of a discrete plant, the redraws of a
@@ -155,7 +157,13 @@ def resolve_interface(interface: InterfaceConfig, T: float) -> ResolvedInterface
     url = checks.text(
         interface.lcm_url, "interface.lcm_url", "an LCM URL such as memq://", allow_empty=False
     )
-    watchdog = checks.number(interface.watchdog, "interface.watchdog", low=2 * T, high=60.0)
+    if 2 * T > MAX_WATCHDOG:
+        raise ConfigError(
+            "control_period",
+            f"must be at most {MAX_WATCHDOG / 2:g} s (the watchdog, interface.watchdog, is "
+            f"2 control periods to {MAX_WATCHDOG:g} s), got {T:g}",
+        )
+    watchdog = checks.number(interface.watchdog, "interface.watchdog", low=2 * T, high=MAX_WATCHDOG)
     return ResolvedInterface(kind, url, watchdog)
 
 

@@ -129,7 +129,11 @@ def check_document(
 
 
 def _check_dataclass(
-    data: typing.Any, schema: typing.Any, path: str, root: str = "scenario"
+    data: typing.Any,
+    schema: typing.Any,
+    path: str,
+    root: str = "scenario",
+    tag_allowed: bool = False,
 ) -> None:
     if data is None:
         raise ConfigError(
@@ -146,7 +150,14 @@ def _check_dataclass(
     names = [f.name for f in dataclasses.fields(schema)]
     for key, value in data.items():
         if key == "_tag":
-            continue
+            if tag_allowed:
+                continue
+            shown = value if isinstance(value, str) and len(value) <= 40 else describe(value, 40)
+            raise ConfigError(
+                path or root,
+                f"takes no tag, got {shown}: write it as a plain mapping of "
+                f"{schema.__name__} fields",
+            )
         if key not in names:
             field = join_key(path, key)
             if field is None:  # not a plain name: said in the message, the section named
@@ -167,4 +178,6 @@ def _check_tagged(data: typing.Any, options: typing.Sequence[typing.Any], path: 
     if tag not in by_tag:
         shown = tag if isinstance(tag, str) and len(tag) <= 40 else describe(tag, 40)
         raise ConfigError(path, f"unknown kind {shown}; accepted: {', '.join(by_tag)}")
+    if dataclasses.is_dataclass(by_tag[tag]):
+        return _check_dataclass(data, by_tag[tag], path, tag_allowed=True)
     return check_document(data, by_tag[tag], path)

@@ -36,6 +36,11 @@ _COLORS = (
 )
 
 
+#: The most links an arm may have: far beyond any arm the controllers are for (the
+#: iiwa has 7), and a URDF that Drake parses in well under a second.
+MAX_LINKS = 1000
+
+
 def point_mass_arm_urdf(
     num_links: int,
     masses: npt.ArrayLike = 1.0,
@@ -46,7 +51,8 @@ def point_mass_arm_urdf(
     """URDF text of a planar n-link point-mass arm.
 
     Args:
-        num_links: n, the number of links and revolute (continuous) joints (>= 1).
+        num_links: n, the number of links and revolute (continuous) joints (1 to
+            :data:`MAX_LINKS`).
         masses: point mass at the tip of each link (kg); a scalar or n values (> 0).
         lengths: length of each link (m); a scalar or n values (> 0).
         name: the robot's name (default ``"<n>_link_point_mass_arm"``).
@@ -60,7 +66,7 @@ def point_mass_arm_urdf(
         ConfigError: ``num_links`` is not an integer >= 1, or a mass or length is not
             finite and > 0 or has the wrong count.
     """
-    n = integer(num_links, "num_links", low=1)
+    n = integer(num_links, "num_links", low=1, high=MAX_LINKS)
     m = per_joint(masses, n, "masses")
     lengths = per_joint(lengths, n, "lengths")
     name = name or f"{n}_link_point_mass_arm"
@@ -201,6 +207,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         path = write_point_mass_arm(args.out, args.num_links, masses, lengths, args.name)
     except ConfigError as exc:
         print(f"models_gen: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(
+            f"models_gen: error: --out: cannot write {args.out}: {exc.strerror or exc}",
+            file=sys.stderr,
+        )
         return 2
     print(f"wrote {path}")
     return 0

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import dataclasses
+import errno
 import json
 import os
 import typing
@@ -141,6 +142,29 @@ class RunnerOptions:
             progress=not args.no_progress,
         )
 
+    def check(self) -> RunnerOptions:
+        """Checks the options before a study writes anything: ``workers`` None or an
+        integer in [1, 1024], ``backend`` local or dask, ``scheduler`` a Dask address
+        (with ``dask`` only).
+
+        Returns:
+            The options.
+
+        Raises:
+            ConfigError: naming ``--workers``, ``--backend`` or ``--scheduler``.
+        """
+        from afsnc_drake.config import checks
+        from afsnc_drake.studies.sweep.config import check_scheduler_address
+
+        if self.workers is not None:
+            checks.integer(self.workers, "--workers", low=1, high=1024)
+        checks.choice(self.backend, "--backend", ("local", "dask"))
+        if self.scheduler is not None:
+            if self.backend != "dask":
+                raise ConfigError("--scheduler", "needs --backend dask")
+            check_scheduler_address(self.scheduler)
+        return self
+
     @classmethod
     def of(
         cls,
@@ -224,20 +248,55 @@ class StudySession:
 
 @contextlib.contextmanager
 def study_session(out: Path, options: RunnerOptions) -> Iterator[StudySession]:
-    """Creates the folder ``out`` and locks it (:func:`lock_folder`) for the ``with``
-    block, in which the study may start its cluster and progress bar (a
-    :class:`StudySession`); they are closed when the block ends, however it ends.
+    """Checks ``out`` and the options (before anything is written), creates the folder
+    ``out`` and locks it (:func:`lock_folder`) for the ``with`` block, in which the study
+    may start its cluster and progress bar (a :class:`StudySession`); they are closed when
+    the block ends, however it ends. A write that fails in the block because the disk is
+    full or the folder is read-only (:data:`WRITE_ERRNOS`) becomes one ConfigError naming
+    ``--out``: every finished run is already in the study's journal, so the study goes on
+    with ``--resume`` once the disk has room.
 
     Raises:
-        ConfigError: naming ``--out`` when another study holds the lock.
+        ConfigError: naming ``--out`` (a path that cannot be a folder, another study
+            holds the lock, the disk is full or read-only) or a bad option.
     """
+    from afsnc_drake.config.paths import validate_output_folder
+
+    validate_output_folder(out)
+    options.check()
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    session = StudySession(lock_folder(out), options)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        session = StudySession(lock_folder(out), options)
+    except OSError as exc:
+        raise write_error(out, exc) from None
     try:
         yield session
+    except OSError as exc:
+        if exc.errno not in WRITE_ERRNOS:
+            raise
+        raise write_error(out, exc) from None
     finally:
         session.close()
+
+
+#: The errors of a write that the disk refuses (full, over quota, read-only, too large,
+#: not permitted): a study stops with one line, its journal kept for ``--resume``.
+WRITE_ERRNOS = frozenset(
+    getattr(errno, name)
+    for name in ("ENOSPC", "EDQUOT", "EROFS", "EFBIG", "EACCES", "EPERM")
+    if hasattr(errno, name)
+)
+
+
+def write_error(out: Path, exc: OSError) -> ConfigError:
+    """The one-line error of a study whose folder ``out`` could not be written (``exc``)."""
+    where = f" ({exc.filename})" if exc.filename else ""
+    return ConfigError(
+        "--out",
+        f"cannot write into {out}{where}: {exc.strerror or exc}; the finished runs stay in "
+        f"{out}: make room (or make it writable) and continue with --resume",
+    )
 
 
 def read_journal(
@@ -245,6 +304,7 @@ def read_journal(
     check: typing.Optional[typing.Callable[[typing.Any], None]] = None,
     strict: bool = False,
     repair: bool = False,
+    what: str = "run record",
 ) -> tuple:
     """Reads a journal of one JSON object per line (``results.jsonl``, ``trials.jsonl``).
 
@@ -256,6 +316,7 @@ def read_journal(
             reported among the problems.
         repair: a trailing partial line (an interrupted write) is cut from the file and
             not read.
+        what: what a line is, in the reason of a problem.
 
     Returns:
         (records, problems): the records that parse, and (line number, reason, raw line)
@@ -285,8 +346,102 @@ def read_journal(
         except (ValueError, UnicodeDecodeError) as exc:
             if strict:
                 raise
-            reason = "incomplete (an interrupted write)" if last else f"not a run record ({exc})"
+            reason = "incomplete (an interrupted write)" if last else f"not a {what} ({exc})"
             problems.append((number, reason, raw))
             continue
         records.append(record)
     return records, problems
+
+
+def check_sweeps(
+    sweeps: typing.Sequence[tuple], rename: typing.Callable[[int, str], typing.Optional[str]]
+) -> None:
+    """Checks the sweeps a study will run (each ``(label, SweepConfig)``) as
+    :func:`~afsnc_drake.studies.sweep.run.run_sweep` checks them (their fields, sizes,
+    scenario with its duration and every parameter value), before the study writes
+    anything, so that a bad study file fails up front naming the field the user wrote.
+
+    Args:
+        sweeps: the (label, SweepConfig) pairs.
+        rename: ``rename(index, field)`` gives the study file's field for the field of
+            the ``index``-th sweep (None: the sweep's field).
+
+    Raises:
+        ConfigError: naming the study file's field.
+    """
+    from afsnc_drake.studies.sweep.config import check_sweep
+    from afsnc_drake.studies.sweep.study import study_of
+
+    for index, (_, cfg) in enumerate(sweeps):
+        try:
+            check_sweep(cfg)
+            study_of(cfg)
+        except ConfigError as exc:
+            raise ConfigError(rename(index, exc.field) or exc.field, exc.message) from None
+
+
+def read_manifest(path: Path) -> typing.Any:
+    """A study's JSON manifest (``tune.json``, ``evaluate.json``), or None when it does
+    not read as a JSON object (garbled, cut, not UTF-8)."""
+    try:
+        data = json.loads(Path(path).read_bytes().decode("utf-8"))
+    except (OSError, ValueError, UnicodeDecodeError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
+def warn_manifest_rewritten(path: Path) -> None:
+    """Warns that a study's damaged manifest is written again: each of the study's
+    sweeps still checks, from its own ``sweep.json``, that its runs are of this study."""
+    import warnings
+
+    from afsnc_drake.config.checks import InputWarning
+
+    warnings.warn(
+        InputWarning(
+            "--resume",
+            f"{path} was damaged: written again (each of the study's sweeps checks its own "
+            "sweep.json, so runs of another study are still refused)",
+        ),
+        stacklevel=3,
+    )
+
+
+def repair_journal(
+    path: Path, problems: typing.Sequence[tuple], skipped: Path, redone: str, stacklevel: int = 3
+) -> None:
+    """Rewrites the journal ``path`` without its damaged lines (``problems``, as
+    :func:`read_journal` gives them), which are appended to ``skipped`` (so that nothing
+    is destroyed), warning about each (the first five, then how many more).
+
+    Args:
+        path: the journal.
+        problems: (line number, reason, raw line) of each damaged line.
+        skipped: the file that keeps the damaged lines.
+        redone: what becomes of a skipped line's work, e.g. ``its run is done again``.
+        stacklevel: of the warnings.
+    """
+    import warnings
+
+    from afsnc_drake.config.checks import InputWarning
+    from afsnc_drake.files.outputs import write_bytes
+
+    bad = {number for number, _, _ in problems}
+    kept = [line for i, line in enumerate(path.read_bytes().split(b"\n"), 1) if i not in bad]
+    with open(skipped, "ab") as f:
+        for number, reason, raw in problems:
+            f.write(f"# line {number}: {reason}\n".encode() + raw + b"\n")
+    write_bytes(path, b"\n".join(line for line in kept if line.strip()) + b"\n")
+    for number, reason, _ in problems[:5]:
+        warnings.warn(
+            InputWarning(
+                "--resume",
+                f"{path} line {number} is {reason}: skipped (kept in {skipped.name}); {redone}",
+            ),
+            stacklevel=stacklevel,
+        )
+    if len(problems) > 5:
+        warnings.warn(
+            InputWarning("--resume", f"and {len(problems) - 5} more damaged lines skipped"),
+            stacklevel=stacklevel,
+        )

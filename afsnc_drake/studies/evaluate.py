@@ -39,7 +39,14 @@ import numpy as np
 from afsnc_drake.core.kinds import get_kind, proposed_kind
 from afsnc_drake.core.stats import iqm, probability_of_improvement, summarize, wilson_interval
 from afsnc_drake.errors import ConfigError
-from afsnc_drake.studies.common import RunnerOptions, config_json, study_session
+from afsnc_drake.studies.common import (
+    RunnerOptions,
+    check_sweeps,
+    config_json,
+    read_manifest,
+    study_session,
+    warn_manifest_rewritten,
+)
 from afsnc_drake.studies.evaluate_suite import (
     CONVERGE_BY,
     F_CONVERGE_BY,
@@ -49,6 +56,7 @@ from afsnc_drake.studies.evaluate_suite import (
     NETWORK_METRICS,
     PAPER_ORDER,
     check_held_out,
+    check_seed_count,
     load_gains,
     suite_kinds,
     tuned_point,
@@ -122,20 +130,36 @@ def run_evaluate(
     Returns:
         The table (the content of ``table.json``).
     """
+    from afsnc_drake.config.paths import validate_output_folder
     from afsnc_drake.files.outputs import write_json, write_text
     from afsnc_drake.studies.sweep.config import RESULTS
     from afsnc_drake.studies.sweep.results import read_results
     from afsnc_drake.studies.sweep.run import run_sweep
 
-    options = RunnerOptions.of(options, workers, backend, scheduler, progress)
+    validate_output_folder(out)  # before Path(out): Path("") is the current folder
+    options = RunnerOptions.of(options, workers, backend, scheduler, progress).check()
     if isinstance(num_seeds, bool) or not isinstance(num_seeds, int) or num_seeds < 2:
         raise ConfigError(
             "--seeds", f"must be an integer >= 2 (intervals need a sample), got {num_seeds!r}"
         )
-    seeds = list(range(suite.first_seed, suite.first_seed + num_seeds))
     multipliers, meta = load_gains(gains) if gains is not None else (None, None)
+    check_seed_count(suite, num_seeds, multipliers)
+    seeds = list(range(suite.first_seed, suite.first_seed + num_seeds))
     check_held_out(suite, seeds, meta)
     sweeps = _sweep_configs(suite, seeds, multipliers)
+
+    def rename(index, field):
+        if field in ("duration", "control_period") and suite.duration is not None:
+            return "duration"
+        if field.startswith("seeds"):
+            return "--seeds"
+        if field == "initial_q_std":
+            return field
+        if field.startswith("points"):
+            return "--gains"
+        return f"scenarios[{index}]: {field}"
+
+    check_sweeps(sweeps, rename)  # every run as its sweep checks it, before any write
     manifest = {
         "suite": config_json(suite),
         "seeds": seeds,
@@ -146,7 +170,10 @@ def run_evaluate(
     t0 = time.perf_counter()
     with study_session(out, options) as session:
         if resume and (out / MANIFEST).exists():
-            if json.loads((out / MANIFEST).read_text()) != json.loads(json.dumps(manifest)):
+            old = read_manifest(out / MANIFEST)
+            if old is None:
+                warn_manifest_rewritten(out / MANIFEST)
+            elif old != json.loads(json.dumps(manifest)):
                 raise ConfigError(
                     "--resume", f"{out} holds a different evaluation; use a new --out"
                 )
@@ -513,6 +540,7 @@ def plot_metrics(table, out):
         width = 0.8 / (len(kinds) * len(sets))
         positive = metric != "hf_fraction"
         for ax, arm, labs in zip(axes[:, 0], arms, by_arm):
+            drawn = []  # the IQMs drawn on this panel
             for ki, kind in enumerate(kinds):
                 for si, gs in enumerate(sets):
                     xs, ys, lo, hi, never = [], [], [], [], []
@@ -527,6 +555,7 @@ def plot_metrics(table, out):
                             continue
                         xs.append(pos)
                         ys.append(y)
+                        drawn.append(y)
                         lo.append(y - a if a is not None and math.isfinite(a) else 0.0)
                         hi.append(b - y if b is not None and math.isfinite(b) else 0.0)
                     color = STYLE[kind]["color"]
@@ -553,7 +582,7 @@ def plot_metrics(table, out):
                         )
             ax.set_xticks(range(len(labs)), labs, rotation=20, ha="right", fontsize=8)
             ax.set_xlim(-0.6, len(labs) - 0.4)
-            if positive:
+            if positive and (not drawn or max(drawn) > 0):  # all zero (short runs): linear
                 ax.set_yscale("log")
             ax.set_ylabel(f"{metric}{f' ({unit})' if unit else ''}")
             ax.set_title(f"{arm}", fontsize=9)

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from afsnc_drake.config import checks
 from afsnc_drake.config.constraints import check_fields, spec
 from afsnc_drake.config.loader import FileKind, load_yaml_file
 from afsnc_drake.config.params import CONTROLLER_KINDS, ControllerParams, check_kind
@@ -125,6 +126,28 @@ def _same(a, b):
 GAINS_FILE = FileKind("gains", (("controllers", "the tuned gains, as tune's best.yaml writes"),))
 
 
+def _same_data(a, b):
+    """Two scenario sections equal as plain data (a scalar equals a per-joint list of
+    that value: the loader broadcasts either)."""
+
+    def same(x, y):
+        if isinstance(x, dict) or isinstance(y, dict):
+            return (
+                isinstance(x, dict)
+                and isinstance(y, dict)
+                and x.keys() == y.keys()
+                and all(same(x[k], y[k]) for k in x)
+            )
+        if x is None or y is None or isinstance(x, (str, bool)) or isinstance(y, (str, bool)):
+            return x == y
+        try:
+            return bool(np.all(np.asarray(x, dtype=float) == np.asarray(y, dtype=float)))
+        except ValueError:  # shapes that do not broadcast
+            return False
+
+    return same(config_json(a), config_json(b))
+
+
 def _read_meta(meta_path):
     """The ``best.json`` beside a gains file (None when there is none), checked to be a
     JSON object whose ``gains_scenario`` is a string and ``training`` holds lists of
@@ -169,10 +192,25 @@ def load_gains(path):
     from afsnc_drake.studies.tune_config import TUNABLE_FIELDS
 
     path = Path(path)
-    best = load_scenario(path, kind=GAINS_FILE)
+    if not path.is_file():
+        what = "a folder" if path.is_dir() else "no file"
+        raise ConfigError(
+            "--gains", f"{checks.describe(str(path))} is {what}; give tune's best.yaml"
+        )
+    try:
+        best = load_scenario(path, kind=GAINS_FILE)
+    except ConfigError as exc:
+        inner = "" if exc.field in ("scenario", "gains") else f" {exc.field}"
+        raise ConfigError(f"--gains{inner}", exc.message) from None
     meta = _read_meta(path.with_suffix(".json"))
     base_name = meta["gains_scenario"] if meta else "paper"
     base = load_scenario(base_name)
+    if not _same_data(best.plant, base.plant):
+        raise ConfigError(
+            f"--gains {path}: plant",
+            f"differs from {base_name}'s plant: tuned gains transfer as multipliers of one "
+            "arm's gains (give the best.yaml of a tune of this arm)",
+        )
     multipliers = {}
     for kind in CONTROLLER_KINDS:
         bp, pp = getattr(best.controllers, kind), getattr(base.controllers, kind)
@@ -188,7 +226,11 @@ def load_gains(path):
             pv = np.asarray(pv, dtype=float)
             ratio = np.asarray(bv, dtype=float) / np.where(pv > 0, pv, np.nan)
             ratio = np.broadcast_to(ratio, np.broadcast_shapes(ratio.shape, (1,)))
-            if not (np.all(np.isfinite(ratio)) and np.allclose(ratio, ratio[0], rtol=1e-9)):
+            if not (
+                np.all(np.isfinite(ratio))
+                and np.all(ratio > 0)
+                and np.allclose(ratio, ratio[0], rtol=1e-9)
+            ):
                 raise ConfigError(
                     where,
                     f"must be {base_name}'s value times one multiplier > 0 (the same on every "
@@ -239,3 +281,29 @@ def check_held_out(suite, seeds, meta):
     shared = sorted(set(seeds) & set(training["seeds"]))
     if shared:
         raise ConfigError("--seeds", f"seeds {shared} were training seeds of the tune")
+
+
+def check_seed_count(suite, num_seeds, multipliers):
+    """Refuses ``--seeds`` that make more runs per scenario than a sweep holds
+    (:data:`~afsnc_drake.studies.sweep.config.MAX_RUNS`) or seeds beyond 2^31 - 1,
+    before the seeds are listed.
+
+    Raises:
+        ConfigError: naming ``--seeds``.
+    """
+    from afsnc_drake.studies.sweep.config import MAX_RUNS
+
+    per_seed = len(suite_kinds(suite)) * (1 if multipliers is None else 2)
+    if num_seeds * per_seed > MAX_RUNS:
+        raise ConfigError(
+            "--seeds",
+            f"{num_seeds} seeds make {num_seeds * per_seed} runs per scenario, more than "
+            f"{MAX_RUNS}; at most {MAX_RUNS // per_seed}",
+        )
+    last = suite.first_seed + num_seeds - 1
+    if last > 2**31 - 1:
+        raise ConfigError(
+            "--seeds",
+            f"with first_seed {suite.first_seed}, {num_seeds} seeds end at {last}, beyond "
+            f"the largest seed 2^31 - 1",
+        )

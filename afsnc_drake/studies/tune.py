@@ -63,16 +63,29 @@ finished runs are not run again.
 import json
 import math
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
 
 from afsnc_drake.config.params import CONTROLLER_KINDS
 from afsnc_drake.errors import ConfigError
-from afsnc_drake.studies.common import RunnerOptions, config_json, read_journal, study_session
+from afsnc_drake.studies.common import (
+    RunnerOptions,
+    check_sweeps,
+    config_json,
+    study_session,
+)
 from afsnc_drake.studies.runs import HOOK, reduce_metric
 from afsnc_drake.studies.tune_best import write_best
-from afsnc_drake.studies.tune_config import MANIFEST, ROUNDS, TRIALS, check_tune, kinds_of
+from afsnc_drake.studies.tune_config import TRIALS, check_tune, kinds_of
+from afsnc_drake.studies.tune_journal import (
+    prepare_tune,
+    read_rounds,
+    read_trials,
+    repair_trials,
+    round_dir,
+)
 
 
 # --- the objective --------------------------------------------------------------------------
@@ -128,33 +141,6 @@ def trial_value(records, objective):
         "failures": sum(r["status"] == "diverged" for r in records),
         "errors": sum(r["status"] == "error" for r in records),
     }
-
-
-# --- the journal ----------------------------------------------------------------------------
-def read_trials(out):
-    """The finished trials in ``out/trials.jsonl`` (a trailing partial line is dropped),
-    first record of each (controller, number)."""
-    seen = {}
-    for t in read_journal(Path(out) / TRIALS, strict=True, repair=True)[0]:
-        seen.setdefault((t["controller"], t["number"]), t)
-    return sorted(
-        seen.values(), key=lambda t: (CONTROLLER_KINDS.index(t["controller"]), t["number"])
-    )
-
-
-def _round_dir(out, r):
-    return Path(out) / ROUNDS / f"r{r:03d}"
-
-
-def _read_rounds(out):
-    rounds = []
-    root = Path(out) / ROUNDS
-    if root.is_dir():
-        for d in sorted(root.iterdir()):
-            f = d / "round.json"
-            if f.is_file():
-                rounds.append(json.loads(f.read_text()))
-    return rounds
 
 
 # --- asking ---------------------------------------------------------------------------------
@@ -239,27 +225,28 @@ def _round_sweeps(cfg, rnd):
     ]
 
 
+def check_training_runs(cfg):
+    """Checks the training runs as their sweeps will (a round of one trial of multipliers
+    1), before the tune writes anything; the fields named are the tune file's
+    (``training.duration``, ``training.seeds[i]``, ``training.initial_q_std``).
+
+    Raises:
+        ConfigError: naming the tune file's field.
+    """
+    tr = cfg.training
+    one = {"round": 0, "trials": {k: [{"number": 0, "params": {}}] for k in kinds_of(cfg)}}
+
+    def rename(index, field):
+        if field in ("duration", "control_period") and tr.duration is not None:
+            return "training.duration"
+        if field.split("[")[0] in ("seeds", "initial_q_std"):
+            return f"training.{field}"
+        return f"training.scenarios[{index}]: {field}"
+
+    check_sweeps(_round_sweeps(cfg, one), rename)
+
+
 # --- running --------------------------------------------------------------------------------
-def _prepare(out, cfg_json, resume):
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    manifest = out / MANIFEST
-    if resume:
-        if manifest.exists() and json.loads(manifest.read_text())["config"] != cfg_json:
-            raise ConfigError(
-                "--resume",
-                f"{out} holds a different tune (its {MANIFEST} differs); use a new --out",
-            )
-    elif (out / TRIALS).exists() or (out / ROUNDS).exists():
-        raise ConfigError(
-            "--out", f"{out} holds a tune: pass --resume to continue it, or choose a new folder"
-        )
-    from afsnc_drake.files.outputs import write_json
-
-    write_json(manifest, {"config": cfg_json})
-    return out
-
-
 def run_tune(
     cfg,
     out,
@@ -299,48 +286,67 @@ def run_tune(
         raise ConfigError(
             "tune", "needs Optuna, the optional extra: pip install 'afsnc_drake[tune]'"
         ) from None
-    options = RunnerOptions.of(options, workers, backend, scheduler, progress)
+    from afsnc_drake.config.paths import validate_output_folder
+
+    validate_output_folder(out)  # before Path(out): Path("") is the current folder
+    options = RunnerOptions.of(options, workers, backend, scheduler, progress).check()
     check_tune(cfg)
+    check_training_runs(cfg)
     kinds = kinds_of(cfg)
     cfg_json = config_json(cfg)
+    files = training_files(cfg)
     out = Path(out)
     t0 = time.perf_counter()
     rounds_now = 0
     with study_session(out, options) as session:
-        out = _prepare(out, cfg_json, resume)
+        prepare_tune(out, cfg_json, files, resume)
+        rounds = read_rounds(out, cfg)
+        repair_trials(out, cfg, rounds)
         session.start_cluster()
         total = cfg.budget * len(kinds)
-        bar = session.progress_bar(total, "trial", "tune", initial=len(read_trials(out)))
+        bar = session.progress_bar(total, "trial", "tune", initial=len(read_trials(out, cfg)))
         while max_rounds is None or rounds_now < max_rounds:
-            done = read_trials(out)
-            rounds = _read_rounds(out)
+            done = read_trials(out, cfg)
             told = {(t["controller"], t["number"]) for t in done}
-            rnd = rounds[-1] if rounds else None
-            if rnd is None or all(
-                (k, t["number"]) in told for k in kinds for t in rnd["trials"][k]
-            ):
-                n = min(cfg.budget - sum(t["controller"] == k for t in done) for k in kinds)
+            # the first round whose trials are not all in the journal (a damaged line, a
+            # journal cut or gone: its trials are done again from its sweeps' runs)
+            index = next(
+                (i for i, r in enumerate(rounds) if r is None or not _told(r, told, kinds)),
+                len(rounds),
+            )
+            if index == len(rounds) or rounds[index] is None:
+                earlier = [t for t in done if t["round"] < index]
+                n = min(cfg.budget - sum(t["controller"] == k for t in earlier) for k in kinds)
                 n = min(n, cfg.batch)
                 if n <= 0:
                     break
-                index = len(rounds)
                 rnd = {
                     "round": index,
                     "trials": {
-                        k: _ask(cfg, k, [t for t in done if t["controller"] == k], n, index)
+                        k: _ask(cfg, k, [t for t in earlier if t["controller"] == k], n, index)
                         for k in kinds
                     },
                 }
                 from afsnc_drake.files.outputs import write_json
 
-                write_json(_round_dir(out, index) / "round.json", rnd)
-            _run_round(cfg, out, rnd, told, session.sweep_options(), run_sweep)
+                write_json(round_dir(out, index) / "round.json", rnd)
+                if index < len(rounds):  # a damaged round.json asked again
+                    rounds[index] = rnd
+                    repair_trials(out, cfg, rounds)
+                    done = read_trials(out, cfg)
+                    told = {(t["controller"], t["number"]) for t in done}
+                else:
+                    rounds.append(rnd)
+            _run_round(cfg, out, rounds[index], told, session.sweep_options(), run_sweep)
+            now = {(t["controller"], t["number"]) for t in read_trials(out, cfg)}
+            if not _told(rounds[index], now, kinds):
+                raise RuntimeError(f"round {index} did not record its trials in {TRIALS}")
             rounds_now += 1
             if bar is not None:
-                bar.n = len(read_trials(out))
-                bar.set_postfix_str(_best_line(cfg, read_trials(out)))
+                bar.n = len(read_trials(out, cfg))
+                bar.set_postfix_str(_best_line(cfg, read_trials(out, cfg)))
                 bar.refresh()
-    done = read_trials(out)
+    done = read_trials(out, cfg)
     complete = all(sum(t["controller"] == k for t in done) >= cfg.budget for k in kinds)
     best = write_best(cfg, out, done) if done else {}
     return {
@@ -352,6 +358,25 @@ def run_tune(
     }
 
 
+def _told(rnd, told, kinds):
+    """Whether every trial of the round ``rnd`` is in ``told`` ((kind, number) pairs)."""
+    return all((k, t["number"]) in told for k in kinds for t in rnd["trials"][k])
+
+
+def training_files(cfg):
+    """role -> {"path", "sha256"} of every file the training runs read (each training
+    scenario's file, its model, its warm-start weights), as their sweeps hash them:
+    what ``tune.json`` keeps so that a resumed tune refuses an edited file."""
+    from afsnc_drake.studies.sweep.study import study_of
+
+    one = {"round": 0, "trials": {k: [{"number": 0, "params": {}}] for k in kinds_of(cfg)}}
+    return {
+        f"training.scenarios[{j}] {role}": info
+        for j, (_, sweep_cfg) in enumerate(_round_sweeps(cfg, one))
+        for role, info in study_of(sweep_cfg).files.items()
+    }
+
+
 def _run_round(cfg, out, rnd, told, options, run_sweep):
     """Runs a round's sweeps (resuming any finished runs) and appends its trials."""
     from afsnc_drake.studies.sweep.config import RESULTS
@@ -360,10 +385,11 @@ def _run_round(cfg, out, rnd, told, options, run_sweep):
     kinds = kinds_of(cfg)
     records = {}
     for label, sweep_cfg in _round_sweeps(cfg, rnd):
-        folder = _round_dir(out, rnd["round"]) / label
+        folder = round_dir(out, rnd["round"]) / label
         run_sweep(sweep_cfg, folder, resume=True, options=options)
         for r in read_results(folder / RESULTS)[0]:
             records.setdefault((label, r["id"]), r)
+    _warn_errors(cfg, rnd, records)
     with open(out / TRIALS, "a") as f:
         for kind in kinds:
             for i, t in enumerate(rnd["trials"][kind]):
@@ -392,6 +418,28 @@ def _run_round(cfg, out, rnd, told, options, run_sweep):
 
                 f.write(json.dumps(jsonable(entry)) + "\n")
                 f.flush()
+
+
+def _warn_errors(cfg, rnd, records):
+    """Warns (one line) when runs of the round ended in an error rather than a divergence
+    (a multiplier that makes a gain break a rule of the controller's fields, say): they
+    cost failure_cost like a diverged run, but say nothing of the controller."""
+    from afsnc_drake.config.checks import InputWarning
+    from afsnc_drake.studies.sweep.config import RESULTS
+
+    errors = [r for r in records.values() if r["status"] == "error"]
+    if errors:
+        first = errors[0]
+        warnings.warn(
+            InputWarning(
+                "tune",
+                f"round {rnd['round']}: {len(errors)} of {len(records)} runs ended in an error, "
+                f"not a divergence (status error in {RESULTS}), each counted at failure_cost "
+                f"{cfg.objective.failure_cost:g}; the first, {first['id']}: "
+                f"{first.get('message')}",
+            ),
+            stacklevel=3,
+        )
 
 
 def _best_line(cfg, done):

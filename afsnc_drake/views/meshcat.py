@@ -50,6 +50,47 @@ DEFAULT_HOST = "localhost"
 CONTROLLER_COLORS = {kind: Rgba(*get_kind(kind).meshcat_rgba) for kind in CONTROLLER_KINDS}
 
 
+#: Seconds a host name may take to resolve before the viewer is refused (a name that the
+#: resolver cannot answer otherwise takes minutes to fail).
+RESOLVE_TIMEOUT = 3.0
+
+
+def check_host_resolves(host, timeout=RESOLVE_TIMEOUT):
+    """Resolves ``host`` (a name or address to listen on; ``*`` and empty: every
+    interface, not resolved) within ``timeout`` seconds, before anything starts.
+
+    Raises:
+        ConfigError: naming ``meshcat.host`` when it does not resolve in time.
+    """
+    import socket
+    import threading
+
+    if not isinstance(host, str) or host.strip() in ("", "*", "0.0.0.0", "::"):
+        return
+    outcome = {}
+
+    def resolve():
+        try:
+            socket.getaddrinfo(host, None)
+            outcome["ok"] = True
+        except (OSError, UnicodeError) as exc:
+            outcome["error"] = exc
+
+    thread = threading.Thread(target=resolve, daemon=True)
+    thread.start()
+    thread.join(timeout)
+    if "ok" in outcome:
+        return
+    reason = (
+        f"did not resolve within {timeout:g} s"
+        if thread.is_alive()
+        else f"does not resolve ({getattr(outcome['error'], 'strerror', None) or outcome['error']})"
+    )
+    raise ConfigError(
+        "meshcat.host", f"{host[:80]!r} {reason}: give localhost or an address of this machine"
+    )
+
+
 def start_meshcat(host=DEFAULT_HOST, port=None):
     """Starts a Meshcat server (Drake's own) bound to ``host``.
 

@@ -8,7 +8,7 @@ import warnings
 from pathlib import Path
 
 from afsnc_drake.errors import ConfigError
-from afsnc_drake.studies.common import read_journal
+from afsnc_drake.studies.common import read_journal, repair_journal
 from afsnc_drake.studies.sweep.config import MANIFEST, MANIFEST_VERSION, RESULTS, SKIPPED
 from afsnc_drake.studies.sweep.study import Study
 
@@ -39,30 +39,7 @@ def _check_run_record(record):
 def _repair_results(out, problems):
     """Rewrites results.jsonl without its damaged lines, which are appended to
     results.skipped.txt (so that nothing is destroyed), warning about each."""
-    from afsnc_drake.config.checks import InputWarning
-    from afsnc_drake.files.outputs import write_bytes
-
-    path = out / RESULTS
-    bad = {number for number, _, _ in problems}
-    kept = [line for i, line in enumerate(path.read_bytes().split(b"\n"), 1) if i not in bad]
-    with open(out / SKIPPED, "ab") as f:
-        for number, reason, raw in problems:
-            f.write(f"# line {number}: {reason}\n".encode() + raw + b"\n")
-    write_bytes(path, b"\n".join(line for line in kept if line.strip()) + b"\n")
-    for number, reason, _ in problems[:5]:
-        warnings.warn(
-            InputWarning(
-                "--resume",
-                f"{path} line {number} is {reason}: skipped (kept in {SKIPPED}); its run "
-                "is done again",
-            ),
-            stacklevel=3,
-        )
-    if len(problems) > 5:
-        warnings.warn(
-            InputWarning("--resume", f"and {len(problems) - 5} more damaged lines skipped"),
-            stacklevel=3,
-        )
+    repair_journal(out / RESULTS, problems, out / SKIPPED, "its run is done again", stacklevel=4)
 
 
 def _manifest(study):

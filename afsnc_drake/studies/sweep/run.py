@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 from afsnc_drake.config import checks
+from afsnc_drake.errors import Terminated
 from afsnc_drake.studies.common import RunnerOptions, study_session
 from afsnc_drake.studies.sweep import pool
 from afsnc_drake.studies.sweep.config import (
@@ -28,12 +29,9 @@ from afsnc_drake.studies.sweep.study import study_of
 from afsnc_drake.studies.sweep.summary import write_summary
 
 
-class _Interrupted(KeyboardInterrupt):
-    """SIGTERM, turned into a KeyboardInterrupt so that the sweep stops cleanly."""
-
-
 def _raise_interrupt(signum, frame):
-    raise _Interrupted(f"signal {signum}")
+    """SIGTERM, turned into a KeyboardInterrupt (Terminated) so that the sweep stops cleanly."""
+    raise Terminated(signum)
 
 
 def run_sweep(

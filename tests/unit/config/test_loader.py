@@ -21,6 +21,14 @@ LOADERS = {
 }
 
 
+def _named(what, field):
+    """The field an error names: a gains file is given as ``--gains``, so its errors name
+    the option (and the field inside the file after it)."""
+    if what != "gains":
+        return field
+    return "--gains" if field == "gains" else f"--gains {field}"
+
+
 def _refused(tmp_path, what, text):
     path = tmp_path / f"{what}.yaml"
     if isinstance(text, bytes):
@@ -36,19 +44,19 @@ def _refused(tmp_path, what, text):
 @pytest.mark.parametrize("what", list(LOADERS))
 def test_a_nul_byte_is_one_line_naming_the_file(tmp_path, what):
     err = _refused(tmp_path, what, b"duration: 1.0\x00\n")
-    assert err.field == what and "U+0000" in err.message and "line 1" in err.message
+    assert err.field == _named(what, what) and "U+0000" in err.message and "line 1" in err.message
 
 
 @pytest.mark.parametrize("what", list(LOADERS))
 def test_text_that_is_not_utf8_is_refused(tmp_path, what):
     err = _refused(tmp_path, what, b"name: \xff\xfe\n")
-    assert err.field == what and "UTF-8" in err.message
+    assert err.field == _named(what, what) and "UTF-8" in err.message
 
 
 @pytest.mark.parametrize("what", list(LOADERS))
 def test_an_empty_file_is_refused(tmp_path, what):
     err = _refused(tmp_path, what, "# nothing but a comment\n")
-    assert err.field == what and "is empty" in err.message
+    assert err.field == _named(what, what) and "is empty" in err.message
 
 
 @pytest.mark.parametrize(
@@ -56,7 +64,7 @@ def test_an_empty_file_is_refused(tmp_path, what):
 )
 def test_a_file_without_what_its_kind_needs_is_refused(tmp_path, what, key):
     err = _refused(tmp_path, what, "{}\n")
-    assert err.field == key and f"is required in a {what} file" in err.message
+    assert err.field == _named(what, key) and f"is required in a {what} file" in err.message
 
 
 @pytest.mark.parametrize(
@@ -71,7 +79,7 @@ def test_a_file_without_what_its_kind_needs_is_refused(tmp_path, what, key):
 )
 def test_a_duplicate_key_is_refused_at_any_depth(tmp_path, what, text, field):
     err = _refused(tmp_path, what, text)
-    assert err.field == field and "appears twice" in err.message
+    assert err.field == _named(what, field) and "appears twice" in err.message
 
 
 @pytest.mark.parametrize(

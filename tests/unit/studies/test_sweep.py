@@ -375,7 +375,8 @@ def test_killed_sweep_resumes_without_losing_or_repeating_runs(tmp_path, sig):
         time.sleep(0.05)
     proc.send_signal(sig)
     code = proc.wait(timeout=60)
-    assert code == (-9 if sig == signal.SIGKILL else 130)
+    # 128 + the signal's number, as a shell reports it; SIGKILL cannot be caught
+    assert code == {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGKILL: -9}[sig]
     done = _ids(out)
     assert sorted(done) == [f"smc/p0/s{k}" for k in range(3)]
     pids = {r["worker_pid"] for r in _records(out)}
