@@ -290,12 +290,18 @@ WRITE_ERRNOS = frozenset(
 
 
 def write_error(out: Path, exc: OSError) -> ConfigError:
-    """The one-line error of a study whose folder ``out`` could not be written (``exc``)."""
-    where = f" ({exc.filename})" if exc.filename else ""
+    """The one-line error of a study whose folder ``out`` could not be written (``exc``):
+    the reason first, then the file (relative to ``out``), then how to go on."""
+    where = ""
+    if exc.filename:
+        try:
+            where = f" ({Path(exc.filename).relative_to(out)})"
+        except ValueError:
+            where = f" ({exc.filename})"
     return ConfigError(
         "--out",
-        f"cannot write into {out}{where}: {exc.strerror or exc}; the finished runs stay in "
-        f"{out}: make room (or make it writable) and continue with --resume",
+        f"cannot write into {out}: {exc.strerror or exc}{where}; the finished runs stay there: "
+        "make room (or make it writable) and continue with --resume",
     )
 
 

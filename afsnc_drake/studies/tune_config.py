@@ -50,6 +50,11 @@ MIN_DURATION = 3.0
 #: Most trials per controller (budget, batch, startup trials): a tune beyond it is
 #: several tunes.
 MAX_TRIALS = 100_000
+#: Most trials per controller in one round: Optuna's TPE asks a round's trials one by one
+#: against every trial before them (with constant liar, the round's own too), so a round's
+#: asking grows with batch x (trials so far + batch): 1000 trials asked after 1000 took
+#: 110 s here (2 cores under load), a batch of 10^5 would not end.
+MAX_BATCH = 1000
 
 
 @dataclasses.dataclass
@@ -110,7 +115,7 @@ class TuneConfig:
     """
 
     budget: int = spec(64, kind="integer", low=1, high=MAX_TRIALS)
-    batch: int = spec(8, kind="integer", low=1, high=MAX_TRIALS)
+    batch: int = spec(8, kind="integer", low=1, high=MAX_BATCH)
     startup_trials: int = spec(10, kind="integer", low=0, high=MAX_TRIALS)
     sampler: str = spec("tpe", kind="choice", options=SAMPLERS)
     seed: int = spec(0, kind="integer", low=0, high=2**32 - 1)

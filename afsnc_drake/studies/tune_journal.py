@@ -176,6 +176,26 @@ def repair_trials(out, cfg, rounds):
     problems = read_journal(path, check=check_in_round, repair=True, what="trial")[1]
     if problems:
         repair_journal(path, problems, Path(out) / SKIPPED, "its trial is done again")
+    if path.exists():
+        told = {(t["controller"], t["number"]) for t in read_trials(out, cfg)}
+        lost = sum(  # in the rounds before the last (the last may just be interrupted)
+            (kind, t["number"]) not in told
+            for rnd in rounds[:-1]
+            if rnd is not None
+            for kind, mine in rnd["trials"].items()
+            for t in mine
+        )
+        if lost:
+            from afsnc_drake.config.checks import InputWarning
+
+            warnings.warn(
+                InputWarning(
+                    "--resume",
+                    f"{path} lacks {lost} trials of finished rounds (lines cut or lost): "
+                    "they are done again from their runs",
+                ),
+                stacklevel=3,
+            )
 
 
 def prepare_tune(out, cfg_json, files, resume):
