@@ -582,7 +582,7 @@ def plot_metrics(table, out):
                         )
             ax.set_xticks(range(len(labs)), labs, rotation=20, ha="right", fontsize=8)
             ax.set_xlim(-0.6, len(labs) - 0.4)
-            if positive and (not drawn or max(drawn) > 0):  # all zero (short runs): linear
+            if positive and drawn and max(drawn) > 0:  # none or all zero (short runs): linear
                 ax.set_yscale("log")
             ax.set_ylabel(f"{metric}{f' ({unit})' if unit else ''}")
             ax.set_title(f"{arm}", fontsize=9)

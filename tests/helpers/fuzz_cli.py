@@ -1,5 +1,6 @@
-"""A generated test of the command line's contract (Hypothesis): random and mutated scenario
-and sweep documents are given to ``afsnc_drake.cli.app.main`` in this process, and each must
+"""A generated test of the command line's contract (Hypothesis): random and mutated scenario,
+sweep, tune, suite and gains documents, and damaged tune journals, are given to
+``afsnc_drake.cli.app.main`` in this process, and each must
 end with
 
 - exit 0, and complete output files;
@@ -37,7 +38,9 @@ import numpy as np
 from hypothesis import strategies as st
 
 from afsnc_drake.config.scenario import Scenario
+from afsnc_drake.studies.evaluate_suite import SuiteConfig
 from afsnc_drake.studies.sweep.config import SweepConfig
+from afsnc_drake.studies.tune_config import TuneConfig
 
 #: Seconds a document may take (a run, a comparison or a small sweep).
 BOUND = 60.0
@@ -68,6 +71,11 @@ def field_paths(schema, prefix=""):
 
 SCENARIO_FIELDS = field_paths(Scenario)
 SWEEP_FIELDS = [p for p in field_paths(SweepConfig) if p[0] != "scenario"]
+TUNE_FIELDS = field_paths(TuneConfig)
+SUITE_FIELDS = field_paths(SuiteConfig)
+#: The gains of a gains file (tune's best.yaml): every controller field, and the
+#: sections a gains file must not change.
+GAINS_FIELDS = [p for p in SCENARIO_FIELDS if p[0].split(".")[0] in ("controllers", "plant")]
 DISTURBANCE_FIELDS = {
     "!Sinusoidal": ("offset", "amplitude", "frequency", "phase"),
     "!Uniform": ("low", "high", "period", "seed"),
@@ -247,6 +255,105 @@ def sweep_documents(draw):
     return mutate_text(draw, "\n".join(f"{to_yaml(k)}: {to_yaml(v)}" for k, v in doc.items()))
 
 
+def _text(doc):
+    return "\n".join(f"{to_yaml(k)}: {to_yaml(v)}" for k, v in doc.items())
+
+
+@st.composite
+def tune_documents(draw):
+    """A tune file's text: one trial of one controller on the paper preset for 3 s (the
+    shortest training run), a few fields set or mutated."""
+    doc = {
+        "budget": 1,
+        "batch": 1,
+        "space": {"smc": ["k1"]},
+        "training": {"scenarios": ["paper"], "seeds": [0], "duration": 3.0},
+    }
+    for _ in range(draw(st.integers(0, 3))):
+        path, kind = draw(st.sampled_from(TUNE_FIELDS))
+        typed = draw(st.booleans())
+        value = typed_value(path, kind) if typed else st.one_of(small, numbers, anything)
+        if path.startswith("training.duration"):
+            value = st.one_of(st.sampled_from([3.0, 3.0001, 2.0, 1e9, 1e300]), anything)
+        elif path in ("budget", "batch", "startup_trials"):
+            value = st.one_of(st.sampled_from([0, 1, 2, 10**6, -1, 2**63]), anything)
+        elif path == "space":
+            value = st.one_of(
+                st.sampled_from([{"smc": ["k1"]}, {"smc": ["r"]}, {"pid": ["k1"]}, {}]), anything
+            )
+        _set(doc, path, draw(value))
+    if draw(st.integers(0, 9)) == 0:
+        doc[draw(st.text(min_size=1, max_size=8))] = draw(anything)  # an unknown key
+    return mutate_text(draw, _text(doc))
+
+
+@st.composite
+def suite_documents(draw):
+    """A suite file's text: smc on the paper preset for 0.1 s (run with --seeds 2)."""
+    doc = {"scenarios": ["paper"], "duration": 0.1, "controllers": ["smc"]}
+    for _ in range(draw(st.integers(0, 3))):
+        path, kind = draw(st.sampled_from(SUITE_FIELDS))
+        value = draw(st.one_of(typed_value(path, kind), small, numbers, anything))
+        if path == "first_seed":
+            value = draw(st.one_of(st.sampled_from([0, 1000, 2**31 - 2, 2**40, -1]), anything))
+        _set(doc, path, value)
+    if draw(st.integers(0, 9)) == 0:
+        doc[draw(st.text(min_size=1, max_size=8))] = draw(anything)
+    return mutate_text(draw, _text(doc))
+
+
+@st.composite
+def gains_documents(draw):
+    """A gains file's text (``evaluate --gains``): smc's gains scaled, or other fields
+    (plant, other controllers, structure) set or mutated."""
+    doc = {"controllers": {"smc": {"k1": draw(st.sampled_from([30.0, 15.0, 0.0, -5.0]))}}}
+    for _ in range(draw(st.integers(0, 3))):
+        path, kind = draw(st.sampled_from(GAINS_FIELDS))
+        typed = draw(st.booleans())
+        _set(doc, path, draw(typed_value(path, kind) if typed else value_for(path, kind)))
+    return mutate_text(draw, _text(doc))
+
+
+#: Damage to a line of a finished tune's trials.jsonl.
+JOURNAL_DAMAGE = ("replace", "truncate", "flip", "drop", "duplicate", "field")
+
+
+@st.composite
+def journal_damage(draw):
+    """(line index, damage, payload): how one line of trials.jsonl is damaged."""
+    what = draw(st.sampled_from(JOURNAL_DAMAGE))
+    payload = draw(
+        st.one_of(
+            anything,
+            st.sampled_from(["controller", "number", "round", "params", "value", "terms"]),
+        )
+    )
+    return draw(st.integers(0, 2)), what, payload, draw(anything)
+
+
+def damage_journal(path, damage):
+    """Applies :func:`journal_damage` to the journal ``path``."""
+    index, what, payload, value = damage
+    lines = path.read_text().splitlines()
+    line = lines[index % len(lines)]
+    if what == "replace":
+        line = json.dumps(payload)
+    elif what == "truncate":
+        line = line[: len(line) // 2]
+    elif what == "flip":
+        line = line[:10] + "\x00\xff#" + line[13:]
+    elif what == "drop":
+        line = ""
+    elif what == "duplicate":
+        lines.insert(index % len(lines), line)
+    elif what == "field" and isinstance(payload, str):
+        record = json.loads(line)
+        record[payload] = value
+        line = json.dumps(record)
+    lines[index % len(lines)] = line
+    path.write_bytes("\n".join(lines).encode("utf-8", "surrogateescape") + b"\n")
+
+
 def mutate_text(draw, text):
     """YAML-level mutations: none (most often), a duplicated line, an alias bomb, a
     truncated file, a comment-only or empty file, or a syntax error."""
@@ -275,6 +382,10 @@ def mutate_text(draw, text):
     return "\n".join(lines) + "\n"
 
 
+#: The suite a gains document is evaluated on.
+GAINS_SUITE = "scenarios: [paper]\nduration: 0.1\ncontrollers: [smc]\n"
+
+
 def _alarm(signum, frame):
     raise Overtime()
 
@@ -283,12 +394,14 @@ def check_document(text, command, folder, controller="afsnc", bound=BOUND, sweep
     """Runs one document through the command line and checks the contract.
 
     Args:
-        text: the scenario (or sweep) file's text.
-        command: ``run``, ``compare`` or ``sweep``.
+        text: the scenario (sweep, tune, suite or gains) file's text; None: the file is
+            already in ``folder``.
+        command: ``run``, ``compare``, ``sweep``, ``tune``, ``evaluate`` or ``gains``
+            (``evaluate --gains`` the document on a fixed suite).
         folder: a scratch folder.
         controller: the controller of ``run``.
         bound: seconds the document may take.
-        sweep_args: extra arguments of ``sweep``.
+        sweep_args: extra arguments of a study (``sweep``, ``tune``, ``evaluate``).
 
     Returns:
         (outcome, detail): ``exit 0``, ``exit 2``, ``exit 3`` or the broken contract
@@ -298,16 +411,31 @@ def check_document(text, command, folder, controller="afsnc", bound=BOUND, sweep
     from afsnc_drake.cli.app import main
 
     folder = Path(folder)
-    path = folder / ("sweep.yaml" if command == "sweep" else "scenario.yaml")
-    path.write_text(text)
+    names = {"sweep": "sweep.yaml", "tune": "tune.yaml", "evaluate": "suite.yaml"}
+    path = folder / names.get(command, "scenario.yaml")
+    if command == "gains":  # the document is the gains file of a fixed suite
+        (folder / "suite.yaml").write_text(GAINS_SUITE)
+        path = folder / "gains.yaml"
+    if text is not None:
+        path.write_text(text)
     out = folder / "out"
-    argv = [command, str(path), "--out", str(out)]
+    study = {"gains": "evaluate"}.get(command, command)
+    argv = [
+        study,
+        str(folder / "suite.yaml") if command == "gains" else str(path),
+        "--out",
+        str(out),
+    ]
     if command == "run":
         argv += ["--controller", controller]
     elif command == "compare":
         argv += ["--no-figures"]
     else:
         argv += ["--no-progress", "--workers", "1", *sweep_args]
+    if command in ("evaluate", "gains"):
+        argv += ["--seeds", "2", "--no-figures"]
+    if command == "gains":
+        argv += ["--gains", str(path)]
     err = io.StringIO()
     previous = signal.signal(signal.SIGALRM, _alarm)
     signal.setitimer(signal.ITIMER_REAL, bound)
@@ -335,7 +463,7 @@ def check_document(text, command, folder, controller="afsnc", bound=BOUND, sweep
     if status == 2:
         if len(lines) != 1 or not _names_a_field(lines[0]):
             return "not one line", " | ".join(lines)[:300]
-        if command != "sweep" and out.exists():
+        if command != "sweep" and out.exists() and "--resume" not in sweep_args:
             return "partial output", "an output folder after a refusal"
     elif status == 3:
         if not any("diverged at t = " in line and ", joint " in line for line in lines):
@@ -350,7 +478,8 @@ def _names_a_field(line):
     if not line.startswith(prefix):
         return False
     field, sep, message = line[len(prefix) :].partition(": ")
-    return bool(sep and field and message and " " not in field)
+    # (a gains file's fields are named after the option: ``--gains FILE: plant``)
+    return bool(sep and field and message and (" " not in field or field.startswith("--gains")))
 
 
 def _complete(command, out):
@@ -360,6 +489,10 @@ def _complete(command, out):
         return (out / "table.md").is_file() and all(
             (out / kind / "metrics.json").is_file() for kind in ("smc", "nnsmc", "nnsmac", "afsnc")
         )
+    if command == "tune":
+        return (out / "best.yaml").is_file() and (out / "trials.jsonl").is_file()
+    if command in ("evaluate", "gains"):
+        return (out / "table.json").is_file() and (out / "table.md").is_file()
     return (out / "summary.json").is_file() and (out / "results.jsonl").is_file()
 
 

@@ -333,3 +333,16 @@ def test_an_evaluation_on_a_full_disk_stops_with_one_line_and_resumes(
     monkeypatch.undo()
     assert _evaluate(tmp_path, "e", "--resume") == 0
     assert (tmp_path / "e" / "table.json").is_file()
+
+
+def test_the_figures_of_runs_too_short_for_a_metric_are_drawn(tmp_path):
+    # 0.5 s runs: t_c, tv_per_s and rms_late have no value (their windows are empty), so
+    # their panels hold no point; a log scale of nothing made matplotlib raise.
+    (tmp_path / "train.yaml").write_text(TRAIN)
+    (tmp_path / "suite.yaml").write_text(SUITE)
+    args = ["evaluate", str(tmp_path / "suite.yaml"), "--out", str(tmp_path / "e"), "--seeds", "2",
+            "--workers", "1", "--no-progress"]  # fmt: skip
+    assert main(args) == 0
+    table = json.loads((tmp_path / "e" / "table.json").read_text())
+    assert table["results"]["train"]["paper"]["smc"]["t_c"]["iqm"] is None
+    assert (tmp_path / "e" / "t_c.png").stat().st_size > 0
