@@ -6,7 +6,8 @@ against a code root, then resumed without the fault.
 Usage::
 
     python benchmarks/study_faults.py --root . --json benchmarks/study_faults.json
-    python benchmarks/study_faults.py --root /path/to/older/checkout   # "before"
+    python benchmarks/study_faults.py --root /path/to/older/checkout --json before.json
+    python benchmarks/study_faults.py --table before.json benchmarks/study_faults.json
 
 A write fault replaces ``afsnc_drake.files.outputs._atomic_write`` (every JSON, YAML, PNG
 and npz the studies write goes through it) or ``open`` of the journal in append mode, in
@@ -185,11 +186,38 @@ def run_case(root, study, setup, fault, after, term, reference):
         shutil.rmtree(folder, ignore_errors=True)
 
 
+def _cell(row):
+    text = f"exit {row['status']}" if row["status"] != "hang" else "hang"
+    if row["line"]:
+        text += f": `{row['line'].replace('|', '/')}`"
+    if row["left"]:
+        text += f"; left {', '.join(row['left'])}"
+    return text + f"; {row['resume']}"
+
+
+def table(before_path, after_path):
+    """The Markdown table of docs/ROBUSTNESS.md: fault, before, after."""
+    before = {
+        (r["study"], r["fault"]): r for r in json.loads(Path(before_path).read_text())["rows"]
+    }
+    lines = ["| study | fault | before | after |", "| --- | --- | --- | --- |"]
+    for row in json.loads(Path(after_path).read_text())["rows"]:
+        old = before.get((row["study"], row["fault"]))
+        lines.append(
+            f"| {row['study']} | {row['fault']} | {_cell(old) if old else '-'} | {_cell(row)} |"
+        )
+    return "\n".join(lines)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--root", default=str(Path(__file__).resolve().parents[1]))
     parser.add_argument("--json", default=None)
+    parser.add_argument("--table", nargs=2, metavar=("BEFORE", "AFTER"), default=None)
     args = parser.parse_args()
+    if args.table:
+        print(table(*args.table))
+        return
     root = Path(args.root).resolve()
     folder = Path(tempfile.mkdtemp(prefix="study-faults-ref-"))
     (folder / "train.yaml").write_text(TRAIN)
