@@ -276,8 +276,14 @@ def resolve_params(
     if control_period is not None and out["leakage"] == "sigma":
         _check_sigma_leak(out, control_period, path)
     if out["initial_weights"] is not None:
+        from afsnc_drake.core.rbf import rbf_centers
+
         check_initial_weights(
-            out["initial_weights"], n, out["num_centers"], f"{path}.initial_weights"
+            out["initial_weights"],
+            n,
+            out["num_centers"],
+            f"{path}.initial_weights",
+            centers=rbf_centers(out["num_centers"], out["c_span"], 5 * n),
         )
     return ResolvedParams(**out)
 
@@ -444,7 +450,9 @@ def _warn_other_kind(data: typing.Any, field: str, name: str) -> None:
     )
 
 
-def check_initial_weights(path_text: str, n: int, b: int, field: str) -> None:
+def check_initial_weights(
+    path_text: str, n: int, b: int, field: str, centers: npt.ArrayLike | None = None
+) -> None:
     """Checks a warm-start file (THEORY.md section 12): an existing ``.npz`` that numpy can
     read without pickles; if it holds ``W``, a finite (b, n) array; if it holds
     ``centers``, a finite (b, 5n) array (the run that wrote it had the same network).
@@ -454,9 +462,13 @@ def check_initial_weights(path_text: str, n: int, b: int, field: str) -> None:
         n: number of joints.
         b: the controller's ``num_centers``.
         field: the field path named in errors.
+        centers: the (b, 5n) RBF centres of the controller that starts from the file
+            (None: not compared); a file whose ``centers`` differ was learned on another
+            network and is refused.
 
     Raises:
-        ConfigError: missing, not a .npz, unreadable, or arrays that do not fit.
+        ConfigError: missing, not a .npz, unreadable, too large for its arrays, arrays
+            that do not fit, or weights learned on other centres.
     """
     import os
     import zipfile
@@ -507,6 +519,16 @@ def check_initial_weights(path_text: str, n: int, b: int, field: str) -> None:
                     raise ConfigError(
                         field, f"{name} in {os.path.basename(path_text)} is not all finite numbers"
                     )
+                if name == "centers" and centers is not None:
+                    mine = np.asarray(centers, dtype=float)
+                    if not np.allclose(arr, mine, rtol=1e-12, atol=1e-12):
+                        raise ConfigError(
+                            field,
+                            f"{name} in {os.path.basename(path_text)} spans "
+                            f"[{arr.min():g}, {arr.max():g}], this controller's "
+                            f"[{mine.min():g}, {mine.max():g}]: the weights were learned on "
+                            "other RBF centres (another c_span)",
+                        )
     except ConfigError:
         raise
     except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:

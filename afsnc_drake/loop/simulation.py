@@ -46,6 +46,7 @@ class SimulationResult:
         controller: kind; scenario: scenario name.
         weights: the (b, n) weights at the end of the run (``weights.npz``).
         adaptive_gain: xi at the end of the run.
+        centers: the (b, 5 n) RBF centres the weights were learned on (``weights.npz``).
     """
 
     t: np.ndarray
@@ -64,6 +65,7 @@ class SimulationResult:
     metrics: dict = dataclasses.field(default_factory=dict)
     weights: typing.Optional[np.ndarray] = None
     adaptive_gain: typing.Optional[float] = None
+    centers: typing.Optional[np.ndarray] = None
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The arrays of log.npz, by name."""
@@ -71,14 +73,17 @@ class SimulationResult:
 
     def weights_file(self) -> typing.Optional[dict[str, np.ndarray]]:
         """The arrays of ``weights.npz`` (a warm start for ``initial_weights``): ``W``
-        (b, n), ``xi``, ``kind``; None without weights."""
+        (b, n), ``xi``, ``kind`` and ``centers`` (b, 5 n); None without weights."""
         if self.weights is None:
             return None
-        return {
+        arrays = {
             "W": self.weights,
             "xi": np.array(self.adaptive_gain if self.adaptive_gain is not None else 0.0),
             "kind": np.array(self.controller),
         }
+        if self.centers is not None:  # what a warm start checks its network against
+            arrays["centers"] = self.centers
+        return arrays
 
     def save(self, out_dir: typing.Union[str, "os.PathLike[str]"]) -> None:
         """Writes ``out_dir/log.npz``, ``out_dir/metrics.json`` and, for the network
@@ -235,6 +240,11 @@ def run_loop(
     )
     result.weights = loop.controller.get_weights(context)
     result.adaptive_gain = loop.controller.get_adaptive_gain(context)
+    if loop.controller.USES_NETWORK and loop.resolved is not None:
+        from afsnc_drake.core.rbf import rbf_centers
+
+        p = loop.resolved.controllers[loop.kind]
+        result.centers = rbf_centers(p.num_centers, p.c_span, 5 * result.q.shape[1])
     return result
 
 

@@ -257,3 +257,21 @@ def test_models_gen_bounds_its_links_and_reports_a_full_device(tmp_path, capsys)
     assert capsys.readouterr().err == (
         "models_gen: error: --out: cannot write /dev/full: No space left on device\n"
     )
+
+
+def test_weights_learned_on_other_centres_are_refused(tmp_path, capsys):
+    first = tmp_path / "first"
+    path = tmp_path / "s.yaml"
+    path.write_text("duration: 0.1\n")
+    assert main(["run", str(path), "--controller", "afsnc", "--out", str(first)]) == 0
+    with np.load(first / "weights.npz") as data:  # the run's centres: linspace(-1.5, 1.5, 12)
+        assert data["centers"].shape == (12, 10)
+        assert np.array_equal(data["centers"][:, 0], np.linspace(-1.5, 1.5, 12))
+    warm = "controllers:\n  afsnc: {initial_weights: first/weights.npz%s}\n"
+    path.write_text("duration: 0.1\n" + warm % "")
+    assert main(["run", str(path), "--controller", "afsnc", "--out", str(tmp_path / "a")]) == 0
+    path.write_text("duration: 0.1\n" + warm % ", c_span: 3.0")
+    assert main(["run", str(path), "--controller", "afsnc", "--out", str(tmp_path / "b")]) == 2
+    err = capsys.readouterr().err.splitlines()[-1]
+    assert err.startswith("afsnc-drake: error: controllers.afsnc.initial_weights: ")
+    assert "spans [-1.5, 1.5], this controller's [-3, 3]" in err and "other RBF centres" in err
