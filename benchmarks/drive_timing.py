@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Real-time figures of ``drive`` on this machine (docs/HARDWARE.md): ``drive`` runs
 unchanged against a simulated iiwa on the same in-process ``memq://`` bus
-(:class:`~afsnc_drake.hardware.programs.LoopbackRobot`, which wakes the robot every T of wall time
+(:class:`~afsnc_drake.hardware.sim_robot.LoopbackRobot`, which wakes the robot every T of wall time
 as ``sim-robot`` does), so the figures include the robot's share of the one CPU thread;
 no network is used.
 
@@ -22,8 +22,9 @@ REPO = Path(__file__).resolve().parents[1]
 from pydrake.lcm import DrakeLcm
 
 from afsnc_drake.config.scenario import load_scenario
+from afsnc_drake.hardware.drive import drive
 from afsnc_drake.hardware.nodes import SimRobotNode
-from afsnc_drake.hardware.programs import LoopbackRobot, drive
+from afsnc_drake.hardware.sim_robot import LoopbackRobot
 
 
 def one(duration, disable_gc):

@@ -1,6 +1,7 @@
 """The handlers of ``afsnc-drake drive`` and ``afsnc-drake sim-robot`` (docs/HARDWARE.md):
 the controller alone, or the simulated iiwa alone, in real time on an LCM bus
-(:mod:`afsnc_drake.hardware.programs`, imported when a handler runs)."""
+(:mod:`afsnc_drake.hardware.drive`, :mod:`afsnc_drake.hardware.sim_robot`, imported when
+a handler runs)."""
 
 import sys
 
@@ -37,7 +38,7 @@ def _real_robot_setup(args):
 
 def cmd_drive(args):
     """``afsnc-drake drive``: the controller alone against a robot on an LCM bus."""
-    from afsnc_drake.hardware.programs import drive
+    from afsnc_drake.hardware.drive import drive
 
     scenario, url = _real_robot_setup(args)
     result = drive(
@@ -45,15 +46,15 @@ def cmd_drive(args):
     )
     result.save(args.out)
     print(f"wrote {args.out}/log.npz, timing.npz and metrics.json")
-    if "diverged" in result.metrics:
-        print(f"afsnc-drake: error: {result.metrics['diverged']}", file=sys.stderr)
-        return 3
-    return 130 if result.metrics["stopped_by_signal"] else 0
+    ending = result.metrics["ending"]
+    if ending["reason"] not in ("done", "signal", "stopped"):
+        print(f"afsnc-drake: error: {ending['reason']}: {ending['message']}", file=sys.stderr)
+    return result.exit_status
 
 
 def cmd_sim_robot(args):
     """``afsnc-drake sim-robot``: the simulated iiwa alone on an LCM bus."""
-    from afsnc_drake.hardware.programs import sim_robot
+    from afsnc_drake.hardware.sim_robot import sim_robot
 
     scenario, url = _real_robot_setup(args)
     result = sim_robot(

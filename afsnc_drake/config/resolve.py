@@ -16,6 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from afsnc_drake.config import checks
+from afsnc_drake.config.constraints import check_fields
 from afsnc_drake.config.params import (
     CONTROLLER_KINDS,
     ResolvedParams,
@@ -156,7 +157,15 @@ def resolve_interface(interface: InterfaceConfig, T: float) -> ResolvedInterface
         interface.lcm_url, "interface.lcm_url", "an LCM URL such as memq://", allow_empty=False
     )
     watchdog = checks.number(interface.watchdog, "interface.watchdog", low=2 * T, high=60.0)
-    return ResolvedInterface(kind, url, watchdog)
+    fields = check_fields(interface, "interface")  # each declared field's own constraint
+    return ResolvedInterface(
+        kind,
+        url,
+        watchdog,
+        safety_margin=fields["safety_margin"],
+        supervisor=fields["supervisor"],
+        settle_time=fields["settle_time"],
+    )
 
 
 def check_unmodelled(scenario: Scenario) -> None:

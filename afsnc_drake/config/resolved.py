@@ -111,6 +111,9 @@ class ResolvedInterface:
     kind: str
     lcm_url: str
     watchdog: float
+    safety_margin: float = 0.0
+    supervisor: bool = False
+    settle_time: float = 0.5
 
 
 @_frozen_dataclass

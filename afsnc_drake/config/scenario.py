@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from afsnc_drake.config.checks import describe
+from afsnc_drake.config.constraints import spec
 from afsnc_drake.config.loader import FileKind, load_yaml_file
 from afsnc_drake.config.params import CONTROLLER_KINDS, ControllerParams, default_params
 from afsnc_drake.config.presets import PRESETS
@@ -223,11 +224,25 @@ class InterfaceConfig:
         lcm_url: the LCM URL with ``lcm``; ``memq://`` is in-process (no network).
         watchdog: with ``lcm``, the longest gap between status messages (s) before the
             controller commands zero torque and stops adapting.
+        safety_margin: the safety supervisor's margin (docs/HARDWARE.md, "Safety
+            supervisor"), a fraction in [0, 0.5): it stops the arm (zero torque,
+            latched) once a joint leaves its URDF position range shrunk by this fraction
+            of the range at each end, or exceeds this fraction less than its velocity or
+            effort limit. Always on in ``drive``; in ``run`` with ``lcm`` when
+            ``supervisor`` is true.
+        supervisor: put the safety supervisor in the one-process loop of ``run`` with
+            ``interface.kind: lcm`` (``drive`` always has it).
+        settle_time: ``drive``'s soft start (s, >= 0): the reference starts at the
+            measured state when the gate opens and blends into the trajectory over this
+            time (0: the trajectory itself from the first command).
     """
 
     kind: str = "direct"
     lcm_url: str = "memq://"
     watchdog: float = 0.05
+    safety_margin: float = spec(0.0, low=0.0, high=0.5, high_open=True)
+    supervisor: bool = spec(False, kind="boolean")
+    settle_time: float = spec(0.5, low=0.0, high=60.0)
 
 
 @dataclasses.dataclass

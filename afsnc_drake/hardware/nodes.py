@@ -27,6 +27,7 @@ from afsnc_drake.loop.parts import add_resolved_arm
 from afsnc_drake.model.plant import apply_masses, make_plant
 from afsnc_drake.model.resolve import resolve_against
 from afsnc_drake.systems.controller_state import parse_divergence
+from afsnc_drake.systems.safety import JointLimits, SafetySupervisor, Violation
 from afsnc_drake.systems.sources import seed_random_sources
 
 
@@ -70,7 +71,9 @@ class ControllerNode:
     Nothing is published until the gate has opened once (so a drake-iiwa-driver, which
     aborts on a command in the first 0.25 s after its first status, gets none before it
     sends valid status); from then on every sample publishes, zero torque while the gate
-    is closed.
+    is closed. The safety supervisor
+    (:class:`~afsnc_drake.systems.safety.SafetySupervisor`, the URDF's limits with
+    ``interface.safety_margin``) is always in front of the command.
 
     Args:
         scenario: a :class:`~afsnc_drake.config.scenario.Scenario` (validated here); its
@@ -80,6 +83,11 @@ class ControllerNode:
         step: the controller's control step.
         start_delay: seconds of valid status before the gate opens.
         on_trip: see :class:`~afsnc_drake.systems.watchdog.StatusWatchdog`.
+        status_lcm: the bus the status subscribers listen on, if not ``lcm`` (see
+            :func:`~afsnc_drake.loop.lcm_link.add_controller_io`).
+        soft_start: start the reference from the measured state when the gate opens,
+            blending into the trajectory over ``interface.settle_time``
+            (:class:`~afsnc_drake.systems.soft_start.SoftStart`).
     """
 
     def __init__(
@@ -90,6 +98,8 @@ class ControllerNode:
         step: str = "auto",
         start_delay: float = 0.0,
         on_trip: typing.Optional[typing.Callable[[float, float], object]] = None,
+        status_lcm: typing.Optional[object] = None,
+        soft_start: bool = False,
     ) -> None:
         check_kind(controller)
         # The checks of validate_scenario, on the one parse of the model (the effort limits
@@ -118,16 +128,20 @@ class ControllerNode:
             start_delay=start_delay,
             on_trip=on_trip,
             effort_limit=effort,
+            safety_limits=JointLimits.from_plant(model).with_margin(
+                scenario.interface.safety_margin
+            ),
+            status_lcm=status_lcm,
+            settle_time=scenario.interface.settle_time if soft_start else None,
         )
         self.controller = ctrl = side.controller
-        reference = side.reference
         #: The per-joint limit of every command sent.
         self.command_limit = side.command_limit
         self.io = side.io
         self.compensator = side.compensator
         self.loggers = {
             "state": LogVectorOutput(self.io.measured_state, builder, T),
-            "desired_state": LogVectorOutput(reference.GetOutputPort("desired_state"), builder, T),
+            "desired_state": LogVectorOutput(side.desired_state, builder, T),
             "tau": LogVectorOutput(ctrl.GetOutputPort("generalized_force"), builder, T),
             "diagnostics": LogVectorOutput(ctrl.GetOutputPort("diagnostics"), builder, T),
         }
@@ -137,6 +151,8 @@ class ControllerNode:
         self.context = self.simulator.get_mutable_context()
         self._gate_context = self.io.watchdog.GetMyContextFromRoot(self.context)
         self._publisher_context = self.io.command_publisher.GetMyContextFromRoot(self.context)
+        self.supervisor = typing.cast(SafetySupervisor, self.io.supervisor)
+        self._supervisor_context = self.supervisor.GetMyContextFromRoot(self.context)
         self.k = -1
         self.armed = False
         #: The SimulationDiverged that ended a sample, if any.
@@ -191,6 +207,19 @@ class ControllerNode:
         """The torque the controller holds now (the last command)."""
         ctx = self.controller.GetMyContextFromRoot(self.context)
         return self.controller.GetOutputPort("generalized_force").Eval(ctx).copy()
+
+    def violation(self) -> typing.Optional[Violation]:
+        """The safety supervisor's latched stop, or None."""
+        return self.supervisor.violation(self._supervisor_context)
+
+    def command(self) -> np.ndarray:
+        """The torque of the last command published (after the supervisor and the
+        command limit)."""
+        sender = self.io.command_sender
+        port: typing.Any = sender.get_torque_input_port().Eval(
+            sender.GetMyContextFromRoot(self.context)
+        )
+        return np.array(port, dtype=float)
 
     def watchdog_report(self) -> dict[str, typing.Any]:
         """:meth:`~afsnc_drake.systems.watchdog.StatusWatchdog.report` now."""

@@ -6,8 +6,8 @@ Controller side (:func:`add_controller_io`)::
 
     IIWA_STATUS -> LcmSubscriberSystem -> IiwaStatusReceiver -> [q, v] -> controller
     IIWA_STATUS -> LcmSubscriberSystem (Python) -> StatusWatchdog -> controller.enabled
-    controller.generalized_force -> IiwaCommandSender (torque only) -> LcmPublisherSystem
-        -> IIWA_COMMAND
+    controller.generalized_force -> [SafetySupervisor] -> [Saturation] -> IiwaCommandSender
+        (torque only) -> LcmPublisherSystem -> IIWA_COMMAND
 
 Simulated robot (:func:`add_sim_iiwa`), Drake's SimIiwaDriver in torque-only mode (the
 commanded torque plus gravity compensation, clipped to the URDF's effort limits)::
@@ -54,6 +54,7 @@ from pydrake.systems.primitives import (
 from afsnc_drake.config import checks
 from afsnc_drake.model.plant import make_plant
 from afsnc_drake.systems.faults import add_actuator_faults, add_sensor_noise
+from afsnc_drake.systems.safety import JointLimits, SafetySupervisor
 from afsnc_drake.systems.watchdog import StatusWatchdog
 
 #: LCM channels, as drake-iiwa-driver and Drake's hardware_sim name them.
@@ -74,6 +75,7 @@ class ControllerIo:
         watchdog: the StatusWatchdog.
         command_sender: IiwaCommandSender (torque only).
         command_publisher: LcmPublisherSystem of IIWA_COMMAND.
+        supervisor: the SafetySupervisor between the controller and the command, or None.
     """
 
     status_subscriber: System
@@ -83,6 +85,7 @@ class ControllerIo:
     watchdog: StatusWatchdog
     command_sender: IiwaCommandSender
     command_publisher: System
+    supervisor: typing.Optional[SafetySupervisor] = None
 
 
 def add_controller_io(
@@ -95,6 +98,8 @@ def add_controller_io(
     on_trip: typing.Optional[typing.Callable[[float, float], object]] = None,
     gate: bool = True,
     command_limit: typing.Optional[npt.ArrayLike] = None,
+    safety_limits: typing.Optional[JointLimits] = None,
+    status_lcm: typing.Optional[object] = None,
 ) -> "ControllerIo":
     """Adds the controller side of the iiwa LCM interface around ``controller``: status in
     (``estimated_state``), the start-up gate and watchdog (``enabled``), torque-only
@@ -119,15 +124,25 @@ def add_controller_io(
         command_limit: optional per-joint |tau| limit (n values, N m): a Saturation
             between the controller and the command sender, so that no command beyond it
             leaves (the controller's logs keep its own torque).
+        safety_limits: optional enforced :class:`~afsnc_drake.systems.safety.JointLimits`:
+            a :class:`~afsnc_drake.systems.safety.SafetySupervisor` on the measured state
+            and the controller's torque, in front of the command limit (zero torque,
+            latched, beyond them).
+        status_lcm: the bus the status subscribers listen on, if not ``lcm`` (``drive``
+            gives them an in-process bus onto which it forwards only the status messages
+            that passed its checks, :mod:`afsnc_drake.hardware.wire`).
 
     Returns:
         A :class:`ControllerIo`.
     """
     n = controller.num_joints
     T = controller.control_period
+    status_bus = lcm if status_lcm is None else status_lcm
     status_sub = builder.AddNamedSystem(
         "iiwa_status_subscriber",
-        LcmSubscriberSystem.Make(STATUS_CHANNEL, lcmt_iiwa_status, lcm, use_cpp_serializer=True),
+        LcmSubscriberSystem.Make(
+            STATUS_CHANNEL, lcmt_iiwa_status, status_bus, use_cpp_serializer=True
+        ),
     )
     # (cast: the stubs' AddNamedSystem returns a System, Drake the system added)
     receiver = typing.cast(
@@ -142,7 +157,7 @@ def add_controller_io(
 
     gate_sub = builder.AddNamedSystem(
         "iiwa_status_gate_subscriber",
-        LcmSubscriberSystem.Make(STATUS_CHANNEL, lcmt_iiwa_status, lcm),
+        LcmSubscriberSystem.Make(STATUS_CHANNEL, lcmt_iiwa_status, status_bus),
     )
     watchdog_system = typing.cast(
         StatusWatchdog,
@@ -163,6 +178,15 @@ def add_controller_io(
         ),
     )
     torque = controller.GetOutputPort("generalized_force")
+    supervisor = None
+    if safety_limits is not None:
+        supervisor = typing.cast(
+            SafetySupervisor,
+            builder.AddNamedSystem("safety_supervisor", SafetySupervisor(safety_limits, T)),
+        )
+        builder.Connect(mux.get_output_port(), supervisor.GetInputPort("estimated_state"))
+        builder.Connect(torque, supervisor.GetInputPort("requested_torque"))
+        torque = supervisor.GetOutputPort("torque")
     if command_limit is not None:
         # (Any: pydrake's stubs spell arrays as ndarray[float64[m, 1]], which numpy's do
         # not match)
@@ -177,7 +201,14 @@ def add_controller_io(
     )
     builder.Connect(sender.get_output_port(), publisher.get_input_port())
     return ControllerIo(
-        status_sub, receiver, mux.get_output_port(), gate_sub, watchdog_system, sender, publisher
+        status_sub,
+        receiver,
+        mux.get_output_port(),
+        gate_sub,
+        watchdog_system,
+        sender,
+        publisher,
+        supervisor,
     )
 
 

@@ -37,6 +37,8 @@ from afsnc_drake.loop.parts import ClosedLoop, add_controller, add_loop_loggers,
 from afsnc_drake.model.plant import add_external_force
 from afsnc_drake.systems.controller_state import split_controller_state
 from afsnc_drake.systems.delay import add_compensation
+from afsnc_drake.systems.safety import JointLimits
+from afsnc_drake.systems.soft_start import SoftStart
 from afsnc_drake.systems.sources import make_disturbance, make_reference
 
 #: In one diagram, the simulated robot publishes its status this long (s) before each
@@ -58,6 +60,8 @@ class ControllerSide:
         io: its LCM systems (:class:`~afsnc_drake.loop.lcm_link.ControllerIo`).
         compensator: the DelayCompensator in front of the controller, or None.
         command_limit: the per-joint limit of every command sent (an array), or None.
+        desired_state: the reference the controller is given (the soft start's, with
+            one), an output port.
     """
 
     reference: System
@@ -65,6 +69,7 @@ class ControllerSide:
     io: ControllerIo
     compensator: object
     command_limit: object
+    desired_state: typing.Any = None
 
 
 def add_controller_side(
@@ -80,6 +85,9 @@ def add_controller_side(
     start_delay: float = 0.0,
     on_trip: Callable | None = None,
     effort_limit: Sequence[float] | None = None,
+    safety_limits: JointLimits | None = None,
+    status_lcm: object | None = None,
+    settle_time: float | None = None,
 ) -> ControllerSide:
     """Adds the controller side of ``scenario`` to ``builder``: its reference, the
     controller (:func:`~afsnc_drake.loop.parts.add_controller`, with the actuator's torque
@@ -102,6 +110,11 @@ def add_controller_side(
         on_trip: see :class:`~afsnc_drake.systems.watchdog.StatusWatchdog`.
         effort_limit: the per-joint limit of the commands when the controller has no
             torque limit (the model's effort limits), or None for none.
+        safety_limits: see :func:`~afsnc_drake.loop.lcm_link.add_controller_io`.
+        status_lcm: see :func:`~afsnc_drake.loop.lcm_link.add_controller_io`.
+        settle_time: a soft start (:class:`~afsnc_drake.systems.soft_start.SoftStart`)
+            between the reference and the controller with this settle time (s), or None
+            for the reference itself.
 
     Returns:
         A :class:`ControllerSide`.
@@ -125,13 +138,25 @@ def add_controller_side(
         on_trip=on_trip,
         gate=gate,
         command_limit=command_limit,
+        safety_limits=safety_limits,
+        status_lcm=status_lcm,
     )
-    builder.Connect(reference.GetOutputPort("desired_state"), ctrl.GetInputPort("desired_state"))
+    desired = reference
+    if settle_time is not None:
+        desired = builder.AddNamedSystem("soft_start", SoftStart(n, T, settle_time))
+        for port in ("desired_state", "desired_acceleration"):
+            builder.Connect(reference.GetOutputPort(port), desired.GetInputPort(port))
+        builder.Connect(io.measured_state, desired.GetInputPort("estimated_state"))
+        if gate:
+            builder.Connect(io.watchdog.GetOutputPort("enabled"), desired.GetInputPort("enabled"))
+    builder.Connect(desired.GetOutputPort("desired_state"), ctrl.GetInputPort("desired_state"))
     builder.Connect(
-        reference.GetOutputPort("desired_acceleration"), ctrl.GetInputPort("desired_acceleration")
+        desired.GetOutputPort("desired_acceleration"), ctrl.GetInputPort("desired_acceleration")
     )
     compensator = add_compensation(builder, ctrl, scenario)
-    return ControllerSide(reference, ctrl, io, compensator, command_limit)
+    return ControllerSide(
+        reference, ctrl, io, compensator, command_limit, desired.GetOutputPort("desired_state")
+    )
 
 
 @dataclasses.dataclass
@@ -220,6 +245,18 @@ class LcmClosedLoop(ClosedLoop):
         gate = self.io.watchdog
         return gate.report(gate.GetMyContextFromRoot(context))
 
+    def safety_report(self, context: Context) -> dict[str, typing.Any] | None:
+        """The safety supervisor's stop (``{"tripped": bool, "violation": ...}``) in
+        the root ``context``, or None without a supervisor (``interface.supervisor``)."""
+        sup = self.io.supervisor
+        if sup is None:
+            return None
+        found = sup.violation(sup.GetMyContextFromRoot(context))
+        return {
+            "tripped": found is not None,
+            "violation": None if found is None else found.as_dict(),
+        }
+
 
 def add_lcm_closed_loop(
     builder: DiagramBuilder,
@@ -284,9 +321,21 @@ def add_lcm_closed_loop(
         status_period=T,
         status_offset=(T - status_lead) if status_lead > 0 else 0.0,
     )
-    # The controller side.
+    # The controller side (with the safety supervisor when interface.supervisor asks).
+    safety = None
+    if interface.supervisor:
+        safety = JointLimits.from_plant(plant).with_margin(interface.safety_margin)
     side = add_controller_side(
-        builder, lcm_system, scenario, controller, n, T, step, command_period=T, gate=gate
+        builder,
+        lcm_system,
+        scenario,
+        controller,
+        n,
+        T,
+        step,
+        command_period=T,
+        gate=gate,
+        safety_limits=safety,
     )
     ctrl_state = split_controller_state(builder, side.controller)
     loggers = add_loop_loggers(builder, plant, side.reference, ctrl_state, T)

@@ -233,6 +233,10 @@ def run_loop(
         realtime_factor=N * T / wall,
         control_step=loop.controller.step,
     )
+    safety = getattr(loop, "safety_report", None)  # (run with interface.supervisor)
+    report = safety(context) if safety is not None else None
+    if report is not None:
+        result.metrics["safety_stop"] = report
     result.weights = loop.controller.get_weights(context)
     result.adaptive_gain = loop.controller.get_adaptive_gain(context)
     return result

@@ -48,8 +48,13 @@ class StatusWatchdog(LeafSystem):
     A status message is *new* when it is valid (:func:`status_is_valid`) and its
     ``utime`` differs from the last valid one (drake-iiwa-driver and Drake's
     IiwaStatusSender stamp every message with a new time). The controller is enabled from
-    the first new message on (plus ``start_delay``), and for good once no new message
-    has come for longer than ``watchdog`` seconds: the watchdog *trips*, the controller
+    the first new message on (plus ``start_delay``). The watchdog is armed once the gate
+    has opened; from then on it *trips*, for good, when the newest status is older than
+    ``watchdog`` seconds on both clocks: on the local clock (the time since it arrived)
+    and on the robot's (the time its ``utime`` stands for, counted from the first new
+    message, against the local time now). A controller that was itself held up and then
+    finds fresh status waiting (the local gap is long, the status is new on the robot's
+    clock) is not tripped; a robot that stops, or whose clock stalls, is. The controller
     then commands zero torque and does not adapt, and stays so (a status link that comes
     back does not re-arm it: restart the controller).
 
@@ -75,7 +80,7 @@ class StatusWatchdog(LeafSystem):
             prints one line to stderr.
     """
 
-    COUNT, INVALID, FIRST, LAST, TRIPPED, TRIP_TIME, LAST_UTIME = range(7)
+    COUNT, INVALID, FIRST, LAST, TRIPPED, TRIP_TIME, LAST_UTIME, FIRST_UTIME = range(8)
 
     def __init__(
         self,
@@ -96,7 +101,7 @@ class StatusWatchdog(LeafSystem):
         self._on_trip = on_trip if on_trip is not None else _print_trip
         nan = math.nan
         # (Any: the stubs take only an ndarray for the vector and an int for this index)
-        initial: typing.Any = [0.0, 0.0, nan, nan, 0.0, nan, nan]
+        initial: typing.Any = [0.0, 0.0, nan, nan, 0.0, nan, nan, nan]
         self._group: typing.Any = self.DeclareDiscreteState(BasicVector(initial))
         self._in = self.DeclareAbstractInputPort(
             "lcmt_iiwa_status", AbstractValue.Make(lcmt_iiwa_status())
@@ -125,24 +130,27 @@ class StatusWatchdog(LeafSystem):
                     x[self.LAST] = t
                     if math.isnan(x[self.FIRST]):
                         x[self.FIRST] = t
+                        x[self.FIRST_UTIME] = float(msg.utime)
             elif float(msg.utime) != x[self.LAST_UTIME]:
                 x[self.INVALID] += 1
                 x[self.LAST_UTIME] = float(msg.utime)
-        # (a relative tolerance: 0.065 - 0.045 is 0.020000000000000004 in binary)
-        if x[self.COUNT] > 0 and not x[self.TRIPPED] and t - x[self.LAST] > self._limit:
-            x[self.TRIPPED] = 1.0
-            x[self.TRIP_TIME] = t
+        if x[self.COUNT] > 0 and not x[self.TRIPPED] and self._gate_opened(x, t):
+            local_gap = t - x[self.LAST]
+            robot_age = t - (x[self.FIRST] + 1e-6 * (x[self.LAST_UTIME] - x[self.FIRST_UTIME]))
+            # (a relative tolerance: 0.065 - 0.045 is 0.020000000000000004 in binary)
+            if min(local_gap, robot_age) > self._limit:
+                x[self.TRIPPED] = 1.0
+                x[self.TRIP_TIME] = t
         return x
+
+    def _gate_opened(self, x: np.ndarray, t: float) -> bool:
+        return t - x[self.FIRST] >= self._start_delay * (1.0 - 1e-6)
 
     # The outputs and discrete values of the callbacks are Any: pydrake's stubs spell the
     # arrays their methods take as ndarray[float64[m, 1]], which numpy's arrays do not match.
     def _calc_enabled(self, context: Context, output: typing.Any) -> None:
         x = self._current(context)
-        on = (
-            x[self.COUNT] > 0
-            and not x[self.TRIPPED]
-            and context.get_time() - x[self.FIRST] >= self._start_delay * (1.0 - 1e-6)
-        )
+        on = x[self.COUNT] > 0 and not x[self.TRIPPED] and self._gate_opened(x, context.get_time())
         output.SetAtIndex(0, 1.0 if on else 0.0)
 
     def _calc_report(self, context: Context, output: typing.Any) -> None:

@@ -16,8 +16,10 @@ from pydrake.lcm import DrakeLcm
 
 from afsnc_drake.cli.app import main
 from afsnc_drake.config.scenario import load_scenario
+from afsnc_drake.hardware.drive import drive
 from afsnc_drake.hardware.nodes import ControllerNode, SimRobotNode
-from afsnc_drake.hardware.programs import LoopbackRobot, drive, timing_summary, zero_torque_command
+from afsnc_drake.hardware.programs import timing_summary, zero_torque_command
+from afsnc_drake.hardware.sim_robot import LoopbackRobot
 
 REPO = Path(__file__).resolve().parents[3]
 IIWA_LCM = str(REPO / "scenarios" / "iiwa14_lcm.yaml")
@@ -46,9 +48,14 @@ def test_drive_against_a_loopback_robot_writes_what_it_saw(tmp_path):
     assert set(metrics["timing"]["compute_ms"]) == {"p50", "p99", "max"}
     assert metrics["watchdog"]["messages"] >= 1 and not metrics["watchdog"]["tripped"]
     assert lines[0].startswith("drive: afsnc") and "waiting for IIWA_STATUS" in lines[0]
-    with np.load(tmp_path / "log.npz") as log:
-        # nothing is commanded during the start guard
-        assert np.all(log["tau"][log["t"] < 0.02 - 1e-9] == 0.0)
+    assert metrics["ending"] == {"reason": "done", "message": "ran its duration", "exit_status": 0}
+    # Nothing is commanded during the start guard: the robot, whose clock started at its
+    # first status, receives its first command at t >= 0.02 s; the controller's clock
+    # starts at the gate (its log starts at t = 0 with the gate's status).
+    received = robot.logs()
+    first = received["t"][np.flatnonzero(np.any(received["tau"] != 0.0, axis=1))[0]]
+    assert first >= 0.02 - 1e-9
+    assert result.metrics["gate_utime"] >= 20000
 
 
 def test_timing_summary_by_hand():
@@ -157,9 +164,12 @@ def test_drive_subsamples_a_faster_status_stream_to_its_period():
     result = drive(
         scenario, "afsnc", None, duration=0.05, start_guard=0.0, lcm=lcm, pump=pump, log=None
     )
-    # one sample per 5 statuses (utime 0, 5000, ..., 50000 us), each answered at once
+    # The first status (utime 0) is followed by the backlog drain (1000, the gate's: no
+    # start guard); then one sample per 5 statuses (utime 1000, 6000, ..., 51000 us), each
+    # answered at once, and one status read after each command (the lateness check).
     np.testing.assert_array_equal(result.timing["sample"], np.arange(11))
-    assert result.metrics["status_messages"] == 51
+    assert result.metrics["gate_utime"] == 1000
+    assert result.metrics["status_messages"] == 53
     lcm.HandleSubscriptions(0)
     sent = [lcmt_iiwa_command.decode(c) for c in commands]
     assert len(sent) == 11 + 3  # the samples' commands, then three zero-torque ones
