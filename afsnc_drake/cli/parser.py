@@ -185,6 +185,16 @@ def add_real_robot_commands(sub):
         help="seconds of valid status before the first command (default 0.3; "
         "drake-iiwa-driver aborts on a command within 0.25 s of its first status)",
     )
+    drive.add_argument(
+        "--realtime",
+        type=int,
+        nargs="?",
+        const=20,
+        default=None,
+        metavar="PRIORITY",
+        help="run under the SCHED_FIFO real-time policy (priority 1-99, default 20), as "
+        "drake-iiwa-driver's --realtime: needed on a loaded machine (docs/HARDWARE.md)",
+    )
     drive.set_defaults(func=cmd_drive)
 
     robot = sub.add_parser(

@@ -39,8 +39,16 @@ def _real_robot_setup(args):
 def cmd_drive(args):
     """``afsnc-drake drive``: the controller alone against a robot on an LCM bus."""
     from afsnc_drake.hardware.drive import drive
+    from afsnc_drake.hardware.programs import set_realtime_priority
 
     scenario, url = _real_robot_setup(args)
+    priority = getattr(args, "realtime", None)
+    if priority is not None:
+        if not 1 <= priority <= 99:
+            raise ConfigError("--realtime", f"must be a priority in 1 ... 99, got {priority}")
+        why = set_realtime_priority(priority)
+        if why is not None:
+            print(f"afsnc-drake: warning: --realtime: {why}", file=sys.stderr)
     result = drive(
         scenario, args.controller, url, duration=args.duration, start_guard=args.start_guard
     )

@@ -85,6 +85,8 @@ class StatusLink:
         self.data = b""
         self.arrival: typing.Optional[float] = None
         self.pending = False
+        #: (utime, bytes) of the accepted statuses since the last :meth:`take_backlog`.
+        self.backlog: list[tuple[int, bytes]] = []
         lcm.Subscribe(STATUS_CHANNEL, self._handle)
 
     @property
@@ -98,6 +100,13 @@ class StatusLink:
         if msg is None:
             return
         self.msg, self.data, self.arrival, self.pending = msg, bytes(data), now, True
+        self.backlog.append((int(msg.utime), self.data))
+        del self.backlog[:-64]
+
+    def take_backlog(self) -> list[tuple[int, bytes]]:
+        """The accepted statuses since the last call, oldest first (and forgets them)."""
+        out, self.backlog = self.backlog, []
+        return out
 
     def pump(self, timeout: float) -> None:
         """Handles the messages that arrive within ``timeout`` seconds (at most one wait)."""
@@ -134,6 +143,41 @@ class StatusLink:
             if check is not None:
                 check()
             self.pump(min(remaining, step))
+
+
+class FeltTorque:
+    """Which command the robot applies over each period, from when each command went
+    out: a command is in effect from the tick after the newest status seen right after
+    it was published (the robot applies the newest command it has at each tick), until
+    a newer one is. This is the measured delay the delay compensator is given
+    (:meth:`ControllerNode.set_applied_torque
+    <afsnc_drake.hardware.nodes.ControllerNode.set_applied_torque>`).
+
+    Args:
+        num_joints: n.
+    """
+
+    def __init__(self, num_joints: int) -> None:
+        self._n = int(num_joints)
+        self._sent: list[tuple[int, np.ndarray]] = []
+
+    def add(self, tick: int, torque: np.ndarray) -> None:
+        """A command in effect from sample ``tick`` on."""
+        self._sent.append((int(tick), np.asarray(torque, dtype=float).copy()))
+        del self._sent[:-16]
+
+    def over(self, i: int) -> np.ndarray:
+        """The torque applied over [t_i, t_(i+1)): the newest command in effect by
+        tick i (zero before the first)."""
+        for tick, tau in reversed(self._sent):
+            if tick <= i:
+                return tau
+        return np.zeros(self._n)
+
+    def rows(self, k: int, d: int) -> np.ndarray:
+        """(d + 1, n): over [t_(k-1+m), t_(k+m)) for m = 0 ... d; periods after the
+        last command's first tick are the last command's."""
+        return np.vstack([self.over(k - 1 + m) for m in range(d + 1)])
 
 
 @dataclasses.dataclass
@@ -227,7 +271,7 @@ def drive(
         def warn(text: str) -> None:
             print(text, file=sys.stderr, flush=True)
 
-    lcm = lcm if lcm is not None else DrakeLcm(lcm_url)
+    lcm = lcm if lcm is not None else DrakeLcm(typing.cast(str, lcm_url))
     bus = DrakeLcm("memq://")  # the diagram's: only accepted statuses reach it
     node = ControllerNode(
         scenario, controller, lcm, step, start_delay=0.0, status_lcm=bus, soft_start=True
@@ -239,6 +283,8 @@ def drive(
         lcm, StatusCheck(n, T, reorder_window=watchdog), pump or lcm.HandleSubscriptions
     )
     watch = CommandWatch(lcm)
+    felt = FeltTorque(n)
+    d = node.compensated_delay
     limits = node.supervisor.limits
     starts: list[float] = []
     commands: list[float] = []
@@ -250,10 +296,23 @@ def drive(
     wall0 = time.perf_counter()
     gate_utime: typing.Optional[int] = None
 
-    def forward() -> None:
-        bus.Publish(STATUS_CHANNEL, link.data)
+    def forward(data: bytes) -> None:
+        bus.Publish(STATUS_CHANNEL, data)
         bus.HandleSubscriptions(0)
         link.pending = False
+
+    def catch_up(k_from: int, k_to: int, u0: int, backlog: list[tuple[int, bytes]]) -> None:
+        """Samples k_from ... k_to - 1 unanswered, each with the newest status of its
+        own instant from ``backlog`` (so the controller and the compensator see the
+        statuses that came while drive was held up, in order, at their own times)."""
+        for k in range(k_from, k_to):
+            due = u0 + (k - TRIGGER_TOLERANCE) * T * 1e6
+            mine = [data for utime, data in backlog if utime <= due + T * 1e6]
+            if mine:
+                forward(mine[-1])
+            if d:
+                node.set_applied_torque(felt.rows(k, d))
+            node.sample(k, publish=False)
 
     with stop_on_signals() as signalled, gc_paused(disable_gc):
 
@@ -319,9 +378,18 @@ def drive(
             k_status = 0  # the sample of the newest status used
             got, start = True, typing.cast(float, link.arrival)
             k_target = 0
+            link.take_backlog()
             while True:
                 if got:
-                    forward()
+                    backlog = link.take_backlog()
+                    if node.k >= 0 and k_target > node.k + 1:
+                        try:
+                            catch_up(node.k + 1, k_target, u0, backlog)
+                        except SimulationDiverged as exc:
+                            raise _End("diverged", str(exc)) from None
+                    forward(link.data)
+                if d:
+                    node.set_applied_torque(felt.rows(k_target, d))
                 try:
                     published = node.sample(k_target)
                 except SimulationDiverged as exc:
@@ -340,11 +408,16 @@ def drive(
                             f"{1e3 * (end - start):.2f} ms after its status (period "
                             f"{T * 1e3:g} ms; {misses} so far)"
                         )
-                # A newer status already waiting: this command is late by a sample or more.
+                # A newer status already waiting: this command is late by a sample or more
+                # (it acts from the tick after the newest status seen now).
                 used = typing.cast(int, link.utime)
                 link.drain()
-                if typing.cast(int, link.utime) >= used + (1 - TRIGGER_TOLERANCE) * T * 1e6:
+                newest = typing.cast(int, link.utime)
+                if newest >= used + (1 - TRIGGER_TOLERANCE) * T * 1e6:
                     late.append(node.k)
+                if published:
+                    seen = int(math.floor((newest - u0) / (T * 1e6) + TRIGGER_TOLERANCE))
+                    felt.add(max(seen, node.k) + 1, node.command())
                 found = node.violation()
                 if found is not None:
                     raise _End("safety_stop", found.describe(), violation=found.as_dict())

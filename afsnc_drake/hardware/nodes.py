@@ -169,13 +169,15 @@ class ControllerNode:
         enabled: typing.Any = self.io.watchdog.GetOutputPort("enabled").Eval(self._gate_context)
         return enabled[0] >= 0.5
 
-    def sample(self, k: typing.Optional[int] = None) -> bool:
+    def sample(self, k: typing.Optional[int] = None, publish: bool = True) -> bool:
         """Takes the control samples up to t_k = k T (the next one by default; samples
         skipped on the way reuse the status at hand) and publishes the command of the
         last (once armed).
 
         Args:
             k: the sample to take (> the last one), or None for the next.
+            publish: False takes the sample without publishing its command (``drive``
+                catching up on statuses it received late: only the newest is answered).
 
         Returns:
             True when a command was published.
@@ -199,14 +201,32 @@ class ControllerNode:
                 raise found
         if not self.armed and self.enabled():
             self.armed = True
-        if self.armed:
+        if self.armed and publish:
             self.io.command_publisher.ForcedPublish(self._publisher_context)
-        return self.armed
+        return self.armed and publish
 
     def torque(self) -> np.ndarray:
         """The torque the controller holds now (the last command)."""
         ctx = self.controller.GetMyContextFromRoot(self.context)
         return self.controller.GetOutputPort("generalized_force").Eval(ctx).copy()
+
+    @property
+    def compensated_delay(self) -> int:
+        """d, the samples the delay compensator predicts over (0 without one)."""
+        comp: typing.Any = self.compensator  # (Any: ControllerSide keeps it as an object)
+        return 0 if comp is None else int(comp.delay)
+
+    def set_applied_torque(self, rows: np.ndarray) -> None:
+        """Tells the delay compensator which torques the robot felt and will feel
+        ((d + 1, n) rows, over [t_(k-1+m), t_(k+m)) for the next sample k; its
+        ``applied_torque`` input, fixed in the Context). No-op without a compensator."""
+        comp: typing.Any = self.compensator
+        if comp is None:
+            return
+        port = comp.GetInputPort("applied_torque")
+        # (Any: the stubs' FixValue takes their ndarray spelling)
+        value: typing.Any = np.asarray(rows, dtype=float).ravel()
+        port.FixValue(comp.GetMyMutableContextFromRoot(self.context), value)
 
     def violation(self) -> typing.Optional[Violation]:
         """The safety supervisor's latched stop, or None."""

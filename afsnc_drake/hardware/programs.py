@@ -113,6 +113,24 @@ def zero_torque_command(num_joints: int, utime: int = 0) -> lcmt_iiwa_command:
     return msg
 
 
+def set_realtime_priority(priority: int) -> typing.Optional[str]:
+    """Puts this process under the SCHED_FIFO real-time policy at ``priority`` (1-99), as
+    drake-iiwa-driver's ``--realtime`` does: the scheduler then runs it as soon as its
+    status arrives, ahead of every normal process (it sleeps while it waits, so it does
+    not starve them).
+
+    Returns:
+        None when set, else why not (one line).
+    """
+    import os
+
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(priority)))
+    except (AttributeError, OSError, ValueError) as exc:
+        return f"could not set SCHED_FIFO priority {priority}: {exc}"
+    return None
+
+
 def say(log: typing.Optional[typing.Callable[[str], object]], text: str) -> None:
     """``log(text)`` unless ``log`` is None."""
     if log is not None:

@@ -152,7 +152,7 @@ class StatusCheck:
         }
 
 
-def command_key(torque: typing.Sequence[float]) -> tuple:
+def command_key(torque: typing.Iterable[float]) -> tuple:
     """What identifies a command: its torques (the utime is the sender's clock, which a
     second controller may share)."""
     return tuple(float(x) for x in torque)
@@ -173,7 +173,7 @@ class CommandWatch:
         self.first_foreign: typing.Optional[str] = None
         lcm.Subscribe("IIWA_COMMAND", self._handle)
 
-    def sent(self, torque: typing.Sequence[float]) -> None:
+    def sent(self, torque: typing.Iterable[float]) -> None:
         """Records a command published here (before its copy comes back)."""
         self._pending[command_key(torque)] += 1
         if len(self._pending) > 4096:  # (never heard back: e.g. a bus without loopback)

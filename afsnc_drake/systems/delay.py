@@ -298,7 +298,12 @@ class DelayCompensator(LeafSystem):
             ``desired_state`` [qd, vd] (2n); ``desired_acceleration`` (n, optional: zero
             when unconnected); ``commanded_torque`` (n): the controller's
             ``generalized_force``; ``inverse_mass_matrix`` (n n, optional: the constant
-            ``inverse_inertia`` when unconnected), e.g. from :class:`InverseMassMatrix`.
+            ``inverse_inertia`` when unconnected), e.g. from :class:`InverseMassMatrix`;
+            ``applied_torque`` ((d + 1) n, optional): the torques the plant felt and will
+            feel, row m over [t_(k-1+m), t_(k+m)), as measured by the caller (``drive``
+            fixes it at every sample from when each command reached the robot, so a
+            command that arrived a sample late is accounted for); when unconnected the
+            rows are the assumed ones, tau_(k-1-d) ... tau_(k-1).
         outputs: ``predicted_state`` (2n) and ``predicted_desired_state`` (2n), for the
             controller's ``estimated_state`` and ``desired_state``.
 
@@ -335,6 +340,7 @@ class DelayCompensator(LeafSystem):
         self._accel_in = self.DeclareVectorInputPort("desired_acceleration", n)
         self._tau_in = self.DeclareVectorInputPort("commanded_torque", n)
         self._minv_in = self.DeclareVectorInputPort("inverse_mass_matrix", n * n)
+        self._applied_in = self.DeclareVectorInputPort("applied_torque", (d + 1) * n)
         # (Any: the stubs take an int where Drake takes these indices, and only their
         # ndarray spelling for the vector)
         self._history: typing.Any = self.DeclareDiscreteState(d * n)
@@ -355,7 +361,10 @@ class DelayCompensator(LeafSystem):
     # The callbacks' outputs, discrete values and Eval results are Any, for the reasons given
     # at InverseMassMatrix._calc.
     def _applied(self, context: Context) -> np.ndarray:
-        """(d + 1, n): tau_(k-1-d) ... tau_(k-1) at t_k."""
+        """(d + 1, n): tau_(k-1-d) ... tau_(k-1) at t_k (or the measured rows)."""
+        if self._applied_in.HasValue(context):
+            measured: typing.Any = self._applied_in.Eval(context)
+            return np.asarray(measured, dtype=float).reshape(self._d + 1, self._n)
         hist: typing.Any = context.get_discrete_state(self._history).value()
         tau: typing.Any = self._tau_in.Eval(context)
         return np.vstack([hist.reshape(self._d, self._n), tau])
