@@ -379,6 +379,7 @@ def drive(
             got, start = True, typing.cast(float, link.arrival)
             k_target = 0
             link.take_backlog()
+            last_k = int(math.floor(duration / T + 1e-9)) if math.isfinite(duration) else 2**62
             while True:
                 if got:
                     backlog = link.take_backlog()
@@ -443,7 +444,7 @@ def drive(
                     start = typing.cast(float, link.arrival)
                     since = typing.cast(int, link.utime) - u0
                     k_status = int(math.floor(since / (T * 1e6) + TRIGGER_TOLERANCE))
-                    k_target = max(k_status, node.k + 1)
+                    k_target = min(max(k_status, node.k + 1), last_k)
                 else:
                     start = time.perf_counter()
                     k_target = node.k + 1
