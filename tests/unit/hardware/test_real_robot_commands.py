@@ -28,8 +28,14 @@ IIWA_LCM = str(REPO / "scenarios" / "iiwa14_lcm.yaml")
 # --- drive() itself, against a simulated robot on the same in-process bus --------------------
 def test_drive_against_a_loopback_robot_writes_what_it_saw(tmp_path):
     scenario = load_scenario(IIWA_LCM)
+    # Holding still where the arm starts: on a loaded machine the moving reference's
+    # run can meet the safety supervisor (late commands, docs/HARDWARE.md); this test is
+    # about what drive writes.
+    scenario.reference.amplitude = 0.0
     lcm = DrakeLcm("memq://")
     robot = SimRobotNode(scenario, lcm)
+    ticks = []  # the robot's tick when each command reaches it
+    lcm.Subscribe("IIWA_COMMAND", lambda data: ticks.append(robot.k))
     lines = []
     result = drive(
         scenario,
@@ -50,11 +56,9 @@ def test_drive_against_a_loopback_robot_writes_what_it_saw(tmp_path):
     assert lines[0].startswith("drive: afsnc") and "waiting for IIWA_STATUS" in lines[0]
     assert metrics["ending"] == {"reason": "done", "message": "ran its duration", "exit_status": 0}
     # Nothing is commanded during the start guard: the robot, whose clock started at its
-    # first status, receives its first command at t >= 0.02 s; the controller's clock
-    # starts at the gate (its log starts at t = 0 with the gate's status).
-    received = robot.logs()
-    first = received["t"][np.flatnonzero(np.any(received["tau"] != 0.0, axis=1))[0]]
-    assert first >= 0.02 - 1e-9
+    # first status, gets the first command after 0.02 s (4 ticks) of it; the
+    # controller's clock starts at the gate (its log starts at t = 0 with the gate's status).
+    assert ticks and min(ticks) >= 4
     assert result.metrics["gate_utime"] >= 20000
 
 
