@@ -307,3 +307,39 @@ def test_run_writes_the_usual_files_through_lcm(tmp_path):
     with np.load(tmp_path / "out" / "log.npz") as log:
         assert {"t", "q", "v", "qd", "vd", "tau", "s", "f_hat", "f", "xi"} <= set(log.files)
         assert log["t"].size == 41
+
+
+def test_watchdog_is_not_armed_before_the_gate_opens():
+    g = _Gate(watchdog=0.02, start_delay=0.1)
+    g.feed(_status(n=2, utime=0))
+    g.step(0.0)
+    g.step(0.08)  # no new status for 0.08 s, but the gate (0.1 s) has not opened: no trip
+    assert g.trips == [] and not g.report()["tripped"]
+    g.step(0.1)  # the gate's time: armed now, the status 0.1 s old on both clocks
+    assert g.report()["tripped"] and g.trips == [pytest.approx(0.1)]
+
+
+def test_watchdog_spares_a_controller_whose_clock_jumps_to_fresh_status():
+    # The false trip at t = 0.060 s: drive took its first status (utime 0) and
+    # then, held up, found one stamped 70 ms later; its diagram then runs the updates
+    # of 0.005 ... 0.070 s with that one message. On the local clock nothing new came
+    # after 0.005 s (the old watchdog tripped at 0.060 s); on the robot's clock the
+    # message is from 0.070 s: not stale.
+    g = _Gate(watchdog=0.05)
+    g.feed(_status(n=2, utime=0))
+    g.step(0.0)
+    g.feed(_status(n=2, utime=70000))
+    g.step(0.070)
+    assert not g.report()["tripped"] and g.enabled() == 1.0
+
+
+def test_watchdog_trips_when_the_status_is_old_on_both_clocks():
+    # The robot stops after its status of 5 ms: the first update more than 0.05 s after
+    # it on both clocks is 0.060 s.
+    g = _Gate(watchdog=0.05)
+    g.feed(_status(n=2, utime=0))
+    g.step(0.0)
+    g.feed(_status(n=2, utime=5000))
+    g.step(0.005)
+    g.step(0.070)
+    assert g.report()["tripped"] and g.report()["trip_time"] == pytest.approx(0.060)
