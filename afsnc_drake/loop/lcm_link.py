@@ -55,7 +55,7 @@ from afsnc_drake.config import checks
 from afsnc_drake.model.plant import make_plant
 from afsnc_drake.systems.faults import add_actuator_faults, add_sensor_noise
 from afsnc_drake.systems.safety import JointLimits, SafetySupervisor
-from afsnc_drake.systems.watchdog import StatusWatchdog
+from afsnc_drake.systems.watchdog import StatusMessage, StatusWatchdog
 
 #: LCM channels, as drake-iiwa-driver and Drake's hardware_sim name them.
 STATUS_CHANNEL = "IIWA_STATUS"
@@ -157,7 +157,7 @@ def add_controller_io(
 
     gate_sub = builder.AddNamedSystem(
         "iiwa_status_gate_subscriber",
-        LcmSubscriberSystem.Make(STATUS_CHANNEL, lcmt_iiwa_status, status_bus),
+        LcmSubscriberSystem.Make(STATUS_CHANNEL, StatusMessage, status_bus),
     )
     watchdog_system = typing.cast(
         StatusWatchdog,

@@ -22,6 +22,35 @@ from afsnc_drake.errors import ConfigError
 
 
 # --- the start-up gate and the watchdog ---------------------------------------------------
+class StatusMessage(lcmt_iiwa_status):
+    """``lcmt_iiwa_status`` with a fast copy, for the gate's subscriber.
+
+    Drake copies an abstract value (``copy.deepcopy`` for a Python object) every time an
+    output holding it is recomputed: the generated message's deepcopy walks every float
+    of its eight lists (0.6 ms here, three times a sample in ``drive``, more than the
+    rest of a sample). This one copies its lists at once (the same values: a copy, not
+    a conversion).
+    """
+
+    __slots__: list[str] = []
+
+    def __deepcopy__(self, memo: dict) -> "StatusMessage":
+        out = StatusMessage()
+        for name in lcmt_iiwa_status.__slots__:
+            value = getattr(self, name)
+            setattr(out, name, list(value) if isinstance(value, list) else value)
+        return out
+
+    @staticmethod
+    def decode(data: bytes) -> "StatusMessage":
+        """Decodes like ``lcmt_iiwa_status.decode``, into a StatusMessage."""
+        msg = lcmt_iiwa_status.decode(data)
+        out = StatusMessage()
+        for name in lcmt_iiwa_status.__slots__:
+            setattr(out, name, getattr(msg, name))
+        return out
+
+
 def status_is_valid(message: lcmt_iiwa_status, num_joints: int) -> bool:
     """True for a status message the controller may use: ``num_joints`` joints (a
     default-constructed message, what a subscriber holds before the first one, has 0),

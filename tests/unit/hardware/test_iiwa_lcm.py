@@ -1,6 +1,6 @@
 """The real-robot path through Drake's iiwa LCM interface (afsnc_drake.systems.watchdog,
 afsnc_drake.loop.lcm_link, afsnc_drake.loop.lcm_loop, afsnc_drake.hardware.nodes,
-afsnc_drake.hardware.programs; docs/HARDWARE.md): the start-up gate and watchdog, the loop
+afsnc_drake.hardware.drive; docs/HARDWARE.md): the start-up gate and watchdog, the loop
 through LCM messages on memq://, the drive and sim-robot building blocks against each
 other, and the commands."""
 
