@@ -13,7 +13,8 @@ Subcommands:
     drive SCENARIO --lcm-url URL [--controller KIND] [--out DIR]: the controller alone,
         in real time, against a robot on an LCM bus (drake-iiwa-driver in torque-only
         mode, or ``sim-robot``); writes DIR/log.npz, timing.npz and metrics.json
-        (:mod:`afsnc_drake.hardware.drive`, :mod:`afsnc_drake.hardware.sim_robot`, docs/HARDWARE.md).
+        (:mod:`afsnc_drake.hardware.drive`, :mod:`afsnc_drake.hardware.sim_robot`,
+        docs/HARDWARE.md).
     sim-robot SCENARIO --lcm-url URL [--out DIR]: the simulated iiwa alone, in real time
         (Drake's hardware_sim pattern); writes DIR/log.npz and metrics.json.
     tune TUNE.yaml --out DIR: equal-budget tuning of every controller (Optuna); writes

@@ -131,18 +131,24 @@ class StatusLink:
         Returns:
             True when such a status is pending.
         """
-        while True:
+
+        def arrived() -> bool:
             utime = self.utime
-            if self.pending and (
+            return self.pending and (
                 until_utime is None or (utime is not None and utime >= until_utime)
-            ):
-                return True
+            )
+
+        while not arrived():
             remaining = deadline - time.perf_counter()
             if remaining <= 0:
-                return False
+                # A last look at what is already waiting (drive itself may have been held
+                # up past the deadline while the statuses queued).
+                self.drain()
+                return arrived()
             if check is not None:
                 check()
             self.pump(min(remaining, step))
+        return True
 
 
 class FeltTorque:

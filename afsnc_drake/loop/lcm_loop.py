@@ -10,7 +10,8 @@ controller side and the simulated-robot side of a scenario (:func:`add_controlle
 - :class:`~afsnc_drake.hardware.nodes.ControllerNode` /
   :class:`~afsnc_drake.hardware.nodes.SimRobotNode`: each side alone in its own diagram,
   stepped one sample at a time by the ``drive`` and ``sim-robot`` programs
-  (:mod:`afsnc_drake.hardware.drive`, :mod:`afsnc_drake.hardware.sim_robot`, in real time), or alternately in one process by tests.
+  (:mod:`afsnc_drake.hardware.drive`, :mod:`afsnc_drake.hardware.sim_robot`, in real
+  time), or alternately in one process by tests.
 
 Both build the sides with the same functions (the robot's on the plant of
 :func:`~afsnc_drake.loop.parts.add_resolved_arm`).

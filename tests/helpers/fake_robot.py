@@ -54,6 +54,7 @@ class FakeRobot:
             ``(robot, tick) -> list of bytes`` sent instead of the good status).
         period_us: the status period on the robot's clock (us).
         stop_at: from this tick on nothing is sent (the robot is gone).
+        stop_after_commands: nothing is sent once this many commands have come.
         utime0: the robot's clock at tick 0 (us).
 
     A call waits (at most ``timeout_millis``) for the next tick when none is due.
@@ -67,12 +68,14 @@ class FakeRobot:
         period_us: int = 5000,
         stop_at: typing.Optional[int] = None,
         utime0: int = 0,
+        stop_after_commands: typing.Optional[int] = None,
     ) -> None:
         self.lcm = lcm
         self.q = [float(x) for x in q]
         self.script = dict(script or {})
         self.period = int(period_us)
         self.stop_at = stop_at
+        self.stop_after_commands = stop_after_commands
         self.tick = 0
         self.utime_offset = int(utime0)
         self.commands: list[lcmt_iiwa_command] = []
@@ -98,6 +101,8 @@ class FakeRobot:
         return self.lcm.HandleSubscriptions(0)
 
     def _send(self, k: int) -> None:
+        if self.stop_after_commands is not None and len(self.commands) >= self.stop_after_commands:
+            return
         if self.stop_at is None or k < self.stop_at:
             fault = self.script.get(k)
             if fault is None:

@@ -143,7 +143,8 @@ def test_a_runaway_state_ends_as_diverged_and_still_writes_its_files(tmp_path):
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert "joint 6" in metrics["ending"]["message"]
     with np.load(tmp_path / "log.npz") as log:
-        assert log["t"].size >= 5
+        # the samples from the gate (tick 4, or later) to the last before tick 12's status
+        assert 1 <= log["t"].size <= 8
     _ends_with_zero_torque(robot)
 
 
@@ -159,14 +160,13 @@ def test_an_internal_error_is_an_ending_not_a_crash(tmp_path):
 
 
 def test_when_status_stops_the_watchdog_trips_after_the_gap_on_both_clocks():
-    result, robot = _run(stop_at=13, duration=5.0)
+    result, robot = _run(stop_after_commands=8, duration=5.0)
     report = result.metrics["watchdog"]
-    # The gate's status is t = 0 (tick 4, or a later one if drive found it queued); the
-    # last status is tick 12's; the first sample more than 0.05 s after it is 0.055 s on.
-    last = (12 * 5000 - result.metrics["gate_utime"]) * 1e-6
+    # The first sample more than 0.05 s after the last status, on both clocks (drive's
+    # clock moves one period per period of silence): 0.055 s after it.
     assert result.reason == "watchdog" and report["tripped"]
-    assert report["last_status_time"] == pytest.approx(last)
-    assert report["trip_time"] == pytest.approx(last + 0.055)
+    assert report["trip_time"] == pytest.approx(report["last_status_time"] + 0.055)
+    assert robot.tick < 1000  # it ended then, not after 5 s
     _ends_with_zero_torque(robot)
 
 
