@@ -432,9 +432,8 @@ def drive(
                 if report["tripped"]:
                     raise _End(
                         "watchdog",
-                        f"no valid status for over {watchdog:g} s at t = "
-                        f"{report['trip_time']:.3f} s (last at t = "
-                        f"{report['last_status_time']:.3f} s)",
+                        f"no valid status for over {watchdog:g} s on both clocks at t = "
+                        f"{report['trip_time']:.3f} s: zero torque",
                     )
                 check_stop()
                 if (node.k + 1) * T > duration + 1e-9:
