@@ -87,7 +87,14 @@ def add_closed_loop(
     # A controller without a torque limit of its own respects the actuator's. (The
     # controller resolves its parameters itself; resolved.controllers holds the same.)
     ctrl = add_controller(
-        builder, controller, source.controllers, resolved.faults.torque_limit, n, T, step
+        builder,
+        controller,
+        source.controllers,
+        resolved.faults.torque_limit,
+        n,
+        T,
+        step,
+        plant_config=source.plant,
     )
     measured, noise_sources = add_sensor_noise(
         builder, plant.get_state_output_port(), resolved.faults, n, T
@@ -146,14 +153,13 @@ def compute_true_f(
         params = loop.controller.params
 
     if loop.f_model is None:
-        section = loop.resolved.plant if loop.resolved is not None else loop.scenario.plant
-        loop.f_model = make_model(section, loop.plant)
+        loop.f_model = make_model(loop.plant_section, loop.plant)
     plant, context, fv, fc = loop.f_model
     a, b, r = surface_coefficients(loop.kind, params)
     f = true_f_samples(
         plant, context, result.q, result.v, result.qd, result.vd, ad, a, b, r, fv, fc
     )
-    change = loop.scenario.plant.payload_change
+    change = loop.plant_section.payload_change
     if change is not None:  # from the payload change on, f is that of the new masses
         rows = result.t >= float(change.time) - 1e-12
         changed = plant.CreateDefaultContext()

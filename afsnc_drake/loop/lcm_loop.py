@@ -86,6 +86,7 @@ def add_controller_side(
     start_delay: float = 0.0,
     on_trip: Callable | None = None,
     effort_limit: Sequence[float] | None = None,
+    robot_gravity_compensation: bool = True,
     safety_limits: JointLimits | None = None,
     status_lcm: object | None = None,
     settle_time: float | None = None,
@@ -111,6 +112,9 @@ def add_controller_side(
         on_trip: see :class:`~afsnc_drake.systems.watchdog.StatusWatchdog`.
         effort_limit: the per-joint limit of the commands when the controller has no
             torque limit (the model's effort limits), or None for none.
+        robot_gravity_compensation: the robot adds gravity compensation to each command
+            (True, as a real iiwa in torque mode and the simulated iiwa by default): the
+            model-based kinds' nominal model then leaves gravity out (THEORY.md section 15).
         safety_limits: see :func:`~afsnc_drake.loop.lcm_link.add_controller_io`.
         status_lcm: see :func:`~afsnc_drake.loop.lcm_link.add_controller_io`.
         settle_time: a soft start (:class:`~afsnc_drake.systems.soft_start.SoftStart`)
@@ -123,7 +127,18 @@ def add_controller_side(
     n, T = num_joints, control_period
     reference = builder.AddSystem(make_reference(scenario.reference, n))
     ctrl = add_controller(
-        builder, kind, scenario.controllers, scenario.faults.torque_limit, n, T, step
+        builder,
+        kind,
+        scenario.controllers,
+        scenario.faults.torque_limit,
+        n,
+        T,
+        step,
+        # The robot adds gravity compensation to every command (a real iiwa in torque mode,
+        # SimIiwaDriver), so a model-based kind's nominal model then has no gravity of its own.
+        dataclasses.replace(scenario.plant, gravity=0.0)
+        if robot_gravity_compensation
+        else scenario.plant,
     )
     limit = ctrl.params.torque_limit
     if limit is None:
@@ -336,6 +351,7 @@ def add_lcm_closed_loop(
         step,
         command_period=T,
         gate=gate,
+        robot_gravity_compensation=gravity_compensation,
         safety_limits=safety,
     )
     ctrl_state = split_controller_state(builder, side.controller)

@@ -14,11 +14,12 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Context, DiagramBuilder, System
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
-from afsnc_drake.config import checks
 from afsnc_drake.config.params import ControllerParams, with_actuator_limit
-from afsnc_drake.config.resolve import check_unmodelled
+from afsnc_drake.config.resolve import resolve_timing
 from afsnc_drake.config.resolved import ResolvedScenario
-from afsnc_drake.config.scenario import Scenario
+from afsnc_drake.config.scenario import PlantConfig, Scenario
+from afsnc_drake.core.kinds import get_kind
+from afsnc_drake.model.nominal import make_nominal_plant
 from afsnc_drake.model.plant import add_arm
 from afsnc_drake.model.resolve import resolve_against
 from afsnc_drake.systems.controllers import make_controller
@@ -67,7 +68,14 @@ class ClosedLoop:
 
     @property
     def num_joints(self) -> int:
+        """n, the arm's number of joints."""
         return self.plant.num_velocities()
+
+    @property
+    def plant_section(self) -> PlantConfig:
+        """The ``plant`` section the loop was built from: the resolved one (its payload
+        change checked against the model) when there is one, else the scenario's."""
+        return self.resolved.plant if self.resolved is not None else self.scenario.plant
 
 
 def add_resolved_arm(
@@ -117,6 +125,7 @@ def add_controller(
     num_joints: int,
     control_period: float,
     step: str = "auto",
+    plant_config: typing.Any = None,
 ) -> typing.Any:  # the controller (Any: as ClosedLoop.controller)
     """Adds the controller of a closed loop to ``builder``, named ``kind``: a controller
     without a torque limit of its own respects the actuator's (THEORY.md section 10,
@@ -131,13 +140,24 @@ def add_controller(
         num_joints: n.
         control_period: T (s).
         step: the controller's control step (:mod:`afsnc_drake.core.kernel`).
+        plant_config: the scenario's ``plant`` section: a model-based kind's nominal model
+            is its ``model`` as written under its ``gravity`` (THEORY.md section 15),
+            unless the kind's ``nominal_model`` names another file. None: only
+            ``nominal_model``.
 
     Returns:
         The controller LeafSystem, in ``builder``.
     """
     params = controller_params(controllers, kind, actuator_limit)
+    extra = {}  # (the sliding-mode kinds' call is the same as before the model-based ones)
+    if get_kind(kind).family == "model_based" and plant_config is not None:
+        field = f"controllers.{kind}.nominal_model"
+        model = params.nominal_model
+        if model is None:
+            model, field = plant_config.model, "plant.model"
+        extra["nominal_plant"] = make_nominal_plant(model, plant_config.gravity, field)
     return builder.AddNamedSystem(
-        kind, make_controller(kind, num_joints, params, control_period, step)
+        kind, make_controller(kind, num_joints, params, control_period, step, **extra)
     )
 
 
@@ -182,12 +202,7 @@ def add_loop_loggers(
 
 def num_samples(scenario: typing.Union[Scenario, ResolvedScenario]) -> int:
     """Number of control intervals N = duration / T, validated (the duration must be a
-    whole number of periods: :func:`~afsnc_drake.config.resolve.check_unmodelled`)."""
+    whole number of periods: :func:`~afsnc_drake.config.resolve.resolve_timing`)."""
     if isinstance(scenario, ResolvedScenario):
         return scenario.num_samples
-    T = checks.period(scenario.control_period, "control_period")
-    duration = checks.period(scenario.duration, "duration")
-    N = int(round(duration / T))
-    if N < 1 or abs(duration / T - N) > 1e-9 * max(1.0, duration / T):
-        check_unmodelled(scenario)  # raises the full message
-    return N
+    return resolve_timing(scenario)[3]
