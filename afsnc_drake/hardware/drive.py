@@ -54,6 +54,8 @@ from afsnc_drake.systems.safety import limit_violation
 TRIGGER_TOLERANCE = 0.1
 #: A sample is taken without its status this many periods after it was due.
 STATUS_GRACE_PERIODS = 0.5
+#: At most this many samples of statuses that came while drive was held up are replayed.
+MAX_CATCH_UP = 2
 #: The exit status of ``afsnc-drake drive`` for each ending.
 EXIT_STATUS = {
     "done": 0,
@@ -311,7 +313,9 @@ def drive(
         """Samples k_from ... k_to - 1 unanswered, each with the newest status of its
         own instant from ``backlog`` (so the controller and the compensator see the
         statuses that came while drive was held up, in order, at their own times)."""
-        for k in range(k_from, k_to):
+        # (at most MAX_CATCH_UP of them: a drive far behind would only fall further
+        # behind replaying; the earlier ones run in the jump with the status at hand)
+        for k in range(max(k_from, k_to - MAX_CATCH_UP), k_to):
             due = u0 + (k - TRIGGER_TOLERANCE) * T * 1e6
             mine = [data for utime, data in backlog if utime <= due + T * 1e6]
             if mine:
