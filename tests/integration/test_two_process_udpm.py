@@ -1,6 +1,13 @@
 """The two-process loop of docs/HARDWARE.md: ``afsnc-drake sim-robot`` and ``afsnc-drake
 drive`` as two processes over UDP multicast with ttl=0 (this machine only), a few seconds
-of the iiwa scenario; skipped, saying why, where multicast does not work."""
+of the iiwa scenario holding its start pose; skipped, saying why, where multicast does
+not work.
+
+What it checks is the plumbing and the endings: the statuses flow over the network, every
+one accepted, the gate opens, every sample is answered, nothing trips, the run ends
+``done`` with its files. How well the moving reference is tracked in two processes (and
+that it needs real-time priority on a loaded machine) is a measurement, not a test:
+``benchmarks/two_process_runs.py`` and docs/HARDWARE.md, "Two processes"."""
 
 import json
 import os
@@ -47,13 +54,17 @@ def _realtime():
 
 def test_drive_and_sim_robot_hold_as_two_processes_over_udpm(tmp_path):
     url = _multicast_url()
+    scenario = tmp_path / "hold.yaml"  # the iiwa scenario, its reference holding still
+    text = Path(IIWA_LCM).read_text().replace("amplitude: 0.25", "amplitude: 0.0")
+    assert "amplitude: 0.0" in text
+    scenario.write_text(text.replace("models/iiwa14.urdf", str(REPO / "models" / "iiwa14.urdf")))
     env = {**os.environ, "PYTHONPATH": str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", "")}
     base = [sys.executable, "-m", "afsnc_drake"]
     robot = subprocess.Popen(
         [
             *base,
             "sim-robot",
-            IIWA_LCM,
+            str(scenario),
             "--lcm-url",
             url,
             "--duration",
@@ -72,7 +83,7 @@ def test_drive_and_sim_robot_hold_as_two_processes_over_udpm(tmp_path):
             [
                 *base,
                 "drive",
-                IIWA_LCM,
+                str(scenario),
                 "--lcm-url",
                 url,
                 "--duration",
