@@ -169,7 +169,15 @@ def resolve_interface(interface: InterfaceConfig, T: float) -> ResolvedInterface
             f"2 control periods to {MAX_WATCHDOG:g} s), got {T:g}",
         )
     watchdog = checks.number(interface.watchdog, "interface.watchdog", low=2 * T, high=MAX_WATCHDOG)
-    return ResolvedInterface(kind, url, watchdog)
+    fields = check_fields(interface, "interface")  # each declared field's own constraint
+    return ResolvedInterface(
+        kind,
+        url,
+        watchdog,
+        safety_margin=fields["safety_margin"],
+        supervisor=fields["supervisor"],
+        settle_time=fields["settle_time"],
+    )
 
 
 def check_unmodelled(scenario: Scenario) -> None:
