@@ -53,7 +53,7 @@ def cmd_drive(args):
 
 def cmd_sim_robot(args):
     """``afsnc-drake sim-robot``: the simulated iiwa alone on an LCM bus."""
-    from afsnc_drake.hardware.programs import sim_robot
+    from afsnc_drake.hardware.sim_robot import sim_robot
 
     scenario, url = _real_robot_setup(args)
     result = sim_robot(
