@@ -209,6 +209,21 @@ def add_real_robot_commands(sub):
         help="apply the commanded torque alone (default: add gravity compensation, as a "
         "real iiwa in torque mode does)",
     )
+    robot.add_argument(
+        "--command-expire",
+        type=float,
+        default=0.05,  # (systems.iiwa_command.DEFAULT_COMMAND_EXPIRE: not imported here)
+        metavar="S",
+        help="seconds a command is applied after its receipt (default 0.05, "
+        "drake-iiwa-driver's --command_expire); then --expire-action until a fresh one",
+    )
+    robot.add_argument(
+        "--expire-action",
+        choices=("hold", "zero"),
+        default="hold",
+        help="before the first command and once the last has expired: hold (default: "
+        "drake-iiwa-driver's PD hold of the position) or zero (zero torque)",
+    )
     robot.set_defaults(func=cmd_sim_robot)
 
 

@@ -11,10 +11,13 @@ def _real_robot_setup(args):
     """The scenario, LCM URL and checked options of ``drive`` / ``sim-robot``."""
     import math
 
+    from afsnc_drake.config import checks
     from afsnc_drake.config.paths import validate_output_folder
     from afsnc_drake.config.scenario import load_scenario
     from afsnc_drake.model.resolve import validate_scenario
 
+    if args.lcm_url is not None:  # first: no model is parsed for a mistyped URL
+        checks.lcm_url(args.lcm_url, "--lcm-url")
     scenario = load_scenario(args.scenario)
     validate_scenario(scenario)
     validate_output_folder(args.out)
@@ -23,9 +26,11 @@ def _real_robot_setup(args):
     guard = getattr(args, "start_guard", 0.0)
     if not (guard >= 0 and math.isfinite(guard)):
         raise ConfigError("--start-guard", f"must be >= 0 s, got {guard}")
+    expire = getattr(args, "command_expire", 1.0)
+    if not (expire > 0 and math.isfinite(expire)):
+        raise ConfigError("--command-expire", f"must be > 0 s, got {expire}")
+    # (the scenario's interface.lcm_url was checked with the scenario)
     url = args.lcm_url if args.lcm_url is not None else scenario.interface.lcm_url
-    if not url:
-        raise ConfigError("--lcm-url", "must be an LCM URL, e.g. udpm://239.255.76.67:7667?ttl=0")
     if url.startswith("memq"):
         print(
             f"afsnc-drake: note: {url} is in-process: nothing outside this process can answer "
@@ -61,6 +66,8 @@ def cmd_sim_robot(args):
         url,
         duration=args.duration,
         gravity_compensation=not args.no_gravity_compensation,
+        command_expire=args.command_expire,
+        expire_action=args.expire_action,
     )
     result.save(args.out)
     print(f"wrote {args.out}/log.npz and metrics.json")

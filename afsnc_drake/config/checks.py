@@ -281,6 +281,67 @@ def text(value: typing.Any, path: str, what: str = "a string", allow_empty: bool
     return value
 
 
+#: What :func:`lcm_url` accepts, as its messages say it.
+LCM_URL_ACCEPTED = (
+    "memq:// (in-process) or udpm://ADDR:PORT?ttl=N with a multicast ADDR "
+    "(224.0.0.0 to 239.255.255.255), a PORT in 1-65535 and ttl 0 (this host) or 1 (the "
+    "local network), e.g. udpm://239.255.76.67:7667?ttl=0"
+)
+_UDPM = re.compile(r"udpm://(?P<addr>[^:/?]*):(?P<port>[^?]*)(?:\?(?P<options>.*))?")
+
+
+def lcm_url(value: typing.Any, path: str) -> str:
+    """An LCM URL the real-robot path accepts (docs/HARDWARE.md): ``memq://`` or
+    ``udpm://ADDR:PORT?ttl=N`` with ADDR a dotted multicast IPv4 address (224.0.0.0/4),
+    PORT an integer in 1-65535 and N 0 or 1 (``?ttl=N`` may be left out: LCM's default is
+    0). Anything else (``file://`` logs, a unicast address, options other than ``ttl``)
+    is refused before an ``lcm.DrakeLcm`` is made of it (which accepts a bad URL with a
+    line on stderr and then neither sends nor receives).
+
+    Args:
+        value: the value to check.
+        path: the field path (or option) named in the error.
+
+    Returns:
+        The URL, unchanged.
+    """
+    if not isinstance(value, str) or not value:
+        raise ConfigError(path, f"must be an LCM URL: {LCM_URL_ACCEPTED}; got {describe(value)}")
+    if value == "memq://":
+        return value
+
+    def refuse(why: str) -> typing.NoReturn:
+        raise ConfigError(path, f"{why} in {describe(value)}: must be {LCM_URL_ACCEPTED}")
+
+    match = _UDPM.fullmatch(value)
+    if match is None:
+        scheme = value.split("://", 1)[0] if "://" in value else None
+        refuse(
+            "not an LCM URL"
+            if scheme is None
+            else f"the scheme {describe(scheme)} is not accepted"
+            if scheme not in ("memq", "udpm")
+            else "not of the accepted form"
+        )
+    octets = match["addr"].split(".")
+    if len(octets) != 4 or not all(o.isdigit() and len(o) <= 3 and int(o) <= 255 for o in octets):
+        refuse(f"the address {describe(match['addr'])} is not a dotted IPv4 address")
+    if not 224 <= int(octets[0]) <= 239:
+        refuse(f"the address {match['addr']} is not a multicast address (224.0.0.0/4)")
+    port = match["port"]
+    if not (port.isdigit() and 1 <= int(port) <= 65535):
+        refuse(f"the port {describe(port)} is not an integer in 1-65535")
+    options = match["options"]
+    if options is not None:
+        for option in options.split("&"):
+            key, _, val = option.partition("=")
+            if key != "ttl":
+                refuse(f"the option {describe(option)} is not accepted (only ttl)")
+            if val not in ("0", "1"):
+                refuse(f"ttl={describe(val)} is not 0 or 1")
+    return value
+
+
 def instance(value: typing.Any, cls: type[_T], path: str) -> _T:
     """``value`` itself when it is a ``cls`` (a dataclass of the scenario, say)."""
     if not isinstance(value, cls):

@@ -19,7 +19,7 @@ from afsnc_drake.config import checks
 from afsnc_drake.errors import ConfigError
 
 #: The value kinds a constraint checks (each one function of :mod:`~.checks`).
-KINDS = ("number", "integer", "period", "boolean", "choice", "text")
+KINDS = ("number", "integer", "period", "boolean", "choice", "text", "lcm_url")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -77,6 +77,8 @@ class Constraint:
             return checks.boolean(value, path)
         if self.kind == "choice":
             return checks.choice(value, path, self.options)
+        if self.kind == "lcm_url":
+            return checks.lcm_url(value, path)
         return checks.text(value, path, self.what, allow_empty=self.allow_empty)
 
 

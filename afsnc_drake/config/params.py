@@ -86,6 +86,11 @@ class ControllerParams:
             update projects the column back onto that ball.
         delay_compensation: samples of actuation delay the controller compensates
             (integer >= 0; THEORY.md section 11); 0 keeps the laws of sections 4 and 10.
+            None (the default): the delay the loop's interface is known to have
+            (:data:`~afsnc_drake.config.scenario.INTERFACE_DELAY`: 1 through LCM, 0 in the
+            direct loop, whose ``faults.actuation_delay`` is a fault the controller is not
+            told of), given by the loop that builds the controller
+            (:func:`with_known_delay`).
         initial_weights: optional path of a ``weights.npz`` written by ``run`` to start
             the RBF weights from (a warm start); None starts from zero weights.
     """
@@ -112,7 +117,9 @@ class ControllerParams:
     leakage: str = spec("none", kind="choice", options=LEAKAGE_MODES, vector=True)
     sigma_w: float = _scalar(0.0)
     w_max: typing.Optional[np.ndarray] = _optional_gain()
-    delay_compensation: int = spec(0, kind="integer", low=0, high=MAX_DELAY_SAMPLES)
+    delay_compensation: typing.Optional[int] = spec(
+        None, kind="integer", optional=True, low=0, high=MAX_DELAY_SAMPLES
+    )
     initial_weights: typing.Optional[str] = spec(
         None, kind="text", optional=True, what="a file path (a .npz)", allow_empty=False
     )
@@ -219,6 +226,19 @@ def with_actuator_limit(params: _P, limit: typing.Optional[npt.ArrayLike]) -> _P
     return dataclasses.replace(params, torque_limit=np.asarray(limit, dtype=float))
 
 
+def with_known_delay(params: _P, known_delay: int) -> _P:
+    """``params`` with ``delay_compensation = known_delay`` when it leaves it to the loop
+    (None), else ``params`` itself.
+
+    Args:
+        params: a :class:`ControllerParams`.
+        known_delay: the samples of delay the loop's interface is known to have.
+    """
+    if getattr(params, "delay_compensation", 0) is not None:
+        return params
+    return dataclasses.replace(params, delay_compensation=int(known_delay))
+
+
 def resolve_params(
     params: typing.Any,
     n: int,
@@ -234,7 +254,7 @@ def resolve_params(
     saturation; ``torque_limit`` null or > 0 per joint; ``anti_windup`` a bool that needs
     a limit; ``leakage`` none, sigma or e with ``sigma_w`` >= 0 (> 0 unless none);
     ``w_max`` null or > 0 per joint; ``dead_zone`` >= 0 per joint;
-    ``delay_compensation`` an integer in [0, :data:`MAX_DELAY_SAMPLES`];
+    ``delay_compensation`` null or an integer in [0, :data:`MAX_DELAY_SAMPLES`];
     ``initial_weights`` null or an existing .npz whose arrays fit (see
     :func:`check_initial_weights`). Given the control period T, also ``T q_gain_i sigma_w
     < 2`` on every joint with ``leakage: sigma`` (the sampled leak multiplies W by

@@ -16,6 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from afsnc_drake.config import checks
+from afsnc_drake.config.constraints import check_fields
 from afsnc_drake.config.params import (
     CONTROLLER_KINDS,
     ResolvedParams,
@@ -32,7 +33,6 @@ from afsnc_drake.config.resolved import (
     ResolvedUniform,
 )
 from afsnc_drake.config.scenario import (
-    INTERFACE_KINDS,
     ControllersConfig,
     FaultsConfig,
     InterfaceConfig,
@@ -151,10 +151,8 @@ def resolve_interface(interface: InterfaceConfig, T: float) -> ResolvedInterface
         A :class:`~afsnc_drake.config.resolved.ResolvedInterface`.
     """
     checks.instance(interface, InterfaceConfig, "interface")
-    kind = checks.choice(interface.kind, "interface.kind", INTERFACE_KINDS)
-    url = checks.text(
-        interface.lcm_url, "interface.lcm_url", "an LCM URL such as memq://", allow_empty=False
-    )
+    fields = check_fields(interface, "interface")  # kind, lcm_url (their own constraints)
+    kind, url = fields["kind"], fields["lcm_url"]
     watchdog = checks.number(interface.watchdog, "interface.watchdog", low=2 * T, high=60.0)
     return ResolvedInterface(kind, url, watchdog)
 

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from afsnc_drake.config.checks import describe
+from afsnc_drake.config.constraints import spec
 from afsnc_drake.config.loader import FileKind, load_yaml_file
 from afsnc_drake.config.params import CONTROLLER_KINDS, ControllerParams, default_params
 from afsnc_drake.config.presets import PRESETS
@@ -210,6 +211,12 @@ else:
 
 #: Values of ``interface.kind``.
 INTERFACE_KINDS = ("direct", "lcm")
+#: The actuation delay (samples) each interface kind is known to have: what
+#: ``controllers.<kind>.delay_compensation`` compensates when the scenario leaves it out.
+#: Through LCM the torque computed at t_k acts from t_(k+1) (docs/HARDWARE.md); the direct
+#: loop has none of its own (``faults.actuation_delay`` is a fault the controller is not
+#: told of).
+INTERFACE_DELAY = {"direct": 0, "lcm": 1}
 
 
 @dataclasses.dataclass
@@ -220,13 +227,15 @@ class InterfaceConfig:
         kind: ``direct`` (the controller's ports wired to the plant) or ``lcm`` (the
             controller and a simulated iiwa on the two sides of an LCM bus, exchanging
             Drake's ``lcmt_iiwa_status`` and torque-only ``lcmt_iiwa_command``).
-        lcm_url: the LCM URL with ``lcm``; ``memq://`` is in-process (no network).
+        lcm_url: the LCM URL with ``lcm``: ``memq://`` (in-process, no network) or
+            ``udpm://ADDR:PORT?ttl=N`` (a multicast ADDR, ttl 0 or 1;
+            :func:`~afsnc_drake.config.checks.lcm_url`).
         watchdog: with ``lcm``, the longest gap between status messages (s) before the
             controller commands zero torque and stops adapting.
     """
 
-    kind: str = "direct"
-    lcm_url: str = "memq://"
+    kind: str = spec("direct", kind="choice", options=INTERFACE_KINDS)
+    lcm_url: str = spec("memq://", kind="lcm_url")
     watchdog: float = 0.05
 
 

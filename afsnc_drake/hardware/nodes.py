@@ -27,6 +27,7 @@ from afsnc_drake.loop.parts import add_resolved_arm
 from afsnc_drake.model.plant import apply_masses, make_plant
 from afsnc_drake.model.resolve import resolve_against
 from afsnc_drake.systems.controller_state import parse_divergence
+from afsnc_drake.systems.iiwa_command import DEFAULT_COMMAND_EXPIRE, IiwaCommandCheck
 from afsnc_drake.systems.sources import seed_random_sources
 
 
@@ -219,9 +220,20 @@ class SimRobotNode:
         scenario: a :class:`~afsnc_drake.config.scenario.Scenario` (validated here).
         lcm: the DrakeLcm of the bus.
         gravity_compensation: see :func:`~afsnc_drake.loop.lcm_link.add_sim_iiwa`.
+        command_expire: the commands' lifetime (s; drake-iiwa-driver's ``--command_expire``).
+        expire_action: ``hold`` (the driver's PD hold) or ``zero``, before the first
+            command and once the last has expired (every command is checked, a bad one
+            dropped and counted: :class:`~afsnc_drake.systems.iiwa_command.IiwaCommandCheck`).
     """
 
-    def __init__(self, scenario: Scenario, lcm: object, gravity_compensation: bool = True) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        lcm: object,
+        gravity_compensation: bool = True,
+        command_expire: float = DEFAULT_COMMAND_EXPIRE,
+        expire_action: str = "hold",
+    ) -> None:
         check_unmodelled(scenario)  # (then the model is parsed once, into the plant)
         self.scenario = scenario
         self.T = T = checks.period(scenario.control_period, "control_period")
@@ -230,9 +242,19 @@ class SimRobotNode:
         self.plant = plant
         n = self.num_joints = plant.num_velocities()
         side = add_robot_side(
-            builder, lcm, scenario, plant, T, gravity_compensation=gravity_compensation
+            builder,
+            lcm,
+            scenario,
+            plant,
+            T,
+            gravity_compensation=gravity_compensation,
+            checked=True,
+            command_expire=command_expire,
+            expire_action=expire_action,
         )
         self.robot = side.robot
+        self.command_check = typing.cast(IiwaCommandCheck, side.robot.command_check)
+        builder.ExportInput(self.command_check.GetInputPort("clock"), "command_clock")
         self.random_sources = side.random_sources
         self.loggers = {
             "state": LogVectorOutput(plant.get_state_output_port(), builder, T),
@@ -257,14 +279,19 @@ class SimRobotNode:
         self._publisher_context = self.robot.status_publisher.GetMyContextFromRoot(self.context)
         self.k = -1
 
-    def sample(self, publish: bool = True) -> None:
+    def sample(self, publish: bool = True, clock: typing.Optional[float] = None) -> None:
         """Publishes the status at t_k (:meth:`publish_status`) and simulates one period
         (:meth:`advance`).
 
         Args:
             publish: False simulates the period without publishing (a status link that
                 has gone silent).
+            clock: the time (s) by which the commands handled now are received and
+                expire (``sim-robot``: its wall clock since its start), or None for the
+                simulated time.
         """
+        if clock is not None:
+            self.diagram.get_input_port(0).FixValue(self.context, [float(clock)])
         if publish:
             self.publish_status()
         self.advance()
@@ -283,6 +310,11 @@ class SimRobotNode:
             self.k = 0
         self.k += 1
         self.simulator.AdvanceTo(self.k * self.T)
+
+    def command_report(self) -> dict[str, typing.Any]:
+        """:meth:`~afsnc_drake.systems.iiwa_command.IiwaCommandCheck.report` now: the
+        commands checked, accepted, dropped by reason, expired."""
+        return self.command_check.report(self.command_check.GetMyContextFromRoot(self.context))
 
     def state(self) -> np.ndarray:
         """The plant's state [q, v] now."""

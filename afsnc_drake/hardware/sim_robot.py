@@ -8,6 +8,7 @@ publishes the status of t_k and simulates [t_k, t_(k+1)) with the newest command
 import dataclasses
 import os
 import signal
+import sys
 import time
 import typing
 from collections.abc import Callable
@@ -19,6 +20,7 @@ from afsnc_drake.config.scenario import Scenario
 from afsnc_drake.hardware.nodes import SimRobotNode
 from afsnc_drake.hardware.programs import stop_on_signals
 from afsnc_drake.loop.lcm_link import COMMAND_CHANNEL, STATUS_CHANNEL
+from afsnc_drake.systems.iiwa_command import DEFAULT_COMMAND_EXPIRE
 
 
 def _say(log: typing.Optional[typing.Callable[[str], object]], text: str) -> None:
@@ -52,8 +54,10 @@ class SimRobotResult:
     """What ``sim-robot`` saw.
 
     Attributes:
-        arrays: log.npz arrays (``t``, ``q``, ``v``, ``tau`` = the commanded torque
-            received, ``tau_applied`` = the actuation with gravity compensation).
+        arrays: log.npz arrays (``t``, ``q``, ``v``, ``tau`` = the torque applied from
+            the commands: the newest good one, or the hold once it has expired; before
+            the scenario's faults and gravity compensation; ``tau_applied`` = the
+            actuation with gravity compensation).
         metrics: the metrics.json dict.
     """
 
@@ -75,9 +79,16 @@ def sim_robot(
     lcm: typing.Optional[DrakeLcm] = None,
     log: typing.Optional[typing.Callable[[str], object]] = print,
     stop: typing.Optional[Callable[[], bool]] = None,
+    command_expire: float = DEFAULT_COMMAND_EXPIRE,
+    expire_action: str = "hold",
+    warn: typing.Optional[typing.Callable[[str], object]] = None,
 ) -> "SimRobotResult":
     """The simulated iiwa alone, in real time, on ``lcm_url``: publishes IIWA_STATUS
-    every control period and applies the newest IIWA_COMMAND (torque only).
+    every control period and applies IIWA_COMMAND (torque only) as drake-iiwa-driver does
+    in torque-only mode: every message checked (a bad one dropped and counted), the newest
+    good command applied until it is ``command_expire`` old, the driver's PD hold of the
+    position before the first command and after the last has expired (or zero torque,
+    ``expire_action: zero``); :class:`~afsnc_drake.systems.iiwa_command.IiwaCommandCheck`.
 
     Args:
         scenario: the Scenario (plant, initial state, disturbance, faults).
@@ -87,12 +98,21 @@ def sim_robot(
         lcm: optionally a DrakeLcm to use.
         log: callable for progress lines (None: quiet).
         stop: optionally a callable that returns True to stop.
+        command_expire: a command's lifetime (s, > 0; the driver's ``--command_expire``).
+        expire_action: ``hold`` or ``zero``.
+        warn: callable for the lines on dropped and expired commands (default: stderr).
 
     Returns:
         A :class:`SimRobotResult`.
     """
+    if warn is None:
+
+        def warn(text: str) -> None:
+            print(text, file=sys.stderr, flush=True)
+
     lcm = lcm if lcm is not None else DrakeLcm(lcm_url)
-    node = SimRobotNode(scenario, lcm, gravity_compensation)
+    node = SimRobotNode(scenario, lcm, gravity_compensation, command_expire, expire_action)
+    said = {"expired": 0, "dropped": 0}
     T = node.T
     duration = float(scenario.duration if duration is None else duration)
     counter = CommandCounter(lcm)
@@ -106,7 +126,9 @@ def sim_robot(
             f"sim-robot: simulated arm {scenario.plant.model} ({node.num_joints} joints, "
             f"gravity compensation {'on' if gravity_compensation else 'off'}): "
             f"{STATUS_CHANNEL} every {T * 1e3:g} ms on {url}; waiting for {COMMAND_CHANNEL} "
-            "(torque only; zero torque until the first); Ctrl-C stops",
+            f"(torque only, each expiring after {command_expire:g} s; "
+            f"{'holding position' if expire_action == 'hold' else 'zero torque'} until the "
+            "first); Ctrl-C stops",
         )
         while signalled() is None and not (stop is not None and stop()):
             k = max(node.k, 0)
@@ -122,14 +144,22 @@ def sim_robot(
             if counter.count and not first_said:
                 first_said = True
                 _say(log, f"sim-robot: first command at t = {k * T:.3f} s")
-            node.sample()
+            node.sample(clock=time.perf_counter() - wall0)  # (expiry on the wall clock)
+            _report_news(
+                node.command_report(), said, warn, node.k * T, expire_action, command_expire
+            )
     wall = time.perf_counter() - wall0
+    commands = node.command_report() if node.k >= 0 else None
     arrays = node.logs()
     metrics: dict[str, typing.Any] = {
         "scenario": scenario.name,
         "lcm_url": url,
         "samples": int(arrays["t"].size),
         "commands_received": counter.count,
+        "commands": commands,
+        "command_expire_s": float(command_expire),
+        "expire_action": expire_action,
+        "status_rate_hz": (int(arrays["t"].size) / wall) if wall > 0 else None,
         "first_command_s": None if counter.first is None else counter.first - wall0,
         "peak_tau": np.max(np.abs(arrays["tau"]), axis=0).tolist() if arrays["tau"].size else [],
         "peak_tau_applied": np.max(np.abs(arrays["tau_applied"]), axis=0).tolist()
@@ -147,4 +177,44 @@ def sim_robot(
         f"sim-robot: {metrics['samples']} samples, {counter.count} commands received, "
         f"{late} samples late (> 1 period behind real time)",
     )
+    if commands is not None:
+        dropped = sum(commands["dropped"].values())
+        _say(
+            log,
+            f"sim-robot: {commands['accepted']} commands applied, {dropped} dropped "
+            f"({_reasons(commands['dropped'])}), expired {commands['expired']} times",
+        )
     return SimRobotResult(arrays, metrics)
+
+
+def _reasons(dropped: typing.Mapping[str, int]) -> str:
+    return ", ".join(f"{n} {reason}" for reason, n in dropped.items() if n) or "none"
+
+
+def _report_news(
+    report: typing.Mapping[str, typing.Any],
+    said: dict[str, int],
+    warn: typing.Callable[[str], object],
+    t: float,
+    action: str,
+    expire: float,
+) -> None:
+    """One line on stderr per expiry, and for the first five dropped commands (then every
+    hundredth)."""
+    if report["expired"] > said["expired"]:
+        said["expired"] = report["expired"]
+        what = (
+            "holding position (drake-iiwa-driver's PD hold)" if action == "hold" else "zero torque"
+        )
+        warn(
+            f"afsnc-drake: sim-robot: command expired at t = {t:.3f} s (no good "
+            f"{COMMAND_CHANNEL} for longer than {expire:g} s): {what} until a fresh one arrives"
+        )
+    dropped = sum(report["dropped"].values())
+    while said["dropped"] < dropped:
+        said["dropped"] += 1
+        if said["dropped"] <= 5 or said["dropped"] % 100 == 0:
+            warn(
+                f"afsnc-drake: sim-robot: dropped a bad {COMMAND_CHANNEL} at t = {t:.3f} s "
+                f"({said['dropped']} so far: {_reasons(report['dropped'])})"
+            )

@@ -22,7 +22,7 @@ from afsnc_drake.config import checks
 from afsnc_drake.config.params import check_kind
 from afsnc_drake.config.resolve import check_unmodelled
 from afsnc_drake.config.resolved import ResolvedScenario
-from afsnc_drake.config.scenario import Scenario
+from afsnc_drake.config.scenario import INTERFACE_DELAY, Scenario
 from afsnc_drake.core.kernel import resolve_step
 from afsnc_drake.core.kinds import DEFAULT_KIND
 from afsnc_drake.loop.lcm_loop import add_lcm_closed_loop
@@ -87,7 +87,14 @@ def add_closed_loop(
     # A controller without a torque limit of its own respects the actuator's. (The
     # controller resolves its parameters itself; resolved.controllers holds the same.)
     ctrl = add_controller(
-        builder, controller, source.controllers, resolved.faults.torque_limit, n, T, step
+        builder,
+        controller,
+        source.controllers,
+        resolved.faults.torque_limit,
+        n,
+        T,
+        step,
+        known_delay=INTERFACE_DELAY["direct"],
     )
     measured, noise_sources = add_sensor_noise(
         builder, plant.get_state_output_port(), resolved.faults, n, T

@@ -54,6 +54,14 @@ from pydrake.systems.primitives import (
 from afsnc_drake.config import checks
 from afsnc_drake.model.plant import make_plant
 from afsnc_drake.systems.faults import add_actuator_faults, add_sensor_noise
+from afsnc_drake.systems.iiwa_command import (
+    DEFAULT_COMMAND_EXPIRE,
+    DRIVER_HOLD_KD,
+    DRIVER_HOLD_KP,
+    IiwaCommandCheck,
+    RawLcmSerializer,
+    sampled_hold_gains,
+)
 from afsnc_drake.systems.watchdog import StatusWatchdog
 
 #: LCM channels, as drake-iiwa-driver and Drake's hardware_sim name them.
@@ -216,23 +224,28 @@ class SimIiwa:
 
     Attributes:
         command_subscriber: LcmSubscriberSystem of IIWA_COMMAND.
-        command_receiver: IiwaCommandReceiver (torque only).
-        commanded_torque: the received torque's output port (before faults).
+        command_receiver: IiwaCommandReceiver (torque only), or None with
+            ``command_check``.
+        commanded_torque: the torque applied from the commands' output port (before
+            faults and gravity compensation).
         driver: Drake's SimIiwaDriver (torque only).
         status_sender: IiwaStatusSender.
         status_publisher: LcmPublisherSystem of IIWA_STATUS.
         controller_plant: the driver's model of the arm (it must outlive the diagram).
         random_sources: (RandomSource, seed) pairs of the sensor noise.
+        command_check: the :class:`~afsnc_drake.systems.iiwa_command.IiwaCommandCheck`
+            between the bus and the driver (``checked``), or None.
     """
 
     command_subscriber: System
-    command_receiver: IiwaCommandReceiver
+    command_receiver: typing.Optional[IiwaCommandReceiver]
     commanded_torque: OutputPort
     driver: System
     status_sender: IiwaStatusSender
     status_publisher: System
     controller_plant: MultibodyPlant
     random_sources: list[tuple[System, int]]
+    command_check: typing.Optional[IiwaCommandCheck] = None
 
 
 def arm_instance(plant: MultibodyPlant) -> ModelInstanceIndex:
@@ -250,6 +263,9 @@ def add_sim_iiwa(
     gravity_compensation: bool = True,
     status_period: typing.Optional[float] = None,
     status_offset: float = 0.0,
+    checked: bool = False,
+    command_expire: float = DEFAULT_COMMAND_EXPIRE,
+    expire_action: str = "hold",
 ) -> "SimIiwa":
     """Adds a simulated iiwa behind the iiwa LCM messages to ``builder``, on ``plant``
     (already in ``builder``, finalized): IIWA_COMMAND (torque only) in, IIWA_STATUS out.
@@ -276,6 +292,17 @@ def add_sim_iiwa(
         status_period: publish the status periodically at this period (s), or None to
             publish only when forced (:class:`SimRobotNode`).
         status_offset: the periodic publisher's offset (s).
+        checked: False (the one-diagram loop, whose commands come from its own
+            controller) reads the commands with Drake's ``IiwaCommandReceiver``, which
+            applies the newest message as it is, forever; True (``sim-robot``) reads their
+            raw bytes into an :class:`~afsnc_drake.systems.iiwa_command.IiwaCommandCheck`
+            (drake-iiwa-driver's torque-only behaviour: each message checked, a bad one
+            dropped and counted, a command applied for ``command_expire`` s, the PD hold
+            before the first and after that).
+        command_expire: with ``checked``, the commands' lifetime (s).
+        expire_action: with ``checked``, ``hold`` (the driver's PD hold, its gains
+            scaled to the model's inertias at q(0),
+            :func:`~afsnc_drake.systems.iiwa_command.sampled_hold_gains`) or ``zero``.
 
     Returns:
         A :class:`SimIiwa`.
@@ -302,22 +329,42 @@ def add_sim_iiwa(
     )
     builder.Connect(driver.GetOutputPort("actuation"), plant.get_actuation_input_port(instance))
 
-    cmd_sub = builder.AddNamedSystem(
-        "iiwa_command_subscriber",
-        LcmSubscriberSystem.Make(COMMAND_CHANNEL, lcmt_iiwa_command, lcm, use_cpp_serializer=True),
-    )
-    # (cast: the stubs' AddNamedSystem returns a System, Drake the system added)
-    receiver = typing.cast(
-        IiwaCommandReceiver,
-        builder.AddNamedSystem(
-            "iiwa_command_receiver", IiwaCommandReceiver(n, IiwaControlMode.kTorqueOnly)
-        ),
-    )
-    builder.Connect(cmd_sub.get_output_port(), receiver.get_message_input_port())
-    demux = builder.AddNamedSystem("iiwa_state_demultiplexer", Demultiplexer([n, n]))
-    builder.Connect(plant.get_state_output_port(instance), demux.get_input_port())
-    builder.Connect(demux.get_output_port(0), receiver.get_position_measured_input_port())
-    torque = receiver.get_commanded_torque_output_port()
+    receiver: typing.Optional[IiwaCommandReceiver] = None
+    check: typing.Optional[IiwaCommandCheck] = None
+    if checked:
+        cmd_sub = builder.AddNamedSystem(
+            "iiwa_command_subscriber",
+            LcmSubscriberSystem(COMMAND_CHANNEL, RawLcmSerializer(), typing.cast(typing.Any, lcm)),
+        )
+        check = typing.cast(
+            IiwaCommandCheck,
+            builder.AddNamedSystem(
+                "iiwa_command_check",
+                IiwaCommandCheck(n, T, command_expire, expire_action, *_hold_gains(plant, T)),
+            ),
+        )
+        builder.Connect(cmd_sub.get_output_port(), check.GetInputPort("message"))
+        builder.Connect(plant.get_state_output_port(instance), check.GetInputPort("state"))
+        torque = check.GetOutputPort("torque")
+    else:
+        cmd_sub = builder.AddNamedSystem(
+            "iiwa_command_subscriber",
+            LcmSubscriberSystem.Make(
+                COMMAND_CHANNEL, lcmt_iiwa_command, lcm, use_cpp_serializer=True
+            ),
+        )
+        # (cast: the stubs' AddNamedSystem returns a System, Drake the system added)
+        receiver = typing.cast(
+            IiwaCommandReceiver,
+            builder.AddNamedSystem(
+                "iiwa_command_receiver", IiwaCommandReceiver(n, IiwaControlMode.kTorqueOnly)
+            ),
+        )
+        builder.Connect(cmd_sub.get_output_port(), receiver.get_message_input_port())
+        demux = builder.AddNamedSystem("iiwa_state_demultiplexer", Demultiplexer([n, n]))
+        builder.Connect(plant.get_state_output_port(instance), demux.get_input_port())
+        builder.Connect(demux.get_output_port(0), receiver.get_position_measured_input_port())
+        torque = receiver.get_commanded_torque_output_port()
     applied = torque if faults is None else add_actuator_faults(builder, torque, faults, n, T)
     builder.Connect(applied, driver.GetInputPort("torque"))
 
@@ -359,5 +406,23 @@ def add_sim_iiwa(
     )
     builder.Connect(sender.get_output_port(), publisher.get_input_port())
     return SimIiwa(
-        cmd_sub, receiver, torque, driver, sender, publisher, controller_plant, random_sources
+        cmd_sub,
+        receiver,
+        torque,
+        driver,
+        sender,
+        publisher,
+        controller_plant,
+        random_sources,
+        check,
     )
+
+
+def _hold_gains(plant: MultibodyPlant, period: float) -> tuple[np.ndarray, np.ndarray]:
+    """drake-iiwa-driver's hold gains (on an arm of other than 7 joints, its joint-1 gains
+    on every joint), scaled for ``plant``'s inertias at its default pose (q(0)) and the
+    tick ``period`` (:func:`~afsnc_drake.systems.iiwa_command.sampled_hold_gains`)."""
+    n = plant.num_velocities()
+    kp = np.asarray(DRIVER_HOLD_KP if n == len(DRIVER_HOLD_KP) else [DRIVER_HOLD_KP[0]] * n)
+    kd = np.asarray(DRIVER_HOLD_KD if n == len(DRIVER_HOLD_KD) else [DRIVER_HOLD_KD[0]] * n)
+    return sampled_hold_gains(plant.CalcMassMatrix(plant.CreateDefaultContext()), period, kp, kd)

@@ -29,7 +29,7 @@ from pydrake.systems.lcm import LcmInterfaceSystem
 from afsnc_drake.config import checks
 from afsnc_drake.config.params import check_kind
 from afsnc_drake.config.resolve import check_unmodelled
-from afsnc_drake.config.scenario import Scenario
+from afsnc_drake.config.scenario import INTERFACE_DELAY, Scenario
 from afsnc_drake.core.kernel import resolve_step
 from afsnc_drake.core.kinds import DEFAULT_KIND
 from afsnc_drake.loop.lcm_link import ControllerIo, SimIiwa, add_controller_io, add_sim_iiwa
@@ -109,7 +109,14 @@ def add_controller_side(
     n, T = num_joints, control_period
     reference = builder.AddSystem(make_reference(scenario.reference, n))
     ctrl = add_controller(
-        builder, kind, scenario.controllers, scenario.faults.torque_limit, n, T, step
+        builder,
+        kind,
+        scenario.controllers,
+        scenario.faults.torque_limit,
+        n,
+        T,
+        step,
+        known_delay=INTERFACE_DELAY["lcm"],
     )
     limit = ctrl.params.torque_limit
     if limit is None:
@@ -158,6 +165,7 @@ def add_robot_side(
     gravity_compensation: bool = True,
     status_period: float | None = None,
     status_offset: float = 0.0,
+    **command_options: typing.Any,
 ) -> RobotSide:
     """Adds the simulated robot of ``scenario`` on ``plant`` (in ``builder``, from
     :func:`~afsnc_drake.loop.parts.add_resolved_arm`): the disturbance and friction force
@@ -173,6 +181,8 @@ def add_robot_side(
         gravity_compensation: see :func:`~afsnc_drake.loop.lcm_link.add_sim_iiwa`.
         status_period: see :func:`~afsnc_drake.loop.lcm_link.add_sim_iiwa`.
         status_offset: see :func:`~afsnc_drake.loop.lcm_link.add_sim_iiwa`.
+        **command_options: ``checked``, ``command_expire``, ``expire_action`` of
+            :func:`~afsnc_drake.loop.lcm_link.add_sim_iiwa`.
 
     Returns:
         A :class:`RobotSide`.
@@ -191,6 +201,7 @@ def add_robot_side(
         gravity_compensation=gravity_compensation,
         status_period=status_period,
         status_offset=status_offset,
+        **command_options,
     )
     return RobotSide(disturbance, robot, random_sources + robot.random_sources)
 

@@ -15,7 +15,7 @@ from pydrake.systems.framework import Context, DiagramBuilder, System
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
 from afsnc_drake.config import checks
-from afsnc_drake.config.params import ControllerParams, with_actuator_limit
+from afsnc_drake.config.params import ControllerParams, with_actuator_limit, with_known_delay
 from afsnc_drake.config.resolve import check_unmodelled
 from afsnc_drake.config.resolved import ResolvedScenario
 from afsnc_drake.config.scenario import Scenario
@@ -100,13 +100,16 @@ def add_resolved_arm(
 
 
 def controller_params(
-    controllers: object, kind: str, actuator_limit: npt.ArrayLike | None
+    controllers: object, kind: str, actuator_limit: npt.ArrayLike | None, known_delay: int = 0
 ) -> ControllerParams:
     """The gains of controller ``kind`` (in the ``controllers`` section) as its loop uses
     them: a controller without a torque limit of its own gets the actuator's
     (``faults.torque_limit``; THEORY.md section 10,
-    :func:`~afsnc_drake.config.params.with_actuator_limit`)."""
-    return with_actuator_limit(getattr(controllers, kind), actuator_limit)
+    :func:`~afsnc_drake.config.params.with_actuator_limit`), and one that leaves
+    ``delay_compensation`` to the loop (None) the loop's ``known_delay``
+    (:func:`~afsnc_drake.config.params.with_known_delay`)."""
+    params = with_actuator_limit(getattr(controllers, kind), actuator_limit)
+    return with_known_delay(params, known_delay)
 
 
 def add_controller(
@@ -117,6 +120,7 @@ def add_controller(
     num_joints: int,
     control_period: float,
     step: str = "auto",
+    known_delay: int = 0,
 ) -> typing.Any:  # the controller (Any: as ClosedLoop.controller)
     """Adds the controller of a closed loop to ``builder``, named ``kind``: a controller
     without a torque limit of its own respects the actuator's (THEORY.md section 10,
@@ -131,11 +135,14 @@ def add_controller(
         num_joints: n.
         control_period: T (s).
         step: the controller's control step (:mod:`afsnc_drake.core.kernel`).
+        known_delay: the samples of actuation delay the loop's interface is known to have
+            (:data:`~afsnc_drake.config.scenario.INTERFACE_DELAY`): the controller's
+            ``delay_compensation`` when the scenario leaves it out.
 
     Returns:
         The controller LeafSystem, in ``builder``.
     """
-    params = controller_params(controllers, kind, actuator_limit)
+    params = controller_params(controllers, kind, actuator_limit, known_delay)
     return builder.AddNamedSystem(
         kind, make_controller(kind, num_joints, params, control_period, step)
     )

@@ -6,6 +6,8 @@ Context (``set_params``, ``get_params``, ``set_default_params``) and its learned
 attributes these read (``_n``, ``_b``, ``_T``, ``_p``, ``_group``, ``_param_index``, ...).
 """
 
+import dataclasses
+
 import numpy as np
 
 from afsnc_drake.config.params import (
@@ -119,6 +121,8 @@ class ControllerContextApi:
         """``params`` resolved for this controller; ConfigError if a structure field
         differs from the built one."""
         p = resolve_params(params, self._n, self._path, self._T)
+        if p.delay_compensation is None:  # left to the loop: the one this controller was built with
+            p = dataclasses.replace(p, delay_compensation=self._p.delay_compensation)
         for field in STRUCTURE_FIELDS:
             old, new = getattr(self._p, field), getattr(p, field)
             if old != new:

@@ -488,7 +488,7 @@ def add_compensation(
 
     from afsnc_drake.model.plant import make_plant
 
-    d = int(controller.params.delay_compensation)
+    d = int(controller.params.delay_compensation or 0)  # (None: built without a loop's delay)
     if d == 0:
         return None
     model = make_plant(dataclasses.replace(scenario.plant, masses=None))
