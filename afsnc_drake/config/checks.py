@@ -342,6 +342,30 @@ def lcm_url(value: typing.Any, path: str) -> str:
     return value
 
 
+def compensation_fits_plant(delay: int, time_step: float, path: str, why: str = "") -> None:
+    """Delay compensation needs a continuous plant: ``delay_compensation`` > 0 with a
+    discrete ``plant.time_step`` (h = T or 1 ms) diverged within 50 ms on the iiwa's joint
+    7 (docs/HARDWARE.md, "Faults on the wire": the compensator predicts the state one
+    sample ahead with the continuous dynamics, which the discrete plant does not follow).
+
+    Args:
+        delay: the controller's delay compensation (samples, as the loop resolved it).
+        time_step: ``plant.time_step`` (s; 0 is continuous).
+        path: the compensation's field path (``controllers.<kind>.delay_compensation``).
+        why: where the value came from, for the message (e.g. the interface's default).
+
+    Raises:
+        ConfigError: ``delay`` > 0 and ``time_step`` > 0.
+    """
+    if delay > 0 and time_step > 0:
+        raise ConfigError(
+            path,
+            f"is {delay}{why} with a discrete plant (plant.time_step: {time_step:g}): the "
+            "compensated loop diverges on it (the iiwa: joint 7 within 50 ms); use "
+            f"plant.time_step: 0 (continuous) or set {path.rsplit('.', 1)[-1]}: 0",
+        )
+
+
 def instance(value: typing.Any, cls: type[_T], path: str) -> _T:
     """``value`` itself when it is a ``cls`` (a dataclass of the scenario, say)."""
     if not isinstance(value, cls):

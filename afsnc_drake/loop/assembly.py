@@ -12,6 +12,7 @@ Loggers (VectorLogSink) sample at the control period. A scenario with
 """
 
 import typing
+import warnings
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
@@ -29,7 +30,7 @@ from afsnc_drake.loop.lcm_loop import add_lcm_closed_loop
 from afsnc_drake.loop.parts import ClosedLoop, add_controller, add_loop_loggers, add_resolved_arm
 from afsnc_drake.model.plant import add_external_force, apply_masses
 from afsnc_drake.systems.controller_state import split_controller_state
-from afsnc_drake.systems.delay import add_compensation
+from afsnc_drake.systems.delay import add_compensation, delayed_gain_warning
 from afsnc_drake.systems.faults import add_actuator_faults, add_sensor_noise
 from afsnc_drake.systems.sources import make_disturbance, make_reference, seed_random_sources
 
@@ -114,6 +115,11 @@ def add_closed_loop(
     )
 
     add_compensation(builder, ctrl, scenario)  # delay_compensation > 0 (THEORY.md section 11)
+    warning = delayed_gain_warning(
+        ctrl, source, resolved.faults.actuation_delay, "faults.actuation_delay"
+    )
+    if warning is not None:
+        warnings.warn(warning, stacklevel=2)
     loggers = add_loop_loggers(builder, plant, reference, ctrl_state, T)
     return ClosedLoop(
         None,

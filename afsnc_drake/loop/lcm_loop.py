@@ -18,6 +18,7 @@ Both build the sides with the same functions (the robot's on the plant of
 
 import dataclasses
 import typing
+import warnings
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -36,7 +37,7 @@ from afsnc_drake.loop.lcm_link import ControllerIo, SimIiwa, add_controller_io, 
 from afsnc_drake.loop.parts import ClosedLoop, add_controller, add_loop_loggers, add_resolved_arm
 from afsnc_drake.model.plant import add_external_force
 from afsnc_drake.systems.controller_state import split_controller_state
-from afsnc_drake.systems.delay import add_compensation
+from afsnc_drake.systems.delay import add_compensation, delayed_gain_warning
 from afsnc_drake.systems.sources import make_disturbance, make_reference
 
 #: In one diagram, the simulated robot publishes its status this long (s) before each
@@ -138,6 +139,15 @@ def add_controller_side(
         reference.GetOutputPort("desired_acceleration"), ctrl.GetInputPort("desired_acceleration")
     )
     compensator = add_compensation(builder, ctrl, scenario)
+    warning = delayed_gain_warning(
+        ctrl,
+        scenario,
+        INTERFACE_DELAY["lcm"] + int(scenario.faults.actuation_delay),
+        "the LCM round trip's one sample"
+        + (" and faults.actuation_delay" if scenario.faults.actuation_delay else ""),
+    )
+    if warning is not None:
+        warnings.warn(warning, stacklevel=2)
     return ControllerSide(reference, ctrl, io, compensator, command_limit)
 
 

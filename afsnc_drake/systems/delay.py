@@ -33,6 +33,7 @@ constant disturbance the prediction is exact and the delayed loop is the undelay
 d samples later (stable for a < 2 again).
 """
 
+import dataclasses
 import typing
 
 import numpy as np
@@ -468,6 +469,47 @@ def _input_sources(builder: DiagramBuilder, system: System) -> dict[str, OutputP
     return sources
 
 
+def delayed_gain_warning(
+    controller: typing.Any, scenario: typing.Any, loop_delay: int, where: str
+) -> typing.Optional[str]:
+    """The warning for gains beyond the delayed-loop limit of docs/ARMS.md ("The limit with
+    d samples of delay"), or None: with u = ``loop_delay`` - ``delay_compensation`` > 0
+    samples of delay left uncompensated, a = the spectral radius of T M(q(0))^-1 (K1 + xi0)
+    (:func:`~afsnc_drake.model.gains.sampled_loop_margin`, M of the scenario's URDF) against
+    :func:`delayed_gain_limit` (b = Lambda T, the largest Lambda).
+
+    Args:
+        controller: the controller (its resolved ``params``, named by its kind).
+        scenario: the Scenario.
+        loop_delay: the samples of actuation delay of the loop (the interface's and
+            ``faults.actuation_delay``).
+        where: how the loop's delay comes about, for the message.
+    """
+    from afsnc_drake.model.gains import mass_matrix, sampled_loop_margin
+
+    p = controller.params
+    left = int(loop_delay) - int(p.delay_compensation or 0)
+    if left <= 0:
+        return None
+    T = float(controller.control_period)
+    n = int(controller.num_joints)
+    q0 = np.broadcast_to(np.asarray(scenario.initial_state.q, dtype=float), (n,))
+    M = mass_matrix(dataclasses.replace(scenario.plant, masses=None), q0)
+    a = sampled_loop_margin(M, np.asarray(p.k1, dtype=float) + float(p.xi0), T)
+    b = float(np.max(np.asarray(p.lam, dtype=float))) * T
+    limit = delayed_gain_limit(b, left)
+    if a < limit:
+        return None
+    path = f"controllers.{controller.get_name()}"
+    return (
+        f"{path}.k1: with {left} sample{'s' if left > 1 else ''} of actuation delay left "
+        f"uncompensated ({where}, {path}.delay_compensation: {int(p.delay_compensation or 0)}), "
+        f"the spectral radius of T M(q0)^-1 (k1 + xi0) is {a:.3g}, beyond the delayed-loop "
+        f"limit {limit:.3g} (docs/ARMS.md): the loop is predicted unstable; lower k1 or "
+        f"set delay_compensation: {int(loop_delay)}"
+    )
+
+
 def add_compensation(
     builder: DiagramBuilder, controller: typing.Any, scenario: typing.Any
 ) -> typing.Optional[System]:
@@ -484,12 +526,19 @@ def add_compensation(
     Returns:
         The DelayCompensator, or None.
     """
-    import dataclasses
-
     from afsnc_drake.model.plant import make_plant
 
     d = int(controller.params.delay_compensation or 0)  # (None: built without a loop's delay)
     if d == 0:
         return None
+    path = f"controllers.{controller.get_name()}.delay_compensation"
+    given = getattr(scenario, "source", scenario)  # (a Scenario, or a ResolvedScenario's)
+    source = getattr(given.controllers, controller.get_name(), None)
+    why = (
+        " (the default through LCM: the interface's one sample)"
+        if source is not None and getattr(source, "delay_compensation", 0) is None
+        else ""
+    )
+    checks.compensation_fits_plant(d, float(given.plant.time_step), path, why)
     model = make_plant(dataclasses.replace(scenario.plant, masses=None))
     return add_delay_compensator(builder, controller, d, plant_model=model)
