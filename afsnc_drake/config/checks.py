@@ -343,10 +343,13 @@ def lcm_url(value: typing.Any, path: str) -> str:
 
 
 def compensation_fits_plant(delay: int, time_step: float, path: str, why: str = "") -> None:
-    """Delay compensation needs a continuous plant: ``delay_compensation`` > 0 with a
-    discrete ``plant.time_step`` (h = T or 1 ms) diverged within 50 ms on the iiwa's joint
-    7 (docs/HARDWARE.md, "Faults on the wire": the compensator predicts the state one
-    sample ahead with the continuous dynamics, which the discrete plant does not follow).
+    """Delay compensation through LCM needs a continuous simulated plant:
+    ``delay_compensation: 1`` with a discrete ``plant.time_step`` diverged on the iiwa in
+    the one-diagram LCM loop, at t = 0.08 s with h = T = 5 ms and at 1.1 s with h = 1 ms
+    (docs/HARDWARE.md, "Faults on the wire"; probably because the robot's status, published
+    just before t_k, reports the discrete plant's last update, up to a sample older than the
+    compensator assumes: not verified). The direct loop with ``faults.actuation_delay: 1``
+    and h = T tracks (20 s, no divergence) and is not refused.
 
     Args:
         delay: the controller's delay compensation (samples, as the loop resolved it).
@@ -361,7 +364,8 @@ def compensation_fits_plant(delay: int, time_step: float, path: str, why: str = 
         raise ConfigError(
             path,
             f"is {delay}{why} with a discrete plant (plant.time_step: {time_step:g}): the "
-            "compensated loop diverges on it (the iiwa: joint 7 within 50 ms); use "
+            "compensated loop diverges on it (the iiwa: at 0.08 s with a time step of 5 ms, "
+            "1.1 s with 1 ms); use "
             f"plant.time_step: 0 (continuous) or set {path.rsplit('.', 1)[-1]}: 0",
         )
 

@@ -288,6 +288,15 @@ def add_lcm_closed_loop(
     check_unmodelled(scenario)  # before anything is added to the builder
     T = checks.period(scenario.control_period, "control_period")
     interface = scenario.interface
+    # Compensation against a simulated discrete plant diverged in this loop (measured; the
+    # direct loop does not): refused before anything is built.
+    given = getattr(scenario.controllers, controller).delay_compensation
+    checks.compensation_fits_plant(
+        INTERFACE_DELAY["lcm"] if given is None else int(given),
+        float(scenario.plant.time_step),
+        f"controllers.{controller}.delay_compensation",
+        " (the default through LCM: the interface's one sample)" if given is None else "",
+    )
     # The robot side (the model parsed once, into its plant, and the scenario resolved
     # against it before anything else is added).
     plant, scene_graph, resolved = add_resolved_arm(builder, scenario)

@@ -531,14 +531,5 @@ def add_compensation(
     d = int(controller.params.delay_compensation or 0)  # (None: built without a loop's delay)
     if d == 0:
         return None
-    path = f"controllers.{controller.get_name()}.delay_compensation"
-    given = getattr(scenario, "source", scenario)  # (a Scenario, or a ResolvedScenario's)
-    source = getattr(given.controllers, controller.get_name(), None)
-    why = (
-        " (the default through LCM: the interface's one sample)"
-        if source is not None and getattr(source, "delay_compensation", 0) is None
-        else ""
-    )
-    checks.compensation_fits_plant(d, float(given.plant.time_step), path, why)
     model = make_plant(dataclasses.replace(scenario.plant, masses=None))
     return add_delay_compensator(builder, controller, d, plant_model=model)

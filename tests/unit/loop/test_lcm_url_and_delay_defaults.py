@@ -155,6 +155,19 @@ def test_compensation_with_a_discrete_plant_is_refused_naming_both_fields(h):
     add_lcm_closed_loop(DiagramBuilder(), scenario, "afsnc")
 
 
+def test_the_direct_loop_with_a_discrete_plant_keeps_its_compensation():
+    # measured: the direct loop with actuation_delay 1, compensation 1 and h = T tracks
+    # (docs/HARDWARE.md); only the LCM loop is refused
+    scenario = _without_compensation()
+    scenario.interface.kind = "direct"
+    scenario.plant.time_step = 0.005
+    scenario.faults.actuation_delay = 1
+    scenario.controllers.afsnc.delay_compensation = 1
+    scenario.duration = 0.01
+    loop = build_closed_loop(scenario, "afsnc")
+    assert loop.controller.params.delay_compensation == 1
+
+
 def test_run_refuses_compensation_with_a_discrete_plant_in_one_line(tmp_path, capsys):
     path = _scenario_file(tmp_path, "memq://")
     text = path.read_text().replace("  gravity: 9.81", "  gravity: 9.81\n  time_step: 0.005")
@@ -187,3 +200,16 @@ def test_the_scenario_gains_inside_the_limit_or_compensated_give_no_warning():
         # a = 0.76 < 0.942: inside the one-sample limit (it still tracks poorly: the
         # linear analysis of docs/ARMS.md leaves out the fast surface's steeper slope)
         add_lcm_closed_loop(DiagramBuilder(), scenario, "afsnc")
+
+
+def test_the_lcm_default_is_bit_identical_to_an_explicit_one():
+    from afsnc_drake.loop.simulation import run_loop
+
+    runs = []
+    for value in (None, 1):
+        scenario = _without_compensation()
+        scenario.controllers.afsnc.delay_compensation = value
+        scenario.duration = 0.2
+        runs.append(run_loop(build_closed_loop(scenario, "afsnc"), true_f=False))
+    np.testing.assert_array_equal(runs[0].q, runs[1].q)
+    np.testing.assert_array_equal(runs[0].tau, runs[1].tau)
