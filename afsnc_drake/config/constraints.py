@@ -19,7 +19,7 @@ from afsnc_drake.config import checks
 from afsnc_drake.errors import ConfigError
 
 #: The value kinds a constraint checks (each one function of :mod:`~.checks`).
-KINDS = ("number", "integer", "period", "boolean", "choice", "text", "seed", "path")
+KINDS = ("number", "integer", "period", "boolean", "choice", "text", "seed", "path", "lcm_url")
 
 #: What a per-joint field holds one value of: a joint, or a coordinate of the state [q, v].
 SIZES = ("joints", "state")
@@ -92,6 +92,8 @@ class Constraint:
             return checks.seed(value, path)
         if self.kind == "path":
             return checks.file_path(value, path, self.what)
+        if self.kind == "lcm_url":
+            return checks.lcm_url(value, path)
         return checks.text(value, path, self.what, allow_empty=self.allow_empty)
 
 

@@ -30,7 +30,6 @@ from afsnc_drake.config.params import (
 )
 from afsnc_drake.config.resolved import ResolvedInterface
 from afsnc_drake.config.scenario import (
-    INTERFACE_KINDS,
     ControllersConfig,
     FaultsConfig,
     InterfaceConfig,
@@ -158,10 +157,8 @@ def resolve_interface(interface: InterfaceConfig, T: float) -> ResolvedInterface
         A :class:`~afsnc_drake.config.resolved.ResolvedInterface`.
     """
     checks.instance(interface, InterfaceConfig, "interface")
-    kind = checks.choice(interface.kind, "interface.kind", INTERFACE_KINDS)
-    url = checks.text(
-        interface.lcm_url, "interface.lcm_url", "an LCM URL such as memq://", allow_empty=False
-    )
+    fields = check_fields(interface, "interface")  # each declared field's own constraint
+    kind, url = fields["kind"], fields["lcm_url"]
     if 2 * T > MAX_WATCHDOG:
         raise ConfigError(
             "control_period",
@@ -169,7 +166,6 @@ def resolve_interface(interface: InterfaceConfig, T: float) -> ResolvedInterface
             f"2 control periods to {MAX_WATCHDOG:g} s), got {T:g}",
         )
     watchdog = checks.number(interface.watchdog, "interface.watchdog", low=2 * T, high=MAX_WATCHDOG)
-    fields = check_fields(interface, "interface")  # each declared field's own constraint
     return ResolvedInterface(
         kind,
         url,

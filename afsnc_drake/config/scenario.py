@@ -231,6 +231,12 @@ else:
 
 #: Values of ``interface.kind``.
 INTERFACE_KINDS = ("direct", "lcm")
+#: The actuation delay (samples) each interface kind is known to have: what
+#: ``controllers.<kind>.delay_compensation`` compensates when the scenario leaves it out.
+#: Through LCM the torque computed at t_k acts from t_(k+1) (docs/HARDWARE.md); the direct
+#: loop has none of its own (``faults.actuation_delay`` is a fault the controller is not
+#: told of).
+INTERFACE_DELAY = {"direct": 0, "lcm": 1}
 
 
 @dataclasses.dataclass
@@ -241,7 +247,9 @@ class InterfaceConfig:
         kind: ``direct`` (the controller's ports wired to the plant) or ``lcm`` (the
             controller and a simulated iiwa on the two sides of an LCM bus, exchanging
             Drake's ``lcmt_iiwa_status`` and torque-only ``lcmt_iiwa_command``).
-        lcm_url: the LCM URL with ``lcm``; ``memq://`` is in-process (no network).
+        lcm_url: the LCM URL with ``lcm``: ``memq://`` (in-process, no network) or
+            ``udpm://ADDR:PORT?ttl=N`` (a multicast ADDR, ttl 0 or 1;
+            :func:`~afsnc_drake.config.checks.lcm_url`).
         watchdog: with ``lcm``, the longest gap between status messages (s) before the
             controller commands zero torque and stops adapting.
         safety_margin: the safety supervisor's margin (docs/HARDWARE.md, "Safety
@@ -257,8 +265,8 @@ class InterfaceConfig:
             time (0: the trajectory itself from the first command).
     """
 
-    kind: str = "direct"
-    lcm_url: str = "memq://"
+    kind: str = spec("direct", kind="choice", options=INTERFACE_KINDS)
+    lcm_url: str = spec("memq://", kind="lcm_url")
     watchdog: float = 0.05
     safety_margin: float = spec(0.0, low=0.0, high=0.5, high_open=True)
     supervisor: bool = spec(False, kind="boolean")

@@ -19,6 +19,7 @@ Both build the sides with the same functions (the robot's on the plant of
 
 import dataclasses
 import typing
+import warnings
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -30,14 +31,14 @@ from pydrake.systems.lcm import LcmInterfaceSystem
 from afsnc_drake.config import checks
 from afsnc_drake.config.params import check_kind
 from afsnc_drake.config.resolve import check_unmodelled
-from afsnc_drake.config.scenario import Scenario
+from afsnc_drake.config.scenario import INTERFACE_DELAY, Scenario
 from afsnc_drake.core.kernel import resolve_step
 from afsnc_drake.core.kinds import DEFAULT_KIND
 from afsnc_drake.loop.lcm_link import ControllerIo, SimIiwa, add_controller_io, add_sim_iiwa
 from afsnc_drake.loop.parts import ClosedLoop, add_controller, add_loop_loggers, add_resolved_arm
 from afsnc_drake.model.plant import add_external_force
 from afsnc_drake.systems.controller_state import split_controller_state
-from afsnc_drake.systems.delay import add_compensation
+from afsnc_drake.systems.delay import add_compensation, delayed_gain_warning
 from afsnc_drake.systems.safety import JointLimits
 from afsnc_drake.systems.soft_start import SoftStart
 from afsnc_drake.systems.sources import make_disturbance, make_reference
@@ -139,6 +140,7 @@ def add_controller_side(
         dataclasses.replace(scenario.plant, gravity=0.0)
         if robot_gravity_compensation
         else scenario.plant,
+        known_delay=INTERFACE_DELAY["lcm"],
     )
     limit = ctrl.params.torque_limit
     if limit is None:
@@ -170,6 +172,15 @@ def add_controller_side(
         desired.GetOutputPort("desired_acceleration"), ctrl.GetInputPort("desired_acceleration")
     )
     compensator = add_compensation(builder, ctrl, scenario)
+    warning = delayed_gain_warning(
+        ctrl,
+        scenario,
+        INTERFACE_DELAY["lcm"] + int(scenario.faults.actuation_delay),
+        "the LCM round trip's one sample"
+        + (" and faults.actuation_delay" if scenario.faults.actuation_delay else ""),
+    )
+    if warning is not None:
+        warnings.warn(warning, stacklevel=2)
     return ControllerSide(
         reference, ctrl, io, compensator, command_limit, desired.GetOutputPort("desired_state")
     )
@@ -199,6 +210,7 @@ def add_robot_side(
     gravity_compensation: bool = True,
     status_period: float | None = None,
     status_offset: float = 0.0,
+    **command_options: typing.Any,
 ) -> RobotSide:
     """Adds the simulated robot of ``scenario`` on ``plant`` (in ``builder``, from
     :func:`~afsnc_drake.loop.parts.add_resolved_arm`): the disturbance and friction force
@@ -214,6 +226,8 @@ def add_robot_side(
         gravity_compensation: see :func:`~afsnc_drake.loop.lcm_link.add_sim_iiwa`.
         status_period: see :func:`~afsnc_drake.loop.lcm_link.add_sim_iiwa`.
         status_offset: see :func:`~afsnc_drake.loop.lcm_link.add_sim_iiwa`.
+        **command_options: ``checked``, ``command_expire``, ``expire_action`` of
+            :func:`~afsnc_drake.loop.lcm_link.add_sim_iiwa`.
 
     Returns:
         A :class:`RobotSide`.
@@ -232,6 +246,7 @@ def add_robot_side(
         gravity_compensation=gravity_compensation,
         status_period=status_period,
         status_offset=status_offset,
+        **command_options,
     )
     return RobotSide(disturbance, robot, random_sources + robot.random_sources)
 
@@ -320,6 +335,15 @@ def add_lcm_closed_loop(
     check_unmodelled(scenario)  # before anything is added to the builder
     T = checks.period(scenario.control_period, "control_period")
     interface = scenario.interface
+    # Compensation against a simulated discrete plant diverged in this loop (measured; the
+    # direct loop does not): refused before anything is built.
+    given = getattr(scenario.controllers, controller).delay_compensation
+    checks.compensation_fits_plant(
+        INTERFACE_DELAY["lcm"] if given is None else int(given),
+        float(scenario.plant.time_step),
+        f"controllers.{controller}.delay_compensation",
+        " (the default through LCM: the interface's one sample)" if given is None else "",
+    )
     # The robot side (the model parsed once, into its plant, and the scenario resolved
     # against it before anything else is added).
     plant, scene_graph, resolved = add_resolved_arm(builder, scenario)
