@@ -324,6 +324,24 @@ class ControllerBase(ControllerContextApi):
         port = self._accel_port
         return port.Eval(context) if port.HasValue(context) else None
 
+    def _sample_inputs(self, context):
+        """The sample's inputs ``(x_state, x_desired, accel, stop)`` in the controller's
+        scalar type (``accel`` zeros when its port is not connected); ``stop`` is the status
+        that ends the run when the state is beyond the divergence limits, else None. The
+        fast path: one sum of squares of the inputs; the exact check only beyond it."""
+        x_state = self._state_port.Eval(context)
+        x_desired = self._desired_port.Eval(context)
+        accel = self._accel(context)
+        if accel is None:
+            accel = np.zeros(self._n)
+        values = np.concatenate(
+            [float_values(x_state), float_values(x_desired), float_values(accel)]
+        )
+        stop = None
+        if not values @ values <= STATE_SAFE_SQ:
+            stop = self._check_state(context, float_values(x_state))
+        return x_state, x_desired, accel, stop
+
     def _disabled(self, context):
         """True when the ``enabled`` input is connected and below 0.5 (or NaN)."""
         port = self._enabled_port

@@ -139,18 +139,9 @@ class SlidingModeControllerBase(ControllerBase):
         if self._disabled(context):
             return self._hold_zero(discrete_state)
         n = self._n
-        x_state = self._state_port.Eval(context)
-        x_desired = self._desired_port.Eval(context)
-        accel = self._accel(context)
-        if accel is None:
-            accel = np.zeros(n)
-        values = np.concatenate(
-            [float_values(x_state), float_values(x_desired), float_values(accel)]
-        )
-        if not values @ values <= STATE_SAFE_SQ:
-            stop = self._check_state(context, float_values(x_state))
-            if stop is not None:
-                return stop
+        x_state, x_desired, accel, stop = self._sample_inputs(context)
+        if stop is not None:
+            return stop
         gains = unpack_params(context.get_numeric_parameter(self._param_index).CopyToVector(), n)
         state = discrete_state.get_vector(int(self._group)).CopyToVector()
         learned = state[self._layout["learned"]]

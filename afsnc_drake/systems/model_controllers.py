@@ -18,7 +18,6 @@ no sliding mode); ``nn_estimate`` the nominal model's part of the torque
 ``rbf_weights`` and ``weight_norms`` zeros (there is no network).
 """
 
-import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import MultibodyForces_
 
@@ -31,7 +30,6 @@ from afsnc_drake.errors import ConfigError
 from afsnc_drake.model.nominal import make_nominal_plant
 from afsnc_drake.model.plant import check_fully_actuated, moving_bodies
 from afsnc_drake.systems.controller_base import (
-    STATE_SAFE_SQ,
     SUCCEEDED,
     TORQUE_SAFE_SQ,
     ControllerBase,
@@ -132,18 +130,9 @@ class ModelBasedControllerBase(ControllerBase):
         if self._disabled(context):
             return self._hold_zero(discrete_state)
         n = self._n
-        x_state = self._state_port.Eval(context)
-        x_desired = self._desired_port.Eval(context)
-        accel = self._accel(context)
-        if accel is None:
-            accel = np.zeros(n)
-        values = np.concatenate(
-            [float_values(x_state), float_values(x_desired), float_values(accel)]
-        )
-        if not values @ values <= STATE_SAFE_SQ:
-            stop = self._check_state(context, float_values(x_state))
-            if stop is not None:
-                return stop
+        x_state, x_desired, accel, stop = self._sample_inputs(context)
+        if stop is not None:
+            return stop
         gains = unpack_params(context.get_numeric_parameter(self._param_index).CopyToVector(), n)
         q, v = x_state[:n], x_state[n:]
         e, edot = x_desired[:n] - q, x_desired[n:] - v
