@@ -50,6 +50,7 @@ from pydrake.systems.framework import (
 )
 
 from afsnc_drake.config import checks
+from afsnc_drake.core.kinds import get_kind
 from afsnc_drake.errors import ConfigError
 
 
@@ -484,6 +485,8 @@ def delayed_gain_warning(
     """The warning for gains beyond the delayed-loop limit of docs/ARMS.md ("The limit with
     d samples of delay"), or None: with u = ``loop_delay`` - ``delay_compensation`` > 0
     samples of delay left uncompensated, a = the spectral radius of T M(q(0))^-1 (K1 + xi0)
+    (xi0 only for the kinds with the adaptive gain; None for the model-based kinds, which
+    this analysis of the sliding-mode gain does not cover)
     (:func:`~afsnc_drake.model.gains.sampled_loop_margin`, M of the scenario's URDF) against
     :func:`delayed_gain_limit` (b = Lambda T, the largest Lambda).
 
@@ -496,6 +499,9 @@ def delayed_gain_warning(
     """
     from afsnc_drake.model.gains import mass_matrix, sampled_loop_margin
 
+    kind = get_kind(controller.KIND)
+    if kind.family != "sliding_mode":  # the analysis is of the sliding-mode gain K1 (+ xi)
+        return None
     p = controller.params
     left = int(loop_delay) - int(p.delay_compensation or 0)
     if left <= 0:
@@ -504,18 +510,19 @@ def delayed_gain_warning(
     n = int(controller.num_joints)
     q0 = np.broadcast_to(np.asarray(scenario.initial_state.q, dtype=float), (n,))
     M = mass_matrix(dataclasses.replace(scenario.plant, masses=None), q0)
-    a = sampled_loop_margin(M, np.asarray(p.k1, dtype=float) + float(p.xi0), T)
+    xi0 = float(p.xi0) if kind.uses_adaptive_gain else 0.0  # (SMC and NNSMC have no xi)
+    a = sampled_loop_margin(M, np.asarray(p.k1, dtype=float) + xi0, T)
     b = float(np.max(np.asarray(p.lam, dtype=float))) * T
     limit = delayed_gain_limit(b, left)
     if a < limit:
         return None
-    path = f"controllers.{controller.get_name()}"
+    path = f"controllers.{controller.KIND}"
     return (
         f"{path}.k1: with {left} sample{'s' if left > 1 else ''} of actuation delay left "
         f"uncompensated ({where}, {path}.delay_compensation: {int(p.delay_compensation or 0)}), "
-        f"the spectral radius of T M(q0)^-1 (k1 + xi0) is {a:.3g}, beyond the delayed-loop "
-        f"limit {limit:.3g} (docs/ARMS.md): the loop is predicted unstable; lower k1 or "
-        f"set delay_compensation: {int(loop_delay)}"
+        f"the spectral radius of T M(q0)^-1 ({'k1 + xi0' if xi0 else 'k1'}) is {a:.3g}, "
+        f"beyond the delayed-loop limit {limit:.3g} (docs/ARMS.md): the loop is predicted "
+        f"unstable; lower k1 or set delay_compensation: {int(loop_delay)}"
     )
 
 

@@ -5,6 +5,8 @@ import math
 
 import numpy as np
 import pytest
+from helpers.one_link import INERTIA as INERTIA_ONE_LINK
+from helpers.one_link import T as T_ONE_LINK
 from helpers.one_link import one_link_scenario, write_one_link
 from pydrake.systems.framework import DiagramBuilder
 
@@ -239,3 +241,45 @@ def test_iiwa_compensated_torques_are_inside_the_effort_limits(iiwa_runs):
     plant = make_plant(PlantConfig(model="models/iiwa14.urdf", gravity=9.81))
     limits = [plant.get_joint_actuator(i).effort_limit() for i in plant.GetJointActuatorIndices()]
     assert np.all(np.array(iiwa_runs["compensated"].metrics["peak_tau"]) < limits)
+
+
+# --- the warning before the run: the same limit as the measured loops above -----------------
+def _warnings_of_build(scenario, kind):
+    import warnings
+
+    with warnings.catch_warnings(record=True) as record:
+        warnings.simplefilter("always")
+        add_closed_loop(DiagramBuilder(), scenario, kind)
+    return [str(w.message) for w in record if "delayed-loop limit" in str(w.message)]
+
+
+@pytest.mark.parametrize("delay, a", [(1, 0.9), (2, 0.5)])
+def test_no_delayed_gain_warning_inside_the_limit(tmp_path, delay, a):
+    # SMC has no adaptive gain: its loop gain is T K1 / I = a alone (xi0 is not in its law),
+    # and the measured loop above decays, so nothing is predicted unstable.
+    scenario = one_link_scenario(write_one_link(tmp_path), a, delay)
+    assert _warnings_of_build(scenario, "smc") == []
+
+
+@pytest.mark.parametrize("delay, a", [(1, 1.0), (2, 0.6)])
+def test_delayed_gain_warning_beyond_the_limit(tmp_path, delay, a):
+    scenario = one_link_scenario(write_one_link(tmp_path), a, delay)
+    (message,) = _warnings_of_build(scenario, "smc")
+    assert message.startswith("controllers.smc.k1: ")
+    assert f"T M(q0)^-1 (k1) is {a:.3g}," in message  # a = T K1 / I, by construction
+
+
+def test_delayed_gain_warning_counts_xi0_for_the_adaptive_kinds(tmp_path):
+    # AFSNC adapts xi from xi0: its loop gain is T (K1 + xi0) / I (THEORY.md; docs/ARMS.md).
+    scenario = one_link_scenario(write_one_link(tmp_path), 0.5, 1)
+    scenario.controllers.afsnc.k1 = scenario.controllers.smc.k1
+    expected = 0.5 + T_ONE_LINK * float(scenario.controllers.afsnc.xi0) / INERTIA_ONE_LINK
+    (message,) = _warnings_of_build(scenario, "afsnc")
+    assert f"T M(q0)^-1 (k1 + xi0) is {expected:.3g}," in message
+
+
+def test_no_delayed_gain_warning_for_a_model_based_kind(tmp_path):
+    # The analysis is of the sliding-mode gain K1; ctc and pd do not use it.
+    scenario = one_link_scenario(write_one_link(tmp_path), 5.0, 1)
+    scenario.controllers.ctc.k1 = scenario.controllers.smc.k1
+    assert _warnings_of_build(scenario, "ctc") == []
