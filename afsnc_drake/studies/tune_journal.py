@@ -12,7 +12,11 @@ from pathlib import Path
 
 from afsnc_drake.errors import ConfigError
 from afsnc_drake.studies.common import read_journal, read_manifest, repair_journal
-from afsnc_drake.studies.tune_config import MANIFEST, ROUNDS, TRIALS, kinds_of
+from afsnc_drake.studies.tune_config import MANIFEST, ROUNDS, TRIALS, TuneConfig, kinds_of
+
+#: A record of a journal or a round.json as parsed from JSON (Any: the checks below are
+#: what establish its shape; an unchecked one may be anything).
+Record = typing.Any
 
 #: Where the damaged lines of trials.jsonl are kept.
 SKIPPED = "trials.skipped.txt"
@@ -20,13 +24,19 @@ SKIPPED = "trials.skipped.txt"
 _SLACK = 1e-9
 
 
-def _integer(value, low):
+def _integer(value: object, low: int) -> bool:
     return isinstance(value, int) and not isinstance(value, bool) and value >= low
 
 
-def check_params(cfg, kind, params):
+def check_params(cfg: TuneConfig, kind: str, params: Record) -> None:
     """Raises ValueError unless ``params`` are multipliers of ``kind``'s tuned gains,
-    each in [1 / relative_range, relative_range]."""
+    each in [1 / relative_range, relative_range].
+
+    Args:
+        cfg: the tune.
+        kind: the controller kind whose gains ``params`` scale.
+        params: the stored gain -> multiplier (unchecked: anything read from a file).
+    """
     if not isinstance(params, dict) or set(params) != set(cfg.space[kind]):
         raise ValueError(f"params must give {', '.join(cfg.space[kind])}")
     high = float(cfg.relative_range) * (1 + _SLACK)
@@ -37,13 +47,17 @@ def check_params(cfg, kind, params):
             raise ValueError(f"params.{g} = {m:g} is outside [1/{cfg.relative_range:g}, ...]")
 
 
-def trial_checker(cfg) -> typing.Callable[[typing.Any], None]:
+def trial_checker(cfg: TuneConfig) -> typing.Callable[[Record], None]:
     """The check of one line of trials.jsonl for the tune ``cfg``: raises ValueError
     unless it is a trial record of one of its controllers, with a number below the
-    budget, a round, multipliers in range and a finite value >= 0."""
+    budget, a round, multipliers in range and a finite value >= 0.
+
+    Args:
+        cfg: the tune.
+    """
     kinds = kinds_of(cfg)
 
-    def check(record):
+    def check(record: Record) -> None:
         if not isinstance(record, dict):
             raise ValueError("not an object")
         if record.get("controller") not in kinds:
@@ -62,7 +76,9 @@ def trial_checker(cfg) -> typing.Callable[[typing.Any], None]:
     return check
 
 
-def read_trials(out, cfg=None):
+def read_trials(
+    out: typing.Union[str, Path], cfg: typing.Optional[TuneConfig] = None
+) -> list[Record]:
     """The finished trials in ``out/trials.jsonl``, first record of each (controller,
     number), in ladder order.
 
@@ -78,7 +94,7 @@ def read_trials(out, cfg=None):
         records = read_journal(Path(out) / TRIALS, strict=True, repair=True)[0]
     else:
         records = read_journal(Path(out) / TRIALS, check=trial_checker(cfg), what="trial")[0]
-    seen = {}
+    seen: dict[tuple[str, int], Record] = {}
     for t in records:
         seen.setdefault((t["controller"], t["number"]), t)
     return sorted(
@@ -86,19 +102,30 @@ def read_trials(out, cfg=None):
     )
 
 
-def round_dir(out, index):
-    """The folder of round ``index``."""
+def round_dir(out: typing.Union[str, Path], index: int) -> Path:
+    """The folder of round ``index``.
+
+    Args:
+        out: the tune folder.
+        index: the round's number (from 0).
+    """
     return Path(out) / ROUNDS / f"r{index:03d}"
 
 
-def _check_round(cfg, index, rnd):
-    """Raises ValueError unless ``rnd`` is round ``index`` of the tune ``cfg``."""
+def _check_round(cfg: TuneConfig, index: int, rnd: Record) -> None:
+    """Raises ValueError unless ``rnd`` is round ``index`` of the tune ``cfg``.
+
+    Args:
+        cfg: the tune.
+        index: the round's number.
+        rnd: the content of its round.json (unchecked).
+    """
     if not isinstance(rnd, dict) or rnd.get("round") != index:
         raise ValueError(f"not round {index}")
     trials = rnd.get("trials")
     if not isinstance(trials, dict) or set(trials) != set(kinds_of(cfg)):
         raise ValueError(f"trials must be given for {', '.join(kinds_of(cfg))}")
-    sizes = set()
+    sizes: set[int] = set()
     for kind, mine in trials.items():
         if not isinstance(mine, list) or not mine:
             raise ValueError(f"trials.{kind} must be a non-empty list")
@@ -111,13 +138,18 @@ def _check_round(cfg, index, rnd):
         raise ValueError("every controller must have the same number of trials")
 
 
-def read_rounds(out, cfg):
+def read_rounds(out: typing.Union[str, Path], cfg: TuneConfig) -> list[Record]:
     """The rounds of the tune in ``out``, in order: each the content of its round.json,
     or None where that file is missing or is not a round of this tune (reported; the
-    round is asked again). Rounds stop at the first missing folder."""
+    round is asked again). Rounds stop at the first missing folder.
+
+    Args:
+        out: the tune folder.
+        cfg: the tune.
+    """
     from afsnc_drake.config.checks import InputWarning
 
-    rounds = []
+    rounds: list[Record] = []
     while round_dir(out, len(rounds)).is_dir():
         path = round_dir(out, len(rounds)) / "round.json"
         rnd = read_manifest(path)
@@ -137,7 +169,9 @@ def read_rounds(out, cfg):
     return rounds
 
 
-def repair_trials(out, cfg, rounds):
+def repair_trials(
+    out: typing.Union[str, Path], cfg: TuneConfig, rounds: typing.Sequence[Record]
+) -> None:
     """Removes from trials.jsonl (into trials.skipped.txt, with a warning each) every
     line that is not a trial of this tune or that disagrees with its round (another
     number or other multipliers), so that its trial is done again from its round's runs.
@@ -149,7 +183,7 @@ def repair_trials(out, cfg, rounds):
     """
     check = trial_checker(cfg)
 
-    def check_in_round(record):
+    def check_in_round(record: Record) -> None:
         check(record)
         rnd = rounds[record["round"]] if record["round"] < len(rounds) else None
         if rnd is None and record["round"] < len(rounds):
@@ -198,7 +232,12 @@ def repair_trials(out, cfg, rounds):
             )
 
 
-def prepare_tune(out, cfg_json, files, resume):
+def prepare_tune(
+    out: typing.Union[str, Path],
+    cfg_json: typing.Any,  # config_json's plain data (Any: as common.config_json)
+    files: dict[str, dict[str, str]],
+    resume: bool,
+) -> Path:
     """Makes ``out`` ready for the tune: with ``resume``, checks that it holds this tune
     (the same tune file, and the files it reads unchanged: their sha256 in tune.json);
     without, refuses a folder that holds a tune. Writes tune.json either way.
@@ -211,6 +250,9 @@ def prepare_tune(out, cfg_json, files, resume):
 
     Raises:
         ConfigError: naming ``--out`` or ``--resume``.
+
+    Returns:
+        ``out`` as a Path.
     """
     from afsnc_drake.files.outputs import write_json
 
@@ -237,9 +279,15 @@ def prepare_tune(out, cfg_json, files, resume):
     return out
 
 
-def _check_files(out, before, files):
+def _check_files(out: Path, before: Record, files: dict[str, dict[str, str]]) -> None:
     """Refuses to resume when a file the tune reads changed since it started (a
-    tune.json written before the hashes were kept: not checked)."""
+    tune.json written before the hashes were kept: not checked).
+
+    Args:
+        out: the tune folder.
+        before: the ``files`` of its old tune.json (unchecked).
+        files: role -> {"path", "sha256"} of the files the tune reads now.
+    """
     if not isinstance(before, dict):
         return
     for role, info in files.items():
