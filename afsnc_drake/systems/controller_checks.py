@@ -6,6 +6,7 @@ of a plant it drives (THEORY.md section 12): ``initial_weights``, ``divergence_l
 import typing
 
 import numpy as np
+import numpy.typing as npt
 
 from afsnc_drake.core.limits import ANGLE_LIMIT, TORQUE_LIMIT, VELOCITY_LIMIT
 from afsnc_drake.errors import ConfigError
@@ -14,9 +15,15 @@ from afsnc_drake.errors import ConfigError
 DEFAULT_DIVERGENCE_LIMITS = (ANGLE_LIMIT, VELOCITY_LIMIT, TORQUE_LIMIT)
 
 
-def check_weights(W, b, n):
+def check_weights(W: npt.ArrayLike, b: int, n: int) -> npt.NDArray[np.float64]:
     """``initial_weights`` as a (b, n) float array; ConfigError unless finite and of that
-    shape."""
+    shape.
+
+    Args:
+        W: the initial weights as given.
+        b: the number of RBF centres (the rows).
+        n: the number of joints (the columns).
+    """
     try:
         W = np.array(W, dtype=float)
     except (TypeError, ValueError):
@@ -30,12 +37,15 @@ def check_weights(W, b, n):
     return W
 
 
-def check_divergence_limits(limits):
-    """The (angle, velocity, torque) limits as floats (inf for off).
+def check_divergence_limits(
+    limits: typing.Optional[typing.Iterable[typing.Optional[float]]],
+) -> tuple[float, ...]:
+    """The (angle, velocity, torque) limits as floats (inf for off): three of them.
 
-    ``limits``: None (all off) or three entries, each None (off) or a number at least the
-    default (the compiled step's fast path only looks closer beyond the defaults, so a
-    smaller limit would not be checked at every sample).
+    Args:
+        limits: None (all off) or three entries, each None (off) or a number at least
+            the default (the compiled step's fast path only looks closer beyond the
+            defaults, so a smaller limit would not be checked at every sample).
     """
     if limits is None:
         return (np.inf, np.inf, np.inf)
@@ -48,7 +58,7 @@ def check_divergence_limits(limits):
             "divergence_limits",
             f"must be None or (angle, velocity, torque), got {limits!r}",
         )
-    out = []
+    out: list[float] = []
     for name, value, default in zip(
         ("angle", "velocity", "torque"), entries, DEFAULT_DIVERGENCE_LIMITS
     ):
@@ -69,11 +79,20 @@ def check_divergence_limits(limits):
     return tuple(out)
 
 
-def force_to_actuation(plant: typing.Any, model_instance: typing.Any, n: int) -> np.ndarray:
+def force_to_actuation(
+    plant: typing.Any,  # Any: what the caller passed, refused here unless a MultibodyPlant
+    model_instance: typing.Any,  # Any: a ModelInstanceIndex or None, checked against plant
+    n: int,
+) -> npt.NDArray[np.float64]:
     """B^-1 of ``plant`` (restricted to ``model_instance``, or the whole plant): the
     (n, n) matrix that maps the generalized force of the instance's velocities to its
     actuation input, in the order Drake's actuation port takes (the actuators' order,
     which need not be the joints').
+
+    Args:
+        plant: the plant the controller drives.
+        model_instance: the arm's instance in it, or None for the whole plant.
+        n: the controller's number of joints.
 
     Raises:
         ConfigError: ``plant`` not a finalized MultibodyPlant, ``model_instance`` not one
@@ -87,19 +106,24 @@ def force_to_actuation(plant: typing.Any, model_instance: typing.Any, n: int) ->
         )
     nv, nu = plant.num_velocities(), plant.num_actuated_dofs()
     B = plant.MakeActuationMatrix()  # (nv, nu), columns in the actuation port's order
+    rows: npt.NDArray[np.integer[typing.Any]]  # Any: numpy's integer of any width
+    cols: npt.NDArray[np.integer[typing.Any]]
     if model_instance is None:
         rows, cols = np.arange(nv), np.arange(nu)
         what = "the plant"
     else:
         try:
-            rows = plant.GetVelocitiesFromArray(model_instance, np.arange(nv, dtype=float))
+            # Any: drake's stubs spell these float vectors differently from one version
+            # to the next (the older as ndarray[float64], not numpy's NDArray)
+            numbers: typing.Any = np.arange(nv, dtype=float)
+            found: typing.Any = plant.GetVelocitiesFromArray(model_instance, numbers)
             name = plant.GetModelInstanceName(model_instance)
         except Exception:
             raise ConfigError(
                 "model_instance", f"not a model instance of this plant: {model_instance!r}"
             ) from None
-        rows = rows.astype(int)
-        starts = []
+        rows = found.astype(int)
+        starts: list[int] = []
         for index in plant.GetJointActuatorIndices(model_instance):
             actuator = plant.get_joint_actuator(index)
             starts.extend(
