@@ -7,13 +7,17 @@ attributes these read (``_n``, ``_b``, ``_T``, ``_p``, ``_group``, ``_param_inde
 """
 
 import dataclasses
+import typing
 
 import numpy as np
+import numpy.typing as npt
+from pydrake.systems.framework import DiscreteStateIndex
 
 from afsnc_drake.config.params import (
     SCALAR_PARAM_FIELDS,
     STRUCTURE_FIELDS,
     ControllerParams,
+    ResolvedParams,
     pack_params,
     resolve_params,
     unpack_params,
@@ -22,43 +26,72 @@ from afsnc_drake.core.rbf import rbf_centers
 from afsnc_drake.errors import ConfigError
 from afsnc_drake.systems.controller_state import float_values
 
+#: A context of a float or an AutoDiffXd controller, or a root context containing it (Any:
+#: pydrake's stubs name the AutoDiffXd Context only by a mangled class name, and the
+#: float Context alone would refuse the AutoDiffXd controllers' contexts).
+AnyContext = typing.Any
+
 
 class ControllerContextApi:
     """The accessors and the Context API of the controllers (see the module docstring)."""
 
+    if typing.TYPE_CHECKING:
+        # What the host class gives (ControllerBase._build, the family's _prepare_law, its
+        # LeafSystem): declared for mypy only, nothing of it exists at run time here.
+        KIND: typing.Optional[str]
+        USES_ADAPTIVE_GAIN: bool
+        _n: int
+        _b: int
+        _T: float
+        _p: ResolvedParams
+        _path: str
+        _step: str
+        _slices: dict[str, typing.Union[slice, int]]
+        _layout: dict[str, typing.Union[slice, int]]
+        _param_index: int
+        _pending_index: int
+        _group: DiscreteStateIndex
+        _default_vector: npt.NDArray[np.float64]
+        _defaults_changed: bool
+
+        def ValidateContext(self, context: AnyContext) -> None: ...
+        def GetMyContextFromRoot(self, root_context: AnyContext) -> AnyContext: ...
+        def _holds_model_defaults(self, context: AnyContext) -> bool: ...
+        def _initial_state(self, xi0: float) -> npt.NDArray[np.float64]: ...
+
     # --- accessors --------------------------------------------------------------
     @property
-    def num_joints(self):
+    def num_joints(self) -> int:
         """Number of joints n."""
         return self._n
 
     @property
-    def num_centers(self):
+    def num_centers(self) -> int:
         """Number of RBF nodes b (fixed when the controller is built)."""
         return self._b
 
     @property
-    def control_period(self):
+    def control_period(self) -> float:
         """Control period T (s)."""
         return self._T
 
     @property
-    def params(self):
+    def params(self) -> ResolvedParams:
         """The default parameters (those of new contexts), resolved: gains broadcast to
         n joints. A context's own are :meth:`get_params`."""
         return self._p
 
     @property
-    def step(self):
+    def step(self) -> str:
         """The control step that runs: ``"compiled"`` or ``"numpy"``."""
         return self._step
 
     @property
-    def centers(self):
+    def centers(self) -> np.ndarray:
         """The (b, 5n) array of RBF centres of the default parameters."""
         return rbf_centers(self._b, self._p.c_span, 5 * self._n)
 
-    def param_slice(self, name):
+    def param_slice(self, name: str) -> typing.Union[slice, int]:
         """Where the field ``name`` sits in the parameter vector (a slice for per-joint
         fields, an int for the others): for reading or seeding single entries, e.g. an
         AutoDiffXd derivative of K1.
@@ -71,11 +104,17 @@ class ControllerContextApi:
         return self._slices[name]
 
     @property
-    def param_index(self):
+    def param_index(self) -> int:
         """The index of the controller's numeric parameter in its context."""
         return self._param_index
 
-    def _my_context(self, context):
+    def _my_context(self, context: AnyContext) -> AnyContext:
+        """This controller's context: ``context`` itself, or found in the root context
+        ``context``.
+
+        Args:
+            context: the controller's context or a root context containing it.
+        """
         try:
             self.ValidateContext(context)
             return context
@@ -83,7 +122,7 @@ class ControllerContextApi:
             return self.GetMyContextFromRoot(context)
 
     # --- parameters in the Context (THEORY.md section 12) ------------------------------
-    def set_default_params(self, params):
+    def set_default_params(self, params: ControllerParams) -> ResolvedParams:
         """Sets the default gains: those of contexts Drake creates or resets afterwards
         (``CreateDefaultContext``, ``SetDefaultContext``, ``SetRandomContext``, and so
         Drake's ``RandomSimulation`` / ``MonteCarloSimulation``), of :meth:`get_params`
@@ -117,9 +156,13 @@ class ControllerContextApi:
         self._defaults_changed = True
         return p
 
-    def _resolve_same_structure(self, params):
+    def _resolve_same_structure(self, params: ControllerParams) -> ResolvedParams:
         """``params`` resolved for this controller; ConfigError if a structure field
-        differs from the built one."""
+        differs from the built one.
+
+        Args:
+            params: the new parameters.
+        """
         p = resolve_params(params, self._n, self._path, self._T)
         if p.delay_compensation is None:  # left to the loop: the one this controller was built with
             p = dataclasses.replace(p, delay_compensation=self._p.delay_compensation)
@@ -132,7 +175,9 @@ class ControllerContextApi:
                 )
         return p
 
-    def set_params(self, params, context=None):
+    def set_params(
+        self, params: ControllerParams, context: typing.Optional[AnyContext] = None
+    ) -> ResolvedParams:
         """Sets the gains of ``context`` (the controller's own or the root context of a
         diagram that contains it).
 
@@ -166,7 +211,7 @@ class ControllerContextApi:
         ctx.get_mutable_numeric_parameter(self._pending_index).SetFromVector([0.0])
         return p
 
-    def get_params(self, context):
+    def get_params(self, context: typing.Optional[AnyContext]) -> ControllerParams:
         """The gains of ``context`` (None: the defaults), as a
         :class:`~afsnc_drake.config.params.ControllerParams` with per-joint arrays (the values of
         AutoDiffXd entries).
@@ -190,12 +235,17 @@ class ControllerContextApi:
         return ControllerParams(**fields)
 
     # --- learned state ------------------------------------------------------------------
-    def _state(self, context):
+    def _state(self, context: AnyContext) -> np.ndarray:
+        """The float values of the controller's state in ``context`` (a copy).
+
+        Args:
+            context: the controller's context or a root context containing it.
+        """
         return float_values(
             self._my_context(context).get_discrete_state(self._group).CopyToVector()
         )
 
-    def get_weights(self, context):
+    def get_weights(self, context: AnyContext) -> np.ndarray:
         """The weights W the next sample uses, a (b, n) copy.
 
         Args:
@@ -203,7 +253,7 @@ class ControllerContextApi:
         """
         return self._state(context)[self._layout["rbf_weights"]].reshape(self._b, self._n)
 
-    def set_weights(self, context, W):
+    def set_weights(self, context: AnyContext, W: npt.ArrayLike) -> None:
         """Sets the weights W the next sample uses (a warm start).
 
         Args:
@@ -219,7 +269,7 @@ class ControllerContextApi:
         state[self._layout["rbf_weights"]] = W.ravel()
         self._my_context(context).SetDiscreteState(int(self._group), state)
 
-    def get_adaptive_gain(self, context):
+    def get_adaptive_gain(self, context: AnyContext) -> float:
         """The adaptive gain xi the next sample uses.
 
         Args:
@@ -227,7 +277,7 @@ class ControllerContextApi:
         """
         return float(self._state(context)[self._layout["xi"]])
 
-    def set_adaptive_gain(self, context, xi):
+    def set_adaptive_gain(self, context: AnyContext, xi: float) -> None:
         """Sets the adaptive gain xi the next sample uses (adaptive kinds only).
 
         Args:
@@ -243,7 +293,7 @@ class ControllerContextApi:
         state[self._layout["xi"]] = float(xi)
         self._my_context(context).SetDiscreteState(int(self._group), state)
 
-    def reset_learned_state(self, context):
+    def reset_learned_state(self, context: AnyContext) -> None:
         """Puts the state of ``context`` where a run starts: zero torque, the initial
         weights (zeros, or the ``initial_weights`` the controller was built with) and
         xi = the context's ``xi0`` (adaptive kinds).
