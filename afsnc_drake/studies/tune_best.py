@@ -4,19 +4,36 @@ history figure ``tuning.png`` (:func:`write_best`)."""
 
 import copy
 import math
+import typing
 from pathlib import Path
 
 import numpy as np
 
 from afsnc_drake.core.kinds import get_kind
 from afsnc_drake.studies.common import config_json
-from afsnc_drake.studies.tune_config import BEST_JSON, BEST_YAML, kinds_of
+from afsnc_drake.studies.tune_config import BEST_JSON, BEST_YAML, TuneConfig, kinds_of
+
+if typing.TYPE_CHECKING:  # imported where used at run time, as before
+    from afsnc_drake.config.scenario import Scenario
+
+#: A finished trial as read back from trials.jsonl (``controller``, ``number``, ``round``,
+#: ``params``, ``value``, ``terms``; Any: JSON values of several types, checked by
+#: :func:`afsnc_drake.studies.tune_journal.trial_checker`).
+Trial = dict[str, typing.Any]
 
 
 # --- the best gains -------------------------------------------------------------------------
-def best_trials(cfg, done):
+def best_trials(cfg: TuneConfig, done: typing.Sequence[Trial]) -> dict[str, dict[str, Trial]]:
     """Per kind, the trial of lowest value (the first of equals) and the first trial (the
-    scenario gains)."""
+    scenario gains).
+
+    Args:
+        cfg: the tune.
+        done: the finished trials.
+
+    Returns:
+        kind -> {"best": trial, "first": trial}, for the kinds with a finished trial.
+    """
     out = {}
     for kind in kinds_of(cfg):
         mine = [t for t in done if t["controller"] == kind]
@@ -26,7 +43,9 @@ def best_trials(cfg, done):
     return out
 
 
-def tuned_scenario(base, multipliers):
+def tuned_scenario(
+    base: "Scenario", multipliers: typing.Mapping[str, typing.Mapping[str, float]]
+) -> "Scenario":
     """``base`` (a Scenario) with each controller's gains multiplied.
 
     Args:
@@ -44,9 +63,14 @@ def tuned_scenario(base, multipliers):
     return sc
 
 
-def scenario_yaml(sc, header=""):
+def scenario_yaml(sc: "Scenario", header: str = "") -> str:
     """A scenario as YAML that :func:`~afsnc_drake.config.scenario.load_scenario` reads (the
-    model path relative to the package when it is one of the package's models)."""
+    model path relative to the package when it is one of the package's models).
+
+    Args:
+        sc: the scenario (not changed).
+        header: text put before the YAML (comment lines).
+    """
     from pydrake.common.yaml import yaml_dump_typed
 
     from afsnc_drake.config.scenario import PACKAGE_DIR, Scenario
@@ -60,11 +84,19 @@ def scenario_yaml(sc, header=""):
     return header + yaml_dump_typed(sc, schema=Scenario)
 
 
-def write_best(cfg, out, done):
+def write_best(
+    cfg: TuneConfig, out: typing.Union[str, Path], done: typing.Sequence[Trial]
+) -> dict[str, dict[str, typing.Any]]:
     """Writes ``best.yaml``, ``best.json`` and ``tuning.png`` from the finished trials.
 
+    Args:
+        cfg: the tune.
+        out: the tune folder.
+        done: the finished trials (:func:`~afsnc_drake.studies.tune_journal.read_trials`).
+
     Returns:
-        kind -> {"number", "value", "params", "first_value"}.
+        kind -> {"number", "value", "params", "terms", "first_value", "trials",
+        "at_bound"} (Any: values of several types, written as JSON).
     """
     from afsnc_drake.config.scenario import load_scenario
     from afsnc_drake.files.outputs import write_json, write_text
@@ -123,7 +155,14 @@ def write_best(cfg, out, done):
     return summary
 
 
-def _plot_history(path, cfg, done):
+def _plot_history(path: Path, cfg: TuneConfig, done: typing.Sequence[Trial]) -> None:
+    """Draws each controller's objective per trial and its best so far into ``path``.
+
+    Args:
+        path: the PNG file.
+        cfg: the tune.
+        done: the finished trials.
+    """
     from afsnc_drake.views.plots import STYLE, pyplot, save_figure
 
     plt = pyplot()
