@@ -140,7 +140,7 @@ TUNE_FILE = FileKind(
 )
 
 
-def load_tune(path):
+def load_tune(path: typing.Union[str, Path]) -> TuneConfig:
     """Loads and checks a tune file; scenario paths become absolute.
 
     Args:
@@ -169,9 +169,12 @@ def load_tune(path):
     return cfg
 
 
-def check_tune(cfg):
+def check_tune(cfg: TuneConfig) -> None:
     """Checks a :class:`TuneConfig`, including that every training scenario loads and
     validates and that every tuned gain is > 0 in it (a multiplier cannot move a 0).
+
+    Args:
+        cfg: the tune.
 
     Raises:
         ConfigError: naming the first bad field.
@@ -218,6 +221,10 @@ def check_tune(cfg):
                     )
 
 
-def kinds_of(cfg):
-    """The tuned controller kinds, in ladder order."""
+def kinds_of(cfg: TuneConfig) -> list[str]:
+    """The tuned controller kinds, in ladder order.
+
+    Args:
+        cfg: the tune.
+    """
     return [k for k in CONTROLLER_KINDS if k in cfg.space]
