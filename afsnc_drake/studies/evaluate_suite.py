@@ -32,6 +32,12 @@ PAPER_ORDER = paper_kinds()
 CONVERGE_BY = 1.6
 F_CONVERGE_BY = 2.0
 
+#: The ``best.json`` of a tune as parsed (Any: JSON values of several types; only its
+#: ``gains_scenario`` and ``training: {scenarios, seeds}`` are checked, by _read_meta).
+Meta = dict[str, typing.Any]
+#: kind -> {gain: multiplier}.
+Multipliers = dict[str, dict[str, float]]
+
 
 @dataclasses.dataclass
 class SuiteConfig:
@@ -59,7 +65,7 @@ SUITE_FILE = FileKind(
 )
 
 
-def load_suite(path):
+def load_suite(path: typing.Union[str, Path]) -> SuiteConfig:
     """Loads and checks a suite file; scenario paths become absolute.
 
     Args:
@@ -81,8 +87,11 @@ def load_suite(path):
     return cfg
 
 
-def check_suite(cfg):
+def check_suite(cfg: SuiteConfig) -> None:
     """Checks a :class:`SuiteConfig` (every scenario loads and validates).
+
+    Args:
+        cfg: the suite.
 
     Raises:
         ConfigError: naming the first bad field.
@@ -106,13 +115,24 @@ def check_suite(cfg):
             raise ConfigError(f"scenarios[{i}]", f"{name}: {exc}") from None
 
 
-def suite_kinds(cfg):
-    """The evaluated kinds in ladder order."""
+def suite_kinds(cfg: SuiteConfig) -> list[str]:
+    """The evaluated kinds in ladder order.
+
+    Args:
+        cfg: the suite.
+    """
     return [k for k in CONTROLLER_KINDS if k in cfg.controllers]
 
 
 # --- the tuned gains ------------------------------------------------------------------------
-def _same(a, b):
+def _same(a: object, b: object) -> bool:
+    """Two values of a controller field equal (None, a string or bool, or numbers equal
+    element by element in the same shape).
+
+    Args:
+        a: one value.
+        b: the other.
+    """
     if a is None or b is None:
         return a is None and b is None
     if isinstance(a, (str, bool)) or isinstance(b, (str, bool)):
@@ -124,11 +144,16 @@ def _same(a, b):
 GAINS_FILE = FileKind("gains", (("controllers", "the tuned gains, as tune's best.yaml writes"),))
 
 
-def _same_data(a, b):
+def _same_data(a: object, b: object) -> bool:
     """Two scenario sections equal as plain data (a scalar equals a per-joint list of
-    that value: the loader broadcasts either)."""
+    that value: the loader broadcasts either).
 
-    def same(x, y):
+    Args:
+        a: one section (a dataclass of the scenario).
+        b: the other.
+    """
+
+    def same(x: object, y: object) -> bool:
         if isinstance(x, dict) or isinstance(y, dict):
             return (
                 isinstance(x, dict)
@@ -146,10 +171,14 @@ def _same_data(a, b):
     return same(config_json(a), config_json(b))
 
 
-def _read_meta(meta_path):
+def _read_meta(meta_path: Path) -> typing.Optional[Meta]:
     """The ``best.json`` beside a gains file (None when there is none), checked to be a
     JSON object whose ``gains_scenario`` is a string and ``training`` holds lists of
-    ``scenarios`` and ``seeds``."""
+    ``scenarios`` and ``seeds``.
+
+    Args:
+        meta_path: where the ``best.json`` would be.
+    """
     if not meta_path.is_file():
         return None
     try:
@@ -172,7 +201,7 @@ def _read_meta(meta_path):
     return meta
 
 
-def load_gains(path):
+def load_gains(path: typing.Union[str, Path]) -> tuple[Multipliers, typing.Optional[Meta]]:
     """The multipliers of a gains file (see the module docstring).
 
     Args:
@@ -209,7 +238,7 @@ def load_gains(path):
             f"differs from {base_name}'s plant: tuned gains transfer as multipliers of one "
             "arm's gains (give the best.yaml of a tune of this arm)",
         )
-    multipliers = {}
+    multipliers: Multipliers = {}
     for kind in CONTROLLER_KINDS:
         bp, pp = getattr(best.controllers, kind), getattr(base.controllers, kind)
         for f in dataclasses.fields(ControllerParams):
@@ -238,8 +267,12 @@ def load_gains(path):
     return multipliers, meta
 
 
-def tuned_point(multipliers):
-    """The sweep point that applies the multipliers to a scenario's own gains."""
+def tuned_point(multipliers: typing.Mapping[str, typing.Mapping[str, float]]) -> dict[str, float]:
+    """The sweep point that applies the multipliers to a scenario's own gains.
+
+    Args:
+        multipliers: kind -> {gain: multiplier} (:func:`load_gains`).
+    """
     return {
         f"scale.controllers.{kind}.{g}": m
         for kind, fields in multipliers.items()
@@ -247,7 +280,13 @@ def tuned_point(multipliers):
     }
 
 
-def _fingerprint(name):
+def _fingerprint(name: str) -> str:
+    """The scenario ``name`` as sorted JSON without its name and duration (so that a
+    training scenario renamed or run for another duration is still recognised).
+
+    Args:
+        name: a preset or a scenario YAML path.
+    """
     from afsnc_drake.config.scenario import load_scenario
 
     d = config_json(load_scenario(name))
@@ -256,7 +295,9 @@ def _fingerprint(name):
     return json.dumps(d, sort_keys=True)
 
 
-def check_held_out(suite, seeds, meta):
+def check_held_out(
+    suite: SuiteConfig, seeds: typing.Iterable[int], meta: typing.Optional[Meta]
+) -> None:
     """Checks that no suite scenario and no seed was used in tuning.
 
     Args:
@@ -281,10 +322,19 @@ def check_held_out(suite, seeds, meta):
         raise ConfigError("--seeds", f"seeds {shared} were training seeds of the tune")
 
 
-def check_seed_count(suite, num_seeds, multipliers):
+def check_seed_count(
+    suite: SuiteConfig,
+    num_seeds: int,
+    multipliers: typing.Optional[typing.Mapping[str, typing.Mapping[str, float]]],
+) -> None:
     """Refuses ``--seeds`` that make more runs per scenario than a sweep holds
     (:data:`~afsnc_drake.studies.sweep.config.MAX_RUNS`) or seeds beyond 2^31 - 1,
     before the seeds are listed.
+
+    Args:
+        suite: the suite.
+        num_seeds: how many seeds, from ``suite.first_seed``.
+        multipliers: the tuned gains (None: no tuned gain set, one run per kind and seed).
 
     Raises:
         ConfigError: naming ``--seeds``.
