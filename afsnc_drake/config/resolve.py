@@ -46,7 +46,10 @@ from afsnc_drake.config.scenario import (
 from afsnc_drake.core.limits import ANGLE_LIMIT, TORQUE_LIMIT, VELOCITY_LIMIT
 from afsnc_drake.errors import ConfigError
 
-_S = typing.TypeVar("_S")
+if typing.TYPE_CHECKING:
+    from _typeshed import DataclassInstance
+
+_S = typing.TypeVar("_S", bound="DataclassInstance")
 
 #: The longest watchdog (s): the longest gap between the robot's status messages.
 MAX_WATCHDOG = 60.0
@@ -63,7 +66,12 @@ NOISE_SHARE = 0.1
 PERIOD_TOLERANCE = 1e-9
 
 
-def checked(section: _S, path: str, n: typing.Optional[int] = None, **names: typing.Any) -> _S:
+def checked(
+    section: _S,
+    path: str,
+    n: typing.Optional[int] = None,
+    names: typing.Optional[typing.Collection[str]] = None,
+) -> _S:
     """A copy of the dataclass ``section`` holding its checked values: each field's own
     constraint (:func:`~afsnc_drake.config.constraints.check_fields`), nothing more.
 
@@ -71,9 +79,9 @@ def checked(section: _S, path: str, n: typing.Optional[int] = None, **names: typ
         section: a section of a scenario (e.g. a ``ReferenceConfig``).
         path: its field path, named in the errors.
         n: the number of joints (for per-joint fields).
-        **names: ``names=`` (a collection of field names) to check only those.
+        names: only the fields of these names (None: every field).
     """
-    return dataclasses.replace(section, **check_fields(section, path, n, **names))  # type: ignore[type-var]
+    return dataclasses.replace(section, **check_fields(section, path, n, names))
 
 
 # --- the sections that need no model --------------------------------------------------------
