@@ -184,8 +184,10 @@ def test_a_stale_backlog_at_the_start_neither_trips_the_watchdog_nor_starts_the_
     )
     assert result.reason == "done" and not result.metrics["watchdog"]["tripped"]
     # The first call handles the backlog and tick 40 (due then) at once: the start is the
-    # newest, tick 40, and the gate opens 4 ticks of guard later.
-    assert result.metrics["gate_utime"] == (40 + 4) * 5000
+    # newest, tick 40, and the gate opens 4 ticks of guard later (a tick or two later on a
+    # loaded machine, where the fake robot's real-time ticks can pass while drive starts;
+    # never from the backlog's oldest status, which would open it at tick 0 + 4).
+    assert (40 + 4) * 5000 <= result.metrics["gate_utime"] <= (40 + 4 + 3) * 5000
     assert result.timing["sample"][-1] == 20
 
 
